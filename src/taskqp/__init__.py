@@ -1,0 +1,67 @@
+"""taskqp: whole-body task-priority control at the velocity level.
+
+Declare a stack of tasks, pick a formulation (closed-form null space, weighted
+QP, lexicographic QP) and a backend, and get the joint velocity.
+"""
+
+from . import exceptions, linalg
+from .configuration import Configuration, JointSpaceConfiguration
+from .costs import Cost, JointLimitCost, PostureCost
+from .linalg import (
+    damped_pinv,
+    nullspace_basis,
+    nullspace_projector,
+    nullspace_projector_svd,
+    truncated_pinv,
+)
+from .robot import EXAMPLE_ROBOTS, Robot
+from .solve import METHODS, Solver, solve
+from .stack import Level, Stack
+from .tasks import (
+    BaseTask,
+    ComTask,
+    DampingTask,
+    FrameTask,
+    GradientTask,
+    InequalityRows,
+    InequalityTask,
+    LinearTask,
+    PostureTask,
+    Task,
+    TaskRows,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "EXAMPLE_ROBOTS",
+    "METHODS",
+    "BaseTask",
+    "ComTask",
+    "Configuration",
+    "Cost",
+    "DampingTask",
+    "FrameTask",
+    "GradientTask",
+    "InequalityRows",
+    "InequalityTask",
+    "JointLimitCost",
+    "JointSpaceConfiguration",
+    "Level",
+    "LinearTask",
+    "PostureCost",
+    "PostureTask",
+    "Robot",
+    "Solver",
+    "Stack",
+    "Task",
+    "TaskRows",
+    "damped_pinv",
+    "exceptions",
+    "linalg",
+    "nullspace_basis",
+    "nullspace_projector",
+    "nullspace_projector_svd",
+    "solve",
+    "truncated_pinv",
+]

@@ -1,0 +1,77 @@
+"""Input checks shared by robots, tasks, limits and formulations."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .exceptions import InvalidInputError, NonFiniteError, ShapeError
+
+
+def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarray:
+    """Return ``value`` as a 1-D float array, checking its size and finiteness."""
+    try:
+        arr = np.array(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a vector of numbers, got {value!r}") from exc
+    if arr is None:
+        raise ShapeError(f"{name} must be a 1-D vector, got an array of shape {np.shape(value)}")
+    if size is not None and arr.size != size:
+        raise ShapeError(f"{name} must have {size} entries, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        raise NonFiniteError(f"{name} holds NaN or inf at index {bad.tolist()}; pass finite values")
+    return arr
+
+
+def as_finite_matrix(
+    value: Any, name: str, cols: int | None = None, rows: int | None = None
+) -> np.ndarray:
+    """Return ``value`` as a 2-D float array, checking its shape and finiteness."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a matrix of numbers") from exc
+    if arr.ndim == 1:
+        arr = arr.reshape(1, -1)
+    if arr.ndim != 2:
+        raise ShapeError(f"{name} must be a 2-D matrix, got shape {arr.shape}")
+    if cols is not None and arr.shape[1] != cols:
+        raise ShapeError(f"{name} must have {cols} columns (nv), got shape {arr.shape}")
+    if rows is not None and arr.shape[0] != rows:
+        raise ShapeError(f"{name} must have {rows} rows, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"{name} holds NaN or inf; pass finite values")
+    return arr
+
+
+def check_dt(dt: Any) -> float:
+    """Check a control period (s): finite and strictly positive."""
+    try:
+        value = float(dt)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"dt must be a number of seconds, got {dt!r}") from exc
+    if not np.isfinite(value) or value <= 0.0:
+        raise InvalidInputError(
+            f"dt must be a positive, finite number of seconds, got {dt!r}; "
+            "pass the control period, e.g. dt=0.005"
+        )
+    return value
+
+
+def check_nonnegative(value: Any, name: str, owner: str = "") -> float | np.ndarray:
+    """Check a scalar or vector of costs/gains: finite and >= 0. Returns float or array."""
+    where = f" of {owner}" if owner else ""
+    arr = np.array(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        from .exceptions import TaskDefinitionError
+
+        raise TaskDefinitionError(f"{name}{where} must be finite, got {value!r}")
+    if np.any(arr < 0.0):
+        from .exceptions import TaskDefinitionError
+
+        raise TaskDefinitionError(
+            f"{name}{where} must be >= 0, got {value!r}; use 0 to switch a term off"
+        )
+    return float(arr) if arr.ndim == 0 else arr.reshape(-1)

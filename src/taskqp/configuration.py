@@ -1,0 +1,247 @@
+"""A robot at one configuration, with its kinematics computed once per update.
+
+Every task of a stack reads the same :class:`Configuration`, so joint Jacobians
+and frame placements are computed once per control step. The centre of mass and
+its Jacobian are computed on first use after each update.
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ._validation import as_finite_vector, check_dt
+from .exceptions import ConfigurationError, FrameNotFoundError, UnsupportedError
+from .robot import Robot
+
+_QUAT_TOL = 1e-6
+
+
+class Configuration:
+    """Robot model plus configuration ``q`` (size nq) and cached kinematics.
+
+    Args:
+        robot: The robot (or a bare ``pin.Model``).
+        q: Configuration (size nq). Defaults to the robot's reference posture ``q0``.
+
+    Raises:
+        ConfigurationError: ``q`` has the wrong size, holds NaN/inf, or a
+            free-flyer quaternion that is not of unit norm.
+    """
+
+    def __init__(self, robot: Robot | pin.Model, q: Any = None) -> None:
+        if isinstance(robot, pin.Model):
+            robot = Robot(robot)
+        if not isinstance(robot, Robot):
+            raise TypeError(f"Configuration expects a taskqp.Robot, got {type(robot).__name__}")
+        self.robot = robot
+        self.model: pin.Model = robot.model
+        self.data: pin.Data = robot.model.createData()
+        self.nq = int(self.model.nq)
+        self.nv = int(self.model.nv)
+        self._com_valid = False
+        self._com = np.zeros(3)
+        self._com_jacobian = np.zeros((3, self.nv))
+        self._frame_ids: dict[str, int] = {}
+        self._jacobian_buffer = np.zeros((6, self.nv))
+        self.update(robot.q0 if q is None else q)
+
+    # ----------------------------------------------------------------- state
+    @property
+    def q(self) -> np.ndarray:
+        """Copy of the current configuration (size nq)."""
+        return self._q.copy()
+
+    @property
+    def has_model(self) -> bool:
+        """True: this configuration carries a kinematic model."""
+        return True
+
+    def check_q(self, q: Any) -> np.ndarray:
+        """Validate ``q`` for this model and return it as a float array."""
+        try:
+            q = as_finite_vector(q, "q", self.nq)
+        except Exception as exc:
+            raise ConfigurationError(f"{exc} (robot {self.robot.name!r} has nq={self.nq})") from exc
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            if joint.shortname() in ("JointModelFreeFlyer", "JointModelSpherical"):
+                i = joint.idx_q + (3 if joint.shortname() == "JointModelFreeFlyer" else 0)
+                norm = float(np.linalg.norm(q[i : i + 4]))
+                if abs(norm - 1.0) > _QUAT_TOL:
+                    raise ConfigurationError(
+                        f"the quaternion of joint {self.model.names[j]!r} (q[{i}:{i + 4}]) has "
+                        f"norm {norm:.6g}, not 1; normalise it (pin.normalize) before use"
+                    )
+            elif joint.nq == 2 and joint.nv == 1:  # continuous joints store (cos, sin)
+                norm = float(np.hypot(q[joint.idx_q], q[joint.idx_q + 1]))
+                if abs(norm - 1.0) > _QUAT_TOL:
+                    raise ConfigurationError(
+                        f"continuous joint {self.model.names[j]!r} stores (cos, sin) with norm "
+                        f"{norm:.6g}, not 1"
+                    )
+        return q
+
+    def update(self, q: Any) -> None:
+        """Move to ``q`` and recompute joint Jacobians and frame placements once."""
+        self._q = self.check_q(q)
+        pin.computeJointJacobians(self.model, self.data, self._q)
+        pin.updateFramePlacements(self.model, self.data)
+        self._com_valid = False
+
+    # ------------------------------------------------------------ integration
+    def integrate(self, v: Any, dt: float) -> np.ndarray:
+        """Configuration reached by applying ``v`` (size nv) for ``dt`` s; ``self`` unchanged."""
+        dt = check_dt(dt)
+        v = as_finite_vector(v, "v", self.nv)
+        return pin.integrate(self.model, self._q, v * dt)
+
+    def integrate_inplace(self, v: Any, dt: float) -> None:
+        """Apply ``v`` for ``dt`` s and update the kinematics."""
+        self.update(self.integrate(v, dt))
+
+    # ---------------------------------------------------------------- frames
+    def frame_id(self, name: str) -> int:
+        """Index of a frame; raises :class:`FrameNotFoundError` listing near names."""
+        fid = self._frame_ids.get(name)
+        if fid is not None:
+            return fid
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            names = [f.name for f in self.model.frames]
+            near = difflib.get_close_matches(str(name), names, n=5, cutoff=0.3) or names[-5:]
+            raise FrameNotFoundError(
+                f"robot {self.robot.name!r} has no frame {name!r}; nearest: "
+                + ", ".join(repr(n) for n in near)
+            )
+        fid = int(self.model.getFrameId(name))
+        self._frame_ids[name] = fid
+        return fid
+
+    def get_transform_frame_to_world(self, frame: str) -> pin.SE3:
+        """Pose of ``frame`` in the world frame (copy)."""
+        return self.data.oMf[self.frame_id(frame)].copy()
+
+    def get_frame_jacobian(
+        self, frame: str, reference: pin.ReferenceFrame = pin.LOCAL
+    ) -> np.ndarray:
+        """Frame Jacobian (6 x nv, linear rows first). Default: twist in the frame's own axes."""
+        return pin.getFrameJacobian(self.model, self.data, self.frame_id(frame), reference)
+
+    # ------------------------------------------------------------ com
+    def _ensure_com(self) -> None:
+        if not self._com_valid:
+            self._com_jacobian = pin.jacobianCenterOfMass(self.model, self.data, self._q, False)
+            self._com = self.data.com[0].copy()
+            self._com_valid = True
+
+    def get_com_in_world(self) -> np.ndarray:
+        """Centre of mass in the world frame (m)."""
+        self._ensure_com()
+        return self._com.copy()
+
+    def get_com_jacobian(self) -> np.ndarray:
+        """Jacobian of the CoM position in the world frame (3 x nv)."""
+        self._ensure_com()
+        return self._com_jacobian
+
+    # ------------------------------------------------------------ joints
+    def actuated_velocity_indices(self) -> np.ndarray:
+        """Tangent indices of every joint but a free-flyer root (all of them on a fixed base)."""
+        start = 6 if self.robot.has_floating_base else 0
+        return np.arange(start, self.nv)
+
+    def difference(self, q_from: Any, q_to: Any | None = None) -> np.ndarray:
+        """Tangent vector ``q_to ⊖ q_from`` (default ``q_to`` = current q), size nv."""
+        q_from = self.check_q(q_from)
+        q_to = self._q if q_to is None else self.check_q(q_to)
+        return pin.difference(self.model, q_from, q_to)
+
+    def __repr__(self) -> str:
+        return f"Configuration({self.robot.name!r}, nq={self.nq}, nv={self.nv})"
+
+
+class JointSpaceConfiguration:
+    """A plain joint vector with no kinematic model (nq = nv = len(q)).
+
+    Used for stacks whose tasks need no robot, such as the seed notes' random
+    Jacobian examples (``LinearTask`` and ``GradientTask`` on joint-space costs).
+    """
+
+    robot = None
+    model = None
+
+    def __init__(self, q: Any) -> None:
+        self._q = as_finite_vector(q, "q")
+        if self._q.size == 0:
+            raise ConfigurationError("q must have at least one entry")
+        self.nq = self.nv = int(self._q.size)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Copy of the joint vector."""
+        return self._q.copy()
+
+    @property
+    def has_model(self) -> bool:
+        """False: no kinematic model; frame, CoM and model-limit queries raise."""
+        return False
+
+    def update(self, q: Any) -> None:
+        """Replace the joint vector (same size)."""
+        self._q = as_finite_vector(q, "q", self.nq)
+
+    def integrate(self, v: Any, dt: float) -> np.ndarray:
+        """``q + v dt``."""
+        return self._q + as_finite_vector(v, "v", self.nv) * check_dt(dt)
+
+    def integrate_inplace(self, v: Any, dt: float) -> None:
+        """Move to ``q + v dt``."""
+        self._q = self.integrate(v, dt)
+
+    def actuated_velocity_indices(self) -> np.ndarray:
+        """Every index."""
+        return np.arange(self.nv)
+
+    def difference(self, q_from: Any, q_to: Any | None = None) -> np.ndarray:
+        """``q_to - q_from``."""
+        q_to = self._q if q_to is None else as_finite_vector(q_to, "q_to", self.nq)
+        return q_to - as_finite_vector(q_from, "q_from", self.nq)
+
+    def _needs_model(self, what: str) -> UnsupportedError:
+        return UnsupportedError(
+            f"{what} needs a robot model, but the configuration is a plain joint vector; "
+            "pass tq.Configuration(robot, q) instead"
+        )
+
+    def frame_id(self, name: str) -> int:
+        raise self._needs_model(f"frame {name!r}")
+
+    def get_transform_frame_to_world(self, frame: str) -> pin.SE3:
+        raise self._needs_model(f"frame {frame!r}")
+
+    def get_frame_jacobian(self, frame: str, reference: Any = None) -> np.ndarray:
+        raise self._needs_model(f"frame {frame!r}")
+
+    def get_com_in_world(self) -> np.ndarray:
+        raise self._needs_model("the centre of mass")
+
+    def get_com_jacobian(self) -> np.ndarray:
+        raise self._needs_model("the centre of mass")
+
+    def __repr__(self) -> str:
+        return f"JointSpaceConfiguration(n={self.nq})"
+
+
+AnyConfiguration = Configuration | JointSpaceConfiguration
+
+
+def as_configuration(cfg: Any) -> AnyConfiguration:
+    """Accept a :class:`Configuration` or a plain array ``q`` (joint space)."""
+    if isinstance(cfg, (Configuration, JointSpaceConfiguration)):
+        return cfg
+    if isinstance(cfg, Robot):
+        return Configuration(cfg)
+    return JointSpaceConfiguration(cfg)

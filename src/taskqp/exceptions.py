@@ -1,0 +1,119 @@
+"""Errors raised by taskqp on purpose.
+
+Every error derives from :class:`TaskqpError`, so a control loop can catch one
+class. Each subclass also derives from the closest built-in (``ValueError``,
+``KeyError``, ``RuntimeError``) so generic handlers keep working. Messages name
+the offending frame, joint, task, level or backend and say what to do.
+"""
+
+from __future__ import annotations
+
+
+class TaskqpError(Exception):
+    """Base class of every error taskqp raises on purpose."""
+
+
+class InvalidInputError(TaskqpError, ValueError):
+    """An argument has the wrong shape, a non-finite value or an illegal value."""
+
+
+class ShapeError(InvalidInputError):
+    """An array does not have the size the model or the task needs."""
+
+
+class NonFiniteError(InvalidInputError):
+    """An array holds NaN or infinity."""
+
+
+class ConfigurationError(InvalidInputError):
+    """A configuration vector is invalid for the model (size, finiteness, quaternion norm)."""
+
+
+class FrameNotFoundError(TaskqpError, KeyError):
+    """A frame name is not in the model; the message lists the nearest names."""
+
+    def __str__(self) -> str:  # KeyError would print the repr of the message
+        return str(self.args[0]) if self.args else ""
+
+
+class JointNotFoundError(TaskqpError, KeyError):
+    """A joint name is not in the model; the message lists the nearest names."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class RobotNotFoundError(TaskqpError, KeyError):
+    """An example-robot-data name is unknown or its files are not installed."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class TaskDefinitionError(InvalidInputError):
+    """A task or cost is ill-defined (negative cost or gain, rows that do not match nv...)."""
+
+
+class StackError(InvalidInputError):
+    """A stack is empty, has an empty level, or holds something that is not a task."""
+
+
+class LimitError(InvalidInputError):
+    """A limit is ill-defined (q_min > q_max, a non-positive velocity limit...)."""
+
+
+class UnsupportedError(TaskqpError, ValueError):
+    """A formulation was asked for something it cannot do (e.g. limits in the closed form)."""
+
+
+class UnknownMethodError(UnsupportedError):
+    """The method name is not one of taskqp's formulations."""
+
+
+class UnknownSolverError(UnsupportedError):
+    """The backend name is unknown or the solver is not installed."""
+
+
+class SolverError(TaskqpError, RuntimeError):
+    """A QP backend failed or did not converge; no velocity is returned.
+
+    Attributes:
+        backend: Name of the backend that failed.
+        status: The backend's own status, as text.
+        level: Priority level (1-based) being solved, or None for a single QP.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        backend: str | None = None,
+        status: str | None = None,
+        level: int | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.backend = backend
+        self.status = status
+        self.level = level
+
+
+class InfeasibleError(SolverError):
+    """Hard constraints and limits cannot all hold.
+
+    Attributes:
+        conflicting: Names of the constraints (or limits) found to conflict, when known.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        backend: str | None = None,
+        status: str | None = None,
+        level: int | None = None,
+        conflicting: list[str] | None = None,
+    ) -> None:
+        super().__init__(message, backend=backend, status=status, level=level)
+        self.conflicting = list(conflicting or [])
+
+
+class ScenarioError(TaskqpError, ValueError):
+    """A scenario file is missing or does not define what it must."""

@@ -1,0 +1,1 @@
+"""Formulations: how a stack becomes a joint velocity."""

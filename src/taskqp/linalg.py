@@ -1,0 +1,93 @@
+"""Truncated-SVD pseudoinverse, null-space projectors and bases.
+
+The seed notes compute ``V diag(1/σ) Uᵀ`` after a *full* SVD, which only has
+matching shapes when J is square (it raises on a 6x3 or 3x7 J). Here the thin
+SVD is used, so any m x n matrix works: ``J⁺ = V_p Σ_p⁻¹ U_pᵀ`` over the p
+singular values above ``eps``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .exceptions import InvalidInputError
+
+DEFAULT_EPS = 1e-4
+
+
+def _check_eps(eps: float) -> float:
+    eps = float(eps)
+    if not np.isfinite(eps) or eps < 0.0:
+        raise InvalidInputError(
+            f"eps (singular-value threshold) must be finite and >= 0, got {eps!r}"
+        )
+    return eps
+
+
+def _as_matrix(J: np.ndarray) -> np.ndarray:
+    J = np.asarray(J, dtype=float)
+    if J.ndim != 2:
+        raise InvalidInputError(f"expected a 2-D matrix, got shape {J.shape}")
+    if not np.all(np.isfinite(J)):
+        raise InvalidInputError("matrix holds NaN or inf")
+    return J
+
+
+def truncated_svd(
+    J: np.ndarray, eps: float = DEFAULT_EPS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Thin SVD keeping singular values strictly above ``eps``.
+
+    Returns:
+        ``(U_p, S_p, V_p)`` with ``J ≈ U_p diag(S_p) V_pᵀ``; V_p is n x p.
+    """
+    J = _as_matrix(J)
+    eps = _check_eps(eps)
+    if J.size == 0:
+        return np.zeros((J.shape[0], 0)), np.zeros(0), np.zeros((J.shape[1], 0))
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    keep = S > eps
+    return U[:, keep], S[keep], Vt[keep].T
+
+
+def truncated_pinv(J: np.ndarray, eps: float = DEFAULT_EPS) -> np.ndarray:
+    """Pseudoinverse inverting only singular values above ``eps`` (seed's TSVD), n x m."""
+    U, S, V = truncated_svd(J, eps)
+    return (V / S) @ U.T
+
+
+def damped_pinv(J: np.ndarray, damping: float) -> np.ndarray:
+    """Damped least-squares (Levenberg–Marquardt) inverse ``Jᵀ (J Jᵀ + λ² I)⁻¹``.
+
+    Each singular value σ is inverted as σ / (σ² + λ²): bounded by 1/(2λ) near
+    a singularity, at the price of a tracking error where σ is small.
+    """
+    J = _as_matrix(J)
+    lam = float(damping)
+    if not np.isfinite(lam) or lam < 0.0:
+        raise InvalidInputError(f"damping must be finite and >= 0, got {damping!r}")
+    U, S, Vt = np.linalg.svd(J, full_matrices=False)
+    return (Vt.T * (S / (S * S + lam * lam))) @ U.T
+
+
+def nullspace_projector(J: np.ndarray, eps: float = DEFAULT_EPS) -> np.ndarray:
+    """``N = I − J⁺J`` with the truncated pseudoinverse (n x n)."""
+    J = _as_matrix(J)
+    return np.eye(J.shape[1]) - truncated_pinv(J, eps) @ J
+
+
+def nullspace_basis(J: np.ndarray, eps: float = DEFAULT_EPS) -> np.ndarray:
+    """Orthonormal basis (n x (n − p)) of the directions not retained by the truncation."""
+    J = _as_matrix(J)
+    n = J.shape[1]
+    if J.shape[0] == 0:
+        return np.eye(n)
+    _, S, Vt = np.linalg.svd(J, full_matrices=True)
+    p = int(np.count_nonzero(S > _check_eps(eps)))
+    return Vt[p:].T
+
+
+def nullspace_projector_svd(J: np.ndarray, eps: float = DEFAULT_EPS) -> np.ndarray:
+    """The projector's SVD form ``Σ_{i>p} v̂ᵢ v̂ᵢᵀ`` (equals :func:`nullspace_projector`)."""
+    Z = nullspace_basis(J, eps)
+    return Z @ Z.T

@@ -1,0 +1,329 @@
+"""Robot models: URDF files, example-robot-data, a ``pin.Model``, or a planar chain built in code.
+
+Only kinematics are needed, so no meshes are loaded. Models from the
+``example-robot-data`` package are found in its installed data folder and loaded
+with Pinocchio directly: the package's separate Python loader pins an old data
+release, and reading URDF + SRDF ourselves keeps the dependency to the data alone.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import JointNotFoundError, RobotNotFoundError, ShapeError
+
+
+@dataclass(frozen=True)
+class ExampleRobot:
+    """Where an example-robot-data model lives and how to load it."""
+
+    urdf: str
+    srdf: str | None = None
+    floating_base: bool = False
+    reference: str | None = None
+    locked_joints: tuple[str, ...] = ()
+
+
+#: Models of the ``example-robot-data`` package that :meth:`Robot.from_example` knows.
+EXAMPLE_ROBOTS: dict[str, ExampleRobot] = {
+    "talos": ExampleRobot(
+        "talos_data/robots/talos_reduced.urdf", "talos_data/srdf/talos.srdf", True, "half_sitting"
+    ),
+    "talos_full": ExampleRobot(
+        "talos_data/robots/talos_full_v2.urdf", "talos_data/srdf/talos.srdf", True, "half_sitting"
+    ),
+    "panda": ExampleRobot(
+        "panda_description/urdf/panda.urdf",
+        "panda_description/srdf/panda.srdf",
+        False,
+        "default",
+        ("panda_finger_joint1", "panda_finger_joint2"),
+    ),
+    "panda_with_fingers": ExampleRobot(
+        "panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf", False, "default"
+    ),
+    "ur5": ExampleRobot("ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf"),
+    "ur3": ExampleRobot("ur_description/urdf/ur3_robot.urdf"),
+    "ur10": ExampleRobot("ur_description/urdf/ur10_robot.urdf"),
+    "kinova": ExampleRobot(
+        "kinova_description/robots/kinova.urdf", "kinova_description/srdf/kinova.srdf"
+    ),
+    "g1": ExampleRobot("g1_description/urdf/g1_29dof_rev_1_0.urdf", None, True),
+    "go1": ExampleRobot(
+        "go1_description/urdf/go1.urdf", "go1_description/srdf/go1.srdf", True, "standing"
+    ),
+    "go2": ExampleRobot(
+        "go2_description/urdf/go2.urdf", "go2_description/srdf/go2.srdf", True, "standing"
+    ),
+    "solo12": ExampleRobot(
+        "solo_description/robots/solo12.urdf", "solo_description/srdf/solo.srdf", True, "standing"
+    ),
+    "anymal": ExampleRobot(
+        "anymal_c_simple_description/urdf/anymal.urdf",
+        "anymal_c_simple_description/srdf/anymal.srdf",
+        True,
+        "standing",
+    ),
+    "tiago": ExampleRobot("tiago_description/robots/tiago_no_hand.urdf"),
+}
+
+
+def example_robot_data_dir() -> Path:
+    """Folder holding example-robot-data's ``robots/`` tree.
+
+    The ``EXAMPLE_ROBOT_DATA_DIR`` environment variable overrides the search.
+
+    Raises:
+        RobotNotFoundError: the package is not installed.
+    """
+    env = os.environ.get("EXAMPLE_ROBOT_DATA_DIR")
+    if env:
+        return Path(env)
+    try:
+        dist = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError as exc:
+        raise RobotNotFoundError(
+            "the example-robot-data package is not installed; `pip install example-robot-data`"
+        ) from exc
+    for rel in ("cmeel.prefix/share/example-robot-data/robots",):
+        path = Path(str(dist.locate_file(rel)))
+        if path.is_dir():
+            return path
+    raise RobotNotFoundError(
+        "example-robot-data is installed but its robots/ folder was not found; "
+        "set EXAMPLE_ROBOT_DATA_DIR to the folder that holds talos_data/, panda_description/ ..."
+    )
+
+
+def _near(name: str, names: Iterable[str], n: int = 5) -> str:
+    names = list(names)
+    near = difflib.get_close_matches(name, names, n=n, cutoff=0.3)
+    if not near:
+        near = names[:n]
+    return ", ".join(repr(x) for x in near)
+
+
+class Robot:
+    """A Pinocchio model with its reference posture.
+
+    Args:
+        model: Kinematic model. Only kinematics are used.
+        q0: Reference configuration (size nq). Defaults to the model's neutral one.
+        name: Label used in messages and plots.
+    """
+
+    def __init__(self, model: pin.Model, q0: np.ndarray | None = None, name: str = "") -> None:
+        if not isinstance(model, pin.Model):
+            raise TypeError(f"Robot expects a pinocchio.Model, got {type(model).__name__}")
+        self.model = model
+        self.name = name or model.name
+        if q0 is None:
+            q0 = pin.neutral(model)
+        q0 = np.asarray(q0, dtype=float).reshape(-1)
+        if q0.size != model.nq:
+            raise ShapeError(f"q0 of robot {self.name!r} must have nq={model.nq} entries")
+        self.q0 = q0
+
+    # ---------------------------------------------------------------- loaders
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | os.PathLike[str],
+        floating_base: bool = False,
+        package_dirs: Sequence[str] | None = None,
+        srdf: str | os.PathLike[str] | None = None,
+        reference: str | None = None,
+        locked_joints: Sequence[str] = (),
+    ) -> Robot:
+        """Load a URDF (kinematics only).
+
+        Args:
+            path: URDF file.
+            floating_base: Add a free-flyer root joint (nq += 7, nv += 6).
+            package_dirs: Accepted for symmetry with Pinocchio's loaders; meshes
+                are not loaded, so ``package://`` URIs need not resolve.
+            srdf: Optional SRDF whose ``group_state`` gives the reference posture.
+            reference: Name of the SRDF ``group_state`` to use as ``q0``.
+            locked_joints: Joints to lock at ``q0`` (e.g. fingers).
+        """
+        del package_dirs  # meshes are not loaded
+        path = Path(path)
+        if not path.is_file():
+            raise RobotNotFoundError(f"URDF file {str(path)!r} does not exist")
+        if floating_base:
+            model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+        else:
+            model = pin.buildModelFromUrdf(str(path))
+        q0 = pin.neutral(model)
+        if srdf is not None:
+            pin.loadReferenceConfigurations(model, str(srdf), False)
+            if reference is not None:
+                if reference not in model.referenceConfigurations:
+                    known = list(model.referenceConfigurations.keys())
+                    raise RobotNotFoundError(
+                        f"SRDF {str(srdf)!r} has no group_state {reference!r}; known: {known}"
+                    )
+                q0 = np.array(model.referenceConfigurations[reference], dtype=float)
+        robot = cls(model, q0, name=path.stem)
+        if locked_joints:
+            robot = robot.lock_joints(locked_joints)
+        return robot
+
+    @classmethod
+    def from_example(
+        cls,
+        name: str,
+        floating_base: bool | None = None,
+        locked_joints: Sequence[str] | None = None,
+    ) -> Robot:
+        """Load a model shipped by the ``example-robot-data`` package (offline).
+
+        Args:
+            name: One of :data:`EXAMPLE_ROBOTS` (``talos``, ``panda``, ``ur5``, ``g1``, ``go1``...).
+            floating_base: Override the model's default (humanoids and quadrupeds float).
+            locked_joints: Override the joints locked by default (Panda's fingers).
+        """
+        key = name.lower()
+        if key not in EXAMPLE_ROBOTS:
+            raise RobotNotFoundError(
+                f"unknown example robot {name!r}; did you mean {_near(key, EXAMPLE_ROBOTS)}? "
+                f"Known: {sorted(EXAMPLE_ROBOTS)}"
+            )
+        spec = EXAMPLE_ROBOTS[key]
+        root = example_robot_data_dir()
+        urdf = root / spec.urdf
+        if not urdf.is_file():
+            raise RobotNotFoundError(
+                f"example robot {name!r}: {spec.urdf} is not in {root}; "
+                "upgrade example-robot-data or load the URDF with Robot.from_urdf"
+            )
+        robot = cls.from_urdf(
+            urdf,
+            floating_base=spec.floating_base if floating_base is None else floating_base,
+            srdf=root / spec.srdf if spec.srdf else None,
+            reference=spec.reference,
+            locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
+        )
+        robot.name = key
+        return robot
+
+    @classmethod
+    def planar(
+        cls,
+        n_links: int = 3,
+        link_length: float | Sequence[float] = 1.0,
+        q_min: float | Sequence[float] = -np.pi * 0.75,
+        q_max: float | Sequence[float] = np.pi * 0.75,
+        v_max: float | Sequence[float] = 2.0,
+        floating_base: bool = False,
+    ) -> Robot:
+        """A planar chain of revolute joints about z, built in code (no files).
+
+        Links lie along x at q = 0; the end-effector frame is ``"end_effector"``
+        at the tip of the last link, and each joint has a frame ``"link{i}"``.
+
+        Args:
+            n_links: Number of links (and joints), >= 1.
+            link_length: Length of each link (m), a scalar or one per link.
+            q_min: Lower joint limits (rad).
+            q_max: Upper joint limits (rad).
+            v_max: Joint velocity limits (rad/s).
+            floating_base: Mount the chain on a free-flyer.
+        """
+        if int(n_links) < 1:
+            raise ShapeError(f"a planar chain needs n_links >= 1, got {n_links}")
+        n = int(n_links)
+        lengths = np.broadcast_to(np.asarray(link_length, dtype=float), (n,)).copy()
+        lo = np.broadcast_to(np.asarray(q_min, dtype=float), (n,))
+        hi = np.broadcast_to(np.asarray(q_max, dtype=float), (n,))
+        vm = np.broadcast_to(np.asarray(v_max, dtype=float), (n,))
+        model = pin.Model()
+        model.name = f"planar_{n}"
+        parent = 0
+        if floating_base:
+            parent = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+        placement = pin.SE3.Identity()
+        for i in range(n):
+            jid = model.addJoint(
+                parent,
+                pin.JointModelRZ(),
+                placement,
+                f"joint{i + 1}",
+                np.array([1e3]),
+                np.array([vm[i]]),
+                np.array([lo[i]]),
+                np.array([hi[i]]),
+            )
+            # A thin rod of unit mass along x, so the CoM is defined.
+            inertia = pin.Inertia.FromCylinder(1.0, 0.02, lengths[i])
+            rod = pin.Inertia(inertia.mass, np.array([lengths[i] / 2, 0.0, 0.0]), inertia.inertia)
+            model.appendBodyToJoint(jid, rod, pin.SE3.Identity())
+            model.addFrame(pin.Frame(f"link{i + 1}", jid, pin.SE3.Identity(), pin.FrameType.BODY))
+            placement = pin.SE3(np.eye(3), np.array([lengths[i], 0.0, 0.0]))
+            parent = jid
+        model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
+        return cls(model, pin.neutral(model), name=model.name)
+
+    # ----------------------------------------------------------- reductions
+    def lock_joints(self, names: Sequence[str], q_ref: np.ndarray | None = None) -> Robot:
+        """Return a reduced robot with the named joints locked at ``q_ref`` (default ``q0``)."""
+        q_ref = self.q0 if q_ref is None else np.asarray(q_ref, dtype=float)
+        ids = [self.joint_id(n) for n in names]
+        reduced = pin.buildReducedModel(self.model, ids, q_ref)
+        q0 = (
+            np.concatenate(
+                [
+                    q_ref[
+                        self.model.joints[j].idx_q : self.model.joints[j].idx_q
+                        + self.model.joints[j].nq
+                    ]
+                    for j in range(1, self.model.njoints)
+                    if j not in ids
+                ]
+            )
+            if reduced.nq
+            else np.zeros(0)
+        )
+        out = Robot(reduced, q0, name=self.name)
+        return out
+
+    # --------------------------------------------------------------- lookup
+    def joint_id(self, name: str) -> int:
+        """Index of a joint by name; raises :class:`JointNotFoundError` listing near names."""
+        if not self.model.existJointName(name):
+            raise JointNotFoundError(
+                f"robot {self.name!r} has no joint {name!r}; "
+                f"nearest: {_near(name, list(self.model.names)[1:])}"
+            )
+        return int(self.model.getJointId(name))
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Size of the tangent (velocity) vector."""
+        return int(self.model.nv)
+
+    @property
+    def has_floating_base(self) -> bool:
+        """True when the root joint is a free-flyer."""
+        return self.model.njoints > 1 and self.model.joints[1].shortname() == "JointModelFreeFlyer"
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of every frame of the model."""
+        return [f.name for f in self.model.frames]
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv})"

@@ -1,0 +1,131 @@
+"""The front door: ``tq.solve`` and the stateful ``tq.Solver``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ._validation import check_dt
+from .configuration import AnyConfiguration, as_configuration
+from .exceptions import NonFiniteError, UnknownMethodError, UnsupportedError
+from .linalg import DEFAULT_EPS
+from .stack import Stack, as_stack
+
+#: Formulation names accepted by ``method=``.
+METHODS = ("lexicographic", "weighted", "nullspace", "nullspace_successive")
+
+
+def _check_method(method: str) -> str:
+    if method not in METHODS:
+        raise UnknownMethodError(
+            f"unknown method {method!r}; choose one of {', '.join(repr(m) for m in METHODS)}"
+        )
+    return method
+
+
+class Solver:
+    """A stack, a formulation and a backend, kept across control steps.
+
+    Keeps the backend's workspace and warm start between calls to :meth:`solve`.
+
+    Args:
+        stack: The task stack (levels first-to-last in priority).
+        method: ``"lexicographic"`` (strict priorities, QP), ``"weighted"``
+            (one QP), ``"nullspace"`` (closed form, reference) or
+            ``"nullspace_successive"`` (the seed's section-7 formula).
+        solver: QP backend name (see :func:`taskqp.available_solvers`); None picks the default.
+        limits: Hard limits (``ConfigurationLimit``, ``VelocityLimit``...).
+        constraints: Tasks held as hard equalities/inequalities.
+        eps: Singular-value truncation threshold of the closed form and of
+            the lexicographic null-space bases.
+        damping: Closed form: damped-inverse λ. Weighted QP: the ``½ λ‖v‖²`` regulariser.
+    """
+
+    def __init__(
+        self,
+        stack: Stack | Sequence,
+        method: str = "lexicographic",
+        solver: str | None = None,
+        limits: Sequence[Any] | None = None,
+        constraints: Sequence[Any] | None = None,
+        eps: float = DEFAULT_EPS,
+        damping: float | None = None,
+        **options: Any,
+    ) -> None:
+        self.stack = as_stack(stack)
+        self.method = _check_method(method)
+        self.solver_name = solver
+        self.limits = list(limits or [])
+        self.constraints = list(constraints or [])
+        self.eps = eps
+        self.damping = damping
+        self.options = options
+        self._impl: Any = None
+        self.last_velocity: np.ndarray | None = None
+        self.last_result: Any = None
+        if self.method.startswith("nullspace"):
+            if self.limits or self.constraints:
+                raise UnsupportedError(
+                    f"method={self.method!r} (closed form) cannot honour limits or hard "
+                    "constraints; use method='lexicographic' or 'weighted', or drop them"
+                )
+        else:
+            self._impl = self._make_qp()
+
+    def _make_qp(self) -> Any:
+        if self.method == "weighted":
+            from .formulations.weighted import WeightedQP
+
+            return WeightedQP(self, **self.options)
+        from .formulations.lexicographic import LexicographicQP
+
+        return LexicographicQP(self, **self.options)
+
+    def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
+        """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``."""
+        dt = check_dt(dt)
+        cfg = as_configuration(configuration)
+        if self.method.startswith("nullspace"):
+            from .formulations.nullspace import solve_nullspace
+
+            variant = "successive" if self.method == "nullspace_successive" else "recursive"
+            v = solve_nullspace(
+                self.stack, cfg, dt, eps=self.eps, damping=self.damping or 0.0, variant=variant
+            )
+        else:
+            v = self._impl.solve(cfg, dt)
+            self.last_result = getattr(self._impl, "last_result", None)
+        if not np.all(np.isfinite(v)):
+            raise NonFiniteError(
+                f"method {self.method!r} produced a non-finite velocity; this is a bug, "
+                "please report it with the stack and configuration"
+            )
+        self.last_velocity = v
+        return v
+
+
+def solve(
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    method: str = "lexicographic",
+    solver: str | None = None,
+    limits: Sequence[Any] | None = None,
+    constraints: Sequence[Any] | None = None,
+    eps: float = DEFAULT_EPS,
+    damping: float | None = None,
+    **options: Any,
+) -> np.ndarray:
+    """One-shot solve; see :class:`Solver` for the arguments. Returns ``v`` (nv)."""
+    return Solver(
+        stack,
+        method=method,
+        solver=solver,
+        limits=limits,
+        constraints=constraints,
+        eps=eps,
+        damping=damping,
+        **options,
+    ).solve(configuration, dt)

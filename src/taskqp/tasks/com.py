@@ -1,0 +1,52 @@
+"""Centre-of-mass position task."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import as_finite_vector
+from ..configuration import AnyConfiguration
+from ..exceptions import TaskDefinitionError
+from .task import Task
+
+
+class ComTask(Task):
+    """Bring the centre of mass to a target position in the world frame.
+
+    Error ``c(q) − c_target`` (3, m); Jacobian the CoM Jacobian (3 x nv).
+
+    Args:
+        target: Target CoM position in the world (3, m), or None until :meth:`set_target`.
+        cost: Cost per axis (scalar or 3), per m.
+        gain: Fraction of the error removed per step.
+    """
+
+    def __init__(
+        self,
+        target: np.ndarray | None = None,
+        cost: float | np.ndarray = 1.0,
+        gain: float = 1.0,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(cost, gain, name or "com")
+        self.target: np.ndarray | None = None
+        if target is not None:
+            self.set_target(target)
+
+    def set_target(self, target: np.ndarray) -> None:
+        """Set the target CoM position (3, m, world frame)."""
+        self.target = as_finite_vector(target, f"target of {self.name!r}", 3)
+
+    def set_target_from_configuration(self, configuration: AnyConfiguration) -> None:
+        """Hold the CoM where it is now."""
+        self.set_target(configuration.get_com_in_world())
+
+    def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
+        if self.target is None:
+            raise TaskDefinitionError(
+                f"CoM task {self.name!r} has no target; call set_target(position)"
+            )
+        return configuration.get_com_in_world() - self.target
+
+    def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
+        return configuration.get_com_jacobian().copy()

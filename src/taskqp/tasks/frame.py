@@ -1,0 +1,108 @@
+"""Pose task on a frame: SE(3) error via Pinocchio's log and its Jacobian."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .._validation import as_finite_vector, check_nonnegative
+from ..configuration import AnyConfiguration
+from ..exceptions import InvalidInputError, TaskDefinitionError
+from .task import Task
+
+
+class FrameTask(Task):
+    """Bring a frame to a target pose.
+
+    The error is ``e = log6(T_target⁻¹ · T_frame)`` (6-vector, linear part first,
+    in the frame's local axes; m and rad). Its Jacobian is
+    ``Jlog6(T_target⁻¹ T_frame) · J_frame^LOCAL`` (6 x nv).
+
+    Args:
+        frame: Frame name in the model.
+        target: Target pose ``transform_target_to_world`` (``pin.SE3``), or None
+            until :meth:`set_target` / :meth:`set_target_from_configuration`.
+        position_cost: Cost of the three linear rows (scalar or per local axis), per m.
+        orientation_cost: Cost of the three angular rows (scalar or per local axis), per rad.
+        gain: Fraction of the error removed per step.
+    """
+
+    def __init__(
+        self,
+        frame: str,
+        target: pin.SE3 | None = None,
+        position_cost: float | np.ndarray = 1.0,
+        orientation_cost: float | np.ndarray = 1.0,
+        gain: float = 1.0,
+        name: str | None = None,
+    ) -> None:
+        self.frame = frame
+        self.position_cost = check_nonnegative(position_cost, "position_cost", frame)
+        self.orientation_cost = check_nonnegative(orientation_cost, "orientation_cost", frame)
+        super().__init__(self._costs(), gain, name or f"frame:{frame}")
+        self.target: pin.SE3 | None = None
+        self.feedforward_twist: np.ndarray | None = None
+        if target is not None:
+            self.set_target(target)
+
+    def _costs(self) -> np.ndarray:
+        return np.concatenate(
+            [
+                np.broadcast_to(np.asarray(self.position_cost, dtype=float), (3,)),
+                np.broadcast_to(np.asarray(self.orientation_cost, dtype=float), (3,)),
+            ]
+        )
+
+    def set_position_cost(self, cost: float | np.ndarray) -> None:
+        """Change the cost of the linear rows."""
+        self.position_cost = check_nonnegative(cost, "position_cost", self.frame)
+        self.cost = self._costs()
+
+    def set_orientation_cost(self, cost: float | np.ndarray) -> None:
+        """Change the cost of the angular rows."""
+        self.orientation_cost = check_nonnegative(cost, "orientation_cost", self.frame)
+        self.cost = self._costs()
+
+    def set_target(self, target: pin.SE3) -> None:
+        """Set the target pose (``transform_target_to_world``)."""
+        if isinstance(target, np.ndarray) and target.shape == (4, 4):
+            target = pin.SE3(target)
+        if not isinstance(target, pin.SE3):
+            raise InvalidInputError(
+                f"target of frame task {self.frame!r} must be a pin.SE3 (or a 4x4 matrix), "
+                f"got {type(target).__name__}"
+            )
+        if not (np.all(np.isfinite(target.translation)) and np.all(np.isfinite(target.rotation))):
+            raise InvalidInputError(f"target of frame task {self.frame!r} holds NaN or inf")
+        self.target = target.copy()
+
+    def set_target_from_configuration(self, configuration: AnyConfiguration) -> None:
+        """Hold the frame where it is now."""
+        self.set_target(configuration.get_transform_frame_to_world(self.frame))
+
+    def set_feedforward(self, twist: np.ndarray | None) -> None:
+        """Feed-forward twist of the target (6, local axes; m/s then rad/s), or None."""
+        self.feedforward_twist = None if twist is None else as_finite_vector(twist, "twist", 6)
+
+    def _error_transform(self, configuration: AnyConfiguration) -> pin.SE3:
+        if self.target is None:
+            raise TaskDefinitionError(
+                f"frame task {self.frame!r} has no target; call set_target(pose) or "
+                "set_target_from_configuration(cfg)"
+            )
+        return self.target.actInv(configuration.get_transform_frame_to_world(self.frame))
+
+    def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
+        """``log6(T_target⁻¹ T_frame)`` (6; m, rad)."""
+        return pin.log6(self._error_transform(configuration)).vector
+
+    def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
+        """``Jlog6(T_target⁻¹ T_frame) J_frame^LOCAL`` (6 x nv)."""
+        err = self._error_transform(configuration)
+        return pin.Jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
+
+    def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
+        return self.feedforward_twist
+
+    def __repr__(self) -> str:
+        return f"FrameTask({self.frame!r}, gain={self.gain})"
