@@ -1,0 +1,70 @@
+"""The one interface every QP backend implements.
+
+A backend solves dense problems of the form
+
+    minimise    ½ xᵀ H x + gᵀ x
+    subject to  A_eq x = b_eq
+                l ≤ C x ≤ u          (±inf for a missing side)
+                lb ≤ x ≤ ub          (±inf for a missing side)
+
+and keeps a workspace per ``slot`` (e.g. one per priority level) so that the
+next call with the same slot can update in place and warm start. A backend
+that does not reach an optimal solution within its tolerance raises
+:class:`~taskqp.exceptions.SolverError` (or :class:`~taskqp.exceptions.InfeasibleError`);
+it never returns a half-solved ``x``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Hashable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class QP:
+    """A dense QP; None for an absent block."""
+
+    H: np.ndarray
+    g: np.ndarray
+    A_eq: np.ndarray | None = None
+    b_eq: np.ndarray | None = None
+    C: np.ndarray | None = None
+    l: np.ndarray | None = None
+    u: np.ndarray | None = None
+    lb: np.ndarray | None = None
+    ub: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of variables."""
+        return int(self.g.size)
+
+
+class Backend(ABC):
+    """A QP solver adapter.
+
+    Attributes:
+        name: Name used by ``solver=...``.
+        exact: True for active-set solvers (results exact to rounding), False
+            for first-order ones (results within :attr:`tolerance`).
+        tolerance: Primal feasibility / optimality tolerance the backend is run at.
+    """
+
+    name: str = ""
+    exact: bool = True
+    tolerance: float = 1e-9
+
+    @abstractmethod
+    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+        """Optimal ``x`` of ``qp``; ``slot`` selects the warm-start workspace.
+
+        Raises:
+            SolverError: not converged / failed (message names backend, status, level).
+            InfeasibleError: the constraints cannot hold.
+        """
+
+    def reset(self) -> None:
+        """Forget every workspace and warm start."""
