@@ -6,7 +6,7 @@ QP, lexicographic QP) and a backend, and get the joint velocity.
 
 from . import exceptions, linalg
 from .configuration import Configuration, JointSpaceConfiguration
-from .costs import Cost, JointLimitCost, PostureCost
+from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
 from .linalg import (
     damped_pinv,
     nullspace_basis,
@@ -49,6 +49,7 @@ __all__ = [
     "JointSpaceConfiguration",
     "Level",
     "LinearTask",
+    "ManipulabilityCost",
     "PostureCost",
     "PostureTask",
     "Robot",

@@ -1,7 +1,8 @@
-"""Scalar cost functions H(q) used as secondary objectives (seed eqs. 79, 83)."""
+"""Scalar cost functions H(q) used as secondary objectives (seed eqs. 79, 82, 83)."""
 
 from .cost import Cost
 from .joint_limit import JointLimitCost
+from .manipulability import ManipulabilityCost
 from .posture import PostureCost
 
-__all__ = ["Cost", "JointLimitCost", "PostureCost"]
+__all__ = ["Cost", "JointLimitCost", "ManipulabilityCost", "PostureCost"]
