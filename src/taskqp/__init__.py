@@ -7,6 +7,7 @@ QP, lexicographic QP) and a backend, and get the joint velocity.
 from . import exceptions, linalg
 from .configuration import Configuration, JointSpaceConfiguration
 from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
+from .formulations.result import LevelReport, SolveResult
 from .linalg import (
     damped_pinv,
     nullspace_basis,
@@ -19,12 +20,14 @@ from .solve import METHODS, Solver, solve
 from .stack import Level, Stack
 from .tasks import (
     BaseTask,
+    ComBoxTask,
     ComTask,
     DampingTask,
     FrameTask,
     GradientTask,
     InequalityRows,
     InequalityTask,
+    LinearInequalityTask,
     LinearTask,
     PostureTask,
     Task,
@@ -37,6 +40,7 @@ __all__ = [
     "EXAMPLE_ROBOTS",
     "METHODS",
     "BaseTask",
+    "ComBoxTask",
     "ComTask",
     "Configuration",
     "Cost",
@@ -48,11 +52,14 @@ __all__ = [
     "JointLimitCost",
     "JointSpaceConfiguration",
     "Level",
+    "LevelReport",
+    "LinearInequalityTask",
     "LinearTask",
     "ManipulabilityCost",
     "PostureCost",
     "PostureTask",
     "Robot",
+    "SolveResult",
     "Solver",
     "Stack",
     "Task",

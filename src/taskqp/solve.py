@@ -103,7 +103,22 @@ class Solver:
                 "please report it with the stack and configuration"
             )
         self.last_velocity = v
+        for limit in self.limits:
+            remember = getattr(limit, "set_previous_velocity", None)
+            if remember is not None:
+                remember(v)
         return v
+
+    def reset(self) -> None:
+        """Forget warm starts and remembered velocities (e.g. after a pause)."""
+        self.last_velocity = None
+        backend = getattr(self._impl, "backend", None)
+        if backend is not None:
+            backend.reset()
+        for limit in self.limits:
+            remember = getattr(limit, "set_previous_velocity", None)
+            if remember is not None:
+                remember(None)
 
 
 def solve(

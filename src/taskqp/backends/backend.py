@@ -66,5 +66,5 @@ class Backend(ABC):
             InfeasibleError: the constraints cannot hold.
         """
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 - optional hook, stateless backends keep the no-op
         """Forget every workspace and warm start."""

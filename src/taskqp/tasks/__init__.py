@@ -1,21 +1,25 @@
 """Task objects: each computes its rows at the current configuration."""
 
 from .com import ComTask
+from .com_box import ComBoxTask
 from .damping import DampingTask
 from .frame import FrameTask
 from .gradient import GradientTask
 from .linear import LinearTask
+from .linear_inequality import LinearInequalityTask
 from .posture import PostureTask
 from .task import BaseTask, InequalityRows, InequalityTask, Task, TaskRows
 
 __all__ = [
     "BaseTask",
+    "ComBoxTask",
     "ComTask",
     "DampingTask",
     "FrameTask",
     "GradientTask",
     "InequalityRows",
     "InequalityTask",
+    "LinearInequalityTask",
     "LinearTask",
     "PostureTask",
     "Task",

@@ -1,0 +1,136 @@
+"""Hard limits and constraints gathered into one set every QP formulation honours."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..configuration import AnyConfiguration
+from ..exceptions import StackError
+from ..tasks.task import BaseTask
+
+
+@dataclass
+class HardSet:
+    """``lb ≤ v ≤ ub``, ``E v = d`` and ``l ≤ C v ≤ u``, with a name per row."""
+
+    lb: np.ndarray
+    ub: np.ndarray
+    E: np.ndarray
+    d: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+    eq_names: list[str] = field(default_factory=list)
+    ineq_names: list[str] = field(default_factory=list)
+    box: Any = None
+
+    @property
+    def nv(self) -> int:
+        return int(self.lb.size)
+
+    @property
+    def has_box(self) -> bool:
+        return bool(np.any(np.isfinite(self.lb)) or np.any(np.isfinite(self.ub)))
+
+    def add_inequality(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, name: str) -> None:
+        """Append rows ``l ≤ C v ≤ u``."""
+        self.C = np.vstack([self.C, C])
+        self.l = np.concatenate([self.l, l])
+        self.u = np.concatenate([self.u, u])
+        self.ineq_names += [name] * C.shape[0]
+
+    def copy(self) -> HardSet:
+        return HardSet(
+            self.lb,
+            self.ub,
+            self.E,
+            self.d,
+            self.C.copy(),
+            self.l.copy(),
+            self.u.copy(),
+            list(self.eq_names),
+            list(self.ineq_names),
+            self.box,
+        )
+
+    def inequality_violation(self, v: np.ndarray) -> float:
+        """Largest violation of the box and the inequality rows at ``v`` (0 if none)."""
+        worst = 0.0
+        if self.has_box:
+            worst = max(
+                worst,
+                float(np.max(self.lb - v, initial=0.0)),
+                float(np.max(v - self.ub, initial=0.0)),
+            )
+        if self.C.shape[0]:
+            Cv = self.C @ v
+            worst = max(
+                worst,
+                float(np.max(self.l - Cv, initial=0.0)),
+                float(np.max(Cv - self.u, initial=0.0)),
+            )
+        return worst
+
+    def active(self, v: np.ndarray, tol: float = 1e-9) -> list[str]:
+        """Names of the box sides and inequality rows that hold with equality at ``v``."""
+        out: list[str] = []
+        if self.has_box:
+            names = getattr(self.box, "names", None)
+            for i in np.flatnonzero(np.abs(v - self.lb) <= tol):
+                out.append(f"v[{i}] at lower bound" + (f" ({names[i]})" if names else ""))
+            for i in np.flatnonzero(np.abs(v - self.ub) <= tol):
+                out.append(f"v[{i}] at upper bound" + (f" ({names[i]})" if names else ""))
+        if self.C.shape[0]:
+            Cv = self.C @ v
+            for i in np.flatnonzero((np.abs(Cv - self.l) <= tol) | (np.abs(Cv - self.u) <= tol)):
+                out.append(f"{self.ineq_names[i]} row {i}")
+        return out
+
+
+def gather_hard(
+    configuration: AnyConfiguration,
+    dt: float,
+    limits: Sequence[Any],
+    constraints: Sequence[BaseTask],
+) -> HardSet:
+    """Evaluate limits and constraint tasks at the configuration.
+
+    Constraint tasks contribute their rows whose cost is positive (cost is a
+    row mask here, not a weight: a constraint holds exactly or not at all).
+    """
+    nv = configuration.nv
+    lb = np.full(nv, -np.inf)
+    ub = np.full(nv, np.inf)
+    box = None
+    if limits:
+        from ..limits import velocity_box
+
+        box = velocity_box(list(limits), configuration, dt)
+        lb, ub = np.asarray(box.lower, dtype=float), np.asarray(box.upper, dtype=float)
+    E_rows, d_rows, eq_names = [], [], []
+    C_rows, l_rows, u_rows, ineq_names = [], [], [], []
+    for task in constraints:
+        if not isinstance(task, BaseTask):
+            raise StackError(f"constraint {task!r} is not a taskqp task")
+        if task.is_inequality:
+            rows = task.compute_bounds(configuration, dt)
+            C_rows.append(rows.A)
+            l_rows.append(rows.lower)
+            u_rows.append(rows.upper)
+            ineq_names += [task.name] * rows.A.shape[0]
+        else:
+            rows = task.compute_rows(configuration, dt)
+            keep = rows.cost > 0
+            E_rows.append(rows.A[keep])
+            d_rows.append(rows.b[keep])
+            eq_names += [task.name] * int(np.count_nonzero(keep))
+    E = np.vstack(E_rows) if E_rows else np.zeros((0, nv))
+    d = np.concatenate(d_rows) if d_rows else np.zeros(0)
+    C = np.vstack(C_rows) if C_rows else np.zeros((0, nv))
+    lo = np.concatenate(l_rows) if l_rows else np.zeros(0)
+    up = np.concatenate(u_rows) if u_rows else np.zeros(0)
+    return HardSet(lb, ub, E, d, C, lo, up, eq_names, ineq_names, box)

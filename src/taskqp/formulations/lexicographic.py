@@ -1,0 +1,326 @@
+"""Strict priorities as a cascade of small QPs in the remaining freedom.
+
+Level by level, the velocity is written ``v = v* + Z w`` where ``v*`` realises
+the levels above and the orthonormal columns of ``Z`` span the freedom they
+leave (de Lasa 2010; OpenSoT's nHQP). For level k with weighted rows ``A, b``:
+
+1. ``M = A Z`` is split by its SVD ``M = U S Vᵀ`` into the p directions with
+   ``σ > eps`` (the same truncation as the closed form) and the rest.
+2. In the coordinates ``w = V x`` the level's objective is
+   ``½‖S_p x_p − U_pᵀ (b − A v*)‖² + ½ μ‖x_n‖²``: a diagonal Hessian.
+   If its unconstrained minimiser keeps every hard bound, it is the answer
+   (no QP is solved: this is exactly the closed-form recursion's step).
+   Otherwise one QP in ``x`` (and the level's inequality slacks) is solved
+   subject to every limit, hard constraint and higher inequality level.
+3. ``v* ← v* + Z V x``, ``Z ← Z V_n``: the next levels can no longer change
+   this level's ``A v`` (its optimum is unique), only use what is left.
+
+Inequality rows ``l ≤ A v ≤ u`` of a level get slacks ``s`` (Kanoun et al.
+2011): minimise ``½‖diag(c) s‖²`` with ``l ≤ A v − s ≤ u``; lower levels then
+keep ``l + s* ≤ A v ≤ u + s*``. Hard constraints are level 0 and must hold
+exactly (else :class:`~taskqp.exceptions.InfeasibleError`, or with
+``on_infeasible="soften"`` they become a top soft level). Freedom left after
+the last level goes to the minimum-norm velocity, as in the closed form, so
+with nothing active the result equals the closed-form recursion.
+
+The small regulariser ``μ`` only acts on directions a level does not
+determine, so it never biases the level's own optimum when nothing is active.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+
+from ..configuration import AnyConfiguration
+from ..exceptions import InfeasibleError, SolverError, UnsupportedError
+from ..tasks.task import InequalityRows
+from .hard import HardSet, gather_hard
+from .result import LevelReport, SolveResult
+from .rows import level_equality_rows, level_inequality_rows
+
+#: Absolute slack (in the rows' units) under which a hard constraint counts as held.
+HARD_TOLERANCE = 1e-7
+
+
+class _Cascade:
+    """State of one solve: ``v*``, the freedom ``Z`` and the growing hard set."""
+
+    def __init__(self, nv: int, hard: HardSet) -> None:
+        self.v = np.zeros(nv)
+        self.Z: np.ndarray | None = None  # None: identity (all of R^nv is free)
+        self.hard = hard
+
+    @property
+    def freedom(self) -> int:
+        return self.v.size if self.Z is None else self.Z.shape[1]
+
+    def basis(self) -> np.ndarray:
+        return np.eye(self.v.size) if self.Z is None else self.Z
+
+
+class LexicographicQP:
+    """The lexicographic formulation, kept by a :class:`~taskqp.Solver`.
+
+    Options (keyword arguments of ``tq.Solver`` / ``tq.solve``):
+        fast_path: Skip the QP when the level's closed-form step keeps every
+            bound (default True; set False to exercise the backend on every level).
+        regularization: ``μ`` on the directions a level leaves free (default 1e-10).
+        on_infeasible: ``"raise"`` (default) or ``"soften"`` — hard constraints
+            that cannot hold become a top soft level instead of failing.
+        feasibility_tolerance: How far a closed-form step may overshoot a bound
+            and still be accepted without a QP (default 0).
+    """
+
+    method = "lexicographic"
+
+    def __init__(
+        self,
+        owner: Any,
+        fast_path: bool = True,
+        regularization: float = 1e-10,
+        on_infeasible: str = "raise",
+        feasibility_tolerance: float = 0.0,
+    ) -> None:
+        from ..backends import get_backend
+
+        if on_infeasible not in ("raise", "soften"):
+            raise UnsupportedError(
+                f"on_infeasible must be 'raise' or 'soften', got {on_infeasible!r}"
+            )
+        self.owner = owner
+        self.backend = get_backend(owner.solver_name)
+        self.fast_path = bool(fast_path)
+        self.mu = float(regularization)
+        self.on_infeasible = on_infeasible
+        self.feas_tol = float(feasibility_tolerance)
+        self.last_result: SolveResult | None = None
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        owner = self.owner
+        eps = owner.eps
+        hard = gather_hard(configuration, dt, owner.limits, owner.constraints)
+        state = _Cascade(configuration.nv, hard.copy())
+        result = SolveResult(np.zeros(0), self.method, self.backend.name)
+        # Level 0: hard constraints, solved like a level, then checked.
+        hard_ineq = (
+            [InequalityRows(hard.C, hard.l, hard.u, np.ones(hard.C.shape[0]), "constraints")]
+            if hard.C.shape[0]
+            else []
+        )
+        if hard.E.shape[0] or hard_ineq:
+            state.hard.C = np.zeros((0, configuration.nv))
+            state.hard.l = np.zeros(0)
+            state.hard.u = np.zeros(0)
+            state.hard.ineq_names = []
+            report = self._step(state, hard.E, hard.d, hard_ineq, eps, 0, "constraints", result)
+            if (report.residual > HARD_TOLERANCE or report.slack > HARD_TOLERANCE) and (
+                self.on_infeasible == "raise"
+            ):
+                self._raise_infeasible(configuration, dt, hard, report)
+            result.levels.append(report)
+        for level in owner.stack:
+            A, b, _ = level_equality_rows(level, configuration, dt)
+            ineq = level_inequality_rows(level, configuration, dt)
+            report = self._step(state, A, b, ineq, eps, level.index, level.label, result)
+            result.levels.append(report)
+        self._minimum_norm(state, result)
+        v = state.v
+        self._check_hard(hard, v)
+        result.v = v.copy()
+        result.active = hard.active(v, tol=max(1e-9, self.backend.tolerance))
+        self.last_result = result
+        return v
+
+    # -------------------------------------------------------------- one level
+    def _step(
+        self,
+        state: _Cascade,
+        A: np.ndarray,
+        b: np.ndarray,
+        ineq: list[InequalityRows],
+        eps: float,
+        slot: Hashable,
+        label: str,
+        result: SolveResult,
+    ) -> LevelReport:
+        report = LevelReport(label)
+        r = state.freedom
+        Ai = np.vstack([x.A * 1.0 for x in ineq]) if ineq else np.zeros((0, state.v.size))
+        li = np.concatenate([x.lower for x in ineq]) if ineq else np.zeros(0)
+        ui = np.concatenate([x.upper for x in ineq]) if ineq else np.zeros(0)
+        ci = np.concatenate([x.cost for x in ineq]) if ineq else np.zeros(0)
+        names = [x.name for x in ineq for _ in range(x.A.shape[0])]
+        Z = state.basis()
+        if A.shape[0] and r:
+            M = A @ Z
+            U, S, Vt = np.linalg.svd(M, full_matrices=True)
+            p = int(np.count_nonzero(S > eps))
+            V = Vt.T
+            rhs = U[:, :p].T @ (b - A @ state.v)
+            x_p = rhs / S[:p]
+        else:
+            p = 0
+            V = np.eye(r)
+            S = np.zeros(0)
+            rhs = np.zeros(0)
+            x_p = np.zeros(0)
+        B = Z @ V  # n x r, orthonormal columns; first p columns: this level's directions
+        report.rank = p
+        v_try = state.v + B[:, :p] @ x_p
+        accepted = False
+        if self.fast_path:
+            over = state.hard.inequality_violation(v_try)
+            if Ai.shape[0]:
+                Av = Ai @ v_try
+                over = max(
+                    over, float(np.max(li - Av, initial=0.0)), float(np.max(Av - ui, initial=0.0))
+                )
+            accepted = over <= self.feas_tol
+        if accepted:
+            state.v = v_try
+            slack = np.zeros(Ai.shape[0])
+        elif r == 0:
+            slack = _violation(Ai @ state.v, li, ui) if Ai.shape[0] else np.zeros(0)
+        else:
+            x, slack = self._level_qp(state, B, S[:p], rhs, p, Ai, li, ui, ci, slot, report)
+            result.qp_calls += 1
+            state.v = state.v + B @ x
+        if Ai.shape[0]:
+            finite_lo, finite_hi = np.isfinite(li), np.isfinite(ui)
+            pad = 1e-10 * (1.0 + np.abs(slack))
+            lo = np.where(finite_lo, li + slack - pad, -np.inf)
+            hi = np.where(finite_hi, ui + slack + pad, np.inf)
+            state.hard.add_inequality(Ai, lo, hi, names[0] if names else label)
+            state.hard.ineq_names[-Ai.shape[0] :] = names
+            report.slack = float(np.linalg.norm(ci * slack))
+        state.Z = B[:, p:]
+        report.freedom = state.freedom
+        if A.shape[0]:
+            report.residual = float(np.linalg.norm(A @ state.v - b))
+        return report
+
+    def _level_qp(
+        self,
+        state: _Cascade,
+        B: np.ndarray,
+        S_p: np.ndarray,
+        rhs: np.ndarray,
+        p: int,
+        Ai: np.ndarray,
+        li: np.ndarray,
+        ui: np.ndarray,
+        ci: np.ndarray,
+        slot: Hashable,
+        report: LevelReport,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        from ..backends.backend import QP
+
+        report.used_qp = True
+        r = B.shape[1]
+        mi = Ai.shape[0]
+        n = r + mi
+        scale = float(np.max(S_p) ** 2) if p else 1.0
+        mu = self.mu * max(scale, 1.0)
+        h = np.full(n, mu)
+        h[:p] = S_p**2
+        if mi:
+            h[r:] = np.maximum(ci**2, mu)
+        g = np.zeros(n)
+        g[:p] = -S_p * rhs
+        rows, lo, hi = [], [], []
+        hard = state.hard
+        v = state.v
+        if hard.has_box:
+            keep = np.isfinite(hard.lb) | np.isfinite(hard.ub)
+            rows.append(np.hstack([B[keep], np.zeros((int(keep.sum()), mi))]))
+            lo.append(hard.lb[keep] - v[keep])
+            hi.append(hard.ub[keep] - v[keep])
+        if hard.C.shape[0]:
+            Cv = hard.C @ v
+            rows.append(np.hstack([hard.C @ B, np.zeros((hard.C.shape[0], mi))]))
+            lo.append(hard.l - Cv)
+            hi.append(hard.u - Cv)
+        if mi:
+            Av = Ai @ v
+            rows.append(np.hstack([Ai @ B, -np.eye(mi)]))
+            lo.append(li - Av)
+            hi.append(ui - Av)
+        qp = QP(np.diag(h), g)
+        if rows:
+            qp.C = np.vstack(rows)
+            qp.l = np.concatenate(lo)
+            qp.u = np.concatenate(hi)
+        level = slot if isinstance(slot, int) else None
+        x = self.backend.solve(qp, slot=("lex", slot), level=level)
+        return x[:r], x[r:]
+
+    # ------------------------------------------------------------ the rest
+    def _minimum_norm(self, state: _Cascade, result: SolveResult) -> None:
+        """Spend the leftover freedom on the smallest velocity (as the closed form does)."""
+        r = state.freedom
+        if r == 0:
+            return
+        Z = state.basis()
+        w = -(Z.T @ state.v)
+        v_try = state.v + Z @ w
+        if self.fast_path and state.hard.inequality_violation(v_try) <= self.feas_tol:
+            state.v = v_try
+            return
+        from ..backends.backend import QP
+
+        rows, lo, hi = [], [], []
+        hard, v = state.hard, state.v
+        if hard.has_box:
+            keep = np.isfinite(hard.lb) | np.isfinite(hard.ub)
+            rows.append(Z[keep])
+            lo.append(hard.lb[keep] - v[keep])
+            hi.append(hard.ub[keep] - v[keep])
+        if hard.C.shape[0]:
+            Cv = hard.C @ v
+            rows.append(hard.C @ Z)
+            lo.append(hard.l - Cv)
+            hi.append(hard.u - Cv)
+        qp = QP(np.eye(r), Z.T @ v)
+        if rows:
+            qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
+        state.v = v + Z @ self.backend.solve(qp, slot=("lex", "final"))
+        result.qp_calls += 1
+
+    def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:
+        tol = max(1e-9, 10 * self.backend.tolerance)
+        worst = hard.inequality_violation(v)
+        if worst > tol * (1.0 + float(np.max(np.abs(v), initial=0.0))):
+            raise SolverError(
+                f"backend {self.backend.name!r} returned a velocity that breaks a hard limit by "
+                f"{worst:.3g} (tolerance {tol:.1g}); no velocity is returned. Try an "
+                "active-set backend (solver='daqp' or 'quadprog')",
+                backend=self.backend.name,
+                status="limit violated",
+            )
+
+    def _raise_infeasible(
+        self, configuration: AnyConfiguration, dt: float, hard: HardSet, report: LevelReport
+    ) -> None:
+        from .diagnose import conflicting_constraints
+
+        names = conflicting_constraints(self, configuration, dt)
+        detail = ", ".join(names) if names else "the constraints together"
+        raise InfeasibleError(
+            f"hard constraints cannot all hold within the limits (residual "
+            f"{report.residual:.3g}, slack {report.slack:.3g}); conflicting: {detail}. Relax "
+            "them, widen the limits, or pass on_infeasible='soften' to make them a top "
+            "soft level",
+            backend=self.backend.name,
+            status="infeasible",
+            level=0,
+            conflicting=names,
+        )
+
+
+def _violation(Av: np.ndarray, l: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Signed slack ``s`` with ``l ≤ Av − s ≤ u`` of least magnitude."""
+    return np.where(Av > u, Av - u, np.where(Av < l, Av - l, 0.0))

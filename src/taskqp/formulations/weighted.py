@@ -1,0 +1,165 @@
+"""Every task in one QP, combined by its costs.
+
+    minimise  ½ Σᵢ ‖diag(cᵢ)(Aᵢ v − bᵢ)‖² + ½ λ ‖v‖² + ½ Σⱼ ‖diag(cⱼ) sⱼ‖²
+    subject to limits, hard constraints, and lⱼ ≤ Aⱼ v − sⱼ ≤ uⱼ for inequality tasks
+
+With nothing active the minimiser is the weighted least-squares solution
+``v = (Σ AᵢᵀWᵢAᵢ + λI)⁻¹ Σ AᵢᵀWᵢbᵢ`` with ``Wᵢ = diag(cᵢ²)``; when it keeps every
+bound it is returned directly (``fast_path``), else the backend solves the QP.
+Priority levels are ignored: every task counts by its cost alone.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..configuration import AnyConfiguration
+from ..exceptions import InfeasibleError, SolverError
+from .hard import HardSet, gather_hard
+from .result import LevelReport, SolveResult
+from .rows import level_equality_rows, level_inequality_rows
+
+#: Default λ of the ``½ λ‖v‖²`` regulariser (keeps the QP strictly convex).
+DEFAULT_DAMPING = 1e-9
+
+
+class WeightedQP:
+    """The weighted formulation, kept by a :class:`~taskqp.Solver`.
+
+    Options:
+        fast_path: Return the closed-form minimiser when it keeps every bound (default True).
+    """
+
+    method = "weighted"
+
+    def __init__(self, owner: Any, fast_path: bool = True) -> None:
+        from ..backends import get_backend
+
+        self.owner = owner
+        self.backend = get_backend(owner.solver_name)
+        self.fast_path = bool(fast_path)
+        self.last_result: SolveResult | None = None
+
+    @property
+    def damping(self) -> float:
+        lam = self.owner.damping
+        return DEFAULT_DAMPING if lam is None else float(lam)
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        from ..backends.backend import QP
+
+        nv = configuration.nv
+        hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
+        blocks_A, blocks_b, labels = [], [], []
+        ineq = []
+        for level in self.owner.stack:
+            A, b, _ = level_equality_rows(level, configuration, dt)
+            blocks_A.append(A)
+            blocks_b.append(b)
+            labels.append(level.label)
+            ineq += level_inequality_rows(level, configuration, dt)
+        A = np.vstack(blocks_A)
+        b = np.concatenate(blocks_b)
+        H = A.T @ A + self.damping * np.eye(nv)
+        g = -(A.T @ b)
+        Ai = np.vstack([x.A for x in ineq]) if ineq else np.zeros((0, nv))
+        li = np.concatenate([x.lower for x in ineq]) if ineq else np.zeros(0)
+        ui = np.concatenate([x.upper for x in ineq]) if ineq else np.zeros(0)
+        ci = np.concatenate([x.cost for x in ineq]) if ineq else np.zeros(0)
+        result = SolveResult(np.zeros(0), self.method, self.backend.name)
+        v = self._closed_form(H, g, hard) if self.fast_path else None
+        if v is not None:
+            over = hard.inequality_violation(v)
+            if Ai.shape[0]:
+                Av = Ai @ v
+                over = max(
+                    over, float(np.max(li - Av, initial=0.0)), float(np.max(Av - ui, initial=0.0))
+                )
+            if over > 0.0:
+                v = None
+        if v is None:
+            mi = Ai.shape[0]
+            n = nv + mi
+            Hx = np.zeros((n, n))
+            Hx[:nv, :nv] = H
+            if mi:
+                Hx[nv:, nv:] = np.diag(np.maximum(ci**2, self.damping))
+            gx = np.concatenate([g, np.zeros(mi)])
+            qp = QP(Hx, gx)
+            if hard.has_box:
+                qp.lb = np.concatenate([hard.lb, np.full(mi, -np.inf)])
+                qp.ub = np.concatenate([hard.ub, np.full(mi, np.inf)])
+            if hard.E.shape[0]:
+                qp.A_eq = np.hstack([hard.E, np.zeros((hard.E.shape[0], mi))])
+                qp.b_eq = hard.d
+            rows, lo, hi = [], [], []
+            if hard.C.shape[0]:
+                rows.append(np.hstack([hard.C, np.zeros((hard.C.shape[0], mi))]))
+                lo.append(hard.l)
+                hi.append(hard.u)
+            if mi:
+                rows.append(np.hstack([Ai, -np.eye(mi)]))
+                lo.append(li)
+                hi.append(ui)
+            if rows:
+                qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
+            try:
+                x = self.backend.solve(qp, slot="weighted")
+            except InfeasibleError as exc:
+                raise InfeasibleError(
+                    f"{exc} — the hard constraints "
+                    f"({', '.join(sorted(set(hard.eq_names + hard.ineq_names))) or 'limits'}) "
+                    "cannot all hold within the limits",
+                    backend=exc.backend,
+                    status=exc.status,
+                    conflicting=exc.conflicting,
+                ) from exc
+            v = x[:nv]
+            result.qp_calls = 1
+        self._check_hard(hard, v)
+        result.v = v.copy()
+        for level in self.owner.stack:
+            A_l, b_l, _ = level_equality_rows(level, configuration, dt)
+            result.levels.append(
+                LevelReport(
+                    level.label,
+                    residual=float(np.linalg.norm(A_l @ v - b_l)),
+                    used_qp=result.qp_calls > 0,
+                )
+            )
+        result.active = hard.active(v, tol=max(1e-9, self.backend.tolerance))
+        self.last_result = result
+        return v
+
+    @staticmethod
+    def _closed_form(H: np.ndarray, g: np.ndarray, hard: HardSet) -> np.ndarray | None:
+        """Unconstrained (or equality-constrained) minimiser; None if the KKT system is singular."""
+        try:
+            if hard.E.shape[0] == 0:
+                L = np.linalg.cholesky(H)
+                return np.linalg.solve(L.T, np.linalg.solve(L, -g))
+            me = hard.E.shape[0]
+            K = np.block([[H, hard.E.T], [hard.E, np.zeros((me, me))]])
+            sol = np.linalg.solve(K, np.concatenate([-g, hard.d]))
+            v = sol[: H.shape[0]]
+            if np.linalg.norm(hard.E @ v - hard.d) > 1e-9 * (1 + np.linalg.norm(hard.d)):
+                return None
+            return v
+        except np.linalg.LinAlgError:
+            return None
+
+    def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:
+        tol = max(1e-9, 10 * self.backend.tolerance)
+        scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
+        worst = hard.inequality_violation(v)
+        eq = float(np.max(np.abs(hard.E @ v - hard.d), initial=0.0)) if hard.E.shape[0] else 0.0
+        if worst > tol * scale or eq > max(tol, 1e-7) * scale:
+            raise SolverError(
+                f"backend {self.backend.name!r} returned a velocity that breaks a hard limit by "
+                f"{worst:.3g} or a hard constraint by {eq:.3g}; no velocity is returned. Try an "
+                "active-set backend (solver='daqp' or 'quadprog')",
+                backend=self.backend.name,
+                status="constraint violated",
+            )

@@ -1,0 +1,185 @@
+"""Helpers for your own tests: does the QP agree with the closed form?
+
+>>> report = tq.testing.compare(stack, cfg, dt, limits=[tq.VelocityLimit()])
+>>> print(report)                      # which limits are active, largest differences
+>>> tq.testing.assert_closed_form_agrees(stack, cfg, dt, solvers=["daqp", "proxqp"])
+
+References computed here, independently of the QP code path:
+
+* lexicographic ⇔ the closed-form recursion (Siciliano–Slotine, same ``eps``),
+  hard equality constraints as its first level;
+* weighted ⇔ weighted least squares ``(Σ AᵢᵀWᵢAᵢ + λI)⁻¹ Σ AᵢᵀWᵢbᵢ``.
+
+The QP side is solved with ``fast_path=False``, so the backend really solves
+every level rather than returning the closed-form step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .configuration import AnyConfiguration, as_configuration
+from .formulations.nullspace import solve_nullspace
+from .formulations.rows import level_equality_rows
+from .formulations.weighted import DEFAULT_DAMPING
+from .linalg import DEFAULT_EPS
+from .stack import Stack, as_stack
+
+
+@dataclass
+class Agreement:
+    """One QP run compared with its closed-form reference."""
+
+    method: str
+    solver: str
+    v: np.ndarray
+    reference: np.ndarray
+    active: list[str]
+    tolerance: float
+
+    @property
+    def max_difference(self) -> float:
+        """``max |v − v_ref|`` (rad/s)."""
+        return float(np.max(np.abs(self.v - self.reference), initial=0.0))
+
+    @property
+    def worst_index(self) -> int:
+        """Joint (tangent index) of the largest difference."""
+        return int(np.argmax(np.abs(self.v - self.reference))) if self.v.size else -1
+
+    @property
+    def agrees(self) -> bool:
+        """Within tolerance of the reference."""
+        return self.max_difference <= self.tolerance
+
+
+@dataclass
+class Comparison:
+    """Every requested (method, backend) against the closed form."""
+
+    runs: list[Agreement] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        lines = []
+        for r in self.runs:
+            state = "agrees" if r.agrees else "DIFFERS"
+            act = f"; active: {', '.join(r.active[:6])}" if r.active else "; nothing active"
+            lines.append(
+                f"{r.method:13s} {r.solver:18s} {state}: max |Δv| = {r.max_difference:.2e} rad/s "
+                f"at v[{r.worst_index}] (tolerance {r.tolerance:.0e}){act}"
+            )
+        return "\n".join(lines)
+
+
+def weighted_least_squares(
+    stack: Stack, configuration: AnyConfiguration, dt: float, damping: float = DEFAULT_DAMPING
+) -> np.ndarray:
+    """``(Σ AᵢᵀWᵢAᵢ + λI)⁻¹ Σ AᵢᵀWᵢbᵢ`` over every equality task of the stack."""
+    blocks = [level_equality_rows(level, configuration, dt)[:2] for level in stack]
+    A = np.vstack([a for a, _ in blocks])
+    b = np.concatenate([y for _, y in blocks])
+    return np.linalg.solve(A.T @ A + damping * np.eye(configuration.nv), A.T @ b)
+
+
+def _tolerance(solver: Any, atol: float | None) -> float:
+    if atol is not None:
+        return atol
+    backend = solver._impl.backend
+    return 1e-8 if backend.exact else max(1e-6, 1e3 * backend.tolerance)
+
+
+def compare(
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    limits: Sequence[Any] | None = None,
+    constraints: Sequence[Any] | None = None,
+    methods: Sequence[str] = ("lexicographic", "weighted"),
+    solvers: Sequence[str | None] = (None,),
+    eps: float = DEFAULT_EPS,
+    damping: float | None = None,
+    atol: float | None = None,
+) -> Comparison:
+    """Solve with each method and backend, and compare with the closed-form reference."""
+    from .solve import Solver
+
+    stack = as_stack(stack)
+    cfg = as_configuration(configuration)
+    constraints = list(constraints or [])
+    levels = ([list(constraints)] if constraints else []) + [list(lv.tasks) for lv in stack]
+    out = Comparison()
+    for method in methods:
+        if method == "lexicographic":
+            reference = solve_nullspace(Stack(levels), cfg, dt, eps=eps)
+        elif method == "weighted":
+            if constraints:
+                raise ValueError("the weighted reference has no hard constraints; drop them")
+            lam = DEFAULT_DAMPING if damping is None else damping
+            reference = weighted_least_squares(stack, cfg, dt, lam)
+        else:
+            raise ValueError(f"no closed-form reference for method {method!r}")
+        for name in solvers:
+            solver = Solver(
+                stack,
+                method=method,
+                solver=name,
+                limits=limits,
+                constraints=constraints,
+                eps=eps,
+                damping=damping,
+                fast_path=False,
+            )
+            v = solver.solve(cfg, dt)
+            res = solver.last_result
+            out.runs.append(
+                Agreement(
+                    method,
+                    solver._impl.backend.name,
+                    v,
+                    reference,
+                    list(res.active) if res else [],
+                    _tolerance(solver, atol),
+                )
+            )
+    return out
+
+
+def assert_closed_form_agrees(
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    limits: Sequence[Any] | None = None,
+    constraints: Sequence[Any] | None = None,
+    methods: Sequence[str] = ("lexicographic", "weighted"),
+    solvers: Sequence[str | None] = (None,),
+    eps: float = DEFAULT_EPS,
+    damping: float | None = None,
+    atol: float | None = None,
+    require_inactive: bool = True,
+) -> Comparison:
+    """Assert every QP run equals its closed-form reference when nothing is active.
+
+    Runs with an active limit or hard inequality are not compared (the two laws
+    legitimately differ there); with ``require_inactive=True`` (default) such a
+    run fails the assertion instead, since the test meant to compare.
+
+    Raises:
+        AssertionError: with the largest difference, where, and what was active.
+    """
+    report = compare(
+        stack, configuration, dt, limits, constraints, methods, solvers, eps, damping, atol
+    )
+    bad = [r for r in report.runs if (not r.active and not r.agrees)]
+    blocked = [r for r in report.runs if r.active] if require_inactive else []
+    if bad or blocked:
+        raise AssertionError(
+            "QP and closed form disagree"
+            + (" (or a limit is active, so they need not agree)" if blocked else "")
+            + ":\n"
+            + str(report)
+        )
+    return report
