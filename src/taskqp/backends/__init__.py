@@ -1,0 +1,112 @@
+"""QP backends, chosen by name.
+
+Names:
+
+- ``"daqp"``: native DAQP (dense dual active set, exact). **The default**:
+  measured fastest and exact on small dense problems (``benchmarks/backends_micro.py``).
+- ``"proxqp"`` (alias ``"proxsuite"``): native ProxQP, dense, warm started.
+- ``"osqp"``: native OSQP, sparse, updated in place, warm started.
+- ``"qpsolvers:<solver>"``: any solver qpsolvers finds installed.
+- a plain qpsolvers name with no native backend (``"quadprog"``, ``"clarabel"``,
+  ``"piqp"``, ``"highs"`` ...): the same as ``"qpsolvers:<name>"``.
+
+:func:`get_backend` also accepts a :class:`Backend` instance and returns it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from ..exceptions import UnknownSolverError
+from .backend import QP, Backend
+from .qpsolvers import QpsolversBackend
+from .qpsolvers import installed as _qpsolvers_installed
+
+#: Backend used when ``solver=None``.
+DEFAULT_BACKEND = "daqp"
+
+
+def _daqp(**options: Any) -> Backend:
+    from .daqp import DaqpBackend
+
+    return DaqpBackend(**options)
+
+
+def _proxqp(**options: Any) -> Backend:
+    from .proxsuite import ProxqpBackend
+
+    return ProxqpBackend(**options)
+
+
+def _osqp(**options: Any) -> Backend:
+    from .osqp import OsqpBackend
+
+    return OsqpBackend(**options)
+
+
+_NATIVE: dict[str, tuple[str, Callable[..., Backend]]] = {
+    "daqp": ("daqp", _daqp),
+    "proxqp": ("proxsuite", _proxqp),
+    "osqp": ("osqp", _osqp),
+}
+_ALIASES = {"proxsuite": "proxqp"}
+
+
+def _module_installed(module: str) -> bool:
+    from importlib.util import find_spec
+
+    return find_spec(module) is not None
+
+
+def available_solvers() -> list[str]:
+    """Names :func:`get_backend` accepts here (installed solvers only)."""
+    native = [name for name, (module, _) in _NATIVE.items() if _module_installed(module)]
+    wrapped = _qpsolvers_installed()
+    plain = [s for s in wrapped if s not in _NATIVE]
+    return native + plain + [f"qpsolvers:{s}" for s in wrapped]
+
+
+def get_backend(name: str | Backend | None = None, **options: Any) -> Backend:
+    """The backend called ``name`` (None: :data:`DEFAULT_BACKEND`).
+
+    Args:
+        name: See the module docstring, or a ready :class:`Backend`.
+        **options: Backend settings (e.g. ``max_iter=...``, ``eps_abs=...``).
+
+    Raises:
+        UnknownSolverError: unknown or not installed; the message lists what is.
+    """
+    if isinstance(name, Backend):
+        if options:
+            raise UnknownSolverError("options cannot be applied to a ready Backend instance")
+        return name
+    if name is None:
+        name = DEFAULT_BACKEND
+    if not isinstance(name, str):
+        raise UnknownSolverError(f"solver must be a name or a Backend, got {type(name).__name__}")
+    key = _ALIASES.get(name.lower(), name.lower())
+    if key.startswith("qpsolvers:"):
+        return QpsolversBackend(key.split(":", 1)[1], **options)
+    if key in _NATIVE:
+        module, factory = _NATIVE[key]
+        if not _module_installed(module):
+            raise UnknownSolverError(
+                f"solver {name!r} needs the {module!r} package, which is not installed; "
+                f"installed: {', '.join(available_solvers())}"
+            )
+        return factory(**options)
+    if key in _qpsolvers_installed():
+        return QpsolversBackend(key, **options)
+    raise UnknownSolverError(
+        f"unknown or uninstalled solver {name!r}; installed: {', '.join(available_solvers())}"
+    )
+
+
+__all__ = [
+    "DEFAULT_BACKEND",
+    "QP",
+    "Backend",
+    "available_solvers",
+    "get_backend",
+]

@@ -1,0 +1,219 @@
+"""Checks shared by every backend: input validation before a solve, feasibility after it.
+
+:func:`prepare` turns a :class:`~taskqp.backends.backend.QP` whose blocks may be
+``None`` into a :class:`DenseQP` with every block present (empty blocks have zero
+rows, missing bound sides are ±inf), and rejects what no solver should see:
+mismatched shapes, NaN, a lower side above an upper side. :func:`verify` checks
+a solver's answer against the constraints, so that no backend can hand back a
+point that violates them by more than its stated tolerance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import InfeasibleError, NonFiniteError, ShapeError, SolverError
+from .backend import QP
+
+
+@dataclass
+class DenseQP:
+    """A QP with every block present (see :class:`~taskqp.backends.backend.QP`).
+
+    ``has_bounds`` is False when neither ``lb`` nor ``ub`` was given (then they
+    are all ±inf), so backends can skip a box they would otherwise allocate.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A_eq: np.ndarray
+    b_eq: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    has_bounds: bool
+
+    @property
+    def n(self) -> int:
+        return int(self.g.size)
+
+    @property
+    def n_eq(self) -> int:
+        return int(self.b_eq.size)
+
+    @property
+    def n_in(self) -> int:
+        return int(self.l.size)
+
+    def dimensions(self) -> tuple[int, int, int, bool]:
+        """Key deciding whether a workspace built for another QP can be updated in place."""
+        return (self.n, self.n_eq, self.n_in, self.has_bounds)
+
+
+def _where(level: int | None) -> str:
+    return "" if level is None else f" at priority level {level}"
+
+
+def _matrix(a: object, rows: int | None, n: int, what: str) -> np.ndarray:
+    if a is None:
+        return np.zeros((0, n))
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 1 and arr.size == 0:
+        arr = arr.reshape(0, n)
+    if arr.ndim != 2 or arr.shape[1] != n or (rows is not None and arr.shape[0] != rows):
+        want = f"({rows if rows is not None else 'm'}, {n})"
+        raise ShapeError(f"QP block {what} has shape {arr.shape}, expected {want}")
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(f"QP block {what} holds NaN or infinity")
+    return arr
+
+
+def _vector(a: object, size: int, what: str, fill: float, allow_inf: bool) -> np.ndarray:
+    if a is None:
+        return np.full(size, fill)
+    arr = np.asarray(a, dtype=float).reshape(-1)
+    if arr.size != size:
+        raise ShapeError(f"QP vector {what} has {arr.size} entries, expected {size}")
+    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
+    if np.any(bad):
+        kind = "NaN" if allow_inf else "NaN or infinity"
+        raise NonFiniteError(f"QP vector {what} holds {kind} at index {int(np.argmax(bad))}")
+    return arr
+
+
+def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
+    """Validate ``qp`` and fill its absent blocks.
+
+    Raises:
+        ShapeError: blocks of inconsistent sizes.
+        NonFiniteError: NaN anywhere, or infinity outside the bound vectors.
+        InfeasibleError: a lower side above its upper side (named by row).
+    """
+    g = np.asarray(qp.g, dtype=float).reshape(-1)
+    n = g.size
+    if not np.all(np.isfinite(g)):
+        raise NonFiniteError("QP vector g holds NaN or infinity")
+    H = _matrix(qp.H, n, n, "H")
+    A_eq = _matrix(qp.A_eq, None, n, "A_eq")
+    b_eq = _vector(qp.b_eq, A_eq.shape[0], "b_eq", 0.0, allow_inf=False)
+    C = _matrix(qp.C, None, n, "C")
+    m = C.shape[0]
+    l = _vector(qp.l, m, "l", -np.inf, allow_inf=True)
+    u = _vector(qp.u, m, "u", np.inf, allow_inf=True)
+    has_bounds = qp.lb is not None or qp.ub is not None
+    lb = _vector(qp.lb, n, "lb", -np.inf, allow_inf=True)
+    ub = _vector(qp.ub, n, "ub", np.inf, allow_inf=True)
+    for lo, hi, what in ((l, u, "inequality row"), (lb, ub, "bound on variable")):
+        crossed = np.flatnonzero(lo > hi)
+        if crossed.size:
+            i = int(crossed[0])
+            raise InfeasibleError(
+                f"{backend}: {what} {i} has lower side {lo[i]:.6g} above upper side "
+                f"{hi[i]:.6g}{_where(level)}; no point satisfies it",
+                backend=backend,
+                status="crossed bounds",
+                level=level,
+                conflicting=[f"{'C' if what.startswith('ineq') else 'x'}[{i}]"],
+            )
+    return DenseQP(H, g, A_eq, b_eq, C, l, u, lb, ub, has_bounds)
+
+
+def constraint_violation(qp: DenseQP, x: np.ndarray) -> tuple[float, str]:
+    """Largest violation of any constraint at ``x`` and the name of the row that has it."""
+    worst, where = 0.0, ""
+    if qp.n_eq:
+        r = np.abs(qp.A_eq @ x - qp.b_eq)
+        i = int(np.argmax(r))
+        if r[i] > worst:
+            worst, where = float(r[i]), f"A_eq[{i}]"
+    if qp.n_in:
+        cx = qp.C @ x
+        r = np.maximum(qp.l - cx, cx - qp.u)
+        i = int(np.argmax(r))
+        if r[i] > worst:
+            worst, where = float(r[i]), f"C[{i}]"
+    r = np.maximum(qp.lb - x, x - qp.ub)
+    if r.size:
+        i = int(np.argmax(r))
+        if r[i] > worst:
+            worst, where = float(r[i]), f"x[{i}]"
+    return worst, where
+
+
+def feasibility_scale(qp: DenseQP) -> float:
+    """``1 + `` the largest finite right-hand side: tolerances are relative to it."""
+    parts = [qp.b_eq, qp.l, qp.u, qp.lb, qp.ub]
+    finite = [np.abs(p[np.isfinite(p)]) for p in parts if p.size]
+    peak = max((float(f.max()) for f in finite if f.size), default=0.0)
+    return 1.0 + peak
+
+
+def verify(
+    qp: DenseQP, x: np.ndarray | None, tolerance: float, backend: str, level: int | None
+) -> np.ndarray:
+    """Return ``x`` if it is finite and feasible within ``tolerance · feasibility_scale``.
+
+    Raises:
+        SolverError: no point, NaN, or a constraint violated beyond the tolerance.
+    """
+    if x is None or x.shape != (qp.n,) or not np.all(np.isfinite(x)):
+        raise SolverError(
+            f"{backend} returned no finite solution{_where(level)}",
+            backend=backend,
+            status="no solution",
+            level=level,
+        )
+    worst, where = constraint_violation(qp, x)
+    bound = tolerance * feasibility_scale(qp)
+    if worst > bound:
+        raise SolverError(
+            f"{backend} reported success{_where(level)} but its solution violates {where} by "
+            f"{worst:.3g} (> tolerance {bound:.3g}); tighten the backend's tolerances or "
+            "use an active-set backend (daqp, quadprog)",
+            backend=backend,
+            status="constraint violation",
+            level=level,
+        )
+    return x
+
+
+def failure(
+    backend: str, status: str, level: int | None, infeasible: bool = False, hint: str = ""
+) -> SolverError:
+    """The error a backend raises for a bad status (InfeasibleError if ``infeasible``)."""
+    if infeasible:
+        return InfeasibleError(
+            f"{backend}: the hard constraints and limits cannot all hold{_where(level)} "
+            f"(status {status}){'; ' + hint if hint else ''}",
+            backend=backend,
+            status=status,
+            level=level,
+        )
+    return SolverError(
+        f"{backend} did not solve the QP{_where(level)}: status {status}"
+        f"{'; ' + hint if hint else ''}",
+        backend=backend,
+        status=status,
+        level=level,
+    )
+
+
+def trivial_solution(qp: DenseQP, backend: str, level: int | None) -> np.ndarray | None:
+    """The answer for n = 0 (after checking that constant constraints hold), else None."""
+    if qp.n:
+        return None
+    worst, where = constraint_violation(qp, np.zeros(0))
+    if worst > 0.0:
+        raise InfeasibleError(
+            f"{backend}: the QP has no variables but {where} asks for a nonzero value"
+            f"{_where(level)}",
+            backend=backend,
+            status="empty infeasible",
+            level=level,
+            conflicting=[where],
+        )
+    return np.zeros(0)

@@ -1,0 +1,391 @@
+"""Native DAQP backend (dense dual active set, exact to rounding).
+
+One ``daqp.Model`` per slot: set up once, then updated in place (H, f, A and
+the bounds) while the dimensions of that slot stay the same; the previous
+active set is kept as a warm start. If a warm-started solve fails, the slot is
+rebuilt and solved cold once before any error is raised.
+
+Mapping to DAQP: simple bounds first (DAQP reads the first ``m - mA`` entries
+of ``bupper``/``blower`` as bounds on ``x``), then the equality rows (sense 5),
+then the inequality rows; DAQP's infinity is 1e30. Singular (PSD) Hessians are
+handled by DAQP's automatic proximal regularisation.
+
+Pitfalls of daqp 0.11 dealt with here or in :func:`solve_hierarchy_daqp`:
+``f = zeros`` in the hierarchical call returns exitflag -8 (we pass ``f=None``);
+DAQP normalises every constraint row, so scaling a row does not weight it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import InfeasibleError, ShapeError, SolverError, UnknownSolverError
+from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from .backend import QP, Backend
+
+try:
+    import daqp as _daqp
+except ImportError:  # pragma: no cover - daqp is a dependency, kept optional for slim installs
+    _daqp = None
+
+_INF = 1e30
+_EQUALITY = 5
+
+#: DAQP exit flags (constants.h of DAQP) as text for messages.
+EXITFLAGS = {
+    2: "soft optimal",
+    1: "optimal",
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex problem",
+    -6: "overdetermined initial active set",
+    -7: "time limit",
+    -8: "unsupported input",
+}
+
+
+def _status(flag: int) -> str:
+    return f"{EXITFLAGS.get(int(flag), 'unknown')} (exitflag {int(flag)})"
+
+
+def _require() -> Any:
+    if _daqp is None:
+        raise UnknownSolverError("backend 'daqp' needs the daqp package: `pip install daqp`")
+    return _daqp
+
+
+def _clip_inf(a: np.ndarray) -> np.ndarray:
+    return np.clip(a, -_INF, _INF)
+
+
+@dataclass
+class _Arrays:
+    A: np.ndarray
+    bupper: np.ndarray
+    blower: np.ndarray
+    sense: np.ndarray
+
+
+def _to_daqp(qp: DenseQP) -> _Arrays:
+    A = (
+        np.ascontiguousarray(np.vstack([qp.A_eq, qp.C]))
+        if qp.n_eq + qp.n_in
+        else np.zeros((0, qp.n))
+    )
+    box_u = qp.ub if qp.has_bounds else np.zeros(0)
+    box_l = qp.lb if qp.has_bounds else np.zeros(0)
+    bupper = _clip_inf(np.concatenate([box_u, qp.b_eq, qp.u]))
+    blower = _clip_inf(np.concatenate([box_l, qp.b_eq, qp.l]))
+    sense = np.zeros(bupper.size, dtype=np.intc)
+    sense[box_u.size : box_u.size + qp.n_eq] = _EQUALITY
+    return _Arrays(A, bupper, blower, sense)
+
+
+class DaqpBackend(Backend):
+    """DAQP, native, dense, exact.
+
+    Args:
+        primal_tol: DAQP's primal feasibility tolerance (its default, 1e-6, lets
+            inactive constraints be violated by that much; we run tighter).
+        iter_limit: Iteration limit per solve.
+        **settings: Other DAQP settings (``dual_tol``, ``eps_prox``, ...).
+    """
+
+    name = "daqp"
+    exact = True
+
+    def __init__(self, primal_tol: float = 1e-11, iter_limit: int = 10_000, **settings: Any):
+        _require()
+        self.settings: dict[str, Any] = {
+            "primal_tol": primal_tol,
+            "iter_limit": iter_limit,
+            **settings,
+        }
+        # Feasibility after the solve is checked at this level, relative to 1 + |rhs|.
+        self.tolerance = max(1e-9, 10 * primal_tol)
+        self._models: dict[Hashable, tuple[tuple, Any]] = {}
+
+    def reset(self) -> None:
+        self._models.clear()
+
+    def _setup(self, slot: Hashable, key: tuple, qp: DenseQP, arrays: _Arrays) -> Any:
+        model = _require().Model()
+        flag, _ = model.setup(
+            np.ascontiguousarray(qp.H), qp.g, arrays.A, arrays.bupper, arrays.blower, arrays.sense
+        )
+        if flag < 0:
+            self._models.pop(slot, None)
+            return flag
+        model.settings = dict(self.settings)
+        self._models[slot] = (key, model)
+        return model
+
+    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+        dense = prepare(qp, self.name, level)
+        trivial = trivial_solution(dense, self.name, level)
+        if trivial is not None:
+            return trivial
+        arrays = _to_daqp(dense)
+        key = dense.dimensions()
+        cached = self._models.get(slot)
+        flag = None
+        if cached is not None and cached[0] == key:
+            model = cached[1]
+            model.update(
+                H=np.ascontiguousarray(dense.H),
+                f=dense.g,
+                A=arrays.A if arrays.A.shape[0] else None,
+                bupper=arrays.bupper if arrays.bupper.size else None,
+                blower=arrays.blower if arrays.blower.size else None,
+            )
+            x, _, flag, _ = model.solve()
+            if flag < 1:  # the warm start may have led DAQP astray: retry cold once
+                flag = None
+        if flag is None:
+            model = self._setup(slot, key, dense, arrays)
+            if isinstance(model, (int, np.integer)):
+                raise failure(self.name, _status(model), level, hint="DAQP rejected the setup")
+            x, _, flag, _ = model.solve()
+        if flag < 1:
+            self._models.pop(slot, None)
+            raise failure(
+                self.name,
+                _status(flag),
+                level,
+                infeasible=flag == -1,
+                hint="" if flag == -1 else "check the Hessian is positive semidefinite",
+            )
+        return verify(dense, np.array(x, dtype=float), self.tolerance, self.name, level)
+
+
+def is_feasible(qp: QP) -> bool | None:
+    """Whether the constraints of ``qp`` admit a point (None if DAQP cannot tell).
+
+    Used by backends whose own status does not separate "infeasible" from other
+    failures: it solves ``min ½‖x‖²`` under the same constraints.
+    """
+    if _daqp is None:
+        return None
+    dense = prepare(qp, "daqp")
+    if dense.n == 0:
+        return bool(
+            np.all(np.abs(dense.b_eq) == 0) and np.all(dense.l <= 0) and np.all(dense.u >= 0)
+        )
+    arrays = _to_daqp(dense)
+    _, _, flag, _ = _daqp.solve(
+        np.eye(dense.n),
+        np.zeros(dense.n),
+        arrays.A,
+        arrays.bupper,
+        arrays.blower,
+        arrays.sense,
+        primal_tol=1e-10,
+    )
+    if flag == -1:
+        return False
+    if flag >= 1:
+        return True
+    return None
+
+
+# --------------------------------------------------------------------------- hierarchy
+@dataclass
+class HierarchyLevel:
+    """One priority level of soft constraints ``lower ≤ A x ≤ upper``.
+
+    An equality row has ``lower == upper``; a one-sided row has ±inf on the free
+    side. ``name`` is used in messages.
+    """
+
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    name: str = ""
+
+    @classmethod
+    def equality(cls, A: Any, b: Any, name: str = "") -> HierarchyLevel:
+        """Rows ``A x ≈ b``."""
+        b = np.asarray(b, dtype=float).reshape(-1)
+        return cls(np.atleast_2d(np.asarray(A, dtype=float)), b.copy(), b.copy(), name)
+
+
+def equalize_rows(A: Any, b: Any, weights: Any = None, rcond: float = 1e-12) -> HierarchyLevel:
+    """An equality level whose slack norm equals the weighted least-squares residual.
+
+    DAQP normalises each row before penalising its slack, so within one level it
+    minimises ``Σ ((aᵢx − bᵢ)/‖aᵢ‖)²`` rather than ``Σ wᵢ (aᵢx − bᵢ)²``. This
+    returns rows ``R x ≈ c`` with ``‖R x − c‖² = ‖W^{½}(A x − b)‖² − const`` for
+    every x *and* all rows of the same norm, so DAQP's normalisation rescales
+    every row by the same factor and minimises the intended objective.
+
+    How: the thin SVD of ``W^{½}A`` gives rows ``σᵢ vᵢᵀ`` (orthogonal, norms σᵢ)
+    and right-hand sides ``uᵢᵀW^{½}b``; directions with σᵢ ≤ rcond·σ₁ are dropped
+    (they carry no x-dependence). Plane rotations of these rows then make all
+    norms equal to their root mean square while keeping ``RᵀR`` and ``Rᵀc``.
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    b = np.asarray(b, dtype=float).reshape(-1)
+    if b.size != A.shape[0]:
+        raise ShapeError(f"equalize_rows: A has {A.shape[0]} rows but b has {b.size} entries")
+    if weights is not None:
+        w = np.sqrt(np.broadcast_to(np.asarray(weights, dtype=float), b.shape))
+        A, b = A * w[:, None], b * w
+    if A.size == 0:
+        return HierarchyLevel(np.zeros((0, A.shape[1])), np.zeros(0), np.zeros(0))
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    keep = s > rcond * (s[0] if s.size else 0.0)
+    R = s[keep, None] * Vt[keep]
+    c = U[:, keep].T @ b
+    k = R.shape[0]
+    if k > 1:
+        # Rotate pairs (one row above, one below the mean squared norm) until equal.
+        target = float(np.sum(s[keep] ** 2) / k)
+        for _ in range(k - 1):
+            sq = np.einsum("ij,ij->i", R, R)
+            i, j = int(np.argmax(sq)), int(np.argmin(sq))
+            if sq[i] - sq[j] <= 1e-14 * target:
+                break
+            # Row i becomes cos θ rᵢ + sin θ rⱼ with squared norm `target`: with t = tan θ,
+            # (sqᵢ − target) + 2 (rᵢ·rⱼ) t + (sqⱼ − target) t² = 0, and since
+            # sqᵢ > target > sqⱼ the roots are real and the leading coefficient nonzero.
+            dot = float(R[i] @ R[j])
+            a2, b2 = sq[i] - target, sq[j] - target
+            t = (-dot + np.sqrt(max(dot * dot - a2 * b2, 0.0))) / b2
+            cs, sn = 1.0 / np.hypot(1.0, t), t / np.hypot(1.0, t)
+            ri, rj = R[i].copy(), R[j].copy()
+            R[i], R[j] = cs * ri + sn * rj, -sn * ri + cs * rj
+            ci, cj = c[i], c[j]
+            c[i], c[j] = cs * ci + sn * cj, -sn * ci + cs * cj
+    return HierarchyLevel(R, c.copy(), c.copy())
+
+
+def solve_hierarchy_daqp(
+    levels: Sequence[HierarchyLevel],
+    lb: Any = None,
+    ub: Any = None,
+    hard: HierarchyLevel | None = None,
+    n: int | None = None,
+    tolerance: float = 1e-6,
+    iter_limit: int = 10_000,
+) -> np.ndarray:
+    """Solve a strict hierarchy of soft constraints in one DAQP call.
+
+    Semantics (DAQP's hierarchical mode, ``daqp.solve`` with ``break_points``,
+    ``H = f = None``): level 0 holds the hard bounds ``lb ≤ x ≤ ub`` and the rows
+    of ``hard``; then for k = 0, 1, … DAQP minimises the squared norm of level
+    k's normalised slacks (each row divided by its norm, see
+    :func:`equalize_rows`) subject to every level above holding with the slacks
+    it reached; ties within a level and the freedom left after the last level
+    go to the minimum-norm ``x`` (its LDP objective is ½‖x‖²). Each slack
+    minimisation is regularised by DAQP's ``rho_soft`` = 1e-8 against ‖x‖², so a
+    level's residual can exceed its exact optimum by about 1e-8 relative: this
+    mode is accurate to ~1e-7, not to rounding. When every degree of freedom is
+    spent DAQP stops early; the remaining levels then cannot change x anyway.
+
+    Level 0 is soft in DAQP too; we raise :class:`InfeasibleError` when its slack
+    exceeds ``tolerance`` (the hard constraints cannot hold).
+
+    Args:
+        levels: Soft levels, highest priority first.
+        lb, ub: Hard bounds on x (±inf or None where free).
+        hard: Hard rows (level 0 with the bounds).
+        n: Number of variables (needed only when nothing else tells it).
+        tolerance: Allowed violation of the hard level.
+        iter_limit: DAQP iteration limit.
+
+    Returns:
+        x (size n).
+
+    Raises:
+        SolverError: DAQP failed (message names the status).
+        InfeasibleError: the hard level cannot hold.
+    """
+    daqp = _require()
+    blocks = ([hard] if hard is not None else []) + list(levels)
+    if n is None:
+        sizes = [blk.A.shape[1] for blk in blocks if blk.A.ndim == 2]
+        sizes += [np.size(v) for v in (lb, ub) if v is not None]
+        if not sizes:
+            raise ShapeError("solve_hierarchy_daqp: pass n, bounds or at least one level")
+        n = int(sizes[0])
+    if n == 0:
+        return np.zeros(0)
+    has_box = lb is not None or ub is not None
+    lb_arr = np.full(n, -np.inf) if lb is None else np.asarray(lb, dtype=float).reshape(-1)
+    ub_arr = np.full(n, np.inf) if ub is None else np.asarray(ub, dtype=float).reshape(-1)
+    if lb_arr.size != n or ub_arr.size != n:
+        raise ShapeError(f"solve_hierarchy_daqp: lb and ub must have n={n} entries")
+    crossed = np.flatnonzero(lb_arr > ub_arr)
+    if crossed.size:
+        i = int(crossed[0])
+        raise InfeasibleError(
+            f"daqp hierarchy: bound on x[{i}] has lower {lb_arr[i]:.6g} > upper {ub_arr[i]:.6g}",
+            backend="daqp",
+            status="crossed bounds",
+            level=0,
+            conflicting=[f"x[{i}]"],
+        )
+    rows, upper, lower, breaks = [], [], [], []
+    count = n if has_box else 0
+    if has_box:
+        upper.append(ub_arr)
+        lower.append(lb_arr)
+    if hard is None:
+        breaks.append(count)
+    for k, blk in enumerate(blocks):
+        A = np.atleast_2d(np.asarray(blk.A, dtype=float))
+        if A.shape[1] != n and A.size:
+            raise ShapeError(f"hierarchy level {blk.name or k} has {A.shape[1]} columns, not {n}")
+        A = A.reshape(-1, n)
+        lo = np.asarray(blk.lower, dtype=float).reshape(-1)
+        hi = np.asarray(blk.upper, dtype=float).reshape(-1)
+        if lo.size != A.shape[0] or hi.size != A.shape[0]:
+            raise ShapeError(f"hierarchy level {blk.name or k}: bounds do not match its rows")
+        if np.any(np.isnan(A)) or np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+            raise SolverError(f"hierarchy level {blk.name or k} holds NaN", backend="daqp")
+        rows.append(A)
+        upper.append(hi)
+        lower.append(lo)
+        count += A.shape[0]
+        breaks.append(count)
+    # Drop empty levels: DAQP's loop would see a zero-width level.
+    bp = np.array(sorted(set(b for b in breaks if b > 0)), dtype=np.intc)
+    A_all = np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, n))
+    bu = _clip_inf(np.concatenate(upper)) if upper else np.zeros(0)
+    bl = _clip_inf(np.concatenate(lower)) if lower else np.zeros(0)
+    if bu.size == 0:
+        return np.zeros(n)
+    sense = np.zeros(bu.size, dtype=np.intc)
+    x, _, flag, _ = daqp.solve(
+        None, None, A_all, bu, bl, sense, break_points=bp, iter_limit=iter_limit
+    )
+    if flag < 1:
+        raise failure("daqp", _status(flag) + " in hierarchical mode", None, infeasible=flag == -1)
+    x = np.array(x, dtype=float)
+    # The hard level (bounds + hard rows) is soft inside DAQP: check it held.
+    m_hard = hard.A.shape[0] if hard is not None else 0
+    n_box = n if has_box else 0
+    if n_box + m_hard:
+        values = np.concatenate([x[:n_box], A_all[:m_hard] @ x])
+        lo, hi = bl[: n_box + m_hard], bu[: n_box + m_hard]
+        viol = np.maximum(lo - values, values - hi)
+        finite = np.abs(np.concatenate([lo, hi]))
+        scale = 1.0 + float(np.max(finite[finite < _INF], initial=0.0))
+        if viol.max() > tolerance * scale:
+            i = int(np.argmax(viol))
+            what = f"x[{i}]" if i < n_box else f"hard row {i - n_box}"
+            raise InfeasibleError(
+                f"daqp hierarchy: the hard level cannot hold ({what} violated by "
+                f"{viol[i]:.3g}); relax the hard constraints or move them to a priority level",
+                backend="daqp",
+                status="hard level violated",
+                level=0,
+                conflicting=[what],
+            )
+    return x

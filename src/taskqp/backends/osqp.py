@@ -1,0 +1,159 @@
+"""Native OSQP backend (sparse ADMM, first order, polished).
+
+OSQP takes one constraint matrix ``l ≤ A x ≤ u``: we stack the equality rows
+(``l = u = b``), the inequality rows and, when bounds are given, an identity
+block for them. Matrices are kept in CSC form with the sparsity pattern of
+their nonzeros; on the next solve of the same slot, if dimensions *and*
+pattern are unchanged, only the values are updated in place (``Px``, ``Ax``,
+``q``, ``l``, ``u``) and the previous primal/dual point warm starts ADMM;
+otherwise the slot is set up again.
+
+OSQP runs at ``eps_abs = 1e-9``, ``eps_rel = 0`` with solution polishing; a
+polished solution is exact on its active set, an unpolished one is only ADMM
+accurate. Either way the returned x is checked against the constraints at
+:attr:`OsqpBackend.tolerance` before it is returned.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import UnknownSolverError
+from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from .backend import QP, Backend
+
+try:
+    import osqp as _osqp
+    from scipy import sparse as _sparse
+except ImportError:  # pragma: no cover - osqp (and scipy, its dependency) are dependencies
+    _osqp = None
+    _sparse = None
+
+_INF = 1e30
+
+
+def _require() -> Any:
+    if _osqp is None:
+        raise UnknownSolverError("backend 'osqp' needs osqp: `pip install osqp`")
+    return _osqp
+
+
+class _Slot:
+    """OSQP solver of one slot and the pattern it was set up with."""
+
+    def __init__(self, key: tuple, solver: Any, P: Any, A: Any) -> None:
+        self.key = key
+        self.solver = solver
+        self.P_indices, self.P_indptr = P.indices.copy(), P.indptr.copy()
+        self.A_indices, self.A_indptr = A.indices.copy(), A.indptr.copy()
+
+    def same_pattern(self, key: tuple, P: Any, A: Any) -> bool:
+        return (
+            key == self.key
+            and np.array_equal(P.indptr, self.P_indptr)
+            and np.array_equal(P.indices, self.P_indices)
+            and np.array_equal(A.indptr, self.A_indptr)
+            and np.array_equal(A.indices, self.A_indices)
+        )
+
+
+class OsqpBackend(Backend):
+    """OSQP, native, sparse, warm started.
+
+    Args:
+        eps_abs: Absolute stopping tolerance of ADMM.
+        eps_rel: Relative stopping tolerance of ADMM.
+        max_iter: ADMM iteration limit.
+        polishing: Polish the ADMM solution on its active set.
+        tolerance: Constraint violation accepted on return, relative to
+            ``1 + max |rhs|`` (default 1e-6: what OSQP reaches without polishing).
+        **settings: Other OSQP settings.
+    """
+
+    name = "osqp"
+    exact = False
+
+    def __init__(
+        self,
+        eps_abs: float = 1e-9,
+        eps_rel: float = 0.0,
+        max_iter: int = 100_000,
+        polishing: bool = True,
+        tolerance: float = 1e-6,
+        **settings: Any,
+    ) -> None:
+        _require()
+        self.settings: dict[str, Any] = {
+            "eps_abs": eps_abs,
+            "eps_rel": eps_rel,
+            "max_iter": max_iter,
+            "polishing": polishing,
+            "verbose": False,
+            **settings,
+        }
+        self.tolerance = tolerance
+        self._slots: dict[Hashable, _Slot] = {}
+
+    def reset(self) -> None:
+        self._slots.clear()
+
+    @staticmethod
+    def _matrices(qp: DenseQP) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+        P = _sparse.csc_matrix(np.triu(qp.H))
+        blocks = [qp.A_eq, qp.C] + ([np.eye(qp.n)] if qp.has_bounds else [])
+        A = (
+            _sparse.csc_matrix(np.vstack(blocks))
+            if qp.n_eq + qp.n_in or qp.has_bounds
+            else (_sparse.csc_matrix((0, qp.n)))
+        )
+        lower = [qp.b_eq, qp.l] + ([qp.lb] if qp.has_bounds else [])
+        upper = [qp.b_eq, qp.u] + ([qp.ub] if qp.has_bounds else [])
+        lo = np.clip(np.concatenate(lower), -_INF, _INF)
+        hi = np.clip(np.concatenate(upper), -_INF, _INF)
+        P.sort_indices()
+        A.sort_indices()
+        return P, A, lo, hi
+
+    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+        osqp = _require()
+        dense = prepare(qp, self.name, level)
+        trivial = trivial_solution(dense, self.name, level)
+        if trivial is not None:
+            return trivial
+        P, A, lo, hi = self._matrices(dense)
+        key = dense.dimensions()
+        state = self._slots.get(slot)
+        result = None
+        if state is not None and state.same_pattern(key, P, A):
+            solver = state.solver
+            solver.update(q=dense.g, l=lo, u=hi, Px=P.data, Ax=A.data if A.nnz else None)
+            result = solver.solve(raise_error=False)
+            if result.info.status_val not in (osqp.SolverStatus.OSQP_SOLVED,):
+                result = None  # only a cold solve's verdict counts
+        if result is None:
+            solver = osqp.OSQP()
+            solver.setup(P, dense.g, A, lo, hi, **self.settings)
+            self._slots[slot] = _Slot(key, solver, P, A)
+            result = solver.solve(raise_error=False)
+        status = result.info.status_val
+        if status != osqp.SolverStatus.OSQP_SOLVED:
+            self._slots.pop(slot, None)
+            infeasible = status in (
+                osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
+                osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE,
+            )
+            if not infeasible:
+                from .daqp import is_feasible
+
+                infeasible = is_feasible(qp) is False
+            raise failure(
+                self.name,
+                f"{result.info.status} after {result.info.iter} iterations",
+                level,
+                infeasible=infeasible,
+                hint="" if infeasible else "raise max_iter or use an active-set backend (daqp)",
+            )
+        return verify(dense, np.array(result.x, dtype=float), self.tolerance, self.name, level)

@@ -1,0 +1,140 @@
+"""Native ProxQP backend (proxsuite, dense, first-order augmented Lagrangian).
+
+One ``proxqp.dense.QP`` per slot, built with ``init`` once and then given new
+data with ``update`` while the slot's dimensions stay the same; each solve
+after the first starts from the previous primal and dual result. Bounds on x
+use ProxQP's box constraints. ProxQP is run at ``eps_abs = 1e-10`` (no
+relative part); its answers are then checked against the constraints at
+:attr:`ProxqpBackend.tolerance` before being returned.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import UnknownSolverError
+from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from .backend import QP, Backend
+
+try:
+    from proxsuite import proxqp as _proxqp
+except ImportError:  # pragma: no cover - proxsuite is a dependency
+    _proxqp = None
+
+# ProxQP takes ±inf in l/u, but large finite values keep its scaling sane.
+_INF = 1e20
+
+
+def _require() -> Any:
+    if _proxqp is None:
+        raise UnknownSolverError("backend 'proxqp' needs proxsuite: `pip install proxsuite`")
+    return _proxqp
+
+
+class ProxqpBackend(Backend):
+    """ProxQP (proxsuite), native, dense.
+
+    Args:
+        eps_abs: Absolute stopping tolerance of ProxQP (primal and dual residuals).
+        max_iter: Iteration limit.
+        tolerance: Constraint violation accepted on return, relative to
+            ``1 + max |rhs|``. Defaults to ``100 · eps_abs`` (at least 1e-8).
+        **settings: Other ``proxqp`` settings, by attribute name.
+    """
+
+    name = "proxqp"
+    exact = False
+
+    def __init__(
+        self,
+        eps_abs: float = 1e-10,
+        max_iter: int = 10_000,
+        tolerance: float | None = None,
+        **settings: Any,
+    ) -> None:
+        _require()
+        self.eps_abs = eps_abs
+        self.max_iter = max_iter
+        self.extra = settings
+        self.tolerance = max(1e-8, 100 * eps_abs) if tolerance is None else tolerance
+        self._work: dict[Hashable, tuple[tuple, Any]] = {}
+
+    def reset(self) -> None:
+        self._work.clear()
+
+    def _configure(self, solver: Any) -> None:
+        st = solver.settings
+        st.eps_abs = self.eps_abs
+        st.eps_rel = 0.0
+        st.max_iter = self.max_iter
+        st.verbose = False
+        for key, value in self.extra.items():
+            if not hasattr(st, key):
+                raise UnknownSolverError(f"proxqp has no setting {key!r}")
+            setattr(st, key, value)
+
+    @staticmethod
+    def _data(qp: DenseQP) -> dict[str, Any]:
+        data: dict[str, Any] = {
+            "H": qp.H,
+            "g": qp.g,
+            "A": qp.A_eq,
+            "b": qp.b_eq,
+            "C": qp.C,
+            "l": np.clip(qp.l, -_INF, _INF),
+            "u": np.clip(qp.u, -_INF, _INF),
+        }
+        if qp.has_bounds:
+            data["l_box"] = np.clip(qp.lb, -_INF, _INF)
+            data["u_box"] = np.clip(qp.ub, -_INF, _INF)
+        return data
+
+    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+        proxqp = _require()
+        dense = prepare(qp, self.name, level)
+        trivial = trivial_solution(dense, self.name, level)
+        if trivial is not None:
+            return trivial
+        key = dense.dimensions()
+        cached = self._work.get(slot)
+        data = self._data(dense)
+        status = None
+        if cached is not None and cached[0] == key:
+            solver = cached[1]
+            solver.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            solver.update(**data)
+            solver.solve()
+            status = solver.results.info.status
+            if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+                # A warm start far from the new optimum can end in a spurious status
+                # (even "primal infeasible"): only a cold solve's verdict counts.
+                status = None
+        if status is None:
+            solver = proxqp.dense.QP(dense.n, dense.n_eq, dense.n_in, dense.has_bounds)
+            self._configure(solver)
+            solver.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            solver.init(**data)
+            self._work[slot] = (key, solver)
+            solver.solve()
+            status = solver.results.info.status
+        if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+            self._work.pop(slot, None)  # never warm start from a failed result
+            text = str(status).rsplit(".", 1)[-1]
+            infeasible = status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
+            if not infeasible:  # ProxQP often runs out of iterations on infeasible QPs
+                from .daqp import is_feasible
+
+                infeasible = is_feasible(qp) is False
+            raise failure(
+                self.name,
+                f"{text} after {solver.results.info.iter} iterations",
+                level,
+                infeasible=infeasible,
+                hint="" if infeasible else "raise max_iter or use an active-set backend (daqp)",
+            )
+        return verify(
+            dense, np.array(solver.results.x, dtype=float), self.tolerance, self.name, level
+        )

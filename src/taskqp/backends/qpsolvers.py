@@ -1,0 +1,165 @@
+"""Any solver qpsolvers finds installed, by its qpsolvers name (breadth, not speed).
+
+The two-sided rows ``l ≤ C x ≤ u`` become ``G x ≤ h`` rows for each finite
+side. Solvers that want sparse matrices get CSC ones. Each solver runs at tight
+settings from :data:`TIGHT_SETTINGS` (overridable), and its answer is checked
+against the constraints at the tolerance stated in :data:`TOLERANCES`.
+qpsolvers reports only "found or not", so when no solution comes back we ask
+DAQP whether the constraints are feasible at all, to raise
+:class:`~taskqp.exceptions.InfeasibleError` rather than a generic failure.
+
+Warm start: the previous solution of the slot is passed as ``initvals`` (only
+solvers that use it benefit; qpsolvers rebuilds the problem on every call).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Hashable
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import UnknownSolverError
+from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from .backend import QP, Backend
+
+try:
+    import qpsolvers as _qpsolvers
+except ImportError:  # pragma: no cover - qpsolvers is a dependency
+    _qpsolvers = None
+
+#: Active-set solvers: exact to rounding.
+EXACT_SOLVERS = frozenset({"quadprog", "daqp", "qpoases"})
+
+#: Settings that make each solver as accurate as it can reasonably be.
+TIGHT_SETTINGS: dict[str, dict[str, Any]] = {
+    "daqp": {"primal_tol": 1e-11},
+    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0, "max_iter": 10_000},
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "polishing": True, "max_iter": 100_000},
+    "clarabel": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10},
+    "piqp": {"eps_abs": 1e-10, "eps_rel": 1e-10},
+    "highs": {"primal_feasibility_tolerance": 1e-9, "dual_feasibility_tolerance": 1e-9},
+}
+
+#: Constraint violation accepted on return (relative to 1 + max |rhs|), per solver.
+TOLERANCES: dict[str, float] = {
+    "quadprog": 1e-9,
+    "daqp": 1e-9,
+    "qpoases": 1e-9,
+    "proxqp": 1e-8,
+    "osqp": 1e-6,
+    "clarabel": 1e-7,
+    "piqp": 1e-7,
+    "highs": 1e-7,
+}
+_DEFAULT_TOLERANCE = 1e-5
+
+
+def installed() -> list[str]:
+    """Solver names qpsolvers can use here."""
+    return [] if _qpsolvers is None else sorted(_qpsolvers.available_solvers)
+
+
+class QpsolversBackend(Backend):
+    """One qpsolvers solver behind taskqp's interface.
+
+    Args:
+        solver: qpsolvers name (``"quadprog"``, ``"clarabel"``, ...).
+        tolerance: Accepted constraint violation; default from :data:`TOLERANCES`.
+        **settings: Passed to the solver, over :data:`TIGHT_SETTINGS`.
+
+    Raises:
+        UnknownSolverError: the solver is not installed (lists those that are).
+    """
+
+    def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
+        if solver not in installed():
+            raise UnknownSolverError(
+                f"qpsolvers solver {solver!r} is not installed; installed: "
+                + (", ".join(installed()) or "none (pip install qpsolvers and a solver)")
+            )
+        self.solver = solver
+        self.name = f"qpsolvers:{solver}"
+        self.exact = solver in EXACT_SOLVERS
+        self.tolerance = (
+            TOLERANCES.get(solver, _DEFAULT_TOLERANCE) if tolerance is None else tolerance
+        )
+        self.settings = {**TIGHT_SETTINGS.get(solver, {}), **settings}
+        self._sparse = (
+            solver in _qpsolvers.sparse_solvers and solver not in _qpsolvers.dense_solvers
+        )
+        self._previous: dict[Hashable, np.ndarray] = {}
+
+    def reset(self) -> None:
+        self._previous.clear()
+
+    def _problem(self, qp: DenseQP) -> Any:
+        upper = np.isfinite(qp.u)
+        lower = np.isfinite(qp.l)
+        G = np.vstack([qp.C[upper], -qp.C[lower]])
+        h = np.concatenate([qp.u[upper], -qp.l[lower]])
+        matrices: dict[str, Any] = {
+            "P": qp.H,
+            "G": G if h.size else None,
+            "A": qp.A_eq if qp.n_eq else None,
+        }
+        if self._sparse:
+            from scipy import sparse
+
+            matrices = {k: None if v is None else sparse.csc_matrix(v) for k, v in matrices.items()}
+        return _qpsolvers.Problem(
+            matrices["P"],
+            qp.g,
+            matrices["G"],
+            h if h.size else None,
+            matrices["A"],
+            qp.b_eq if qp.n_eq else None,
+            qp.lb if qp.has_bounds else None,
+            qp.ub if qp.has_bounds else None,
+        )
+
+    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+        dense = prepare(qp, self.name, level)
+        trivial = trivial_solution(dense, self.name, level)
+        if trivial is not None:
+            return trivial
+        previous = self._previous.get(slot)
+        if previous is not None and previous.size != dense.n:
+            previous = None
+        messages: list[str] = []
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                solution = _qpsolvers.solve_problem(
+                    self._problem(dense), self.solver, initvals=previous, **self.settings
+                )
+            except Exception as exc:  # qpsolvers and solvers raise many types
+                self._previous.pop(slot, None)
+                raise failure(
+                    self.name,
+                    f"{type(exc).__name__}: {exc}",
+                    level,
+                    hint="quadprog needs a positive definite Hessian"
+                    if "positive definite" in str(exc)
+                    else "",
+                ) from exc
+            messages = [
+                str(w.message)
+                for w in caught
+                if not issubclass(w.category, DeprecationWarning | PendingDeprecationWarning)
+                and "warm-start" not in str(w.message).lower()
+                and "converted matrix" not in str(w.message).lower()
+            ]
+        x = solution.x if solution.found else None
+        if x is None:
+            self._previous.pop(slot, None)
+            from .daqp import is_feasible
+
+            feasible = is_feasible(qp)
+            status = "; ".join(messages) or "no solution found"
+            raise failure(self.name, status, level, infeasible=feasible is False)
+        x = np.asarray(x, dtype=float).reshape(-1)
+        verify(dense, x, self.tolerance, self.name, level)
+        self._previous[slot] = x
+        return x.copy()
