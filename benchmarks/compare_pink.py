@@ -1,0 +1,140 @@
+"""taskqp side by side with Pink on the same problems, in one process.
+
+    python benchmarks/compare_pink.py --steps 2000 --problems panda/circle talos/jump
+
+Each contender (Pink with every installed solver; taskqp weighted and
+lexicographic on every backend; taskqp's closed form; a bare numpy pinv step)
+runs the same trajectory from the same posture, interleaved over several
+rounds. Reports median/p95 µs per step, the time split, failures, limit
+violations, tracking error and cross-checks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import harness
+import problems as pb
+
+
+def contenders(problem: pb.Problem, quick: bool = False) -> list[harness.Runner]:
+    """Every runner for a problem: Pink × solvers, taskqp × methods × backends, closed forms."""
+    out: list[harness.Runner] = [harness.PinkRunner(problem, s) for s in harness.pink_solvers()]
+    backends = harness.taskqp_solvers()
+    for method in harness.taskqp_methods():
+        for backend in backends or [None]:
+            out.append(harness.TaskqpRunner(problem, method, backend))
+    out.append(harness.TaskqpRunner(problem, "nullspace"))
+    out.append(harness.NumpyPinvRunner(problem))
+    if quick:
+        keep = {"pink daqp", "pink quadprog"}
+        out = [r for r in out if r.family != "pink" or r.label in keep]
+    return out
+
+
+def best(
+    summaries: list[harness.Summary], family: str, method: str | None = None, clean: bool = True
+) -> harness.Summary | None:
+    """Fastest contender of a family (and method); ``clean``: without failures or violations."""
+    pool = [s for s in summaries if s.family == family and (method is None or s.method == method)]
+    if clean:
+        pool = [
+            s for s in pool if s.failures == 0 and s.q_violations == 0 and s.v_violations == 0
+        ] or pool
+    return min(pool, key=lambda s: s.median_us) if pool else None
+
+
+def compare(
+    problem: pb.Problem,
+    steps: int,
+    warmup: int,
+    rounds: int,
+    split_steps: int,
+    check_every: int,
+    quick: bool = False,
+    log=print,
+) -> dict:
+    """Time, split and cross-check every contender on ``problem``; return a JSON-able dict."""
+    log(f"== {problem.name}")
+    runners = contenders(problem, quick)
+    summaries = harness.alternate(runners, steps, warmup, rounds, log)
+    for runner, summary in zip(runners, summaries, strict=True):
+        summary.split_us = harness.measure_split(runner, split_steps, warmup)
+    checks = []
+    backends = harness.taskqp_solvers()
+    reference_backend = next((b for b in ("quadprog", "daqp") if b in backends), None)
+    for runner in runners:
+        if isinstance(runner, harness.TaskqpRunner) and runner.method in (
+            "weighted",
+            "lexicographic",
+        ):
+            checks += [
+                c.as_dict()
+                for c in harness.cross_check(
+                    problem,
+                    harness.TaskqpRunner(problem, runner.method, runner.solver or None),
+                    steps,
+                    check_every,
+                    reference_backend,
+                )
+            ]
+    pink_best = best(summaries, "pink")
+    ratios = {}
+    for s in summaries:
+        if pink_best is not None:
+            ratios[s.label] = s.median_us / pink_best.median_us
+    numpy_step = best(summaries, "numpy")
+    closed = next((s for s in summaries if s.method == "nullspace" and s.family == "taskqp"), None)
+    return {
+        "problem": problem.name,
+        "robot": problem.robot,
+        "nv": int(pb.load_robot(problem.robot).model.nv),
+        "dt": problem.dt,
+        "trajectory": problem.trajectory,
+        "levels": [[t.name for t in lv] for lv in problem.levels],
+        "steps_per_run": steps,
+        "rounds": rounds,
+        "summaries": [s.as_dict() for s in summaries],
+        "pink_best": pink_best.label if pink_best else None,
+        "ratios_to_pink_best": ratios,
+        "closed_form_vs_numpy": (closed.median_us / numpy_step.median_us)
+        if closed and numpy_step
+        else None,
+        "cross_checks": checks,
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--warmup", type=int, default=200)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--split-steps", type=int, default=500)
+    parser.add_argument("--check-every", type=int, default=10)
+    parser.add_argument("--problems", nargs="*", default=None)
+    parser.add_argument("--quick", action="store_true", help="Pink with daqp and quadprog only")
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    chosen = pb.comparison_problems()
+    if args.problems:
+        chosen = [p for p in chosen if p.name in args.problems]
+    results = [
+        compare(
+            p, args.steps, args.warmup, args.rounds, args.split_steps, args.check_every, args.quick
+        )
+        for p in chosen
+    ]
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
+    from report import comparison_markdown
+
+    print(comparison_markdown(results))
+
+
+if __name__ == "__main__":
+    main()
