@@ -30,8 +30,15 @@ def _qp(H, g, lb, ub, A_eq, b_eq, G_lo, g_lo, G_hi, g_hi):
     G = np.vstack([G_hi, -G_lo]) if (G_hi.size or G_lo.size) else None
     h = np.concatenate([g_hi, -g_lo]) if G is not None else None
     x = qpsolvers.solve_qp(
-        H, g, G=G, h=h, A=A_eq if A_eq.shape[0] else None, b=b_eq if A_eq.shape[0] else None,
-        lb=lb, ub=ub, solver="quadprog",
+        H,
+        g,
+        G=G,
+        h=h,
+        A=A_eq if A_eq.shape[0] else None,
+        b=b_eq if A_eq.shape[0] else None,
+        lb=lb,
+        ub=ub,
+        solver="quadprog",
     )
     if x is None:
         raise RuntimeError("reference QP failed")
@@ -69,8 +76,18 @@ def lexicographic_reference(levels, nv, lb=None, ub=None):
             G_lo = np.vstack([pad(keep_A), Gs])
             lo = np.concatenate([keep_l, np.where(np.isfinite(l), l, -1e10)])
             hi = np.concatenate([keep_u, np.where(np.isfinite(u), u, 1e10)])
-            x = _qp(H, g, np.concatenate([lb, np.full(m, -1e10)]),
-                    np.concatenate([ub, np.full(m, 1e10)]), A_eq, cb, G_lo, lo, G_lo, hi)
+            x = _qp(
+                H,
+                g,
+                np.concatenate([lb, np.full(m, -1e10)]),
+                np.concatenate([ub, np.full(m, 1e10)]),
+                A_eq,
+                cb,
+                G_lo,
+                lo,
+                G_lo,
+                hi,
+            )
             v, s = x[:nv], x[nv:]
             values.append(float(np.linalg.norm(s)))
             keep_A = np.vstack([keep_A, A])

@@ -1,0 +1,89 @@
+"""Closed form vs QP formulations on real robots, through the public helper taskqp.testing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import taskqp as tq
+from taskqp.testing import assert_closed_form_agrees, compare
+
+SOLVERS = ["daqp", "quadprog", "proxqp", "osqp"]
+
+
+def _moved(cfg, frame, dp, rot=0.0):
+    T = cfg.get_transform_frame_to_world(frame)
+    return pin.SE3(T.rotation @ pin.utils.rpyToMatrix(rot, 0.0, 0.0), T.translation + dp)
+
+
+def test_panda_hierarchy_equals_recursion(panda):
+    cfg = tq.Configuration(panda)
+    hand = tq.FrameTask("panda_hand_tcp", position_cost=1.0, orientation_cost=0.5)
+    hand.set_target(_moved(cfg, "panda_hand_tcp", np.array([0.01, -0.01, 0.02]), 0.05))
+    stack = tq.Stack([[hand], [tq.PostureTask(cost=0.1)]])
+    assert_closed_form_agrees(stack, cfg, 0.01, methods=["lexicographic"], solvers=SOLVERS)
+
+
+def test_panda_weighted_equals_least_squares(panda):
+    cfg = tq.Configuration(panda)
+    hand = tq.FrameTask("panda_hand_tcp")
+    hand.set_target(_moved(cfg, "panda_hand_tcp", np.array([0.02, 0.0, -0.01])))
+    stack = tq.Stack([[hand, tq.PostureTask(cost=0.1)]])
+    assert_closed_form_agrees(
+        stack, cfg, 0.01, methods=["weighted"], solvers=["daqp", "quadprog"], damping=1e-6
+    )
+
+
+def test_talos_whole_body_with_contact_constraints(talos):
+    cfg = tq.Configuration(talos)
+    soles = []
+    for name in ("left_sole_link", "right_sole_link"):
+        t = tq.FrameTask(name, name=name)
+        t.set_target_from_configuration(cfg)
+        soles.append(t)
+    com = tq.ComTask(cost=1.0)
+    com.set_target(cfg.get_com_in_world() + np.array([0.01, 0.005, -0.005]))
+    hand = tq.FrameTask("gripper_left_base_link", position_cost=1.0, orientation_cost=0.2)
+    hand.set_target(_moved(cfg, "gripper_left_base_link", np.array([0.02, 0.01, 0.02])))
+    stack = tq.Stack([[com], [hand], [tq.PostureTask(cost=0.1)]])
+    report = assert_closed_form_agrees(
+        stack,
+        cfg,
+        0.005,
+        constraints=soles,
+        methods=["lexicographic"],
+        solvers=["daqp", "quadprog"],
+    )
+    assert len(report.runs) == 2
+    v = report.runs[0].v
+    for sole in soles:  # the contacts hold exactly
+        rows = sole.compute_rows(cfg, 0.005)
+        np.testing.assert_allclose(rows.A @ v, rows.b, atol=1e-9)
+
+
+def test_planar_seed_setting_equals_recursion(planar):
+    cfg = tq.Configuration(planar, np.array([0.3, -0.4, 0.5, 0.2, -0.1]))
+    ee = tq.FrameTask("end_effector", position_cost=[1.0, 1.0, 0.0], orientation_cost=0.0)
+    ee.set_target(_moved(cfg, "end_effector", np.array([0.03, -0.02, 0.0])))
+    grad = tq.GradientTask([(1.0, tq.JointLimitCost()), (0.3, tq.PostureCost())], alpha=0.2)
+    assert_closed_form_agrees(
+        tq.Stack([[ee], [grad]]), cfg, 0.01, methods=["lexicographic"], solvers=SOLVERS
+    )
+
+
+def test_compare_reports_active_limits(planar):
+    cfg = tq.Configuration(planar, np.array([0.3, -0.4, 0.5, 0.2, -0.1]))
+    ee = tq.FrameTask("end_effector", position_cost=[1.0, 1.0, 0.0], orientation_cost=0.0)
+    ee.set_target(_moved(cfg, "end_effector", np.array([0.5, -0.4, 0.0])))
+    stack = tq.Stack([[ee], [tq.PostureTask(cost=0.1)]])
+    limits = [tq.VelocityLimit()]
+    report = compare(stack, cfg, 0.01, limits=limits, methods=["lexicographic"], solvers=["daqp"])
+    run = report.runs[0]
+    assert run.active, "a 0.6 m jump in 10 ms must saturate the 2 rad/s velocity limits"
+    assert "active" in str(report)
+    assert np.all(np.abs(run.v) <= 2.0 + 1e-9)
+    with pytest.raises(AssertionError, match="active"):
+        assert_closed_form_agrees(
+            stack, cfg, 0.01, limits=limits, methods=["lexicographic"], solvers=["daqp"]
+        )
