@@ -20,7 +20,7 @@ REG = 1e-11
 def _row_basis(E: np.ndarray, c: np.ndarray, tol: float = 1e-9):
     if E.shape[0] == 0:
         return E, c
-    U, S, Vt = np.linalg.svd(E, full_matrices=False)
+    U, S, _ = np.linalg.svd(E, full_matrices=False)
     keep = S > tol * max(1.0, S[0])
     # E v = c  <=>  (Uᵀ E) v = Uᵀ c on the retained rows (c lies in range(E) by construction)
     return (U[:, keep].T @ E), U[:, keep].T @ c
@@ -70,7 +70,7 @@ def lexicographic_reference(levels, nv, lb=None, ub=None):
             n = nv + m
             H = np.diag(np.concatenate([np.full(nv, REG), np.ones(m)]))
             g = np.zeros(n)
-            pad = lambda M: np.hstack([M, np.zeros((M.shape[0], m))])  # noqa: E731
+            pad = lambda M, m=m: np.hstack([M, np.zeros((M.shape[0], m))])  # noqa: E731
             A_eq = pad(Eb)
             Gs = np.hstack([A, -np.eye(m)])
             G_lo = np.vstack([pad(keep_A), Gs])

@@ -106,7 +106,7 @@ def test_active_limits_hold_and_levels_optimal(solver):
     for level in stack:
         rows = level.tasks[0].compute_rows(tq.JointSpaceConfiguration(np.zeros(nv)), 0.01)
         levels.append(("eq", rows.A * rows.cost[:, None], rows.b * rows.cost))
-    v_ref, values = lexicographic_reference(levels, nv, -v_max, v_max)
+    _, values = lexicographic_reference(levels, nv, -v_max, v_max)
     for (_, A, b), best in zip(levels, values, strict=True):
         # strictly prioritised residuals match the independent cascade, level by level
         assert np.linalg.norm(A @ v - b) == pytest.approx(best, abs=max(1e-6, 100 * tol))
@@ -153,7 +153,7 @@ def test_inequality_level_keeps_its_slack():
     limits = [tq.VelocityLimit(v_max=np.full(nv, 0.5))]
     stack = tq.Stack([[box], [task]])
     v = tq.solve(stack, np.zeros(nv), 0.01, method="lexicographic", limits=limits)
-    v_ref, values = lexicographic_reference(
+    _, values = lexicographic_reference(
         [("ineq", C, box.lower, box.upper), ("eq", A2, b2)],
         nv,
         -0.5 * np.ones(nv),
