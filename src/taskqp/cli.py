@@ -1,39 +1,222 @@
-"""The ``taskqp`` command (a minimal closed-form demo until the full CLI lands)."""
+"""The ``taskqp`` command: run scenarios, compare formulations, plot, record, replay.
+
+    taskqp demo [--plot demo.png]                      the default scenario (ships in the package)
+    taskqp run SCENARIO [--method M] [--solver S] [--steps N] [--plot F.png] [--record F.npz]
+    taskqp compare SCENARIO [--solver S] [--steps N] [--plot F.png]
+    taskqp solvers                                     installed QP backends
+    taskqp scenarios                                   built-in scenarios
+    taskqp view F.npz [--dry-run]                      replay a recording (extra: viewer)
+
+Errors that the user can fix (a missing file, an unknown method or solver)
+print one line saying what to do and exit with status 2.
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
-import numpy as np
+#: Runs at least this long show a progress bar.
+PROGRESS_MIN_STEPS = 100
+EXIT_USAGE = 2
 
 
-def _demo(steps: int = 200, dt: float = 0.01) -> int:
-    import taskqp as tq
+class _UsageError(Exception):
+    """A mistake on the command line; printed without a traceback."""
 
-    robot = tq.Robot.planar(n_links=4, link_length=0.5)
-    cfg = tq.Configuration(robot, np.array([0.4, 0.3, 0.2, 0.1]))
-    ee = tq.FrameTask("end_effector", position_cost=1.0, orientation_cost=0.0, gain=0.5)
-    target = cfg.get_transform_frame_to_world("end_effector")
-    target.translation = target.translation + np.array([-0.3, 0.4, 0.0])
-    ee.set_target(target)
-    secondary = tq.GradientTask([(1.0, tq.JointLimitCost()), (0.3, tq.PostureCost())], alpha=0.2)
-    stack = tq.Stack([[ee], [secondary]])
-    for _ in range(steps):
-        v = tq.solve(stack, cfg, dt, method="nullspace")
-        cfg.integrate_inplace(v, dt)
-    err = np.linalg.norm(ee.compute_error(cfg)[:2])
-    print(f"planar 4-link arm, closed-form null-space law, {steps} steps of {dt * 1e3:.0f} ms")
-    print(f"end-effector position error: {err * 1e3:.3f} mm")
+
+def _console(stderr: bool = False) -> Any:
+    from rich.console import Console
+
+    return Console(stderr=stderr, highlight=False)
+
+
+def _solver_names() -> list[str]:
+    from .backends import available_solvers
+
+    return available_solvers()
+
+
+def _check_method(method: str | None) -> None:
+    from .solve import METHODS
+
+    if method is not None and method not in METHODS:
+        raise _UsageError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
+
+
+def _check_solver(solver: str | None) -> None:
+    if solver is None:
+        return
+    names = _solver_names()
+    if solver.lower() not in names and solver.lower() not in ("proxsuite",):
+        raise _UsageError(
+            f"unknown or uninstalled solver {solver!r}; installed: {', '.join(names)} "
+            "(see `taskqp solvers`)"
+        )
+
+
+def _check_output(path: str | None, suffix: str) -> None:
+    if path is None:
+        return
+    p = Path(path)
+    if p.suffix.lower() != suffix:
+        raise _UsageError(f"{path!r} must end in {suffix}")
+    if not p.parent.exists():
+        raise _UsageError(f"folder {str(p.parent)!r} for {path!r} does not exist; create it first")
+
+
+def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
+    from .reporting import print_summary
+    from .scenario import load_scenario, run_scenario
+
+    _check_method(args.method)
+    _check_solver(args.solver)
+    _check_output(args.plot, ".png")
+    _check_output(args.record, ".npz")
+    scenario = load_scenario(scenario_ref)
+    method = args.method or scenario.default_method
+    steps = args.steps or scenario.steps
+    out = _console()
+    if scenario.description:
+        out.print(f"[bold]{scenario.name}[/bold]: {scenario.description}")
+    result = run_scenario(
+        scenario, method, args.solver, steps, progress=steps >= PROGRESS_MIN_STEPS
+    )
+    print_summary(result, out)
+    if args.plot:
+        from .plotting import plot_run
+
+        plot_run(result, args.plot)
+        out.print(f"plot written to {args.plot}")
+    if args.record:
+        from .recording import save_recording
+
+        save_recording(result, args.record)
+        out.print(f"recording written to {args.record} (replay: taskqp view {args.record})")
     return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import compare_scenario
+    from .reporting import print_comparison
+
+    _check_solver(args.solver)
+    _check_output(args.plot, ".png")
+    out = _console()
+    comparison = compare_scenario(
+        args.scenario, solver=args.solver, steps=args.steps, progress=True
+    )
+    print_comparison(comparison.results, out)
+    for line in comparison.notes:
+        out.print(line)
+    if args.plot:
+        from .plotting import plot_runs
+
+        plot_runs(comparison.results, args.plot)
+        out.print(f"plot written to {args.plot}")
+    return 0
+
+
+def _solvers() -> int:
+    from rich.table import Table
+
+    from .backends import DEFAULT_BACKEND
+
+    table = Table(title="QP backends installed here (use with --solver)", title_justify="left")
+    table.add_column("name")
+    table.add_column("note")
+    for name in _solver_names():
+        note = "default" if name == DEFAULT_BACKEND else ""
+        if name.startswith("qpsolvers:"):
+            note = "through qpsolvers"
+        table.add_row(name, note)
+    _console().print(table)
+    return 0
+
+
+def _scenarios() -> int:
+    from .scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
+
+    out = _console()
+    for name in builtin_scenarios():
+        s = load_scenario(name)
+        default = " (default)" if name == DEFAULT_SCENARIO else ""
+        out.print(f"[bold]{name}[/bold]{default}: {s.description}; methods {', '.join(s.methods)}")
+    out.print("Scenario files (e.g. tasks/talos_whole_body.py) run with `taskqp run FILE`.")
+    return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .viewer import replay
+
+    frames = replay(args.recording, dry_run=args.dry_run, speed=args.speed)
+    if args.dry_run:
+        _console().print(f"dry run: {frames} frames checked against the model, nothing displayed")
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="taskqp",
+        description="Whole-body task-priority control: run, compare and plot task stacks.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    def run_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--method", help="lexicographic, weighted, nullspace, nullspace_successive")
+        p.add_argument("--solver", help="QP backend (see `taskqp solvers`)")
+        p.add_argument("--steps", type=int, help="number of control steps")
+        p.add_argument("--plot", metavar="FILE.png", help="write a figure of the run")
+        p.add_argument("--record", metavar="FILE.npz", help="save the trajectory")
+
+    demo = sub.add_parser("demo", help="run the default scenario (planar arm, no files needed)")
+    run_options(demo)
+    run = sub.add_parser("run", help="run a scenario file or a built-in scenario")
+    run.add_argument("scenario", help="path to a scenario .py file, or a built-in name")
+    run_options(run)
+    compare = sub.add_parser("compare", help="closed form vs QP formulations on one scenario")
+    compare.add_argument("scenario")
+    compare.add_argument("--solver", help="QP backend (see `taskqp solvers`)")
+    compare.add_argument("--steps", type=int, help="number of control steps")
+    compare.add_argument("--plot", metavar="FILE.png")
+    sub.add_parser("solvers", help="list the installed QP backends")
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+    view = sub.add_parser("view", help="replay a recording in the browser (extra: viewer)")
+    view.add_argument("recording", metavar="FILE.npz")
+    view.add_argument("--dry-run", action="store_true", help="check the replay, open nothing")
+    view.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
+    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``taskqp`` console script."""
-    parser = argparse.ArgumentParser(prog="taskqp", description="task-priority control demos")
-    sub = parser.add_subparsers(dest="command")
-    sub.add_parser("demo", help="run the default planar-arm demo")
+    """Entry point of the ``taskqp`` console script; returns the exit status."""
+    from .exceptions import TaskqpError
+
+    parser = _parser()
     args = parser.parse_args(argv)
-    if args.command in (None, "demo"):
-        return _demo()
-    return 0
+    try:
+        if args.command in (None, "demo"):
+            if args.command is None:
+                args = parser.parse_args(["demo"])
+            return _run(args, None)
+        if args.command == "run":
+            return _run(args, args.scenario)
+        if args.command == "compare":
+            return _compare(args)
+        if args.command == "solvers":
+            return _solvers()
+        if args.command == "scenarios":
+            return _scenarios()
+        if args.command == "view":
+            return _view(args)
+    except (_UsageError, TaskqpError) as exc:
+        print(f"taskqp: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("taskqp: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command!r}")
+    return EXIT_USAGE

@@ -1,0 +1,199 @@
+"""Human-readable summaries of runs: numbers with units, no raw arrays.
+
+:func:`summary_rows` turns a :class:`~taskqp.scenario.RunResult` into labelled
+rows; :func:`print_summary` and :func:`print_comparison` lay them out as rich tables.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scenario import RunResult
+
+_PREFIXES = ((1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"))
+#: Below this, a position margin counts as touching the limit (rad or m), not violating it.
+VIOLATION_TOLERANCE = 1e-9
+
+
+def format_quantity(value: float, unit: str, digits: int = 3) -> str:
+    """``0.00123, "m"`` → ``"1.23 mm"``; SI prefixes for m, rad, rad/s, s; µs → ms above 1000."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    if math.isinf(value):
+        return "∞" if value > 0 else "−∞"
+    if unit == "µs":
+        if abs(value) >= 1000:
+            return f"{value / 1000:.{digits}g} ms"
+        return f"{value:.{digits}g} µs"
+    if unit in ("m", "rad", "rad/s", "m/s", "s"):
+        if value == 0:
+            return f"0 {unit}"
+        mag = abs(value)
+        for scale, prefix in _PREFIXES:
+            if mag >= scale * 0.9995 or scale == _PREFIXES[-1][0]:
+                return f"{value / scale:.{digits}g} {prefix}{unit}"
+    text = f"{value:.{digits}g}"
+    return f"{text} {unit}".strip()
+
+
+@dataclass
+class Row:
+    """One line of a summary: section, label, then formatted cells."""
+
+    section: str
+    label: str
+    cells: tuple[str, ...]
+    ok: bool | None = None
+
+
+def _level_name(level: int) -> str:
+    return "hard" if level == 0 else f"L{level}"
+
+
+def task_rows(result: RunResult) -> list[Row]:
+    """Median and max of each task quantity over the run."""
+    rows = []
+    for i, ch in enumerate(result.channels):
+        e = result.errors[:, i]
+        rows.append(
+            Row(
+                "task",
+                f"{_level_name(ch.level)} {ch.task}: {ch.quantity}",
+                (
+                    format_quantity(float(np.median(e)), ch.unit),
+                    format_quantity(float(np.max(e)), ch.unit),
+                ),
+            )
+        )
+    return rows
+
+
+def margin_text(margin: float, joint: str, unit: str) -> tuple[str, bool]:
+    """``"0.12 rad (joint3)"`` or ``"VIOLATED by 0.3 rad (joint3)"``, and whether it holds."""
+    if math.isinf(margin):
+        return "no finite limit", True
+    if margin < -VIOLATION_TOLERANCE:
+        return f"VIOLATED by {format_quantity(-margin, unit)} ({joint})", False
+    return f"{format_quantity(max(margin, 0.0), unit)} ({joint})", True
+
+
+def summary_rows(result: RunResult) -> list[Row]:
+    """Every row of a run's summary."""
+    rows = task_rows(result)
+    for name, unit, tol, values in zip(
+        result.metric_names,
+        result.metric_units,
+        result.metric_tolerances,
+        result.metric_values.T,
+        strict=True,
+    ):
+        worst = float(np.max(np.abs(values)))
+        ok = None if tol is None else worst <= tol
+        limit = "" if tol is None else f" (≤ {format_quantity(tol, unit)})"
+        rows.append(
+            Row(
+                "metric",
+                name,
+                (
+                    format_quantity(float(np.median(np.abs(values))), unit),
+                    format_quantity(worst, unit) + limit,
+                ),
+                ok,
+            )
+        )
+    pos, pos_joint = result.worst_position_margin
+    vel, vel_joint = result.worst_velocity_margin
+    text, ok = margin_text(pos, pos_joint, "rad")
+    rows.append(Row("limits", "joint position margin (min)", ("", text), ok))
+    text, ok = margin_text(vel, vel_joint, "rad/s")
+    rows.append(Row("limits", "joint velocity margin (min)", ("", text), ok))
+    n_fail = len(result.failures)
+    rows.append(
+        Row(
+            "solver",
+            "solver failures",
+            ("", f"{n_fail} of {result.steps} steps"),
+            n_fail == 0,
+        )
+    )
+    times = result.solve_time_us
+    rows.append(
+        Row(
+            "solver",
+            "time per step (median / p95)",
+            (
+                format_quantity(float(np.median(times)), "µs"),
+                format_quantity(float(np.percentile(times, 95)), "µs"),
+            ),
+        )
+    )
+    return rows
+
+
+def _mark(ok: bool | None) -> str:
+    return "" if ok is None else ("[green]ok[/green]" if ok else "[bold red]FAIL[/bold red]")
+
+
+def run_title(result: RunResult) -> str:
+    """``"planar_arm · lexicographic (daqp) · 400 steps × 10 ms"``."""
+    how = result.method if result.solver == "closed form" else f"{result.method} ({result.solver})"
+    limits = "" if result.limits_enforced else " · hard limits not enforced"
+    return (
+        f"{result.scenario} · {how} · {result.steps} steps × "
+        f"{format_quantity(result.dt, 's')}{limits}"
+    )
+
+
+def print_summary(result: RunResult, console: object | None = None) -> None:
+    """Print a run's summary table (rich)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = console or Console()
+    table = Table(title=run_title(result), title_justify="left")
+    table.add_column("what")
+    table.add_column("median", justify="right")
+    table.add_column("max / worst", justify="right")
+    table.add_column("", justify="left")
+    section = None
+    for row in summary_rows(result):
+        if section is not None and row.section != section:
+            table.add_section()
+        section = row.section
+        table.add_row(row.label, *row.cells, _mark(row.ok))
+    console.print(table)
+    if result.failures:
+        step, message = result.failures[0]
+        console.print(f"[red]first solver failure at step {step}:[/red] {message}")
+
+
+def print_comparison(results: Sequence[RunResult], console: object | None = None) -> None:
+    """Print several runs of one scenario side by side: worst value of each row per run."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = console or Console()
+    table = Table(title=f"{results[0].scenario}: formulations side by side (worst over the run)")
+    table.add_column("what")
+    for r in results:
+        head = r.method if r.solver == "closed form" else f"{r.method}\n({r.solver})"
+        table.add_column(head, justify="right")
+    per_run = [summary_rows(r) for r in results]
+    section = None
+    for i, row in enumerate(per_run[0]):
+        if section is not None and row.section != section:
+            table.add_section()
+        section = row.section
+        cells = []
+        for rows in per_run:
+            other = rows[i]
+            cell = other.cells[-1]
+            if other.ok is False:
+                cell = f"[bold red]{cell}[/bold red]"
+            cells.append(cell)
+        table.add_row(row.label, *cells)
+    console.print(table)
