@@ -46,7 +46,7 @@ class Configuration:
         self._com = np.zeros(3)
         self._com_jacobian = np.zeros((3, self.nv))
         self._frame_ids: dict[str, int] = {}
-        self._jacobian_buffer = np.zeros((6, self.nv))
+        self._unit_slices = self._unit_norm_slices()
         self.update(robot.q0 if q is None else q)
 
     # ----------------------------------------------------------------- state
@@ -60,29 +60,36 @@ class Configuration:
         """True: this configuration carries a kinematic model."""
         return True
 
+    def _unit_norm_slices(self) -> list[tuple[str, int, int]]:
+        """(joint name, start, length) of the q entries that must have unit norm."""
+        out = []
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            kind = joint.shortname()
+            if kind == "JointModelFreeFlyer":
+                out.append((self.model.names[j], joint.idx_q + 3, 4))
+            elif kind == "JointModelSpherical":
+                out.append((self.model.names[j], joint.idx_q, 4))
+            elif joint.nq == 2 and joint.nv == 1:  # continuous joints store (cos, sin)
+                out.append((self.model.names[j], joint.idx_q, 2))
+        return out
+
     def check_q(self, q: Any) -> np.ndarray:
         """Validate ``q`` for this model and return it as a float array."""
         try:
             q = as_finite_vector(q, "q", self.nq)
         except Exception as exc:
-            raise ConfigurationError(f"{exc} (robot {self.robot.name!r} has nq={self.nq})") from exc
-        for j in range(1, self.model.njoints):
-            joint = self.model.joints[j]
-            if joint.shortname() in ("JointModelFreeFlyer", "JointModelSpherical"):
-                i = joint.idx_q + (3 if joint.shortname() == "JointModelFreeFlyer" else 0)
-                norm = float(np.linalg.norm(q[i : i + 4]))
-                if abs(norm - 1.0) > _QUAT_TOL:
-                    raise ConfigurationError(
-                        f"the quaternion of joint {self.model.names[j]!r} (q[{i}:{i + 4}]) has "
-                        f"norm {norm:.6g}, not 1; normalise it (pin.normalize) before use"
-                    )
-            elif joint.nq == 2 and joint.nv == 1:  # continuous joints store (cos, sin)
-                norm = float(np.hypot(q[joint.idx_q], q[joint.idx_q + 1]))
-                if abs(norm - 1.0) > _QUAT_TOL:
-                    raise ConfigurationError(
-                        f"continuous joint {self.model.names[j]!r} stores (cos, sin) with norm "
-                        f"{norm:.6g}, not 1"
-                    )
+            raise ConfigurationError(
+                f"{exc} (robot {self.robot.name!r} has nq={self.nq})"
+            ) from exc
+        for name, i, n in self._unit_slices:
+            norm = float(np.sqrt(q[i : i + n] @ q[i : i + n]))
+            if abs(norm - 1.0) > _QUAT_TOL:
+                what = "quaternion" if n == 4 else "(cos, sin) pair"
+                raise ConfigurationError(
+                    f"the {what} of joint {name!r} (q[{i}:{i + n}]) has norm {norm:.6g}, "
+                    "not 1; normalise it (pin.normalize) before use"
+                )
         return q
 
     def update(self, q: Any) -> None:
@@ -155,7 +162,7 @@ class Configuration:
 
     def difference(self, q_from: Any, q_to: Any | None = None) -> np.ndarray:
         """Tangent vector ``q_to ⊖ q_from`` (default ``q_to`` = current q), size nv."""
-        q_from = self.check_q(q_from)
+        q_from = q_from if q_from is self.robot.q0 else self.check_q(q_from)
         q_to = self._q if q_to is None else self.check_q(q_to)
         return pin.difference(self.model, q_from, q_to)
 

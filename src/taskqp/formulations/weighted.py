@@ -120,8 +120,7 @@ class WeightedQP:
             result.qp_calls = 1
         self._check_hard(hard, v)
         result.v = v.copy()
-        for level in self.owner.stack:
-            A_l, b_l, _ = level_equality_rows(level, configuration, dt)
+        for level, A_l, b_l in zip(self.owner.stack, blocks_A, blocks_b, strict=True):
             result.levels.append(
                 LevelReport(
                     level.label,

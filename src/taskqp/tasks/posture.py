@@ -65,11 +65,9 @@ class PostureTask(Task):
     def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
         idx = self._indices(configuration)
         if isinstance(configuration, Configuration):
-            full = pin.dDifference(
-                configuration.model,
-                configuration.check_q(self._target(configuration)),
-                configuration._q,
-                pin.ARG1,
-            )
+            target = self._target(configuration)
+            if target is not configuration.robot.q0:  # q0 was validated with the robot
+                target = configuration.check_q(target)
+            full = pin.dDifference(configuration.model, target, configuration._q, pin.ARG1)
             return full[idx]
         return np.eye(configuration.nv)[idx]

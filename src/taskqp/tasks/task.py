@@ -61,11 +61,7 @@ def _check_rows(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) ->
             raise ShapeError(
                 f"task {task.name!r} produced {vec.shape} values for {A.shape[0]} rows"
             )
-    if not (
-        np.all(np.isfinite(A))
-        and all(np.all(np.isfinite(v)) for v in vectors if v.dtype.kind == "f" and v is not None)
-    ):
-        # infinities are legal in inequality bounds; checked by the caller there
+    if not (np.isfinite(A).all() and all(np.isfinite(v).all() for v in vectors)):
         raise NonFiniteError(f"task {task.name!r} produced NaN or inf rows")
 
 
