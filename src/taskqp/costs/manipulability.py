@@ -76,7 +76,11 @@ class ManipulabilityCost(Cost):
     (``GradientTask``: ``v ≈ −α∇H = +α∇w``) is the seed's ``z = α ∇w``.
 
     The value is computed as ``√max(det(J Jᵀ), 0)``, the seed's own formula
-    (the clamp only removes round-off below zero at a singularity).
+    (the clamp only removes round-off below zero at a singularity), so the
+    forward-difference gradient is the seed's to the last bit. Near ``w = 0``
+    the determinant's round-off δ (~1e-16 times its scale) becomes ``δ / (2w)``
+    on w, at most ``√δ`` (~1e-8 times the scale's square root) at ``w = 0``;
+    the analytic gradient does not suffer from it.
 
     Two gradients (tangent space, size nv):
 
