@@ -69,25 +69,23 @@ def solve_nullspace(
     v = np.zeros(nv)
     N = np.eye(nv)
 
-    def inverse(M: np.ndarray) -> np.ndarray:
-        return damped_pinv(M, damping) if damping > 0 else truncated_pinv(M, eps)
-
     if variant == "recursive":
         for level in stack:
             A, b, _ = level_equality_rows(level, configuration, dt)
             if A.shape[0] == 0:
                 continue
             M = A @ N
-            v = v + inverse(M) @ (b - A @ v)
-            N = N - truncated_pinv(M, eps) @ M
+            Mp = truncated_pinv(M, eps)
+            v = v + (damped_pinv(M, damping) if damping > 0 else Mp) @ (b - A @ v)
+            N = N - Mp @ M
         return v
     if variant == "successive":
         for level in stack:
             A, b, _ = level_equality_rows(level, configuration, dt)
             if A.shape[0] == 0:
                 continue
-            Ap = inverse(A)
-            v = v + N @ (Ap @ b)
-            N = N @ (np.eye(nv) - truncated_pinv(A, eps) @ A)
+            Ap = truncated_pinv(A, eps)
+            v = v + N @ ((damped_pinv(A, damping) if damping > 0 else Ap) @ b)
+            N = N @ (np.eye(nv) - Ap @ A)
         return v
     raise UnsupportedError(f"unknown null-space variant {variant!r}: 'recursive' or 'successive'")
