@@ -167,7 +167,7 @@ class Robot:
             pin.loadReferenceConfigurations(model, str(srdf), False)
             if reference is not None:
                 if reference not in model.referenceConfigurations:
-                    known = list(model.referenceConfigurations.keys())
+                    known = [item.key() for item in model.referenceConfigurations]
                     raise RobotNotFoundError(
                         f"SRDF {str(srdf)!r} has no group_state {reference!r}; known: {known}"
                     )
