@@ -100,7 +100,7 @@ class DaqpBackend(Backend):
     name = "daqp"
     exact = True
 
-    def __init__(self, primal_tol: float = 1e-11, iter_limit: int = 10_000, **settings: Any):
+    def __init__(self, primal_tol: float = 1e-9, iter_limit: int = 10_000, **settings: Any):
         _require()
         self.settings: dict[str, Any] = {
             "primal_tol": primal_tol,
@@ -154,14 +154,50 @@ class DaqpBackend(Backend):
             x, _, flag, _ = model.solve()
         if flag < 1:
             self._models.pop(slot, None)
-            raise failure(
-                self.name,
-                _status(flag),
-                level,
-                infeasible=flag == -1,
-                hint="" if flag == -1 else "check the Hessian is positive semidefinite",
-            )
+            return self._fallback(qp, dense, arrays, int(flag), level)
         return verify(dense, np.array(x, dtype=float), self.tolerance, self.name, level)
+
+    def _fallback(
+        self, qp: QP, dense: DenseQP, arrays: _Arrays, flag: int, level: int | None
+    ) -> np.ndarray:
+        """Second opinion after a failed solve.
+
+        With a singular (PSD) Hessian DAQP's proximal iterations can report
+        "infeasible" for feasible QPs (seen here with daqp 0.11 on lexicographic
+        levels). Infeasibility is therefore confirmed on ``min ½‖x‖²`` under the
+        same constraints, which DAQP solves reliably; if the constraints are
+        feasible, the QP is retried with stronger proximal regularisation.
+        """
+        feasible = is_feasible(qp)
+        if feasible is False:
+            raise failure(self.name, _status(flag), level, infeasible=True)
+        H = np.ascontiguousarray(dense.H)
+        for retry in _RETRY_SETTINGS:
+            settings = {**self.settings, **retry}
+            x, _, retry_flag, _ = _require().solve(
+                H, dense.g, arrays.A, arrays.bupper, arrays.blower, arrays.sense, **settings
+            )
+            if retry_flag >= 1:
+                try:
+                    return verify(dense, np.array(x, dtype=float), self.tolerance, self.name, level)
+                except SolverError:
+                    continue
+        raise failure(
+            self.name,
+            _status(flag),
+            level,
+            hint="the constraints are feasible but DAQP failed on this QP, also with stronger "
+            "proximal regularisation; a singular Hessian is the usual cause: add damping "
+            "or use another backend (quadprog, proxqp)",
+        )
+
+
+# Settings tried, in order, when a solve fails on a feasible QP.
+_RETRY_SETTINGS = (
+    {"eps_prox": -1e-4},
+    {"eps_prox": -1e-3},
+    {"eps_prox": -1e-4, "primal_tol": 1e-10},
+)
 
 
 def is_feasible(qp: QP) -> bool | None:
@@ -185,7 +221,7 @@ def is_feasible(qp: QP) -> bool | None:
         arrays.bupper,
         arrays.blower,
         arrays.sense,
-        primal_tol=1e-10,
+        primal_tol=1e-9,
     )
     if flag == -1:
         return False
