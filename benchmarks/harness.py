@@ -621,9 +621,16 @@ def pink_solvers() -> list[str]:
     return [s for s in PINK_SOLVERS_PREFERRED if s in qpsolvers.available_solvers]
 
 
+#: taskqp backends benchmarked, in this order (native ones, then quadprog through qpsolvers).
+TASKQP_SOLVERS_PREFERRED = ("daqp", "quadprog", "proxqp", "osqp")
+
+
 def taskqp_solvers() -> list[str]:
     fn = getattr(tq, "available_solvers", None)
-    return list(fn()) if fn is not None else []
+    if fn is None:
+        from taskqp.backends import available_solvers as fn
+    names = set(fn())
+    return [s for s in TASKQP_SOLVERS_PREFERRED if s in names]
 
 
 def taskqp_methods() -> list[str]:

@@ -1,0 +1,270 @@
+"""Every benchmark in one command: side by side with Pink, scaling, targets.
+
+    python benchmarks/run_all.py --steps 2000 --out benchmarks/results
+
+Writes ``results.md`` (tables), ``results.json`` (every number), ``scaling.png``
+and ``machine.json`` into ``--out``. Timings are wall-clock medians on a shared
+machine: read the round-to-round spread before trusting a digit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import compare_pink
+import problems as pb
+import report
+import scaling
+
+
+def machine() -> dict:
+    """CPU, core count, load and the versions that matter for the timings."""
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=False,
+            cwd=Path(__file__).parent,
+        ).stdout.strip()
+    except OSError:
+        commit = ""
+    return {
+        "date_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "cpu": cpu,
+        "nproc": os.cpu_count(),
+        "load_avg": os.getloadavg(),
+        "python": platform.python_version(),
+        "numpy": version("numpy"),
+        "pin": version("pin"),
+        "pin-pink": version("pin-pink"),
+        "qpsolvers": version("qpsolvers"),
+        "daqp": version("daqp"),
+        "proxsuite": version("proxsuite"),
+        "osqp": version("osqp"),
+        "quadprog": version("quadprog"),
+        "taskqp_commit": commit,
+    }
+
+
+def targets(results: list[dict], scale: dict | None) -> list[dict]:
+    """The issue's targets, each with the measured value and whether it holds."""
+    by_name = {r["problem"]: r for r in results}
+    rows = []
+
+    def ratio(problem: str, method: str) -> float | None:
+        res = by_name.get(problem)
+        if res is None:
+            return None
+        pink = compare_pink.best([_S(s) for s in res["summaries"]], "pink")
+        mine = compare_pink.best([_S(s) for s in res["summaries"]], "taskqp", method)
+        if pink is None or mine is None:
+            return None
+        return mine.median_us / pink.median_us
+
+    for traj in ("circle", "jump"):
+        for problem, method, limit in (
+            (f"talos/{traj}", "lexicographic", 0.5),
+            (f"talos/{traj}", "weighted", 0.33),
+            (f"panda/{traj}", "weighted", 0.5),
+            (f"panda/{traj}", "lexicographic", 0.75),
+        ):
+            value = ratio(problem, method)
+            if value is None:
+                continue  # problem not in this run
+            rows.append(
+                {
+                    "target": f"{problem} {method} ≤ {limit}× Pink best",
+                    "value": value,
+                    "met": value is not None and value <= limit,
+                }
+            )
+    for res in results:
+        if res.get("closed_form_vs_numpy") is not None:
+            value = res["closed_form_vs_numpy"]
+            rows.append(
+                {
+                    "target": f"{res['problem']} closed form ≤ 1.0× numpy pinv step",
+                    "value": value,
+                    "met": value <= 1.0,
+                }
+            )
+    if scale and "lexicographic" in scale["fits"]["levels"]:
+        fit = scale["fits"]["levels"]["lexicographic"]
+        # "At most linear": t(8)/t(1) must not exceed 8, and the log–log exponent must be ≤ 1.
+        rows.append(
+            {
+                "target": "lexicographic cost grows at most linearly with levels "
+                "(log–log exponent ≤ 1)",
+                "value": fit["loglog_exponent"],
+                "met": fit["loglog_exponent"] <= 1.0,
+            }
+        )
+    fails = viols = 0
+    for res in results:
+        for s in res["summaries"]:
+            if s["family"] == "taskqp":
+                fails += s["failures"]
+                if s["method"] != "nullspace":  # the closed form does not take limits
+                    viols += s["q_violations"] + s["v_violations"]
+    rows.append(
+        {"target": "zero taskqp solver failures (every run)", "value": fails, "met": fails == 0}
+    )
+    rows.append(
+        {
+            "target": "zero taskqp hard-limit violations (QP methods, every run)",
+            "value": viols,
+            "met": viols == 0,
+        }
+    )
+    return rows
+
+
+class _S:
+    """Attribute view of a summary dict (for :func:`compare_pink.best`)."""
+
+    def __init__(self, d: dict) -> None:
+        self.__dict__.update(d)
+
+
+def targets_markdown(rows: list[dict]) -> str:
+    out = ["| target | measured | met |", "|---|---:|:---:|"]
+    for r in rows:
+        v = r["value"]
+        shown = "—" if v is None else (f"{v:.2f}" if isinstance(v, float) else str(v))
+        out.append(f"| {r['target']} | {shown} | {'yes' if r['met'] else '**no**'} |")
+    return "\n".join(out)
+
+
+def headline_markdown(results: list[dict]) -> str:
+    """One row per problem: Pink best vs taskqp's fastest clean run of each method."""
+    out = [
+        "| problem | nv | Pink best (µs) | weighted (µs, ×) | lexicographic (µs, ×) | "
+        "closed form (µs) | numpy pinv (µs) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for res in results:
+        ss = [_S(s) for s in res["summaries"]]
+        pink = compare_pink.best(ss, "pink")
+
+        def cell(method: str, family: str = "taskqp", ss=ss, pink=pink) -> str:
+            s = compare_pink.best(ss, family, method)
+            if s is None:
+                return "—"
+            if pink is None or family != "taskqp" or method == "nullspace":
+                return f"{s.median_us:.0f}"
+            return f"{s.median_us:.0f} ({s.solver}, {s.median_us / pink.median_us:.2f}×)"
+
+        pink_cell = f"{pink.median_us:.0f} ({pink.solver})" if pink else "—"
+        out.append(
+            f"| {res['problem']} | {res['nv']} | {pink_cell} | {cell('weighted')} | "
+            f"{cell('lexicographic')} | {cell('nullspace')} | {cell('nullspace', 'numpy')} |"
+        )
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000, help="timed steps per run")
+    parser.add_argument("--warmup", type=int, default=200)
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved runs per contender")
+    parser.add_argument("--split-steps", type=int, default=500)
+    parser.add_argument("--check-every", type=int, default=10)
+    parser.add_argument("--scaling-steps", type=int, default=1000)
+    parser.add_argument("--scaling-rounds", type=int, default=2)
+    parser.add_argument("--no-scaling", action="store_true")
+    parser.add_argument("--problems", nargs="*", default=None, help="e.g. panda/circle talos/jump")
+    parser.add_argument("--quick", action="store_true", help="Pink with daqp and quadprog only")
+    parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    start = time.time()
+    info = machine()
+    chosen = pb.comparison_problems()
+    if args.problems:
+        chosen = [p for p in chosen if p.name in args.problems]
+    results = [
+        compare_pink.compare(
+            p, args.steps, args.warmup, args.rounds, args.split_steps, args.check_every, args.quick
+        )
+        for p in chosen
+    ]
+    scale = None
+    if not args.no_scaling:
+        scale = scaling.run(args.scaling_steps, args.warmup, args.scaling_rounds, args.out)
+    goal = targets(results, scale)
+    info["load_avg_end"] = os.getloadavg()
+    info["wall_s"] = round(time.time() - start, 1)
+    md = [
+        "# taskqp benchmarks",
+        "",
+        f"Machine: {info['cpu']}, {info['nproc']} cores, load {info['load_avg'][0]:.2f} → "
+        f"{info['load_avg_end'][0]:.2f}; Python {info['python']}, numpy {info['numpy']}, "
+        f"pin {info['pin']}, pin-pink {info['pin-pink']}, daqp {info['daqp']}, "
+        f"proxsuite {info['proxsuite']}, osqp {info['osqp']}, quadprog {info['quadprog']}; "
+        f"taskqp {info['taskqp_commit']}; {info['date_utc']}.",
+        "",
+        f"Command: `python benchmarks/run_all.py --steps {args.steps} --rounds {args.rounds} "
+        f"--out {args.out}`; {args.rounds} interleaved runs × {args.steps} steps (after "
+        f"{args.warmup} warm-up steps) per contender; a step is solve + integrate.",
+        "",
+        "## Targets (issue 4)",
+        "",
+        targets_markdown(goal),
+        "",
+        "## Headline",
+        "",
+        headline_markdown(results),
+        "",
+        "## Side by side with Pink",
+        "",
+        report.comparison_markdown(results),
+    ]
+    if scale:
+        md += ["## Scaling", "", scale["markdown"], "", "![scaling](scaling.png)", ""]
+    (args.out / "results.md").write_text("\n".join(md) + "\n")
+    (args.out / "results.json").write_text(
+        json.dumps(
+            {
+                "machine": info,
+                "targets": goal,
+                "comparison": results,
+                "scaling": {k: v for k, v in (scale or {}).items() if k != "markdown"},
+            },
+            indent=1,
+            default=float,
+        )
+    )
+    (args.out / "machine.json").write_text(json.dumps(info, indent=1))
+    print("\n".join(md))
+    print(f"\nwrote {args.out}/results.md, results.json ({info['wall_s']} s)")
+
+
+if __name__ == "__main__":
+    main()
