@@ -9,7 +9,7 @@ import numpy as np
 
 from ._validation import check_dt
 from .configuration import AnyConfiguration, as_configuration
-from .exceptions import NonFiniteError, UnknownMethodError, UnsupportedError
+from .exceptions import InvalidInputError, NonFiniteError, UnknownMethodError, UnsupportedError
 from .linalg import DEFAULT_EPS
 from .stack import Stack, as_stack
 
@@ -23,6 +23,16 @@ def _check_method(method: str) -> str:
             f"unknown method {method!r}; choose one of {', '.join(repr(m) for m in METHODS)}"
         )
     return method
+
+
+def _check_nonnegative_scalar(value: Any, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
+    if not np.isfinite(x) or x < 0.0:
+        raise InvalidInputError(f"{name} must be finite and >= 0, got {value!r}")
+    return x
 
 
 class Solver:
@@ -59,8 +69,8 @@ class Solver:
         self.solver_name = solver
         self.limits = list(limits or [])
         self.constraints = list(constraints or [])
-        self.eps = eps
-        self.damping = damping
+        self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
+        self.damping = None if damping is None else _check_nonnegative_scalar(damping, "damping")
         self.options = options
         self._impl: Any = None
         self.last_velocity: np.ndarray | None = None
@@ -75,13 +85,23 @@ class Solver:
             self._impl = self._make_qp()
 
     def _make_qp(self) -> Any:
+        import inspect
+
         if self.method == "weighted":
-            from .formulations.weighted import WeightedQP
-
-            return WeightedQP(self, **self.options)
-        from .formulations.lexicographic import LexicographicQP
-
-        return LexicographicQP(self, **self.options)
+            from .formulations.weighted import WeightedQP as formulation
+        else:
+            from .formulations.lexicographic import LexicographicQP as formulation
+        accepted = [p for p in inspect.signature(formulation).parameters if p != "owner"]
+        unknown = sorted(set(self.options) - set(accepted))
+        if unknown:
+            # A bare TypeError would not say which options exist; backend settings go
+            # through a ready backend: solver=taskqp.backends.get_backend(name, **settings).
+            raise UnsupportedError(
+                f"method {self.method!r} does not take option(s) {', '.join(unknown)}; "
+                f"it takes: {', '.join(accepted)}. For backend settings pass "
+                "solver=taskqp.backends.get_backend(name, max_iter=...)"
+            )
+        return formulation(self, **self.options)
 
     def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
         """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``."""
