@@ -175,3 +175,16 @@ def test_manipulability_on_floating_base_frame_needs_no_special_case(talos, rng)
     q = random_configuration(talos, rng)
     cost = tq.ManipulabilityCost("left_sole_link", rows=[0, 1, 2])
     check_gradient(cost, talos, q)
+
+
+def test_manipulability_gradient_matches_textbook_formula(panda, rng):
+    """Away from singularities: ∂w/∂q_k = w · tr((J Jᵀ)⁻¹ J (∂J/∂q_k)ᵀ)."""
+    cfg = tq.Configuration(panda, random_configuration(panda, rng))
+    fid = cfg.frame_id("panda_hand")
+    J = cfg.get_frame_jacobian("panda_hand", pin.LOCAL_WORLD_ALIGNED)
+    dJ = frame_jacobian_derivatives(panda.model, cfg.data, fid, pin.LOCAL_WORLD_ALIGNED)
+    w = np.sqrt(np.linalg.det(J @ J.T))
+    inv = np.linalg.inv(J @ J.T)
+    textbook = np.array([w * np.trace(inv @ J @ dJ[k].T) for k in range(panda.nv)])
+    got = -tq.ManipulabilityCost("panda_hand").gradient(cfg)
+    np.testing.assert_allclose(got, textbook, atol=1e-12)

@@ -336,3 +336,28 @@ def test_eq82_planar_robot_frame_matches_function(rng):
         fn_cost.gradient(tq.JointSpaceConfiguration(theta)),
         tol=1e-8,  # two Jacobian computations differ by round-off, divided by delta
     )
+
+
+# ---------------------------------------- section 7: the seed's hierarchy formula
+def ref_section7(J1, x1, J2, x2, z3):
+    """θ̇ = J1⁺ẋ1 + (I − J1⁺J1) J2⁺ẋ2 + (I − J1⁺J1)(I − J2⁺J2) z3, as printed."""
+    n = J1.shape[1]
+    N1 = np.eye(n) - ref_pinv(J1) @ J1
+    N2 = np.eye(n) - ref_pinv(J2) @ J2
+    return ref_pinv(J1) @ x1 + N1 @ ref_pinv(J2) @ x2 + N1 @ N2 @ z3
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_section7_formula_is_the_successive_variant(seed):
+    rng = np.random.default_rng(seed)
+    n = 7
+    J1, J2 = rng.standard_normal((3, n)), rng.standard_normal((2, n))
+    x1, x2, z3 = rng.standard_normal(3), rng.standard_normal(2), rng.standard_normal(n)
+    stack = tq.Stack(
+        [[tq.LinearTask(J1, x1)], [tq.LinearTask(J2, x2)], [tq.LinearTask(np.eye(n), z3)]]
+    )
+    got = tq.solve(stack, np.zeros(n), DT, method="nullspace_successive")
+    assert_close(got, ref_section7(J1, x1, J2, x2, z3))
+    # ... and it is not the strict recursion when the rows couple (see test_nullspace_laws)
+    recursive = tq.solve(stack, np.zeros(n), DT, method="nullspace")
+    assert np.linalg.norm(got - recursive) > 1e-3
