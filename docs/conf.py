@@ -17,7 +17,7 @@ sys.path.insert(0, str(DOCS.parent / "src"))
 
 project = "taskqp"
 author = "the taskqp developers"
-copyright = "2026, the taskqp developers"  # noqa: A001 (Sphinx's name)
+copyright = "2026, the taskqp developers"
 try:
     release = metadata.version("taskqp")
 except metadata.PackageNotFoundError:
@@ -55,6 +55,8 @@ always_document_param_types = False
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_rtype = False
+# Formulations document their keyword options under "Options:".
+napoleon_custom_sections = [("Options", "params_style")]
 
 # The tutorials are Python files included by literalinclude, not pages.
 source_suffix = {".rst": "restructuredtext"}

@@ -64,7 +64,9 @@ class _Cascade:
 class LexicographicQP:
     """The lexicographic formulation, kept by a :class:`~taskqp.Solver`.
 
-    Options (keyword arguments of ``tq.Solver`` / ``tq.solve``):
+    The options below are keyword arguments of ``tq.Solver`` / ``tq.solve``.
+
+    Options:
         fast_path: Skip the QP when the level's closed-form step keeps every
             bound (default True; set False to exercise the backend on every level).
         regularization: ``μ`` on the directions a level leaves free (default 1e-10).

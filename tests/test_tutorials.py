@@ -1,0 +1,100 @@
+"""Run every tutorial in docs/tutorials as a script and check what it claims.
+
+Each ``docs/tutorials/*.py`` must have a checker below; a new tutorial without
+one fails ``test_every_tutorial_is_checked``. The checkers read the variables
+the script leaves behind and compare them with what its page says.
+"""
+
+from __future__ import annotations
+
+import runpy
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+TUTORIALS = Path(__file__).resolve().parents[1] / "docs" / "tutorials"
+
+
+def _run(name: str, capsys: pytest.CaptureFixture[str]) -> tuple[dict[str, Any], str]:
+    namespace = runpy.run_path(str(TUTORIALS / f"{name}.py"), run_name="__main__")
+    return namespace, capsys.readouterr().out
+
+
+def check_first_stack(ns: dict[str, Any], out: str) -> None:
+    assert ns["initial_error"] > 0.4
+    assert ns["final_error"] < 1e-5
+    # Level 2 lowered the secondary cost compared with the reach alone, while
+    # the reach alone got there too.
+    assert ns["with_comfort"] < ns["without_comfort"] - 0.01
+    alone_tip = ns["alone"].get_transform_frame_to_world("end_effector").translation
+    assert np.linalg.norm(alone_tip - ns["target"].translation) < 1e-5
+    assert "secondary cost" in out
+
+
+def check_backends_and_methods(ns: dict[str, Any], out: str) -> None:
+    # The worked example of the theory page: J1 = [1 0], J2 = [1 1], targets 1 and 0.
+    assert abs(ns["second_task_velocity"]["nullspace"]) < 1e-12
+    assert abs(ns["second_task_velocity"]["lexicographic"]) < 1e-9
+    assert ns["second_task_velocity"]["nullspace_successive"] == pytest.approx(1.0, abs=1e-12)
+    diffs = ns["differences"]
+    assert {m for m, _ in diffs} == {"lexicographic", "weighted"}
+    for (method, name), d in diffs.items():
+        if method == "lexicographic":
+            assert d < 1e-6, (name, d)
+        else:  # a soft compromise, not the strict hierarchy
+            assert d > 1e-3, (name, d)
+    assert ns["solver"].last_result.levels[0].residual < 1e-9
+
+
+def check_testing_your_stack(ns: dict[str, Any], out: str) -> None:
+    runs = ns["report"].runs
+    assert len(runs) == 6 and all(r.agrees and not r.active for r in runs)
+    assert np.max(np.abs(ns["v_free"])) > 0.5  # the bound really binds
+    assert np.max(np.abs(ns["v_capped"])) <= 0.5 + 1e-9
+    assert ns["solver"].last_result.active
+    assert ns["residual_qp"] == pytest.approx(ns["residual_best"], abs=1e-6)
+
+
+def check_custom_task_and_cost(ns: dict[str, Any], out: str) -> None:
+    assert ns["gradient_error"] < 1e-6
+    assert ns["jacobian_error"] < 1e-6
+    assert ns["hand_z"] == pytest.approx(0.35, abs=1e-3)
+    assert ns["elbow_end"] > ns["elbow_start"] + 0.01
+
+
+def check_talos_whole_body(ns: dict[str, Any], out: str) -> None:
+    assert ns["foot_drift"] < 1e-6
+    assert ns["com_drift"] < 1e-6
+    assert ns["hand_error"] < 1e-3
+    freedoms = [r.freedom for r in ns["solver"].last_result.levels]
+    assert freedoms == sorted(freedoms, reverse=True) and freedoms[0] == 38 - 12
+
+
+CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
+    "first_stack": check_first_stack,
+    "backends_and_methods": check_backends_and_methods,
+    "testing_your_stack": check_testing_your_stack,
+    "custom_task_and_cost": check_custom_task_and_cost,
+    "talos_whole_body": check_talos_whole_body,
+}
+
+
+def test_every_tutorial_is_checked() -> None:
+    files = {p.stem for p in TUTORIALS.glob("*.py")}
+    assert files, f"no tutorial found in {TUTORIALS}"
+    assert files == set(CHECKS), f"tutorials without a check: {files - set(CHECKS)}"
+
+
+def test_every_tutorial_has_a_page() -> None:
+    for name in CHECKS:
+        page = (TUTORIALS / f"{name}.rst").read_text()
+        assert f"literalinclude:: {name}.py" in page, name
+
+
+@pytest.mark.parametrize("name", sorted(CHECKS))
+def test_tutorial(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    ns, out = _run(name, capsys)
+    CHECKS[name](ns, out)
