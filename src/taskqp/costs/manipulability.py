@@ -31,14 +31,15 @@ def frame_jacobian_derivatives(
 
     Layout: Pinocchio stores the Hessian as a column-major tensor of dimensions
     (6, nv, nv) holding ``∂J[:, col]/∂δ_k`` at ``(row, col, k)``; its Python
-    binding exposes that buffer with C strides, so the array must be read back
-    in Fortran order. Checked against finite differences of the Jacobian on
-    Panda, Talos and the planar chain in ``tests/test_costs.py``.
+    binding (Pinocchio 4.1) exposes that buffer with C strides, so the shape
+    it reports does not index it. The buffer is therefore read in memory order
+    and reshaped in Fortran order. Checked against finite differences of the
+    Jacobian on Panda, Talos and the planar chain in ``tests/test_costs.py``.
     """
     pin.computeJointKinematicHessians(model, data)
     raw = np.asarray(pin.getFrameKinematicHessian(model, data, frame_id, reference))
     nv = int(model.nv)
-    tensor = raw.reshape(-1, order="C").reshape((6, nv, nv), order="F")
+    tensor = raw.ravel(order="K").reshape((6, nv, nv), order="F")
     return np.ascontiguousarray(tensor.transpose(2, 0, 1))
 
 
