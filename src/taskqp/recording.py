@@ -51,6 +51,7 @@ def save_recording(result: RunResult, path: str | Path) -> Path:
         "joint_names": lim.names,
         "failures": [[int(k), str(m)] for k, m in result.failures],
         "limits_enforced": result.limits_enforced,
+        "active": result.active,
     }
     path = Path(path)
     np.savez_compressed(
@@ -110,5 +111,6 @@ def load_recording(path: str | Path) -> RunResult:
         joint_limits=lim,
         failures=[(int(k), str(m)) for k, m in header["failures"]],
         limits_enforced=bool(header["limits_enforced"]),
+        active=[list(a) for a in header.get("active", [])],
         **arrays,
     )

@@ -34,8 +34,9 @@ def format_quantity(value: float, unit: str, digits: int = 3) -> str:
             return f"0 {unit}"
         mag = abs(value)
         for scale, prefix in _PREFIXES:
-            if mag >= scale * 0.9995 or scale == _PREFIXES[-1][0]:
+            if mag >= scale * 0.9995:
                 return f"{value / scale:.{digits}g} {prefix}{unit}"
+        return f"{value:.{digits - 1}e} {unit}"
     text = f"{value:.{digits}g}"
     return f"{text} {unit}".strip()
 
@@ -48,6 +49,8 @@ class Row:
     label: str
     cells: tuple[str, ...]
     ok: bool | None = None
+    #: Cell shown when runs are compared side by side.
+    key: int = -1
 
 
 def _level_name(level: int) -> str:
@@ -62,7 +65,8 @@ def task_rows(result: RunResult) -> list[Row]:
         rows.append(
             Row(
                 "task",
-                f"{_level_name(ch.level)} {ch.task}: {ch.quantity}",
+                f"{_level_name(ch.level)} {ch.task}: {ch.quantity}"
+                + ("" if ch.unit else " (unitless)"),
                 (
                     format_quantity(float(np.median(e)), ch.unit),
                     format_quantity(float(np.max(e)), ch.unit),
@@ -129,6 +133,7 @@ def summary_rows(result: RunResult) -> list[Row]:
                 format_quantity(float(np.median(times)), "µs"),
                 format_quantity(float(np.percentile(times, 95)), "µs"),
             ),
+            key=0,
         )
     )
     return rows
@@ -177,7 +182,9 @@ def print_comparison(results: Sequence[RunResult], console: object | None = None
     from rich.table import Table
 
     console = console or Console()
-    table = Table(title=f"{results[0].scenario}: formulations side by side (worst over the run)")
+    table = Table(
+        title=f"{results[0].scenario}: formulations side by side (worst over the run; time: median)"
+    )
     table.add_column("what")
     for r in results:
         head = r.method if r.solver == "closed form" else f"{r.method}\n({r.solver})"
@@ -191,7 +198,7 @@ def print_comparison(results: Sequence[RunResult], console: object | None = None
         cells = []
         for rows in per_run:
             other = rows[i]
-            cell = other.cells[-1]
+            cell = other.cells[other.key]
             if other.ok is False:
                 cell = f"[bold red]{cell}[/bold red]"
             cells.append(cell)

@@ -433,6 +433,15 @@ class RunResult:
     solve_time_us: np.ndarray
     failures: list[tuple[int, str]]
     limits_enforced: bool
+    #: Per step, the hard limits / inequality rows the QP found active (empty for the closed form).
+    active: list[list[str]] = field(default_factory=list)
+
+    @property
+    def active_steps(self) -> np.ndarray:
+        """Boolean (steps,): a hard limit or inequality was active at the step."""
+        if not self.active:
+            return np.zeros(self.steps, dtype=bool)
+        return np.array([bool(a) for a in self.active])
 
     @property
     def steps(self) -> int:
@@ -527,6 +536,7 @@ def run_scenario(
     vel_margin = np.zeros((n_steps, limits.idx_v.size))
     times = np.zeros(n_steps)
     failures: list[tuple[int, str]] = []
+    active: list[list[str]] = []
 
     q[0] = cfg.q
     pos_margin[0] = limits.position_margins(q[0])
@@ -562,6 +572,8 @@ def run_scenario(
                 vk = np.zeros(nv)
                 failures.append((k, str(exc)))
             times[k] = (time.perf_counter() - start) * 1e6
+            report = ctrl.last_result
+            active.append(list(getattr(report, "active", []) or []))
             v[k] = vk
             vel_margin[k] = limits.velocity_margins(vk)
             cfg.integrate_inplace(vk, dt)
@@ -578,9 +590,7 @@ def run_scenario(
         if bar is not None:
             bar.stop()
 
-    backend = solver or ""
-    if method not in CLOSED_FORM_METHODS and not backend:
-        backend = str(getattr(ctrl, "solver_name", None) or "default")
+    backend = str(getattr(ctrl.last_result, "backend", None) or solver or "default")
     return RunResult(
         scenario=scenario.name,
         method=method,
@@ -603,4 +613,5 @@ def run_scenario(
         solve_time_us=times,
         failures=failures,
         limits_enforced=method not in CLOSED_FORM_METHODS and bool(scenario.limits),
+        active=active,
     )

@@ -1,0 +1,144 @@
+"""Closed form against the QP formulations on one scenario.
+
+Each formulation runs the whole scenario from the same start. Trajectories
+part as soon as one formulation does something different, so agreement is
+judged at the *same states*: along the lexicographic run, the closed form is
+evaluated at every recorded ``q_k`` (targets at ``t_k``) and its velocity
+compared with the QP's. Where nothing is active the two are the same law and
+must agree to solver precision; where a hard limit is active they differ, and
+the closed form's velocity would break that limit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .configuration import Configuration
+from .exceptions import UnsupportedError
+from .reporting import format_quantity
+from .scenario import CLOSED_FORM_METHODS, RunResult, Scenario, load_scenario, run_scenario
+
+#: Velocities closer than this (rad/s, relative to max(1, ‖v‖)) count as the same.
+AGREE_TOLERANCE = 1e-6
+COMPARED_METHODS = ("nullspace", "lexicographic", "weighted")
+
+
+@dataclass
+class StepAgreement:
+    """Closed form vs one QP run at the QP run's states."""
+
+    method: str
+    difference: np.ndarray  # ‖v_qp − v_closed‖ per step, rad/s (mixed with m/s on a free-flyer)
+    active: np.ndarray  # bool per step: a hard limit / inequality was active in the QP
+
+    @property
+    def agree(self) -> np.ndarray:
+        """Bool per step: the velocities match to :data:`AGREE_TOLERANCE`."""
+        return self.difference <= AGREE_TOLERANCE
+
+    def describe(self) -> str:
+        """One sentence for people."""
+        n = self.difference.size
+        agree = self.agree
+        inactive = ~self.active
+        text = (
+            f"{self.method} vs closed form at the same states: agree "
+            f"(‖Δv‖ ≤ {AGREE_TOLERANCE:g} rad/s) on {int(agree.sum())} of {n} steps"
+        )
+        if inactive.any():
+            text += (
+                f"; with no limit active, largest ‖Δv‖ "
+                f"{format_quantity(float(self.difference[inactive].max()), 'rad/s')}"
+            )
+        if self.active.any():
+            text += (
+                f"; a hard limit was active on {int(self.active.sum())} steps, where they differ "
+                f"by up to {format_quantity(float(self.difference[self.active].max()), 'rad/s')}"
+            )
+        return text
+
+
+@dataclass
+class Comparison:
+    """Runs of one scenario by several formulations, and what they say together."""
+
+    scenario: str
+    results: list[RunResult]
+    agreements: list[StepAgreement] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def result(self, method: str) -> RunResult:
+        """The run of ``method``."""
+        for r in self.results:
+            if r.method == method:
+                return r
+        raise KeyError(f"no run of {method!r}; ran {[r.method for r in self.results]}")
+
+
+def closed_form_along(reference: RunResult, scenario: Scenario) -> StepAgreement:
+    """Closed-form velocity at every state of ``reference``, compared with its velocity.
+
+    Args:
+        reference: A QP run.
+        scenario: A fresh copy of the same scenario (its targets are moved).
+    """
+    ctrl = scenario.make_solver("nullspace")
+    cfg = Configuration(scenario.robot, reference.q[0])
+    diff = np.zeros(reference.steps)
+    for k in range(reference.steps):
+        cfg.update(reference.q[k])
+        if scenario.update is not None:
+            scenario.update(k * reference.dt, cfg)
+        v_cf = ctrl.solve(cfg, reference.dt)
+        scale = max(1.0, float(np.linalg.norm(v_cf)))
+        diff[k] = float(np.linalg.norm(reference.v[k] - v_cf)) / scale
+    return StepAgreement(reference.method, diff, reference.active_steps)
+
+
+def compare_scenario(
+    ref: str | Path | None,
+    methods: Sequence[str] = COMPARED_METHODS,
+    solver: str | None = None,
+    steps: int | None = None,
+    progress: bool = False,
+) -> Comparison:
+    """Run ``ref`` with each method (from the start each time) and compare.
+
+    A method the scenario cannot use (the closed form with inequality tasks)
+    is left out with a note saying why.
+    """
+    runs: list[RunResult] = []
+    notes: list[str] = []
+    name = ""
+    for method in methods:
+        scenario = load_scenario(ref)
+        name = scenario.name
+        try:
+            runs.append(run_scenario(scenario, method, solver, steps, progress=progress))
+        except UnsupportedError as exc:
+            notes.append(f"{method}: not run: {exc}")
+    comparison = Comparison(name, runs, notes=notes)
+    closed = [r for r in runs if r.method in CLOSED_FORM_METHODS]
+    if closed:
+        for r in runs:
+            if r.method == "lexicographic":
+                agreement = closed_form_along(r, load_scenario(ref))
+                comparison.agreements.append(agreement)
+                notes.append(agreement.describe())
+        if any(r.method == "weighted" for r in runs):
+            notes.append(
+                "weighted: one QP summing every level by its costs, so lower levels pull on "
+                "higher ones; it is not meant to equal the strict hierarchy"
+            )
+        for r in closed:
+            pos, joint = r.worst_position_margin
+            if pos < 0:
+                notes.append(
+                    f"{r.method} (closed form) ignores hard limits: it drove {joint} "
+                    f"{format_quantity(-pos, 'rad')} past its limit"
+                )
+    return comparison

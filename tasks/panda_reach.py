@@ -1,0 +1,77 @@
+"""Panda (fingers locked): the hand draws a circle, then jumps between random reachable poses.
+
+Level 1 is the hand pose (``panda_hand_tcp``); level 2 a posture task and
+the joint-limit cost. Joint position and velocity limits are hard. The jumps
+ask for far more speed than the joints have: the QP formulations saturate at
+the velocity limits, the closed form (which ignores them) does not.
+
+Run: ``taskqp run tasks/panda_reach.py --method lexicographic --solver daqp``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+import taskqp as tq
+from taskqp.scenario import Scenario
+from taskqp.scenarios import circle_point, hard_limits, track_point
+
+HAND = "panda_hand_tcp"
+
+
+def random_reachable_poses(
+    robot: tq.Robot, count: int, seed: int = 7, margin: float = 0.25
+) -> list[pin.SE3]:
+    """Hand poses of random configurations inside the joint ranges (shrunk by ``margin``)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    span = hi - lo
+    cfg = tq.Configuration(robot)
+    poses = []
+    for _ in range(count):
+        q = lo + span * (margin + (1.0 - 2.0 * margin) * rng.random(robot.nq))
+        cfg.update(q)
+        poses.append(cfg.get_transform_frame_to_world(HAND))
+    return poses
+
+
+def build(
+    steps: int = 600, dt: float = 0.01, radius: float = 0.12, period: float = 3.0
+) -> Scenario:
+    """Circle for the first half of the run, then a new random pose every second."""
+    robot = tq.Robot.from_example("panda")
+    cfg = tq.Configuration(robot)
+    hand = tq.FrameTask(HAND, position_cost=1.0, orientation_cost=0.5, gain=0.5, name="hand")
+    hand.set_target_from_configuration(cfg)
+    home = hand.target.copy()
+    center = home.translation - np.array([0.0, radius, 0.0])
+    posture = tq.PostureTask(cost=0.1, gain=0.1)
+    joint_limits = tq.GradientTask([(1.0, tq.JointLimitCost())], alpha=0.5, name="joint-limit cost")
+    switch = 0.5 * steps * dt
+    jumps = random_reachable_poses(robot, count=int(np.ceil(switch)) + 1)
+
+    def update(t: float, c: tq.Configuration) -> None:
+        if t < switch:
+            p, dp = circle_point(center, radius, period, t, axes=(1, 2))
+            hand.set_target(home)
+            track_point(hand, c, p, dp)
+        else:
+            hand.set_target(jumps[int(t - switch)])
+            hand.set_feedforward(None)
+
+    return Scenario(
+        name="panda_reach",
+        robot=robot,
+        levels=[[hand], [posture, joint_limits]],
+        level_names=["hand", "posture + joint limits"],
+        dt=dt,
+        steps=steps,
+        limits=hard_limits(),
+        update=update,
+        methods=("lexicographic", "weighted", "nullspace"),
+        description=(
+            f"Panda hand on a {radius * 100:.0f} cm circle, then jumps between random reachable "
+            "poses; hard position and velocity limits"
+        ),
+    )
