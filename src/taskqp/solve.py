@@ -88,10 +88,10 @@ class Solver:
         import inspect
 
         if self.method == "weighted":
-            from .formulations.weighted import WeightedQP as formulation
+            from .formulations.weighted import WeightedQP as Formulation
         else:
-            from .formulations.lexicographic import LexicographicQP as formulation
-        accepted = [p for p in inspect.signature(formulation).parameters if p != "owner"]
+            from .formulations.lexicographic import LexicographicQP as Formulation
+        accepted = [p for p in inspect.signature(Formulation).parameters if p != "owner"]
         unknown = sorted(set(self.options) - set(accepted))
         if unknown:
             # A bare TypeError would not say which options exist; backend settings go
@@ -101,7 +101,7 @@ class Solver:
                 f"it takes: {', '.join(accepted)}. For backend settings pass "
                 "solver=taskqp.backends.get_backend(name, max_iter=...)"
             )
-        return formulation(self, **self.options)
+        return Formulation(self, **self.options)
 
     def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
         """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``."""
