@@ -1,0 +1,471 @@
+"""Bad input reaches the user as a specific taskqp error that names the culprit.
+
+A table of (what the user does, the exception class expected, substrings the
+message must contain). It complements ``test_foundation_errors.py`` (robot,
+configuration and task constructors) with what goes through ``tq.solve`` /
+``tq.Solver``: formulation and backend names, options, eps and damping, hard
+limits, contradictory or limit-infeasible hard constraints, and backends that
+hit their iteration limit. Every case also checks that the error is a
+:class:`taskqp.exceptions.TaskqpError`, never a bare numpy, Pinocchio or solver
+exception.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import taskqp as tq
+from taskqp import exceptions as ex
+from taskqp.backends import get_backend
+
+DT = 0.01
+
+
+@pytest.fixture(scope="module")
+def robots(panda: tq.Robot, talos: tq.Robot, planar: tq.Robot) -> SimpleNamespace:
+    return SimpleNamespace(panda=panda, talos=talos, planar=planar)
+
+
+def _posture() -> tq.PostureTask:
+    return tq.PostureTask(cost=1.0)
+
+
+def _panda_cfg(r: SimpleNamespace) -> tq.Configuration:
+    return tq.Configuration(r.panda)
+
+
+def _held(frame: str, cfg: tq.Configuration, name: str, shift=(0.0, 0.0, 0.0)) -> tq.FrameTask:
+    """A frame task whose target is the frame's current pose moved by ``shift`` (m, world)."""
+    task = tq.FrameTask(frame, name=name)
+    task.set_target_from_configuration(cfg)
+    pose = task.target.copy()
+    pose.translation = pose.translation + np.asarray(shift)
+    task.set_target(pose)
+    return task
+
+
+def _lift_stack(nv: int) -> list:
+    rng = np.random.default_rng(3)
+    return [[tq.LinearTask(rng.standard_normal((2 * nv, nv)), rng.standard_normal(2 * nv))]]
+
+
+def _hard_qp_stack(nv: int = 7) -> list:
+    """A weighted problem whose QP is genuinely constrained (narrow inequality band)."""
+    rng = np.random.default_rng(0)
+    return [
+        [tq.LinearTask(rng.standard_normal((20, nv)), rng.standard_normal(20))],
+        [tq.LinearInequalityTask(rng.standard_normal((10, nv)), -0.01, 0.01, name="band")],
+    ]
+
+
+def _iteration_limited(solver: str, **options):
+    def run(r: SimpleNamespace):
+        return tq.solve(
+            _hard_qp_stack(),
+            np.zeros(7),
+            DT,
+            method="weighted",
+            solver=get_backend(solver, **options),
+            fast_path=False,
+        )
+
+    return run
+
+
+def _two_panda_contacts(r: SimpleNamespace):
+    # panda_link8 and panda_hand are rigidly attached: holding the hand still
+    # while sliding link8 by 1 cm is impossible whatever the joints do.
+    cfg = _panda_cfg(r)
+    hand = _held("panda_hand", cfg, "hand_contact")
+    flange = _held("panda_link8", cfg, "flange_contact", shift=(0.01, 0.0, 0.0))
+    return tq.solve([[_posture()]], cfg, DT, constraints=[hand, flange])
+
+
+def _two_talos_sole_contacts(r: SimpleNamespace):
+    cfg = tq.Configuration(r.talos)
+    held = _held("left_sole_link", cfg, "left_sole_contact")
+    slid = _held("left_sole_link", cfg, "left_sole_slid", shift=(0.0, 0.02, 0.0))
+    right = _held("right_sole_link", cfg, "right_sole_contact")
+    return tq.solve([[_posture()]], cfg, DT, constraints=[held, right, slid])
+
+
+def _linear_contradiction(method: str, solver: str):
+    def run(r: SimpleNamespace):
+        row = np.array([[1.0, 0.0, 0.0]])
+        up = tq.LinearTask(row, [1.0], name="push_up")
+        down = tq.LinearTask(row, [-1.0], name="push_down")
+        free = tq.LinearTask(np.eye(3), np.zeros(3), name="rest")
+        return tq.solve(
+            [[free]], np.zeros(3), DT, method=method, solver=solver, constraints=[up, down]
+        )
+
+    return run
+
+
+def _nan_frame_target(r: SimpleNamespace):
+    pose = pin.SE3.Identity()
+    pose.translation = np.array([np.nan, 0.0, 0.0])
+    return tq.FrameTask("panda_hand", target=pose)
+
+
+class _NaNJacobianTask(tq.Task):
+    """A user task (the documented extension point) whose Jacobian turns NaN."""
+
+    def compute_error(self, configuration):
+        return np.zeros(2)
+
+    def compute_jacobian(self, configuration):
+        J = np.ones((2, configuration.nv))
+        J[1, 0] = np.nan
+        return J
+
+
+def _nan_rows(r: SimpleNamespace):
+    return tq.solve([[_NaNJacobianTask(name="broken_custom")]], np.zeros(3), DT)
+
+
+def _crossed_band(r: SimpleNamespace):
+    return tq.solve(
+        [[tq.LinearInequalityTask(np.eye(2), [0.0, 1.0], [1.0, 0.5], name="crossed")]],
+        np.zeros(2),
+        DT,
+    )
+
+
+# (id, callable(robots), exception class, substrings of the message)
+CASES = [
+    # configuration through the front door
+    (
+        "q_wrong_size_in_solve",
+        lambda r: tq.solve([[_posture()]], tq.Configuration(r.panda, np.zeros(3)), DT),
+        ex.ConfigurationError,
+        ["nq=7", "3"],
+    ),
+    (
+        "q_inf_in_update",
+        lambda r: _panda_cfg(r).update(np.r_[np.inf, np.zeros(6)]),
+        ex.ConfigurationError,
+        ["NaN or inf", "[0]"],
+    ),
+    (
+        "talos_quaternion_zero",
+        lambda r: tq.Configuration(r.talos, np.r_[r.talos.q0[:3], 0, 0, 0, 0, r.talos.q0[7:]]),
+        ex.ConfigurationError,
+        ["root_joint", "norm", "normalise"],
+    ),
+    (
+        "unknown_frame_in_solve",
+        lambda r: tq.solve(
+            [[tq.FrameTask("panda_hnd", target=pin.SE3.Identity())]], _panda_cfg(r), DT
+        ),
+        ex.FrameNotFoundError,
+        ["panda_hnd", "panda_hand"],
+    ),
+    (
+        "unknown_talos_frame",
+        lambda r: tq.solve(
+            [[tq.FrameTask("left_sole", target=pin.SE3.Identity())]], tq.Configuration(r.talos), DT
+        ),
+        ex.FrameNotFoundError,
+        ["left_sole", "left_sole_link"],
+    ),
+    ("frame_target_nan", _nan_frame_target, ex.InvalidInputError, ["panda_hand", "NaN"]),
+    (
+        "frame_without_target",
+        lambda r: tq.solve([[tq.FrameTask("panda_hand")]], _panda_cfg(r), DT),
+        ex.TaskDefinitionError,
+        ["panda_hand", "set_target"],
+    ),
+    (
+        "integrate_nan_velocity",
+        lambda r: _panda_cfg(r).integrate(np.full(7, np.nan), DT),
+        ex.NonFiniteError,
+        ["v", "NaN"],
+    ),
+    # dt
+    (
+        "dt_negative",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), -0.01),
+        ex.InvalidInputError,
+        ["dt", "positive"],
+    ),
+    (
+        "dt_inf_in_solver",
+        lambda r: tq.Solver([[_posture()]]).solve(_panda_cfg(r), np.inf),
+        ex.InvalidInputError,
+        ["dt", "finite"],
+    ),
+    (
+        "dt_not_a_number",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), "fast"),
+        ex.InvalidInputError,
+        ["dt", "seconds"],
+    ),
+    # eps, damping, options
+    (
+        "eps_negative_lexicographic",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, eps=-1e-4),
+        ex.InvalidInputError,
+        ["eps", ">= 0"],
+    ),
+    (
+        "eps_nan_nullspace",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, method="nullspace", eps=np.nan),
+        ex.InvalidInputError,
+        ["eps", "finite"],
+    ),
+    (
+        "damping_negative_weighted",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, method="weighted", damping=-0.1),
+        ex.InvalidInputError,
+        ["damping", ">= 0"],
+    ),
+    (
+        "damping_negative_nullspace",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, method="nullspace", damping=-0.1),
+        ex.InvalidInputError,
+        ["damping", ">= 0"],
+    ),
+    (
+        "damping_task_cost_nan",
+        lambda r: tq.DampingTask(cost=np.nan),
+        ex.TaskDefinitionError,
+        ["cost", "finite"],
+    ),
+    (
+        "unknown_option",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, max_iter=5),
+        ex.UnsupportedError,
+        ["max_iter", "fast_path", "get_backend"],
+    ),
+    (
+        "on_infeasible_unknown",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, on_infeasible="ignore"),
+        ex.UnsupportedError,
+        ["on_infeasible", "soften"],
+    ),
+    # tasks and stacks through solve
+    (
+        "linear_task_columns_vs_nv",
+        lambda r: tq.solve([[tq.LinearTask(np.eye(3), np.zeros(3))]], _panda_cfg(r), DT),
+        ex.ShapeError,
+        ["linear", "nv=7"],
+    ),
+    (
+        "linear_constraint_columns_vs_nv",
+        lambda r: tq.solve(
+            [[_posture()]],
+            _panda_cfg(r),
+            DT,
+            constraints=[tq.LinearTask(np.ones((1, 4)), [0.0], name="bad_rows")],
+        ),
+        ex.ShapeError,
+        ["bad_rows", "nv=7"],
+    ),
+    (
+        "linear_target_nan",
+        lambda r: tq.solve([[tq.LinearTask(np.eye(3), [0.0, np.nan, 0.0])]], np.zeros(3), DT),
+        ex.NonFiniteError,
+        ["linear", "[1]"],
+    ),
+    ("custom_task_nan_rows", _nan_rows, ex.NonFiniteError, ["broken_custom", "NaN"]),
+    (
+        "inequality_lower_above_upper",
+        _crossed_band,
+        ex.TaskDefinitionError,
+        ["crossed", "lower > upper"],
+    ),
+    (
+        "posture_cost_per_row_negative",
+        lambda r: tq.solve(
+            [[tq.PostureTask(cost=np.r_[1.0, -1.0, np.ones(5)])]], _panda_cfg(r), DT
+        ),
+        ex.TaskDefinitionError,
+        ["cost", ">= 0"],
+    ),
+    (
+        "posture_cost_wrong_count",
+        lambda r: tq.solve([[tq.PostureTask(cost=np.ones(3))]], _panda_cfg(r), DT),
+        ex.TaskDefinitionError,
+        ["3 costs", "rows"],
+    ),
+    ("empty_stack_in_solve", lambda r: tq.solve([], _panda_cfg(r), DT), ex.StackError, ["empty"]),
+    (
+        "empty_level_in_solver",
+        lambda r: tq.Solver([[_posture()], []], method="weighted"),
+        ex.StackError,
+        ["level 2", "empty"],
+    ),
+    (
+        "constraint_not_a_task",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, constraints=["left_sole"]),
+        ex.StackError,
+        ["'left_sole'", "not a taskqp task"],
+    ),
+    # names
+    (
+        "unknown_method",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, method="hierarchical"),
+        ex.UnknownMethodError,
+        ["hierarchical", "lexicographic", "weighted", "nullspace"],
+    ),
+    (
+        "unknown_solver",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, solver="gurobi"),
+        ex.UnknownSolverError,
+        ["gurobi", "installed", "daqp", "osqp", "proxqp", "quadprog"],
+    ),
+    (
+        "unknown_qpsolvers_solver",
+        lambda r: tq.Solver([[_posture()]], solver="qpsolvers:nosuch"),
+        ex.UnknownSolverError,
+        ["nosuch", "installed", "quadprog"],
+    ),
+    (
+        "solver_not_a_name",
+        lambda r: tq.Solver([[_posture()]], solver=3),
+        ex.UnknownSolverError,
+        ["int"],
+    ),
+    # closed form asked for what it cannot do
+    (
+        "nullspace_with_constraints",
+        lambda r: tq.solve(
+            [[_posture()]], _panda_cfg(r), DT, method="nullspace", constraints=[_posture()]
+        ),
+        ex.UnsupportedError,
+        ["nullspace", "lexicographic"],
+    ),
+    (
+        "nullspace_with_inequality_task",
+        lambda r: tq.solve(
+            [[tq.LinearInequalityTask(np.eye(3), -1.0, 1.0, name="box_rows")]],
+            np.zeros(3),
+            DT,
+            method="nullspace",
+        ),
+        ex.UnsupportedError,
+        ["inequality", "box_rows", "lexicographic"],
+    ),
+    # contradictory hard constraints: both named
+    (
+        "two_panda_contacts",
+        _two_panda_contacts,
+        ex.InfeasibleError,
+        ["hand_contact", "flange_contact", "soften"],
+    ),
+    (
+        "two_talos_sole_contacts",
+        _two_talos_sole_contacts,
+        ex.InfeasibleError,
+        ["left_sole_contact", "left_sole_slid"],
+    ),
+    (
+        "contradiction_lexicographic_osqp",
+        _linear_contradiction("lexicographic", "osqp"),
+        ex.InfeasibleError,
+        ["push_up", "push_down"],
+    ),
+    (
+        "contradiction_weighted_proxqp",
+        _linear_contradiction("weighted", "proxqp"),
+        ex.InfeasibleError,
+        ["push_up", "push_down"],
+    ),
+    # backends that hit their iteration limit: SolverError naming backend and status
+    (
+        "osqp_iteration_limit",
+        _iteration_limited("osqp", max_iter=2, polishing=False),
+        ex.SolverError,
+        ["osqp", "maximum iterations", "max_iter"],
+    ),
+    (
+        "proxqp_iteration_limit",
+        _iteration_limited("proxqp", max_iter=1),
+        ex.SolverError,
+        ["proxqp", "MAX_ITER"],
+    ),
+    (
+        "daqp_iteration_limit",
+        _iteration_limited("daqp", iter_limit=1),
+        ex.SolverError,
+        ["daqp", "iteration limit"],
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("case", "expected", "fragments"), [c[1:] for c in CASES], ids=[c[0] for c in CASES]
+)
+def test_bad_input_gives_specific_error(robots, case, expected, fragments):
+    with pytest.raises(Exception) as info:
+        case(robots)
+    err = info.value
+    assert isinstance(err, ex.TaskqpError), f"{type(err).__name__} is not a TaskqpError: {err}"
+    assert isinstance(err, expected), (
+        f"expected {expected.__name__}, got {type(err).__name__}: {err}"
+    )
+    message = str(err)
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} missing from: {message}"
+
+
+def test_catalogue_is_large_enough():
+    assert len(CASES) >= 30
+    assert len({c[0] for c in CASES}) == len(CASES)
+
+
+def test_iteration_limit_error_carries_backend_and_status():
+    with pytest.raises(ex.SolverError) as info:
+        _iteration_limited("osqp", max_iter=2, polishing=False)(None)
+    assert not isinstance(info.value, ex.InfeasibleError)
+    assert info.value.backend == "osqp"
+    assert info.value.status and "iteration" in info.value.status
+
+
+def test_iteration_limited_problem_is_solvable():
+    """The iteration-limit cases fail because of the limit, not because the QP is bad."""
+    kw = dict(method="weighted", fast_path=False)
+    ref = tq.solve(_hard_qp_stack(), np.zeros(7), DT, solver="quadprog", **kw)
+    for name in ("daqp", "proxqp", "osqp"):
+        v = tq.solve(_hard_qp_stack(), np.zeros(7), DT, solver=name, **kw)
+        assert np.allclose(v, ref, atol=1e-5), name
+    # and the band really is active, so the backends had work to do
+    band = _hard_qp_stack()[1][0].compute_bounds(tq.JointSpaceConfiguration(np.zeros(7)), DT)
+    assert np.any(np.abs(band.A @ ref) > 0.01)
+
+
+def test_infeasible_error_lists_the_conflicting_pair(robots):
+    with pytest.raises(ex.InfeasibleError) as info:
+        _two_panda_contacts(robots)
+    assert any(
+        "hand_contact" in item and "flange_contact" in item for item in info.value.conflicting
+    )
+
+
+def test_contradiction_can_be_softened(robots):
+    # The documented escape hatch: demote the hard constraints to a top soft level.
+    cfg = _panda_cfg(robots)
+    hand = _held("panda_hand", cfg, "hand_contact")
+    flange = _held("panda_link8", cfg, "flange_contact", shift=(0.01, 0.0, 0.0))
+    v = tq.solve([[_posture()]], cfg, DT, constraints=[hand, flange], on_infeasible="soften")
+    assert np.all(np.isfinite(v))
+    # The softened contacts are solved in the least-squares sense: the hand moves
+    # part of the way, less than the full 1 cm slide of the flange.
+    rows_h = hand.compute_rows(cfg, DT)
+    rows_f = flange.compute_rows(cfg, DT)
+    A = np.vstack([rows_h.A, rows_f.A])
+    b = np.concatenate([rows_h.b, rows_f.b])
+    ls = np.linalg.lstsq(A, b, rcond=None)[0]
+    assert np.linalg.norm(A @ v - b) == pytest.approx(np.linalg.norm(A @ ls - b), rel=1e-6)
+
+
+@pytest.mark.parametrize("solver", ["daqp", "quadprog", "proxqp", "osqp"])
+def test_contradiction_lexicographic_every_backend(solver):
+    with pytest.raises(ex.InfeasibleError) as info:
+        _linear_contradiction("lexicographic", solver)(None)
+    assert "push_up vs push_down" in str(info.value)
