@@ -8,6 +8,7 @@ its Jacobian are computed on first use after each update.
 from __future__ import annotations
 
 import difflib
+import itertools
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ from .exceptions import ConfigurationError, FrameNotFoundError, UnsupportedError
 from .robot import Robot
 
 _QUAT_TOL = 1e-6
+_STAMPS = itertools.count(1)
 
 
 class Configuration:
@@ -95,6 +97,8 @@ class Configuration:
     def update(self, q: Any) -> None:
         """Move to ``q`` and recompute joint Jacobians and frame placements once."""
         self._q = self.check_q(q)
+        # Tasks cache per-step quantities against this stamp, unique across configurations.
+        self.version = next(_STAMPS)
         pin.computeJointJacobians(self.model, self.data, self._q)
         pin.updateFramePlacements(self.model, self.data)
         self._com_valid = False

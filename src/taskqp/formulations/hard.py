@@ -27,6 +27,7 @@ class HardSet:
     eq_names: list[str] = field(default_factory=list)
     ineq_names: list[str] = field(default_factory=list)
     box: Any = None
+    _has_box: bool | None = None
 
     @property
     def nv(self) -> int:
@@ -34,7 +35,9 @@ class HardSet:
 
     @property
     def has_box(self) -> bool:
-        return bool(np.any(np.isfinite(self.lb)) or np.any(np.isfinite(self.ub)))
+        if self._has_box is None:
+            self._has_box = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
+        return self._has_box
 
     def add_inequality(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, name: str) -> None:
         """Append rows ``l ≤ C v ≤ u``."""

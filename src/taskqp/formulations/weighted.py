@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError
@@ -137,8 +138,7 @@ class WeightedQP:
         """Unconstrained (or equality-constrained) minimiser; None if the KKT system is singular."""
         try:
             if hard.E.shape[0] == 0:
-                L = np.linalg.cholesky(H)
-                return np.linalg.solve(L.T, np.linalg.solve(L, -g))
+                return cho_solve(cho_factor(H, check_finite=False), -g, check_finite=False)
             me = hard.E.shape[0]
             K = np.block([[H, hard.E.T], [hard.E, np.zeros((me, me))]])
             sol = np.linalg.solve(K, np.concatenate([-g, hard.d]))
@@ -146,7 +146,7 @@ class WeightedQP:
             if np.linalg.norm(hard.E @ v - hard.d) > 1e-9 * (1 + np.linalg.norm(hard.d)):
                 return None
             return v
-        except np.linalg.LinAlgError:
+        except (np.linalg.LinAlgError, LinAlgError):
             return None
 
     def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:

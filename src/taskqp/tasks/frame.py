@@ -42,6 +42,8 @@ class FrameTask(Task):
         super().__init__(self._costs(), gain, name or f"frame:{frame}")
         self.target: pin.SE3 | None = None
         self.feedforward_twist: np.ndarray | None = None
+        self._cache_key: tuple | None = None
+        self._cache = pin.SE3.Identity()
         if target is not None:
             self.set_target(target)
 
@@ -85,6 +87,14 @@ class FrameTask(Task):
         self.feedforward_twist = None if twist is None else as_finite_vector(twist, "twist", 6)
 
     def _error_transform(self, configuration: AnyConfiguration) -> pin.SE3:
+        key = (getattr(configuration, "version", None), id(self.target))
+        if key[0] is not None and self._cache_key == key:
+            return self._cache
+        self._cache = self._compute_error_transform(configuration)
+        self._cache_key = key
+        return self._cache
+
+    def _compute_error_transform(self, configuration: AnyConfiguration) -> pin.SE3:
         if self.target is None:
             raise TaskDefinitionError(
                 f"frame task {self.frame!r} has no target; call set_target(pose) or "
