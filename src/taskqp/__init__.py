@@ -5,9 +5,11 @@ QP, lexicographic QP) and a backend, and get the joint velocity.
 """
 
 from . import exceptions, linalg
+from .backends import available_solvers, get_backend
 from .configuration import Configuration, JointSpaceConfiguration
 from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
 from .formulations.result import LevelReport, SolveResult
+from .limits import AccelerationLimit, ConfigurationLimit, VelocityLimit, velocity_box
 from .linalg import (
     damped_pinv,
     nullspace_basis,
@@ -39,10 +41,12 @@ __version__ = "0.1.0"
 __all__ = [
     "EXAMPLE_ROBOTS",
     "METHODS",
+    "AccelerationLimit",
     "BaseTask",
     "ComBoxTask",
     "ComTask",
     "Configuration",
+    "ConfigurationLimit",
     "Cost",
     "DampingTask",
     "FrameTask",
@@ -64,12 +68,16 @@ __all__ = [
     "Stack",
     "Task",
     "TaskRows",
+    "VelocityLimit",
+    "available_solvers",
     "damped_pinv",
     "exceptions",
+    "get_backend",
     "linalg",
     "nullspace_basis",
     "nullspace_projector",
     "nullspace_projector_svd",
     "solve",
     "truncated_pinv",
+    "velocity_box",
 ]

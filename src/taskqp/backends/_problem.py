@@ -122,17 +122,25 @@ def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
     return DenseQP(H, g, A_eq, b_eq, C, l, u, lb, ub, has_bounds)
 
 
+def _row_scale(M: np.ndarray) -> np.ndarray:
+    return np.maximum(1.0, np.sqrt(np.einsum("ij,ij->i", M, M)))
+
+
 def constraint_violation(qp: DenseQP, x: np.ndarray) -> tuple[float, str]:
-    """Largest violation of any constraint at ``x`` and the name of the row that has it."""
+    """Largest violation of any constraint at ``x`` and the name of the row that has it.
+
+    Row violations are divided by ``max(1, ‖row‖)``, so that a row multiplied by
+    a large factor is not held to a tighter standard than the same row unscaled.
+    """
     worst, where = 0.0, ""
     if qp.n_eq:
-        r = np.abs(qp.A_eq @ x - qp.b_eq)
+        r = np.abs(qp.A_eq @ x - qp.b_eq) / _row_scale(qp.A_eq)
         i = int(np.argmax(r))
         if r[i] > worst:
             worst, where = float(r[i]), f"A_eq[{i}]"
     if qp.n_in:
         cx = qp.C @ x
-        r = np.maximum(qp.l - cx, cx - qp.u)
+        r = np.maximum(qp.l - cx, cx - qp.u) / _row_scale(qp.C)
         i = int(np.argmax(r))
         if r[i] > worst:
             worst, where = float(r[i]), f"C[{i}]"

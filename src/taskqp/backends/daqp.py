@@ -182,15 +182,54 @@ class DaqpBackend(Backend):
                     return verify(dense, np.array(x, dtype=float), self.tolerance, self.name, level)
                 except SolverError:
                     continue
+        x = self._proximal(dense, arrays)
+        if x is not None:
+            try:
+                return verify(dense, x, self.tolerance, self.name, level)
+            except SolverError:
+                pass
         raise failure(
             self.name,
             _status(flag),
             level,
             hint="the constraints are feasible but DAQP failed on this QP, also with stronger "
-            "proximal regularisation; a singular Hessian is the usual cause: add damping "
-            "or use another backend (quadprog, proxqp)",
+            "proximal regularisation; a singular or very ill-conditioned Hessian is the usual "
+            "cause: add damping or use another backend (proxqp, osqp)",
         )
 
+    def _proximal(self, dense: DenseQP, arrays: _Arrays) -> np.ndarray | None:
+        """Proximal-point iterations ``min f(x) + ε/2 ‖x − x_k‖²``, converging to a minimiser of f.
+
+        Each subproblem has the Hessian ``H + εI`` (ε = 1e-6 · max(1, max Hᵢᵢ)),
+        which DAQP handles where an ill-conditioned H (e.g. diagonal entries
+        from 1e-9 to 10) with a degenerate vertex made it report "infeasible".
+        Stops when an iterate moves less than 1e-13 (relative), else gives up.
+        """
+        n = dense.n
+        eps = 1e-6 * max(1.0, float(np.max(np.diag(dense.H))))
+        model = _require().Model()
+        H = np.ascontiguousarray(dense.H + eps * np.eye(n))
+        x = np.zeros(n)
+        flag, _ = model.setup(
+            H, dense.g.copy(), arrays.A, arrays.bupper, arrays.blower, arrays.sense
+        )
+        if flag < 0:
+            return None
+        model.settings = dict(self.settings)
+        for _ in range(_PROXIMAL_ITERATIONS):
+            model.update(f=dense.g - eps * x)
+            x_new, _, flag, _ = model.solve()
+            if flag < 1:
+                return None
+            x_new = np.array(x_new, dtype=float)
+            step = float(np.max(np.abs(x_new - x)))
+            x = x_new
+            if step <= 1e-13 * (1.0 + float(np.max(np.abs(x)))):
+                return x
+        return None
+
+
+_PROXIMAL_ITERATIONS = 200
 
 # Settings tried, in order, when a solve fails on a feasible QP.
 _RETRY_SETTINGS = (

@@ -1,0 +1,21 @@
+"""Hard limits on the joint velocity: position, velocity and acceleration limits.
+
+Every QP formulation turns them into the bounds ``lb ≤ v ≤ ub`` through
+:func:`velocity_box`, whose precedence rule keeps the QP feasible whatever the
+configuration (see :mod:`taskqp.limits.box`).
+"""
+
+from .acceleration import AccelerationLimit
+from .box import Box, velocity_box
+from .configuration import ConfigurationLimit
+from .limit import Limit
+from .velocity import VelocityLimit
+
+__all__ = [
+    "AccelerationLimit",
+    "Box",
+    "ConfigurationLimit",
+    "Limit",
+    "VelocityLimit",
+    "velocity_box",
+]

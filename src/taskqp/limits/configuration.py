@@ -1,0 +1,122 @@
+"""Joint position limits as bounds on the joint velocity over one control period."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._validation import check_dt
+from ..configuration import AnyConfiguration
+from ..exceptions import LimitError
+from ._joints import finite_or_inf, one_dof_indices
+from .limit import Limit
+
+
+def _limit_array(value: Any, what: str) -> np.ndarray:
+    arr = np.array(value, dtype=float).reshape(-1)
+    if np.any(np.isnan(arr)):
+        raise LimitError(
+            f"ConfigurationLimit: {what} holds NaN at index "
+            f"{np.flatnonzero(np.isnan(arr)).tolist()}; use ±inf for no limit"
+        )
+    return arr
+
+
+class ConfigurationLimit(Limit):
+    """``gain (q_min − q)/dt ≤ v ≤ gain (q_max − q)/dt`` on one-DoF joints (rad/s or m/s).
+
+    With ``gain < 1`` a joint approaches its limit geometrically (it covers at
+    most that fraction of the remaining distance per step) instead of reaching
+    it in one step. Free-flyer and continuous joints, and sides with no finite
+    limit, stay free. When ``q`` is already past a limit the bound asks for a
+    velocity back inside; :func:`~taskqp.limits.velocity_box` keeps such a
+    bound inside the velocity and acceleration limits, so the QP stays feasible.
+
+    Args:
+        gain: Fraction of the distance to the limit allowed per step, in (0, 1].
+        q_min, q_max: Position limits (size nq; ±inf where free). Default: the
+            model's. Required when the configuration is a plain joint vector.
+
+    Raises:
+        LimitError: gain outside (0, 1], NaN in a limit, or q_min > q_max.
+    """
+
+    name = "configuration"
+    precedence = 2
+
+    def __init__(self, gain: float = 0.5, q_min: Any = None, q_max: Any = None) -> None:
+        gain = float(gain)
+        if not np.isfinite(gain) or not 0.0 < gain <= 1.0:
+            raise LimitError(
+                f"ConfigurationLimit gain must be in (0, 1], got {gain!r}; 0.5 halves the "
+                "distance to a limit per step at most"
+            )
+        if (q_min is None) != (q_max is None):
+            raise LimitError("ConfigurationLimit: pass both q_min and q_max, or neither")
+        self.gain = gain
+        self.q_min = None if q_min is None else _limit_array(q_min, "q_min")
+        self.q_max = None if q_max is None else _limit_array(q_max, "q_max")
+        if self.q_min is not None:
+            if self.q_min.size != self.q_max.size:
+                raise LimitError(
+                    f"ConfigurationLimit: q_min has {self.q_min.size} entries, "
+                    f"q_max {self.q_max.size}"
+                )
+            self._check_order(self.q_min, self.q_max, [f"q[{i}]" for i in range(self.q_min.size)])
+        self._cache: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    @staticmethod
+    def _check_order(lo: np.ndarray, hi: np.ndarray, names: list[str]) -> None:
+        crossed = np.flatnonzero(lo > hi)
+        if crossed.size:
+            i = int(crossed[0])
+            raise LimitError(
+                f"ConfigurationLimit: joint {names[i]!r} has q_min {lo[i]:.6g} > q_max "
+                f"{hi[i]:.6g}; fix the limits (URDF or the arrays passed)"
+            )
+
+    def _limits(
+        self, configuration: AnyConfiguration
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(idx_q, idx_v, q_min, q_max)`` restricted to one-DoF joints, cached per model."""
+        key = id(configuration.model) if configuration.has_model else -configuration.nq
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1:]
+        iq, iv, names = one_dof_indices(configuration)
+        if self.q_min is not None:
+            if self.q_min.size != configuration.nq:
+                raise LimitError(
+                    f"ConfigurationLimit: q_min/q_max have {self.q_min.size} entries but the "
+                    f"configuration has nq={configuration.nq}"
+                )
+            lo, hi = self.q_min[iq], self.q_max[iq]
+        elif configuration.has_model:
+            lo = finite_or_inf(configuration.model.lowerPositionLimit[iq])
+            hi = finite_or_inf(configuration.model.upperPositionLimit[iq])
+            self._check_order(lo, hi, names)
+        else:
+            raise LimitError(
+                "ConfigurationLimit on a plain joint vector needs explicit limits: "
+                "ConfigurationLimit(q_min=..., q_max=...) with nq entries each"
+            )
+        bounded = np.isfinite(lo) | np.isfinite(hi)
+        entry = (iq[bounded], iv[bounded], lo[bounded], hi[bounded])
+        self._cache = (key, *entry)
+        return entry
+
+    def compute_bounds(
+        self, configuration: AnyConfiguration, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        dt = check_dt(dt)
+        iq, iv, q_min, q_max = self._limits(configuration)
+        lower = np.full(configuration.nv, -np.inf)
+        upper = np.full(configuration.nv, np.inf)
+        q = configuration.q[iq]
+        scale = self.gain / dt
+        lower[iv] = scale * (q_min - q)
+        upper[iv] = scale * (q_max - q)
+        return lower, upper
+
+    def __repr__(self) -> str:
+        return f"ConfigurationLimit(gain={self.gain})"

@@ -1,0 +1,95 @@
+"""Joint velocity limits ``|v| ≤ v_max``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..configuration import AnyConfiguration
+from ..exceptions import LimitError
+from ._joints import finite_or_inf, one_dof_indices
+from .limit import Limit
+
+
+def check_positive_limits(values: np.ndarray, names: list[str], owner: str, hint: str) -> None:
+    """Raise :class:`LimitError` on NaN or a limit ≤ 0 (named by joint)."""
+    bad = np.flatnonzero(np.isnan(values) | (values <= 0.0))
+    if bad.size:
+        i = int(bad[0])
+        raise LimitError(
+            f"{owner}: the limit of {names[i]!r} is {values[i]!r}, it must be > 0 "
+            f"(inf for no limit); {hint}"
+        )
+
+
+class VelocityLimit(Limit):
+    """``−v_max ≤ v ≤ v_max`` (rad/s or m/s).
+
+    Args:
+        v_max: None: the model's ``velocityLimit`` on one-DoF joints (free-flyer
+            and continuous joints free). An array of size nv: those limits on
+            every tangent entry (a floating base is then bounded on purpose);
+            this also works on a plain joint vector. A scalar: that limit on
+            every one-DoF joint (every entry of a plain joint vector).
+
+    Raises:
+        LimitError: a limit ≤ 0 or NaN, or no limits available.
+    """
+
+    name = "velocity"
+    precedence = 0
+
+    def __init__(self, v_max: Any = None) -> None:
+        self.v_max = None if v_max is None else np.array(v_max, dtype=float)
+        if self.v_max is not None:
+            if self.v_max.ndim > 1:
+                raise LimitError(
+                    f"VelocityLimit: v_max must be a scalar or a vector, got "
+                    f"shape {self.v_max.shape}"
+                )
+            flat = self.v_max.reshape(-1)
+            check_positive_limits(
+                flat, [f"v[{i}]" for i in range(flat.size)], "VelocityLimit", "pass v_max > 0"
+            )
+        self._cache: tuple[Any, np.ndarray] | None = None
+
+    def _v_max(self, configuration: AnyConfiguration) -> np.ndarray:
+        key = (id(configuration.model) if configuration.has_model else None, configuration.nv)
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        nv = configuration.nv
+        out = np.full(nv, np.inf)
+        if self.v_max is not None and self.v_max.ndim == 1:
+            if self.v_max.size != nv:
+                raise LimitError(
+                    f"VelocityLimit: v_max has {self.v_max.size} entries, the configuration "
+                    f"has nv={nv}"
+                )
+            out[:] = self.v_max
+        else:
+            _, iv, names = one_dof_indices(configuration)
+            if self.v_max is not None:
+                out[iv] = float(self.v_max)
+            elif configuration.has_model:
+                limits = finite_or_inf(configuration.model.velocityLimit[iv])
+                check_positive_limits(
+                    limits, names, "VelocityLimit", "set it in the URDF or pass v_max=array"
+                )
+                out[iv] = limits
+            else:
+                raise LimitError(
+                    "VelocityLimit on a plain joint vector needs explicit limits: "
+                    "VelocityLimit(v_max=array of nv entries)"
+                )
+        self._cache = (key, out)
+        return out
+
+    def compute_bounds(
+        self, configuration: AnyConfiguration, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        v_max = self._v_max(configuration)
+        return -v_max, v_max.copy()
+
+    def __repr__(self) -> str:
+        return "VelocityLimit(model)" if self.v_max is None else f"VelocityLimit({self.v_max})"
