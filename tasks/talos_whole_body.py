@@ -51,9 +51,17 @@ def support_box(cfg: tq.Configuration, margin: float = 0.03) -> tuple[np.ndarray
 
 
 def build(
-    steps: int = 800, dt: float = 0.005, radius: float = 0.06, period: float = 4.0
+    steps: int = 800,
+    dt: float = 0.005,
+    radius: float = 0.06,
+    period: float = 4.0,
+    reach: float = 0.01,
 ) -> Scenario:
-    """Hands on circles of ``radius`` m, one turn per ``period`` s."""
+    """Hands on circles of ``radius`` m, one turn per ``period`` s.
+
+    The circles' centres lie ``reach`` m in front of the hands' start (world x),
+    so the run begins with a reach and the hands' errors first decrease.
+    """
     robot = tq.Robot.from_example("talos")
     cfg = tq.Configuration(robot)
     soles = [tq.FrameTask(f, gain=1.0, name=f.replace("_link", "")) for f in SOLES]
@@ -62,7 +70,7 @@ def build(
     lower, upper = support_box(cfg)
     com_box = tq.ComBoxTask(lower, upper, gain=0.5, name="CoM in support box")
     hands = [
-        tq.FrameTask(f, position_cost=1.0, orientation_cost=0.2, gain=0.5, name=n)
+        tq.FrameTask(f, position_cost=1.0, orientation_cost=0.2, gain=0.05, name=n)
         for f, n in zip(HANDS, ("left hand", "right hand"), strict=True)
     ]
     starts = []
@@ -75,9 +83,10 @@ def build(
     joint_limits = tq.GradientTask([(1.0, tq.JointLimitCost())], alpha=0.2, name="joint-limit cost")
 
     # Left hand circles in the sagittal plane (x, z), the right one in the frontal plane (y, z).
+    forward = np.array([reach, 0.0, 0.0])
     centers = [
-        starts[0].translation - np.array([radius, 0.0, 0.0]),
-        starts[1].translation - np.array([0.0, radius, 0.0]),
+        starts[0].translation + forward - np.array([radius, 0.0, 0.0]),
+        starts[1].translation + forward - np.array([0.0, radius, 0.0]),
     ]
     planes = [(0, 2), (1, 2)]
 

@@ -210,12 +210,12 @@ def _resolve(ref: str) -> tuple[Any, str]:
                 f"scenario file {ref!r} does not exist; give the path to a .py file that "
                 f"defines build(), or a built-in name: {', '.join(builtin_scenarios())}"
             )
-        return _import_file(path), str(path)
+        return _import_file(path), str(path.resolve())
     if ref in builtin_scenarios():
         return importlib.import_module(f"{BUILTIN_PACKAGE}.{ref}"), ref
     local = Path("tasks") / f"{ref}.py"
     if local.is_file():
-        return _import_file(local), str(local)
+        return _import_file(local), str(local.resolve())
     raise ScenarioError(
         f"no scenario named {ref!r}: it is neither a file nor a built-in scenario "
         f"({', '.join(builtin_scenarios())}) nor tasks/{ref}.py in the current folder; "
