@@ -75,7 +75,7 @@ def build(
         limits=hard_limits(),
         update=update,
         methods=("lexicographic", "weighted", "nullspace"),
-        metrics=[Metric("elbow bend (0 = singular)", "rad", elbow_bend)],
+        metrics=[Metric("elbow bend (0 = singular)", "rad", elbow_bend, worst="min")],
         # damping: the closed form's damped inverse and the weighted QP's regulariser
         options={"eps": 1e-3, "damping": 0.05},
         description=(

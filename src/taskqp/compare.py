@@ -86,7 +86,8 @@ def closed_form_along(reference: RunResult, scenario: Scenario) -> StepAgreement
         reference: A QP run.
         scenario: A fresh copy of the same scenario (its targets are moved).
     """
-    ctrl = scenario.make_solver("nullspace")
+    # truncation only: the law the lexicographic QP reproduces when nothing is active
+    ctrl = scenario.make_solver("nullspace", damping=False)
     cfg = Configuration(scenario.robot, reference.q[0])
     diff = np.zeros(reference.steps)
     for k in range(reference.steps):

@@ -88,16 +88,19 @@ def margin_text(margin: float, joint: str, unit: str) -> tuple[str, bool]:
 def summary_rows(result: RunResult) -> list[Row]:
     """Every row of a run's summary."""
     rows = task_rows(result)
-    for name, unit, tol, values in zip(
+    for name, unit, tol, which, values in zip(
         result.metric_names,
         result.metric_units,
         result.metric_tolerances,
+        result.metric_worst,
         result.metric_values.T,
         strict=True,
     ):
-        worst = float(np.max(np.abs(values)))
-        ok = None if tol is None else worst <= tol
+        worst = float(np.max(np.abs(values)) if which == "max" else np.min(np.abs(values)))
+        ok = None if tol is None else float(np.max(np.abs(values))) <= tol
         limit = "" if tol is None else f" (≤ {format_quantity(tol, unit)})"
+        if which == "min":
+            limit += " (min)"
         rows.append(
             Row(
                 "metric",

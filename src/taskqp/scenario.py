@@ -59,12 +59,19 @@ class Metric:
         unit: Unit of the value (``"m"``, ``"rad"``...).
         fn: ``fn(cfg) -> float`` at the configuration after each step.
         tolerance: If set, the run passes this metric when ``max |value| <= tolerance``.
+        worst: ``"max"`` if large values are bad (a drift), ``"min"`` if small ones are
+            (a distance to a singularity); the summary reports that extreme.
     """
 
     name: str
     unit: str
     fn: Callable[[Configuration], float]
     tolerance: float | None = None
+    worst: str = "max"
+
+    def __post_init__(self) -> None:
+        if self.worst not in ("max", "min"):
+            raise ScenarioError(f"metric {self.name!r}: worst must be 'max' or 'min'")
 
 
 @dataclass
@@ -155,8 +162,15 @@ class Scenario:
             )
         return load_scenario(self.source)
 
-    def make_solver(self, method: str, solver: str | None = None) -> Solver:
-        """A :class:`~taskqp.Solver` for ``method`` (the closed form drops the limits)."""
+    def make_solver(self, method: str, solver: str | None = None, damping: bool = True) -> Solver:
+        """A :class:`~taskqp.Solver` for ``method`` (the closed form drops the limits).
+
+        Args:
+            method: Formulation name.
+            solver: QP backend name (ignored by the closed form).
+            damping: Pass the scenario's ``damping`` option; False gives the closed
+                form with truncation only, the law the lexicographic QP reproduces.
+        """
         if method in CLOSED_FORM_METHODS:
             stack = self.stack
             if self.constraints:
@@ -164,7 +178,8 @@ class Scenario:
                     [list(self.constraints), *[list(lv.tasks) for lv in self.stack]],
                     ["constraints", *[lv.name for lv in self.stack]],
                 )
-            options = {k: v for k, v in self.options.items() if k in ("eps", "damping")}
+            keep = ("eps", "damping") if damping else ("eps",)
+            options = {k: v for k, v in self.options.items() if k in keep}
             return Solver(stack, method=method, **options)
         return Solver(
             self.stack,
@@ -369,18 +384,19 @@ class JointLimits:
             if model.joints[j].nq == 1 and model.joints[j].nv == 1:
                 names.append(str(model.names[j]))
         v_max = np.asarray(model.velocityLimit, dtype=float)[iv]
+        q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[iq]
+        q_upper = np.asarray(model.upperPositionLimit, dtype=float)[iq]
+        # A scenario's own limits (tighter than the model's) are what its run is held to.
         for limit in scenario.limits:
             custom = getattr(limit, "v_max", None)
-            if custom is not None and np.size(custom) == cfg.nv:
-                v_max = np.minimum(v_max, np.abs(np.asarray(custom, dtype=float))[iv])
-        return cls(
-            names,
-            iq,
-            iv,
-            np.asarray(model.lowerPositionLimit, dtype=float)[iq],
-            np.asarray(model.upperPositionLimit, dtype=float)[iq],
-            v_max,
-        )
+            if custom is not None and np.size(custom) in (1, cfg.nv):
+                custom = np.broadcast_to(np.abs(np.asarray(custom, dtype=float)), (cfg.nv,))
+                v_max = np.minimum(v_max, custom[iv])
+            lo, hi = getattr(limit, "q_min", None), getattr(limit, "q_max", None)
+            if lo is not None and hi is not None and np.size(lo) == cfg.nq:
+                q_lower = np.maximum(q_lower, np.asarray(lo, dtype=float)[iq])
+                q_upper = np.minimum(q_upper, np.asarray(hi, dtype=float)[iq])
+        return cls(names, iq, iv, q_lower, q_upper, v_max)
 
     def position_margins(self, q: np.ndarray) -> np.ndarray:
         """``min(q − q_min, q_max − q)`` per joint (rad or m; < 0 = violated; inf if unlimited)."""
@@ -426,6 +442,7 @@ class RunResult:
     metric_names: list[str]
     metric_units: list[str]
     metric_tolerances: list[float | None]
+    metric_worst: list[str]
     metric_values: np.ndarray
     joint_limits: JointLimits
     position_margin: np.ndarray
@@ -606,6 +623,7 @@ def run_scenario(
         metric_names=[m.name for m in scenario.metrics],
         metric_units=[m.unit for m in scenario.metrics],
         metric_tolerances=[m.tolerance for m in scenario.metrics],
+        metric_worst=[m.worst for m in scenario.metrics],
         metric_values=metric_values,
         joint_limits=limits,
         position_margin=pos_margin,

@@ -90,8 +90,6 @@ def hard_limits(configuration_gain: float = 0.5, v_max: np.ndarray | None = None
     """
     import taskqp as tq
 
-    if not hasattr(tq, "ConfigurationLimit"):  # TEMPORARY until the limits land
-        return []
     return [tq.ConfigurationLimit(gain=configuration_gain), tq.VelocityLimit(v_max=v_max)]
 
 
