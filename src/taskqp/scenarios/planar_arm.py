@@ -55,7 +55,7 @@ def build(
         steps=steps,
         limits=hard_limits(),
         update=update,
-        methods=("nullspace", "lexicographic", "weighted"),
+        methods=("lexicographic", "nullspace", "weighted"),
         description=(
             f"{n_links}-link planar arm: tip on a {radius * 100:.0f} cm circle every "
             f"{period:.0f} s; joint-limit and posture gradients in its null space"

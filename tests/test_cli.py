@@ -1,0 +1,149 @@
+"""The ``taskqp`` command: each subcommand, the files it writes, and its error paths."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taskqp.cli import main
+from taskqp.recording import load_recording
+
+TASKS = Path(__file__).resolve().parents[1] / "tasks"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _flat(text: str) -> str:
+    """Output with rich's line wrapping undone."""
+    return " ".join(text.split())
+
+
+def _no_array_dump(text: str) -> None:
+    assert "array(" not in text and "[[" not in text and "Traceback" not in text
+
+
+def test_demo_prints_a_summary_with_units_and_writes_a_plot(tmp_path, capsys):
+    plot = tmp_path / "demo.png"
+    assert main(["demo", "--steps", "40", "--plot", str(plot)]) == 0
+    out = _flat(capsys.readouterr().out)
+    assert "planar_arm" in out and "tip: position" in out
+    assert "time per step" in out and "µs" in out
+    assert "solver failures" in out and "0 of 40 steps" in out
+    assert any(u in out for u in (" µm", " mm", " nm"))
+    _no_array_dump(out)
+    assert plot.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_run_records_a_trajectory_that_matches_a_fresh_run(tmp_path, capsys):
+    rec = tmp_path / "limits.npz"
+    code = main(
+        [
+            "run",
+            str(TASKS / "joint_limits_demo.py"),
+            "--method",
+            "nullspace",
+            "--steps",
+            "25",
+            "--record",
+            str(rec),
+        ]
+    )
+    assert code == 0
+    out = _flat(capsys.readouterr().out)
+    assert "VIOLATED" not in out  # 25 steps are too few to reach the limit
+    back = load_recording(rec)
+    assert back.method == "nullspace" and back.steps == 25
+    # the closed form is deterministic: a second run gives the same trajectory
+    from taskqp.scenario import load_scenario, run_scenario
+
+    again = run_scenario(load_scenario(TASKS / "joint_limits_demo.py"), "nullspace", steps=25)
+    np.testing.assert_allclose(back.q, again.q, atol=1e-12)
+
+
+def test_run_summary_flags_the_closed_form_violation(capsys):
+    assert main(["run", "joint_limits", "--method", "nullspace"]) == 0
+    out = _flat(capsys.readouterr().out)
+    assert "VIOLATED by" in out and "rad" in out and "hard limits not enforced" in out
+
+
+def test_solvers_lists_the_installed_backends(capsys):
+    from taskqp.backends import available_solvers
+
+    assert main(["solvers"]) == 0
+    out = _flat(capsys.readouterr().out)
+    for name in available_solvers():
+        if not name.startswith("qpsolvers:"):
+            assert name in out
+    assert "daqp" in out
+
+
+def test_compare_reports_agreement_and_the_limit_difference(tmp_path, capsys):
+    plot = tmp_path / "cmp.png"
+    assert main(["compare", "joint_limits", "--steps", "150", "--plot", str(plot)]) == 0
+    out = _flat(capsys.readouterr().out)
+    assert "nullspace" in out and "lexicographic" in out and "weighted" in out
+    assert "agree" in out and "a hard limit was active" in out
+    assert "ignores hard limits" in out
+    _no_array_dump(out)
+    assert plot.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_scenarios_lists_the_builtins(capsys):
+    assert main(["scenarios"]) == 0
+    out = _flat(capsys.readouterr().out)
+    assert "planar_arm (default)" in out and "joint_limits" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["run", "no/such/file.py"], "does not exist"),
+        (["run", "no_such_scenario"], "planar_arm"),
+        (["demo", "--method", "fastest"], "lexicographic"),
+        (["demo", "--solver", "nosuchqp"], "daqp"),
+        (["demo", "--plot", "figure.jpg"], ".png"),
+        (["demo", "--record", "/no/such/dir/run.npz"], "does not exist"),
+        (["view", "missing.npz", "--dry-run"], "does not exist"),
+    ],
+)
+def test_errors_say_what_to_do_and_exit_2(argv, needle, capsys):
+    assert main(argv) == 2
+    err = _flat(capsys.readouterr().err)
+    assert err.startswith("taskqp: error: ")
+    assert needle in err
+    assert "Traceback" not in err
+
+
+def test_scenario_without_build_is_a_clean_error(tmp_path, capsys):
+    path = tmp_path / "bad.py"
+    path.write_text("STACK = []\n")
+    assert main(["run", str(path)]) == 2
+    assert "build()" in capsys.readouterr().err
+
+
+def test_console_script_runs_from_any_folder(tmp_path):
+    """``python -m taskqp demo`` in an empty folder: the default ships in the package."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "taskqp", "demo", "--steps", "20", "--plot", "d.png"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "d.png").read_bytes()[:8] == PNG_MAGIC
+
+
+def test_unknown_method_from_the_shell_exits_2_without_traceback(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "taskqp", "demo", "--method", "nope"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "choose one of" in proc.stderr and "Traceback" not in proc.stderr

@@ -1,0 +1,61 @@
+"""The viewer replays a recording headless (no meshcat, no browser), and is optional."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import taskqp as tq
+from taskqp.cli import main
+from taskqp.exceptions import ScenarioError
+from taskqp.recording import save_recording
+from taskqp.scenario import load_scenario, run_scenario
+from taskqp.viewer import check_replay, replay, stick_figure
+
+
+def test_import_taskqp_does_not_import_meshcat():
+    code = "import sys, taskqp, taskqp.cli, taskqp.viewer; print('meshcat' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_dry_run_replays_every_frame(tmp_path):
+    result = run_scenario(load_scenario(), "nullspace", steps=15)
+    path = save_recording(result, tmp_path / "run.npz")
+    assert replay(path, dry_run=True) == 16
+    assert main(["view", str(path), "--dry-run"]) == 0
+
+
+def test_stick_figure_follows_the_kinematics():
+    robot = tq.Robot.planar(n_links=3, link_length=0.5)
+    geom = stick_figure(robot.model)
+    assert geom.ngeoms == 3  # two joint-to-joint links and the last link to the tip frame
+    model, data, gdata = robot.model, robot.model.createData(), geom.createData()
+    q = np.array([0.3, -0.4, 0.2])
+    pin.forwardKinematics(model, data, q)
+    pin.updateGeometryPlacements(model, data, geom, gdata)
+    # the last capsule's centre is midway between joint 3 and the tip
+    pin.framesForwardKinematics(model, data, q)
+    tip = data.oMf[model.getFrameId("end_effector")].translation
+    j3 = data.oMi[3].translation
+    centres = [g.translation for g in gdata.oMg]
+    assert any(np.allclose(c, 0.5 * (tip + j3), atol=1e-12) for c in centres)
+
+
+def test_replay_rejects_a_recording_of_another_robot(tmp_path):
+    result = run_scenario(load_scenario(), "nullspace", steps=3)
+    result.q = np.zeros((4, 7))
+    with pytest.raises(ScenarioError, match="nq"):
+        replay(result, dry_run=True)
+
+
+def test_check_replay_catches_non_finite_frames():
+    scenario = load_scenario()
+    result = run_scenario(scenario, "nullspace", steps=3)
+    result.q[2, 0] = np.inf
+    with pytest.raises(ScenarioError, match="frame 2"):
+        check_replay(result, scenario.robot, stick_figure(scenario.robot.model))
