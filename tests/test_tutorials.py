@@ -73,7 +73,50 @@ def check_talos_whole_body(ns: dict[str, Any], out: str) -> None:
     assert freedoms == sorted(freedoms, reverse=True) and freedoms[0] == 38 - 12
 
 
+def check_from_pink(ns: dict[str, Any], out: str) -> None:
+    """Replay the Pink original beside the port: same model, targets and solver."""
+    import pink
+    from pink.tasks import FrameTask, PostureTask
+
+    robot = ns["robot"]
+    configuration = pink.Configuration(robot.model, robot.model.createData(), robot.q0)
+    hand = FrameTask("panda_hand", position_cost=1.0, orientation_cost=1.0)
+    posture = PostureTask(cost=1e-3)
+    tasks = [hand, posture]
+    for task in tasks:
+        task.set_target_from_configuration(configuration)
+    start = hand.transform_target_to_world.translation.copy()
+    dt = ns["dt"]
+    assert len(ns["velocities"]) == 40
+    for step, v_port in enumerate(ns["velocities"]):
+        target = hand.transform_target_to_world.copy()
+        target.translation = start + np.array([0.0, 0.1, -0.05]) * min(1.0, step / 20)
+        hand.set_target(target)
+        v_pink = pink.solve_ik(configuration, tasks, dt, solver="daqp", damping=1e-12)
+        np.testing.assert_allclose(v_port, v_pink, rtol=0, atol=1e-6, err_msg=f"step {step}")
+        configuration.integrate_inplace(v_pink, dt)
+    assert np.max(np.abs(ns["velocities"][5])) > 0.1  # the comparison is not between zeros
+    assert ns["tracking_error"] < 1e-4
+
+
+def check_panda_reach(ns: dict[str, Any], out: str) -> None:
+    res = ns["results"]
+    q_max7 = ns["q_max"][6]
+    # The closed form runs joint 7 past its limit; both QPs keep every limit.
+    assert res["nullspace"]["position_excess"] > 0.1 and res["nullspace"]["q7"] > q_max7
+    assert res["nullspace"]["velocity_ratio"] > 1.5
+    for method in ("lexicographic", "weighted"):
+        assert res[method]["position_excess"] <= 1e-9, method
+        assert res[method]["velocity_ratio"] <= 1.0 + 1e-9, method
+        assert res[method]["q7"] == pytest.approx(q_max7, abs=1e-6), method
+    # Strict priority still reaches the pose with the other joints; soft priority does not.
+    assert res["lexicographic"]["pose_error"] < 1e-5
+    assert res["weighted"]["pose_error"] > 100 * res["lexicographic"]["pose_error"]
+
+
 CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
+    "panda_reach": check_panda_reach,
+    "from_pink": check_from_pink,
     "first_stack": check_first_stack,
     "backends_and_methods": check_backends_and_methods,
     "testing_your_stack": check_testing_your_stack,

@@ -42,7 +42,7 @@ TIGHT_SETTINGS: dict[str, dict[str, Any]] = {
     "highs": {"primal_feasibility_tolerance": 1e-9, "dual_feasibility_tolerance": 1e-9},
 }
 
-#: Constraint violation accepted on return (relative to 1 + max |rhs|), per solver.
+#: Constraint violation accepted on return (relative to ``1 + max |rhs|``), per solver.
 TOLERANCES: dict[str, float] = {
     "quadprog": 1e-9,
     "daqp": 1e-9,
