@@ -65,27 +65,33 @@ def plot_runs(results: Sequence[RunResult], path: str | Path, title: str | None 
         ax.legend(fontsize=7, loc="best", ncol=2)
 
     ax = axes[-2]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ri, r in enumerate(results):
         lim = r.joint_limits
         span = lim.q_upper - lim.q_lower
-        finite = np.isfinite(span) & (span > 0)
-        if not finite.any():
-            continue
         t = np.concatenate([[0.0], r.t + r.dt])
-        x = (r.q[:, lim.idx_q[finite]] - lim.q_lower[finite]) / span[finite]
-        lines = ax.plot(t, x, styles[ri % 4], lw=1.0)
-        if many:
-            lines[0].set_label(r.method)
+        finite = np.flatnonzero(np.isfinite(span) & (span > 0))
+        for n, j in enumerate(finite):
+            x = (r.q[:, lim.idx_q[j]] - lim.q_lower[j]) / span[j]
+            # colour = joint, line style = formulation
+            label = lim.names[j] if ri == 0 and len(finite) <= 10 else None
+            ax.plot(t, x, styles[ri % 4], color=colors[n % len(colors)], lw=1.0, label=label)
+    ax.axhspan(1.0, max(1.05, ax.get_ylim()[1]), color="red", alpha=0.08)
+    ax.axhspan(min(-0.05, ax.get_ylim()[0]), 0.0, color="red", alpha=0.08)
     ax.axhline(0.0, color="red", lw=1.5)
     ax.axhline(1.0, color="red", lw=1.5)
     ax.set_ylabel("joint position\n(0 = lower, 1 = upper limit)")
     ax.grid(True, alpha=0.3)
     if many:
-        ax.legend(fontsize=7, loc="best")
+        for ri, r in enumerate(results):
+            ax.plot([], [], styles[ri % 4], color="black", lw=1.0, label=r.method)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="best", ncol=2)
 
     ax = axes[-1]
     for ri, r in enumerate(results):
         ax.plot(r.t + r.dt, r.solve_time_us, styles[ri % 4], lw=1.0, label=r.method)
+    ax.set_yscale("log")
     ax.set_ylabel("solve time (µs)")
     ax.set_xlabel("time (s)")
     ax.grid(True, alpha=0.3)
