@@ -531,3 +531,24 @@ def test_daqp_hierarchy_raises_when_the_hard_level_cannot_hold() -> None:
             ub=np.ones(2),
             hard=hard,
         )
+
+
+@pytest.mark.parametrize("name", ["proxqp", "osqp"])
+def test_first_order_warm_starts_never_return_a_wrong_active_set(name: str) -> None:
+    """Sixty warm-started steps at n = 38: on one of them ProxQP reported success with
+    the right residuals but a wrong active set (complementarity 5e-5, x off by 1.5e-4)
+    until the backends checked complementarity with the solver's own multipliers."""
+    rng = np.random.default_rng(38)
+    n, m_eq, m_in = 38, 9, 19
+    M = rng.standard_normal((n, n))
+    H = M @ M.T / n + 0.1 * np.eye(n)
+    x0 = rng.uniform(-0.5, 0.5, n)
+    A = rng.standard_normal((m_eq, n))
+    C = rng.standard_normal((m_in, n))
+    g = 3.0 * rng.standard_normal(n)
+    l, u = C @ x0 - rng.uniform(0, 0.2, m_in), C @ x0 + rng.uniform(0, 0.2, m_in)
+    lb, ub = x0 - rng.uniform(0, 0.3, n), x0 + rng.uniform(0, 0.3, n)
+    warm, exact = get_backend(name), get_backend("daqp")
+    for _ in range(60):
+        qp = QP(H, g + 0.05 * rng.standard_normal(n), A, A @ x0, C, l, u, lb, ub)
+        np.testing.assert_allclose(warm.solve(qp, slot="w"), exact.solve(qp), atol=1e-6)

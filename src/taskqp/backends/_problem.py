@@ -189,6 +189,38 @@ def verify(
     return x
 
 
+def optimality_error(
+    qp: DenseQP, x: np.ndarray, y_eq: np.ndarray, z_in: np.ndarray, z_box: np.ndarray | None
+) -> float:
+    """Largest KKT violation of ``x`` with the solver's multipliers, relative to the data scale.
+
+    Multiplier convention (ProxQP's and OSQP's): positive on an upper side,
+    negative on a lower side. Measures stationarity ``‖Hx + g + Aᵀy + Cᵀz + z_box‖∞``
+    and complementarity ``max |zᵢ| · (distance of row i to the side its sign picks)``.
+    A first-order solver can report success with the right residuals yet a
+    wrong active set (seen with a warm-started ProxQP); this catches it.
+    """
+    grad = qp.H @ x + qp.g
+    if qp.n_eq:
+        grad = grad + qp.A_eq.T @ y_eq
+    comp = 0.0
+    if qp.n_in:
+        grad = grad + qp.C.T @ z_in
+        cx = qp.C @ x
+        gap = np.where(z_in > 0, qp.u - cx, cx - qp.l)
+        comp = float(np.max(np.abs(z_in) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+    if z_box is not None and z_box.size:
+        grad = grad + z_box
+        gap = np.where(z_box > 0, qp.ub - x, x - qp.lb)
+        comp = max(
+            comp, float(np.max(np.abs(z_box) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+        )
+    scale = 1.0 + float(np.max(np.abs(qp.g), initial=0.0)) * (
+        1.0 + float(np.max(np.abs(x), initial=0.0))
+    )
+    return max(float(np.max(np.abs(grad), initial=0.0)), comp) / scale
+
+
 def failure(
     backend: str, status: str, level: int | None, infeasible: bool = False, hint: str = ""
 ) -> SolverError:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
 from .backend import QP, Backend
 
 try:
@@ -131,7 +131,9 @@ class OsqpBackend(Backend):
             solver = state.solver
             solver.update(q=dense.g, l=lo, u=hi, Px=P.data, Ax=A.data if A.nnz else None)
             result = solver.solve(raise_error=False)
-            if result.info.status_val not in (osqp.SolverStatus.OSQP_SOLVED,):
+            if result.info.status_val != osqp.SolverStatus.OSQP_SOLVED or not self._optimal(
+                dense, result
+            ):
                 result = None  # only a cold solve's verdict counts
         if result is None:
             solver = osqp.OSQP()
@@ -156,4 +158,19 @@ class OsqpBackend(Backend):
                 infeasible=infeasible,
                 hint="" if infeasible else "raise max_iter or use an active-set backend (daqp)",
             )
+        if not self._optimal(dense, result):
+            self._slots.pop(slot, None)
+            raise failure(
+                self.name,
+                "solved but not optimal (complementarity or stationarity above tolerance)",
+                level,
+                hint="tighten eps_abs or use an active-set backend (daqp)",
+            )
         return verify(dense, np.array(result.x, dtype=float), self.tolerance, self.name, level)
+
+    def _optimal(self, dense: DenseQP, result: Any) -> bool:
+        y = np.asarray(result.y)
+        k, m = dense.n_eq, dense.n_eq + dense.n_in
+        z_box = y[m:] if dense.has_bounds else None
+        error = optimality_error(dense, np.asarray(result.x), y[:k], y[k:m], z_box)
+        return error <= self.tolerance

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
 from .backend import QP, Backend
 
 try:
@@ -108,7 +108,7 @@ class ProxqpBackend(Backend):
             solver.update(**data)
             solver.solve()
             status = solver.results.info.status
-            if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
+            if status != proxqp.QPSolverOutput.PROXQP_SOLVED or not self._optimal(dense, solver):
                 # A warm start far from the new optimum can end in a spurious status
                 # (even "primal infeasible"): only a cold solve's verdict counts.
                 status = None
@@ -135,6 +135,23 @@ class ProxqpBackend(Backend):
                 infeasible=infeasible,
                 hint="" if infeasible else "raise max_iter or use an active-set backend (daqp)",
             )
+        if not self._optimal(dense, solver):
+            self._work.pop(slot, None)
+            raise failure(
+                self.name,
+                "solved but not optimal (complementarity or stationarity above tolerance)",
+                level,
+                hint="tighten eps_abs or use an active-set backend (daqp)",
+            )
         return verify(
             dense, np.array(solver.results.x, dtype=float), self.tolerance, self.name, level
         )
+
+    def _optimal(self, dense: DenseQP, solver: Any) -> bool:
+        res = solver.results
+        z = np.asarray(res.z)
+        z_box = z[dense.n_in :] if dense.has_bounds else None
+        error = optimality_error(
+            dense, np.asarray(res.x), np.asarray(res.y), z[: dense.n_in], z_box
+        )
+        return error <= self.tolerance
