@@ -515,11 +515,18 @@ class _PinkQP:
         x = qpsolvers.solve_problem(problem_qp, solver=solver).x
         return None if x is None else x / self.problem.dt
 
-    def inactive(self, problem_qp, v: np.ndarray, margin: float = 1e-7) -> bool:
-        """True if ``v`` keeps every limit row strictly slack (margin in Δq units)."""
+    def inactive(self, problem_qp, v: np.ndarray, tol: float = 1e-10) -> bool:
+        """True if the reference ``v`` already satisfies every limit row (tol in Δq units).
+
+        The reference is the unconstrained optimum (weighted least squares, or
+        the closed-form recursion level by level); if it is feasible it is also
+        the constrained optimum, so the QP's answer must equal it. (A joint
+        resting exactly on its limit, like Talos's grippers, keeps a row tight
+        at every step; tightness alone does not change the optimum.)
+        """
         if problem_qp.G is None:
             return True
-        return bool(np.all(problem_qp.G @ (v * self.problem.dt) <= problem_qp.h - margin))
+        return bool(np.all(problem_qp.G @ (v * self.problem.dt) <= problem_qp.h + tol))
 
 
 def _targets_of(built: Built) -> dict[str, object]:

@@ -55,13 +55,13 @@ def comparison_markdown(results: list[dict]) -> str:
         if res.get("cross_checks"):
             out.append("")
             out.append(
-                "Cross-checks (max |Δv|, rad/s or m/s; 'inactive' = steps where the "
-                "reference keeps every limit slack):"
+                "Cross-checks at the same configuration (max |Δv|, rad/s or m/s). 'free' = "
+                "checked steps where the unconstrained reference already satisfies every "
+                "limit, so the constrained answer must equal it; 'all' includes steps with "
+                "limits binding (only same-QP references must still agree there):"
             )
             out.append("")
-            out.append(
-                "| contender | reference | checked | inactive | max Δv inactive | max Δv all |"
-            )
+            out.append("| contender | reference | checked | free | max Δv free | max Δv all |")
             out.append("|---|---|---:|---:|---:|---:|")
             for c in res["cross_checks"]:
                 out.append(
