@@ -68,7 +68,8 @@ def build(
     for sole in soles:
         sole.set_target_from_configuration(cfg)
     lower, upper = support_box(cfg)
-    com_box = tq.ComBoxTask(lower, upper, gain=0.5, name="CoM in support box")
+    # cost 10: as a soft level of the weighted QP, leaving the box must outweigh the hands
+    com_box = tq.ComBoxTask(lower, upper, gain=0.5, cost=10.0, name="CoM in support box")
     hands = [
         tq.FrameTask(f, position_cost=1.0, orientation_cost=0.2, gain=0.05, name=n)
         for f, n in zip(HANDS, ("left hand", "right hand"), strict=True)
@@ -79,8 +80,12 @@ def build(
         starts.append(hand.target.copy())
     torso = tq.FrameTask(TORSO, position_cost=0.0, orientation_cost=1.0, gain=0.5, name="torso")
     torso.set_target_from_configuration(cfg)
-    posture = tq.PostureTask(cost=0.1, gain=0.1)
-    joint_limits = tq.GradientTask([(1.0, tq.JointLimitCost())], alpha=0.2, name="joint-limit cost")
+    # Small costs at the bottom: they set the weighted QP's trade-off against the
+    # hands; the hierarchy only sees their ratio within level 4.
+    posture = tq.PostureTask(cost=0.01, gain=0.1)
+    joint_limits = tq.GradientTask(
+        [(1.0, tq.JointLimitCost())], alpha=0.2, cost=0.1, name="joint-limit cost"
+    )
 
     # Left hand circles in the sagittal plane (x, z), the right one in the frontal plane (y, z).
     forward = np.array([reach, 0.0, 0.0])
