@@ -10,6 +10,7 @@ point that violates them by more than its stated tolerance.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,16 +59,28 @@ def _where(level: int | None) -> str:
     return "" if level is None else f" at priority level {level}"
 
 
+def _all_finite(arr: np.ndarray) -> bool:
+    # One reduction instead of an elementwise mask: a sum is finite iff every entry
+    # is, barring overflow, which the exact (slower) test then settles.
+    total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
+    return math.isfinite(total) or bool(np.isfinite(arr).all())
+
+
+def _has_nan(arr: np.ndarray) -> bool:
+    total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
+    return math.isnan(total) and bool(np.isnan(arr).any())
+
+
 def _matrix(a: object, rows: int | None, n: int, what: str) -> np.ndarray:
     if a is None:
         return np.zeros((0, n))
-    arr = np.asarray(a, dtype=float)
+    arr = a if type(a) is np.ndarray and a.dtype == np.float64 else np.asarray(a, dtype=float)
     if arr.ndim == 1 and arr.size == 0:
         arr = arr.reshape(0, n)
     if arr.ndim != 2 or arr.shape[1] != n or (rows is not None and arr.shape[0] != rows):
         want = f"({rows if rows is not None else 'm'}, {n})"
         raise ShapeError(f"QP block {what} has shape {arr.shape}, expected {want}")
-    if not np.all(np.isfinite(arr)):
+    if not _all_finite(arr):
         raise NonFiniteError(f"QP block {what} holds NaN or infinity")
     return arr
 
@@ -75,11 +88,13 @@ def _matrix(a: object, rows: int | None, n: int, what: str) -> np.ndarray:
 def _vector(a: object, size: int, what: str, fill: float, allow_inf: bool) -> np.ndarray:
     if a is None:
         return np.full(size, fill)
-    arr = np.asarray(a, dtype=float).reshape(-1)
+    arr = a if type(a) is np.ndarray and a.dtype == np.float64 else np.asarray(a, dtype=float)
+    if arr.ndim != 1:
+        arr = arr.reshape(-1)
     if arr.size != size:
         raise ShapeError(f"QP vector {what} has {arr.size} entries, expected {size}")
-    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
-    if np.any(bad):
+    if _has_nan(arr) if allow_inf else not _all_finite(arr):
+        bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
         kind = "NaN" if allow_inf else "NaN or infinity"
         raise NonFiniteError(f"QP vector {what} holds {kind} at index {int(np.argmax(bad))}")
     return arr
@@ -95,7 +110,7 @@ def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
     """
     g = np.asarray(qp.g, dtype=float).reshape(-1)
     n = g.size
-    if not np.all(np.isfinite(g)):
+    if not _all_finite(g):
         raise NonFiniteError("QP vector g holds NaN or infinity")
     H = _matrix(qp.H, n, n, "H")
     A_eq = _matrix(qp.A_eq, None, n, "A_eq")
@@ -108,6 +123,8 @@ def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
     lb = _vector(qp.lb, n, "lb", -np.inf, allow_inf=True)
     ub = _vector(qp.ub, n, "ub", np.inf, allow_inf=True)
     for lo, hi, what in ((l, u, "inequality row"), (lb, ub, "bound on variable")):
+        if not lo.size or not (lo > hi).any():
+            continue
         crossed = np.flatnonzero(lo > hi)
         if crossed.size:
             i = int(crossed[0])
@@ -154,10 +171,22 @@ def constraint_violation(qp: DenseQP, x: np.ndarray) -> tuple[float, str]:
 
 def feasibility_scale(qp: DenseQP) -> float:
     """``1 + `` the largest finite right-hand side: tolerances are relative to it."""
-    parts = [qp.b_eq, qp.l, qp.u, qp.lb, qp.ub]
-    finite = [np.abs(p[np.isfinite(p)]) for p in parts if p.size]
-    peak = max((float(f.max()) for f in finite if f.size), default=0.0)
-    return 1.0 + peak
+    rhs = np.concatenate([qp.b_eq, qp.l, qp.u, qp.lb, qp.ub])
+    rhs = np.abs(rhs[np.isfinite(rhs)])
+    return 1.0 + (float(rhs.max()) if rhs.size else 0.0)
+
+
+def _violation_upper_bound(qp: DenseQP, x: np.ndarray) -> float:
+    """Cheap bound on :func:`constraint_violation` (rows not divided by their norms ≥ 1)."""
+    worst = 0.0
+    if qp.n_eq:
+        worst = float(np.max(np.abs(qp.A_eq @ x - qp.b_eq)))
+    if qp.n_in:
+        cx = qp.C @ x
+        worst = max(worst, float(np.max(np.maximum(qp.l - cx, cx - qp.u))))
+    if qp.has_bounds and qp.n:
+        worst = max(worst, float(np.max(np.maximum(qp.lb - x, x - qp.ub))))
+    return worst
 
 
 def verify(
@@ -175,8 +204,10 @@ def verify(
             status="no solution",
             level=level,
         )
-    worst, where = constraint_violation(qp, x)
     bound = tolerance * feasibility_scale(qp)
+    if _violation_upper_bound(qp, x) <= bound:
+        return x
+    worst, where = constraint_violation(qp, x)
     if worst > bound:
         raise SolverError(
             f"{backend} reported success{_where(level)} but its solution violates {where} by "
