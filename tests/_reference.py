@@ -26,16 +26,19 @@ def _row_basis(E: np.ndarray, c: np.ndarray, tol: float = 1e-9):
     return (U[:, keep].T @ E), U[:, keep].T @ c
 
 
+EQ_TOL = 1e-9
+
+
 def _qp(H, g, lb, ub, A_eq, b_eq, G_lo, g_lo, G_hi, g_hi):
-    G = np.vstack([G_hi, -G_lo]) if (G_hi.size or G_lo.size) else None
-    h = np.concatenate([g_hi, -g_lo]) if G is not None else None
+    # "Keep the optimum of the levels above" as |A v - c| <= 1e-9 rather than an exact
+    # equality: quadprog declares degenerate equality-plus-active-bound sets inconsistent.
+    G = np.vstack([G_hi, -G_lo, A_eq, -A_eq])
+    h = np.concatenate([g_hi, -g_lo, b_eq + EQ_TOL, -b_eq + EQ_TOL])
     x = qpsolvers.solve_qp(
         H,
         g,
-        G=G,
-        h=h,
-        A=A_eq if A_eq.shape[0] else None,
-        b=b_eq if A_eq.shape[0] else None,
+        G=G if G.shape[0] else None,
+        h=h if G.shape[0] else None,
         lb=lb,
         ub=ub,
         solver="quadprog",

@@ -139,7 +139,7 @@ def test_strict_priority_against_weighted():
     v_lex = tq.solve(stack, np.zeros(nv), 0.01, method="lexicographic", limits=limits)
     v_w = tq.solve(stack, np.zeros(nv), 0.01, method="weighted", limits=limits)
     assert A1 @ v_lex == pytest.approx([1.0], abs=1e-9)
-    assert abs(float(A1 @ v_w) - 1.0) > 0.5
+    assert abs(float((A1 @ v_w)[0]) - 1.0) > 0.5
 
 
 def test_inequality_level_keeps_its_slack():

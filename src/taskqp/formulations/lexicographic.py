@@ -69,7 +69,8 @@ class LexicographicQP:
     Options:
         fast_path: Skip the QP when the level's closed-form step keeps every
             bound (default True; set False to exercise the backend on every level).
-        regularization: ``μ`` on the directions a level leaves free (default 1e-10).
+        regularization: ``μ`` on the directions a level leaves free, relative to the
+            level's largest σ² (default 1e-10, 1e-7 for first-order backends).
         on_infeasible: ``"raise"`` (default) or ``"soften"`` — hard constraints
             that cannot hold become a top soft level instead of failing.
         feasibility_tolerance: How far a closed-form step may overshoot a bound
@@ -82,7 +83,7 @@ class LexicographicQP:
         self,
         owner: Any,
         fast_path: bool = True,
-        regularization: float = 1e-10,
+        regularization: float | None = None,
         on_infeasible: str = "raise",
         feasibility_tolerance: float = 0.0,
     ) -> None:
@@ -95,7 +96,10 @@ class LexicographicQP:
         self.owner = owner
         self.backend = get_backend(owner.solver_name)
         self.fast_path = bool(fast_path)
-        self.mu = float(regularization)
+        # First-order backends lose accuracy on very ill-conditioned Hessians, so they
+        # get a larger (still negligible) weight on the directions a level leaves free.
+        default = 1e-10 if self.backend.exact else 1e-7
+        self.mu = default if regularization is None else float(regularization)
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
@@ -254,8 +258,8 @@ class LexicographicQP:
         qp = QP(np.diag(h), g)
         if rows:
             qp.C = np.vstack(rows)
-            qp.l = np.concatenate(lo)
-            qp.u = np.concatenate(hi)
+            qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
+            qp.C, qp.l, qp.u = _prune(qp.C, qp.l, qp.u)
         level = slot if isinstance(slot, int) else None
         x = self.backend.solve(qp, slot=("lex", slot), level=level)
         return x[:r], x[r:]
@@ -288,9 +292,15 @@ class LexicographicQP:
             hi.append(hard.u - Cv)
         qp = QP(np.eye(r), Z.T @ v)
         if rows:
-            qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
+            qp.C = np.vstack(rows)
+            qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
+            qp.C, qp.l, qp.u = _prune(qp.C, qp.l, qp.u)
         state.v = v + Z @ self.backend.solve(qp, slot=("lex", "final"))
         result.qp_calls += 1
+
+    def _slop(self, v: np.ndarray) -> float:
+        """Overshoot of a bound that counts as rounding of the levels above (see below)."""
+        return max(1e-9, self.backend.tolerance) * (1.0 + float(np.max(np.abs(v), initial=0.0)))
 
     def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:
         tol = max(1e-9, 10 * self.backend.tolerance)
@@ -321,6 +331,48 @@ class LexicographicQP:
             level=0,
             conflicting=names,
         )
+
+
+def _keep_zero_feasible(
+    lo: np.ndarray, hi: np.ndarray, slop: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Widen ``lo ≤ C x ≤ hi`` so that ``x = 0`` stays feasible when ``v*`` is past by rounding.
+
+    A higher level's QP may leave ``v*`` past a bound it made active by the
+    backend's rounding (1e-16 for daqp, 1e-12 for quadprog); with little
+    freedom left, two such rows can then exclude every ``x`` and an exact
+    solver reports the next level infeasible. Only overshoots up to ``slop``
+    are forgiven: a bound ``v*`` really breaks (a joint outside its range
+    before the first QP) is kept, and the final check still bounds the result.
+    """
+    lo = np.where((lo > 0.0) & (lo <= slop), 0.0, lo)
+    hi = np.where((hi < 0.0) & (hi >= -slop), 0.0, hi)
+    # Bounds made active above meet at x = 0 in more rows than there are variables
+    # (a degenerate vertex); dual active-set solvers (quadprog) then report the QP
+    # infeasible. Widening every side by a tenth of the slop removes the degeneracy
+    # at a cost far below any backend's tolerance.
+    widen = 0.1 * slop
+    return lo - widen, hi + widen
+
+
+def _prune(
+    C: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+    """Drop rows this level cannot move (``‖Cᵢ‖ ≈ 0``) and rows with no finite side.
+
+    A bound made active above and lying wholly in the directions the levels
+    above fixed shows up as a numerically zero row; active-set solvers (quadprog)
+    can fail on such degenerate rows. Such a row is kept only if ``x = 0``
+    breaks it, so a real inconsistency still reaches the solver.
+    """
+    norms = np.sqrt(np.einsum("ij,ij->i", C, C))
+    movable = norms > 1e-10 * (1.0 + float(np.max(norms, initial=0.0)))
+    broken = (lo > 0.0) | (hi < 0.0)
+    bounded = np.isfinite(lo) | np.isfinite(hi)
+    keep = bounded & (movable | broken)
+    if not keep.any():
+        return None, None, None
+    return C[keep], lo[keep], hi[keep]
 
 
 def _violation(Av: np.ndarray, l: np.ndarray, u: np.ndarray) -> np.ndarray:
