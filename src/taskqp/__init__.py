@@ -18,6 +18,7 @@ from .linalg import (
     truncated_pinv,
 )
 from .robot import EXAMPLE_ROBOTS, Robot
+from .scenario import Metric, RunResult, Scenario, load_scenario, run_scenario
 from .solve import METHODS, Solver, solve
 from .stack import Level, Stack
 from .tasks import (
@@ -60,9 +61,12 @@ __all__ = [
     "LinearInequalityTask",
     "LinearTask",
     "ManipulabilityCost",
+    "Metric",
     "PostureCost",
     "PostureTask",
     "Robot",
+    "RunResult",
+    "Scenario",
     "SolveResult",
     "Solver",
     "Stack",
@@ -74,9 +78,11 @@ __all__ = [
     "exceptions",
     "get_backend",
     "linalg",
+    "load_scenario",
     "nullspace_basis",
     "nullspace_projector",
     "nullspace_projector_svd",
+    "run_scenario",
     "solve",
     "truncated_pinv",
     "velocity_box",
