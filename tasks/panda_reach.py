@@ -14,7 +14,6 @@ import numpy as np
 import pinocchio as pin
 
 import taskqp as tq
-from taskqp.scenario import Scenario
 from taskqp.scenarios import circle_point, hard_limits, track_point
 
 HAND = "panda_hand_tcp"
@@ -38,7 +37,7 @@ def random_reachable_poses(
 
 def build(
     steps: int = 600, dt: float = 0.01, radius: float = 0.12, period: float = 3.0
-) -> Scenario:
+) -> tq.Scenario:
     """Circle for the first half of the run, then a new random pose every second."""
     robot = tq.Robot.from_example("panda")
     cfg = tq.Configuration(robot)
@@ -60,7 +59,7 @@ def build(
             hand.set_target(jumps[int(t - switch)])
             hand.set_feedforward(None)
 
-    return Scenario(
+    return tq.Scenario(
         name="panda_reach",
         robot=robot,
         levels=[[hand], [posture, joint_limits]],

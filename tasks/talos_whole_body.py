@@ -21,7 +21,6 @@ from __future__ import annotations
 import numpy as np
 
 import taskqp as tq
-from taskqp.scenario import Scenario
 from taskqp.scenarios import (
     circle_point,
     com_box_metric,
@@ -56,7 +55,7 @@ def build(
     radius: float = 0.06,
     period: float = 4.0,
     reach: float = 0.01,
-) -> Scenario:
+) -> tq.Scenario:
     """Hands on circles of ``radius`` m, one turn per ``period`` s.
 
     The circles' centres lie ``reach`` m in front of the hands' start (world x),
@@ -106,7 +105,7 @@ def build(
     for frame, label in zip(SOLES, ("left sole", "right sole"), strict=True):
         metrics += frame_drift_metrics(cfg, frame, label, SOLE_TOLERANCE, SOLE_TOLERANCE)
 
-    return Scenario(
+    return tq.Scenario(
         name="talos_whole_body",
         robot=robot,
         levels=[[com_box], hands, [torso], [posture, joint_limits]],

@@ -15,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 
 import taskqp as tq
-from taskqp.scenario import Metric, Scenario
 from taskqp.scenarios import hard_limits, track_point
 
 TOOL = "tool0"
@@ -24,7 +23,7 @@ ELBOW = "elbow_joint"
 
 def build(
     steps: int = 500, dt: float = 0.01, period: float = 5.0, stretch: float = 0.95
-) -> Scenario:
+) -> tq.Scenario:
     """Circle in the vertical plane through the base axis and the tool.
 
     Args:
@@ -64,7 +63,7 @@ def build(
     def elbow_bend(c: tq.Configuration) -> float:
         return float(abs(c.q[robot.joint_id(ELBOW) - 1]))
 
-    return Scenario(
+    return tq.Scenario(
         name="ur5_circle",
         robot=robot,
         levels=[[tool], [tq.DampingTask(cost=1e-2)]],
@@ -75,7 +74,7 @@ def build(
         limits=hard_limits(),
         update=update,
         methods=("lexicographic", "weighted", "nullspace"),
-        metrics=[Metric("elbow bend (0 = singular)", "rad", elbow_bend, worst="min")],
+        metrics=[tq.Metric("elbow bend (0 = singular)", "rad", elbow_bend, worst="min")],
         # damping: the closed form's damped inverse and the weighted QP's regulariser
         options={"eps": 1e-3, "damping": 0.05},
         description=(
