@@ -53,7 +53,8 @@ def check_testing_your_stack(ns: dict[str, Any], out: str) -> None:
     runs = ns["report"].runs
     assert len(runs) == 6 and all(r.agrees and not r.active for r in runs)
     assert np.max(np.abs(ns["v_free"])) > 0.5  # the bound really binds
-    assert np.max(np.abs(ns["v_capped"])) <= 0.5 + 1e-9
+    # Bounds hold to the backend's tolerance (DAQP: 1e-8 relative).
+    assert np.max(np.abs(ns["v_capped"])) <= 0.5 + 1e-7
     assert ns["solver"].last_result.active
     assert ns["residual_qp"] == pytest.approx(ns["residual_best"], abs=1e-6)
 
@@ -106,8 +107,8 @@ def check_panda_reach(ns: dict[str, Any], out: str) -> None:
     assert res["nullspace"]["position_excess"] > 0.1 and res["nullspace"]["q7"] > q_max7
     assert res["nullspace"]["velocity_ratio"] > 1.5
     for method in ("lexicographic", "weighted"):
-        assert res[method]["position_excess"] <= 1e-9, method
-        assert res[method]["velocity_ratio"] <= 1.0 + 1e-9, method
+        assert res[method]["position_excess"] <= 1e-7, method
+        assert res[method]["velocity_ratio"] <= 1.0 + 1e-7, method
         assert res[method]["q7"] == pytest.approx(q_max7, abs=1e-6), method
     # Strict priority still reaches the pose with the other joints; soft priority does not.
     assert res["lexicographic"]["pose_error"] < 1e-5
@@ -141,3 +142,46 @@ def test_every_tutorial_has_a_page() -> None:
 def test_tutorial(name: str, capsys: pytest.CaptureFixture[str]) -> None:
     ns, out = _run(name, capsys)
     CHECKS[name](ns, out)
+
+
+def test_pink_port_matches_with_limits_active() -> None:
+    """The guide's claim that Pink's limits and taskqp's have the same form.
+
+    The Panda wrist turn of the joint-limit tutorial, with a posture task in the
+    same level, hits velocity limits and joint 7's position limit at every step;
+    Pink's solve_ik and taskqp's weighted QP must still give the same velocity.
+    """
+    import pink
+    import pinocchio as pin
+    from pink.tasks import FrameTask, PostureTask
+
+    import taskqp as tq
+
+    robot = tq.Robot.from_example("panda")
+    cfg = tq.Configuration(robot)
+    configuration = pink.Configuration(robot.model, robot.model.createData(), robot.q0)
+    turn = pin.SE3(pin.utils.rpyToMatrix(0.0, 0.0, np.deg2rad(150.0)), np.array([0.1, 0.0, 0.0]))
+    target = cfg.get_transform_frame_to_world("panda_hand") * turn
+    hand = tq.FrameTask("panda_hand", position_cost=1.0, orientation_cost=1.0, gain=0.2)
+    hand.set_target(target)
+    posture = tq.PostureTask(cost=0.1, gain=0.1)
+    pink_hand = FrameTask("panda_hand", position_cost=1.0, orientation_cost=1.0, gain=0.2)
+    pink_hand.set_target(target)
+    pink_posture = PostureTask(cost=0.1, gain=0.1)
+    pink_posture.set_target_from_configuration(configuration)
+    limits = [tq.ConfigurationLimit(gain=0.5), tq.VelocityLimit()]
+    solver = tq.Solver(
+        tq.Stack([[hand, posture]]), method="weighted", solver="daqp", damping=1e-12, limits=limits
+    )
+    active_steps = 0
+    for step in range(150):
+        v = solver.solve(cfg, 0.01)
+        active_steps += bool(solver.last_result.active)
+        v_pink = pink.solve_ik(
+            configuration, [pink_hand, pink_posture], 0.01, solver="daqp", damping=1e-12
+        )
+        np.testing.assert_allclose(v, v_pink, rtol=0, atol=1e-6, err_msg=f"step {step}")
+        cfg.integrate_inplace(v, 0.01)
+        configuration.integrate_inplace(v_pink, 0.01)
+    assert active_steps == 150
+    assert cfg.q[6] == pytest.approx(robot.model.upperPositionLimit[6], abs=1e-3)
