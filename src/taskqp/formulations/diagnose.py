@@ -40,7 +40,8 @@ def _holds(formulation: Any, configuration: AnyConfiguration, dt: float, subset:
         )
     except (InfeasibleError, SolverError):
         return False
-    return report.residual <= HARD_TOLERANCE and report.slack <= HARD_TOLERANCE
+    held = max(HARD_TOLERANCE, formulation._hard_tolerance())
+    return report.residual <= held and report.slack <= held
 
 
 def conflicting_constraints(

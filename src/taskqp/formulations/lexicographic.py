@@ -70,7 +70,7 @@ class LexicographicQP:
         fast_path: Skip the QP when the level's closed-form step keeps every
             bound (default True; set False to exercise the backend on every level).
         regularization: ``μ`` on the directions a level leaves free, relative to the
-            level's largest σ² (default 1e-10, 1e-7 for first-order backends).
+            level's largest σ² (default 1e-10; 0 for first-order backends, which handle a semidefinite Hessian and lose accuracy on a tiny one).
         on_infeasible: ``"raise"`` (default) or ``"soften"`` — hard constraints
             that cannot hold become a top soft level instead of failing.
         feasibility_tolerance: How far a closed-form step may overshoot a bound
@@ -98,11 +98,12 @@ class LexicographicQP:
         self.fast_path = bool(fast_path)
         # First-order backends lose accuracy on very ill-conditioned Hessians, so they
         # get a larger (still negligible) weight on the directions a level leaves free.
-        default = 1e-10 if self.backend.exact else 1e-7
+        default = 1e-10 if self.backend.exact else 0.0
         self.mu = default if regularization is None else float(regularization)
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
+        self._last_v = np.zeros(0)
 
     # ------------------------------------------------------------------ solve
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
@@ -123,7 +124,8 @@ class LexicographicQP:
             state.hard.u = np.zeros(0)
             state.hard.ineq_names = []
             report = self._step(state, hard.E, hard.d, hard_ineq, eps, 0, "constraints", result)
-            if (report.residual > HARD_TOLERANCE or report.slack > HARD_TOLERANCE) and (
+            held = self._hard_tolerance()
+            if (report.residual > held or report.slack > held) and (
                 self.on_infeasible == "raise"
             ):
                 self._raise_infeasible(configuration, dt, hard, report)
@@ -261,7 +263,7 @@ class LexicographicQP:
             qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
             qp.C, qp.l, qp.u = _prune(qp.C, qp.l, qp.u)
         level = slot if isinstance(slot, int) else None
-        x = self.backend.solve(qp, slot=("lex", slot), level=level)
+        x = self._solve_qp(qp, ("lex", slot), level)
         return x[:r], x[r:]
 
     # ------------------------------------------------------------ the rest
@@ -295,11 +297,36 @@ class LexicographicQP:
             qp.C = np.vstack(rows)
             qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
             qp.C, qp.l, qp.u = _prune(qp.C, qp.l, qp.u)
-        state.v = v + Z @ self.backend.solve(qp, slot=("lex", "final"))
+        state.v = v + Z @ self._solve_qp(qp, ("lex", "final"), None)
         result.qp_calls += 1
+
+    def _solve_qp(self, qp: Any, slot: Hashable, level: int | None) -> np.ndarray:
+        """Backend solve; on failure of a QP that ``x = 0`` satisfies, retry once widened.
+
+        Bounds made active by the levels above meet at ``x = 0`` in more rows than
+        there are variables (a degenerate vertex) and dual active-set solvers
+        (quadprog) may then call a feasible QP infeasible. The retry widens every
+        side by 1e-12 (relative), which removes the degeneracy; the result can
+        overshoot a bound by that much, far below every backend's tolerance.
+        """
+        try:
+            return self.backend.solve(qp, slot=slot, level=level)
+        except SolverError:
+            if qp.C is None or np.any(qp.l > 0.0) or np.any(qp.u < 0.0):
+                raise
+            widen = 1e-12 * (1.0 + float(np.max(np.abs(self._last_v), initial=0.0)))
+            qp.l, qp.u = qp.l - widen, qp.u + widen
+            return self.backend.solve(qp, slot=(slot, "widened"), level=level)
+
+    def _hard_tolerance(self) -> float:
+        """Residual under which the hard level counts as held (looser for first-order backends)."""
+        if self.backend.exact:
+            return HARD_TOLERANCE
+        return max(HARD_TOLERANCE, 1e3 * self.backend.tolerance)
 
     def _slop(self, v: np.ndarray) -> float:
         """Overshoot of a bound that counts as rounding of the levels above (see below)."""
+        self._last_v = v
         return max(1e-9, self.backend.tolerance) * (1.0 + float(np.max(np.abs(v), initial=0.0)))
 
     def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:
@@ -347,12 +374,7 @@ def _keep_zero_feasible(
     """
     lo = np.where((lo > 0.0) & (lo <= slop), 0.0, lo)
     hi = np.where((hi < 0.0) & (hi >= -slop), 0.0, hi)
-    # Bounds made active above meet at x = 0 in more rows than there are variables
-    # (a degenerate vertex); dual active-set solvers (quadprog) then report the QP
-    # infeasible. Widening every side by a tenth of the slop removes the degeneracy
-    # at a cost far below any backend's tolerance.
-    widen = 0.1 * slop
-    return lo - widen, hi + widen
+    return lo, hi
 
 
 def _prune(
