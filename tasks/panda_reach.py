@@ -20,17 +20,22 @@ HAND = "panda_hand_tcp"
 
 
 def random_reachable_poses(
-    robot: tq.Robot, count: int, seed: int = 7, margin: float = 0.25
+    robot: tq.Robot, count: int, seed: int = 7, spread: float = 0.5, margin: float = 0.1
 ) -> list[pin.SE3]:
-    """Hand poses of random configurations inside the joint ranges (shrunk by ``margin``)."""
+    """Hand poses of random configurations near the reference posture.
+
+    Each joint moves uniformly within ``±spread`` rad of ``q0``, kept ``margin``
+    (a fraction of its range) inside its limits, so that every pose is
+    reachable and a local controller can get there from the previous one.
+    """
     rng = np.random.default_rng(seed)
     lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
-    span = hi - lo
+    inset = margin * (hi - lo)
     cfg = tq.Configuration(robot)
     poses = []
     for _ in range(count):
-        q = lo + span * (margin + (1.0 - 2.0 * margin) * rng.random(robot.nq))
-        cfg.update(q)
+        q = robot.q0 + rng.uniform(-spread, spread, robot.nq)
+        cfg.update(np.clip(q, lo + inset, hi - inset))
         poses.append(cfg.get_transform_frame_to_world(HAND))
     return poses
 
@@ -45,8 +50,12 @@ def build(
     hand.set_target_from_configuration(cfg)
     home = hand.target.copy()
     center = home.translation - np.array([0.0, radius, 0.0])
-    posture = tq.PostureTask(cost=0.1, gain=0.1)
-    joint_limits = tq.GradientTask([(1.0, tq.JointLimitCost())], alpha=0.5, name="joint-limit cost")
+    # Small costs at level 2: they set the weighted QP's trade-off against the hand;
+    # the hierarchy only sees their ratio.
+    posture = tq.PostureTask(cost=0.01, gain=0.1)
+    joint_limits = tq.GradientTask(
+        [(1.0, tq.JointLimitCost())], alpha=0.5, cost=0.1, name="joint-limit cost"
+    )
     switch = 0.5 * steps * dt
     jumps = random_reachable_poses(robot, count=int(np.ceil(switch)) + 1)
 
