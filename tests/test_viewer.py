@@ -59,3 +59,13 @@ def test_check_replay_catches_non_finite_frames():
     result.q[2, 0] = np.inf
     with pytest.raises(ScenarioError, match="frame 2"):
         check_replay(result, scenario.robot, stick_figure(scenario.robot.model))
+
+
+def test_browser_replay_without_meshcat_says_how_to_install(tmp_path, monkeypatch, capsys):
+    result = run_scenario(load_scenario(), "nullspace", steps=2)
+    path = save_recording(result, tmp_path / "run.npz")
+    monkeypatch.setitem(sys.modules, "meshcat", None)  # import meshcat -> ImportError
+    with pytest.raises(tq.exceptions.UnsupportedError, match=r"taskqp\[viewer\]"):
+        replay(path)
+    assert main(["view", str(path)]) == 2
+    assert "pip install" in capsys.readouterr().err
