@@ -167,7 +167,7 @@ def test_every_backend_recovers(starts, robot, where, method, backend):
         bounded = np.isfinite(start.v_max)
         assert np.all(np.abs(v[bounded]) <= start.v_max[bounded] + tol), "velocity limit broken"
         inward = -start.side * v[start.iv]  # > 0: towards the inside of the range
-        outside = excess[-1] > 1e-12
+        outside = excess[-1] > tol * DT  # beyond what the backend may round off
         assert np.all(inward[outside] > 0.0), f"joints {start.iq[outside]} not moving back"
         assert np.all(inward[~outside] >= -tol), "a joint on its limit was pushed out"
         for task in start.constraints:  # the soles hold while the joints recover
