@@ -107,6 +107,8 @@ def test_scenarios_lists_the_builtins(capsys):
         (["demo", "--plot", "figure.jpg"], ".png"),
         (["demo", "--record", "/no/such/dir/run.npz"], "does not exist"),
         (["view", "missing.npz", "--dry-run"], "does not exist"),
+        (["demo", "--steps", "0"], "at least 1"),
+        (["compare", "planar_arm", "--steps", "-3"], "at least 1"),
     ],
 )
 def test_errors_say_what_to_do_and_exit_2(argv, needle, capsys):

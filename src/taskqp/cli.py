@@ -70,18 +70,26 @@ def _check_output(path: str | None, suffix: str) -> None:
 
 def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
     from .reporting import print_summary
-    from .scenario import load_scenario, run_scenario
+    from .scenario import CLOSED_FORM_METHODS, load_scenario, run_scenario
 
     _check_method(args.method)
     _check_solver(args.solver)
     _check_output(args.plot, ".png")
     _check_output(args.record, ".npz")
+    if args.steps is not None and args.steps < 1:
+        raise _UsageError(f"--steps must be at least 1, got {args.steps}")
     scenario = load_scenario(scenario_ref)
     method = args.method or scenario.default_method
     steps = args.steps or scenario.steps
     out = _console()
     if scenario.description:
         out.print(f"[bold]{scenario.name}[/bold]: {scenario.description}")
+    if method not in scenario.methods:
+        out.print(
+            f"note: {scenario.name} declares {', '.join(scenario.methods)}; running {method} anyway"
+        )
+    if args.solver and method in CLOSED_FORM_METHODS:
+        out.print(f"note: --solver {args.solver} is not used by the closed form ({method})")
     result = run_scenario(
         scenario, method, args.solver, steps, progress=steps >= PROGRESS_MIN_STEPS
     )
@@ -105,6 +113,8 @@ def _compare(args: argparse.Namespace) -> int:
 
     _check_solver(args.solver)
     _check_output(args.plot, ".png")
+    if args.steps is not None and args.steps < 1:
+        raise _UsageError(f"--steps must be at least 1, got {args.steps}")
     out = _console()
     comparison = compare_scenario(
         args.scenario, solver=args.solver, steps=args.steps, progress=True
