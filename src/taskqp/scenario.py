@@ -39,7 +39,15 @@ from .exceptions import ScenarioError, SolverError, TaskqpError
 from .robot import Robot
 from .solve import METHODS, Solver
 from .stack import Stack
-from .tasks import ComTask, DampingTask, FrameTask, GradientTask, LinearTask, PostureTask
+from .tasks import (
+    ComBoxTask,
+    ComTask,
+    DampingTask,
+    FrameTask,
+    GradientTask,
+    LinearTask,
+    PostureTask,
+)
 from .tasks.task import BaseTask, InequalityTask
 
 #: Package holding the scenarios that ship with taskqp (the default among them).
@@ -342,11 +350,16 @@ def _task_probes(
         return [("speed", "rad/s", lambda c, v: float(np.linalg.norm(v)))]
     if isinstance(task, LinearTask):
         return [("residual", "", lambda c, v: float(np.linalg.norm(task.A @ v - task.b)))]
+    if isinstance(task, ComBoxTask):
+        # read the box at each call: set_box() may move it during a run
+        return [
+            (
+                "outside box",
+                "m",
+                lambda c, v: _box_violation(c.get_com_in_world(), task.lower, task.upper),
+            )
+        ]
     if isinstance(task, InequalityTask):
-        lower, upper = getattr(task, "lower", None), getattr(task, "upper", None)
-        if "com" in type(task).__name__.lower() and lower is not None and upper is not None:
-            lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-            return [("outside box", "m", lambda c, v: _box_violation(c.get_com_in_world(), lo, hi))]
 
         def violation(c: Configuration, v: np.ndarray) -> float:
             rows = task.compute_bounds(c, dt)
