@@ -285,7 +285,7 @@ def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
 # ------------------------------------------------------------------ measuring
 @dataclass(frozen=True)
 class Channel:
-    """One measured task quantity: ``level`` (1-based), task name, what, unit."""
+    """One measured task quantity: ``level`` (1-based; 0 = hard constraints), task, what, unit."""
 
     level: int
     task: str
