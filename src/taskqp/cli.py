@@ -211,7 +211,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command in (None, "demo"):
             if args.command is None:
                 args = parser.parse_args(["demo"])
-            return _run(args, None)
+            code = _run(args, None)
+            _console().print(
+                "next: `taskqp compare joint_limits --plot limits.png` (closed form vs QPs at "
+                "the joint limits), `taskqp scenarios`, `taskqp --help`"
+            )
+            return code
         if args.command == "run":
             return _run(args, args.scenario)
         if args.command == "compare":

@@ -131,7 +131,7 @@ def summary_rows(result: RunResult) -> list[Row]:
     rows.append(
         Row(
             "solver",
-            "time per step (median / p95)",
+            "solve time per step (median / p95)",
             (
                 format_quantity(float(np.median(times)), "µs"),
                 format_quantity(float(np.percentile(times, 95)), "µs"),
