@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -69,3 +70,11 @@ def test_browser_replay_without_meshcat_says_how_to_install(tmp_path, monkeypatc
         replay(path)
     assert main(["view", str(path)]) == 2
     assert "pip install" in capsys.readouterr().err
+
+
+def test_sticks_option_replays_the_stick_figure_of_an_example_robot(tmp_path):
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "tasks" / "panda_reach.py")
+    result = run_scenario(scenario, "nullspace", steps=4)
+    path = save_recording(result, tmp_path / "panda.npz")
+    assert replay(path, dry_run=True, sticks=True) == 5
+    assert main(["view", str(path), "--dry-run", "--sticks"]) == 0

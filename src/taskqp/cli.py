@@ -162,7 +162,7 @@ def _scenarios() -> int:
 def _view(args: argparse.Namespace) -> int:
     from .viewer import replay
 
-    frames = replay(args.recording, dry_run=args.dry_run, speed=args.speed)
+    frames = replay(args.recording, dry_run=args.dry_run, speed=args.speed, sticks=args.sticks)
     if args.dry_run:
         _console().print(f"dry run: {frames} frames checked against the model, nothing displayed")
     return 0
@@ -198,6 +198,7 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("recording", metavar="FILE.npz")
     view.add_argument("--dry-run", action="store_true", help="check the replay, open nothing")
     view.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
+    view.add_argument("--sticks", action="store_true", help="stick figure instead of meshes")
     return parser
 
 

@@ -115,6 +115,7 @@ def replay(
     dry_run: bool = False,
     speed: float = 1.0,
     viewer: Any = None,
+    sticks: bool = False,
 ) -> int:
     """Replay a recording; return the number of frames shown (or checked).
 
@@ -125,13 +126,15 @@ def replay(
             without meshcat or a browser.
         speed: Playback speed (1 = real time).
         viewer: An existing ``meshcat.Visualizer`` to draw in (default: start one).
+        sticks: Draw the stick figure even when the URDF's meshes are available
+            (lighter; Collada meshes may render slowly or not at all in some browsers).
 
     Raises:
         UnsupportedError: meshcat is not installed (``pip install 'taskqp[viewer]'``).
     """
     result = recording if isinstance(recording, RunResult) else load_recording(recording)
     robot = _robot_of(result)
-    geometry = visual_geometry(robot)
+    geometry = stick_figure(robot.model) if sticks else visual_geometry(robot)
     if dry_run:
         return check_replay(result, robot, geometry)
     if speed <= 0:
