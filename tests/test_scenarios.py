@@ -212,3 +212,11 @@ def test_recording_rejects_other_files(tmp_path):
     np.savez(path, x=np.zeros(3))
     with pytest.raises(ScenarioError, match="not a taskqp recording"):
         load_recording(path)
+
+
+def test_rebuild_starts_afresh_with_the_same_parameters():
+    scenario = load_scenario("joint_limits", steps=40, closest=0.5)
+    first = run_scenario(scenario, "nullspace")
+    again = run_scenario(scenario.rebuild(), "nullspace")
+    assert again.steps == 40
+    np.testing.assert_array_equal(first.q, again.q)

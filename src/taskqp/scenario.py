@@ -122,6 +122,8 @@ class Scenario:
     description: str = ""
     #: Where the scenario came from (file path or built-in name); set by :func:`load_scenario`.
     source: str = ""
+    #: Keyword arguments its ``build()`` was called with; set by :func:`load_scenario`.
+    build_params: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.robot, Robot):
@@ -168,7 +170,7 @@ class Scenario:
                 f"scenario {self.name!r} was not loaded with load_scenario(); "
                 "build a fresh one yourself"
             )
-        return load_scenario(self.source)
+        return load_scenario(self.source, **self.build_params)
 
     def make_solver(self, method: str, solver: str | None = None, damping: bool = True) -> Solver:
         """A :class:`~taskqp.Solver` for ``method`` (the closed form drops the limits).
@@ -279,6 +281,7 @@ def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
             "not a taskqp.Scenario"
         )
     scenario.source = source
+    scenario.build_params = dict(params)
     return scenario
 
 
