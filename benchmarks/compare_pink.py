@@ -57,6 +57,7 @@ def compare(
     split_steps: int,
     check_every: int,
     quick: bool = False,
+    check_steps: int = 1000,
     log=print,
 ) -> dict:
     """Time, split and cross-check every contender on ``problem``; return a JSON-able dict."""
@@ -67,20 +68,23 @@ def compare(
         summary.split_us = harness.measure_split(runner, split_steps, warmup)
     checks = []
     backends = harness.taskqp_solvers()
-    reference_backend = next((b for b in ("quadprog", "daqp") if b in backends), None)
     for runner in runners:
         if isinstance(runner, harness.TaskqpRunner) and runner.method in (
             "weighted",
             "lexicographic",
         ):
+            # Compare with another exact (active-set) backend than the one under test.
+            reference = next(
+                (b for b in ("daqp", "quadprog") if b in backends and b != runner.solver), None
+            )
             checks += [
                 c.as_dict()
                 for c in harness.cross_check(
                     problem,
                     harness.TaskqpRunner(problem, runner.method, runner.solver or None),
-                    steps,
+                    min(steps, check_steps),
                     check_every,
-                    reference_backend,
+                    reference,
                 )
             ]
     pink_best = best(summaries, "pink")

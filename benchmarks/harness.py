@@ -12,8 +12,10 @@ extra solves never disturb the timed runs' caches.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import logging
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -31,6 +33,22 @@ V_RTOL = 1e-6
 PINK_SOLVERS_PREFERRED = ("daqp", "quadprog", "proxqp", "osqp")
 
 logging.getLogger().setLevel(logging.ERROR)  # Pink logs a warning per out-of-limit joint
+
+
+@contextlib.contextmanager
+def c_stdout_to_devnull():
+    """Silence what C libraries write to file descriptor 1 (Python's own prints too)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(devnull)
+        os.close(saved)
 
 
 # -------------------------------------------------------------------- runners
@@ -238,13 +256,15 @@ def timed_run(runner: Runner, steps: int, warmup: int) -> RunRecord:
         t0 = clock()
         try:
             v = runner.solve()
+            if not np.all(np.isfinite(v)):
+                raise FloatingPointError("non-finite velocity")
+            runner.integrate(v)
         except Exception as exc:  # counted, never hidden: every failure is reported
             v = np.zeros(nv)
             if k >= warmup:
                 rec.failures += 1
                 if len(rec.failure_messages) < 3:
                     rec.failure_messages.append(f"step {k}: {type(exc).__name__}: {exc}"[:300])
-        runner.integrate(v)
         t1 = clock()
         if k < warmup:
             continue
@@ -438,7 +458,6 @@ def measure_split(runner: Runner, steps: int, warmup: int) -> dict[str, float]:
         undo = _instrument_pink(runner, buckets)
     else:
         undo = _instrument_taskqp(runner, buckets)
-    nv = load_robot(problem.robot).model.nv
     clock = time.perf_counter_ns
     total = 0
     try:
@@ -450,13 +469,14 @@ def measure_split(runner: Runner, steps: int, warmup: int) -> dict[str, float]:
             t0 = clock()
             try:
                 v = runner.solve()
+                runner.integrate(v)
             except Exception:
-                v = np.zeros(nv)
-            runner.integrate(v)
+                pass
             total += clock() - t0
     finally:
         undo()
-    out = {k: v * 1e-3 / steps for k, v in buckets.ns.items()}
+    out = {k: 0.0 for k in ("kinematics", "task rows", "limits", "solver")}  # 0: never called
+    out.update({k: v * 1e-3 / steps for k, v in buckets.ns.items()})
     out["overhead"] = total * 1e-3 / steps - sum(out.values())
     out["total"] = total * 1e-3 / steps
     return out
@@ -568,7 +588,6 @@ def cross_check(
         "pink quadprog": CrossCheck(runner.label, "Pink + quadprog, same QP"),
         "backend": CrossCheck(runner.label, f"taskqp {runner.method} {reference_backend}"),
     }
-    nv = load_robot(problem.robot).model.nv
     dt = problem.dt
 
     def record(check: CrossCheck, diff: float, inactive: bool) -> None:
@@ -583,8 +602,6 @@ def cross_check(
         try:
             v = runner.solve()
         except Exception:
-            v = np.zeros(nv)
-            runner.integrate(v)
             continue
         if k % every == 0:
             cfg = runner.built.configuration

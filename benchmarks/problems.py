@@ -191,6 +191,8 @@ def comparison_problems(trajectories: Sequence[str] = ("circle", "jump")) -> lis
     out = []
     for traj in trajectories:
         out += [panda(traj), talos(traj), ur5(traj), planar(7, traj)]
+    # Frame task alone on a 7-DoF arm: the Hessian is singular but for λ (Pink + daqp fails here).
+    out.append(panda("circle", posture=False))
     return out
 
 

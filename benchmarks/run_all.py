@@ -23,6 +23,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import compare_pink
+import harness
 import problems as pb
 import report
 import scaling
@@ -106,7 +107,8 @@ def targets(results: list[dict], scale: dict | None) -> list[dict]:
                 }
             )
     for res in results:
-        if res.get("closed_form_vs_numpy") is not None:
+        # Circles only: on a jump the unlimited closed forms leave the workspace (no limits).
+        if res.get("closed_form_vs_numpy") is not None and res["trajectory"] == "circle":
             value = res["closed_form_vs_numpy"]
             rows.append(
                 {
@@ -196,6 +198,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rounds", type=int, default=3, help="interleaved runs per contender")
     parser.add_argument("--split-steps", type=int, default=500)
     parser.add_argument("--check-every", type=int, default=10)
+    parser.add_argument(
+        "--check-steps", type=int, default=1000, help="steps of the cross-check pass"
+    )
     parser.add_argument("--scaling-steps", type=int, default=1000)
     parser.add_argument("--scaling-rounds", type=int, default=2)
     parser.add_argument("--no-scaling", action="store_true")
@@ -209,15 +214,29 @@ def main(argv: list[str] | None = None) -> None:
     chosen = pb.comparison_problems()
     if args.problems:
         chosen = [p for p in chosen if p.name in args.problems]
-    results = [
-        compare_pink.compare(
-            p, args.steps, args.warmup, args.rounds, args.split_steps, args.check_every, args.quick
-        )
-        for p in chosen
-    ]
-    scale = None
-    if not args.no_scaling:
-        scale = scaling.run(args.scaling_steps, args.warmup, args.scaling_rounds, args.out)
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    # OSQP's C library prints "Polishing not needed" even with verbose off; keep stdout clean.
+    with harness.c_stdout_to_devnull():
+        results = [
+            compare_pink.compare(
+                p,
+                args.steps,
+                args.warmup,
+                args.rounds,
+                args.split_steps,
+                args.check_every,
+                args.quick,
+                args.check_steps,
+                log=log,
+            )
+            for p in chosen
+        ]
+        scale = None
+        if not args.no_scaling:
+            scale = scaling.run(args.scaling_steps, args.warmup, args.scaling_rounds, args.out, log)
     goal = targets(results, scale)
     info["load_avg_end"] = os.getloadavg()
     info["wall_s"] = round(time.time() - start, 1)
