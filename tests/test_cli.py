@@ -108,6 +108,8 @@ def test_scenarios_lists_the_builtins(capsys):
         (["demo", "--record", "/no/such/dir/run.npz"], "does not exist"),
         (["view", "missing.npz", "--dry-run"], "does not exist"),
         (["demo", "--steps", "0"], "at least 1"),
+        (["run", "joint_limits", "--param", "no_such_arg=1"], "unexpected keyword"),
+        (["run", "joint_limits", "--param", "closest"], "NAME=VALUE"),
         (["compare", "planar_arm", "--steps", "-3"], "at least 1"),
     ],
 )
@@ -149,3 +151,11 @@ def test_unknown_method_from_the_shell_exits_2_without_traceback(tmp_path):
     )
     assert proc.returncode == 2
     assert "choose one of" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_param_reaches_the_scenario_build(tmp_path, capsys):
+    rec = tmp_path / "short.npz"
+    argv = ["run", "joint_limits", "--param", "steps=12", "--param", "closest=0.9"]
+    assert main([*argv, "--record", str(rec)]) == 0
+    assert "0.9 m from its base" in _flat(capsys.readouterr().out)
+    assert load_recording(rec).steps == 12

@@ -68,6 +68,22 @@ def _check_output(path: str | None, suffix: str) -> None:
         raise _UsageError(f"folder {str(p.parent)!r} for {path!r} does not exist; create it first")
 
 
+def _params(items: Sequence[str] | None) -> dict[str, Any]:
+    """``["radius=0.1", "name=x"]`` → ``{"radius": 0.1, "name": "x"}`` (literals, else text)."""
+    import ast
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise _UsageError(f"--param {item!r}: write NAME=VALUE, e.g. --param radius=0.1")
+        try:
+            out[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            out[key] = text
+    return out
+
+
 def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
     from .reporting import print_summary
     from .scenario import CLOSED_FORM_METHODS, load_scenario, run_scenario
@@ -78,7 +94,7 @@ def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
     _check_output(args.record, ".npz")
     if args.steps is not None and args.steps < 1:
         raise _UsageError(f"--steps must be at least 1, got {args.steps}")
-    scenario = load_scenario(scenario_ref)
+    scenario = load_scenario(scenario_ref, **_params(args.param))
     method = args.method or scenario.default_method
     steps = args.steps or scenario.steps
     out = _console()
@@ -117,7 +133,11 @@ def _compare(args: argparse.Namespace) -> int:
         raise _UsageError(f"--steps must be at least 1, got {args.steps}")
     out = _console()
     comparison = compare_scenario(
-        args.scenario, solver=args.solver, steps=args.steps, progress=True
+        args.scenario,
+        solver=args.solver,
+        steps=args.steps,
+        progress=True,
+        params=_params(args.param),
     )
     print_comparison(comparison.results, out)
     for line in comparison.notes:
@@ -181,6 +201,12 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--steps", type=int, help="number of control steps")
         p.add_argument("--plot", metavar="FILE.png", help="write a figure of the run")
         p.add_argument("--record", metavar="FILE.npz", help="save the trajectory")
+        p.add_argument(
+            "--param",
+            action="append",
+            metavar="NAME=VALUE",
+            help="argument of the scenario's build(), e.g. --param radius=0.1 (repeatable)",
+        )
 
     demo = sub.add_parser("demo", help="run the default scenario (planar arm, no files needed)")
     run_options(demo)
@@ -192,6 +218,7 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--solver", help="QP backend (see `taskqp solvers`)")
     compare.add_argument("--steps", type=int, help="number of control steps")
     compare.add_argument("--plot", metavar="FILE.png")
+    compare.add_argument("--param", action="append", metavar="NAME=VALUE")
     sub.add_parser("solvers", help="list the installed QP backends")
     sub.add_parser("scenarios", help="list the built-in scenarios")
     view = sub.add_parser("view", help="replay a recording in the browser (extra: viewer)")

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -106,8 +107,11 @@ def compare_scenario(
     solver: str | None = None,
     steps: int | None = None,
     progress: bool = False,
+    params: dict[str, Any] | None = None,
 ) -> Comparison:
     """Run ``ref`` with each method (from the start each time) and compare.
+
+    ``params`` are passed to the scenario's ``build()``.
 
     A method the scenario cannot use (the closed form with inequality tasks)
     is left out with a note saying why.
@@ -116,7 +120,7 @@ def compare_scenario(
     notes: list[str] = []
     name = ""
     for method in methods:
-        scenario = load_scenario(ref)
+        scenario = load_scenario(ref, **(params or {}))
         name = scenario.name
         try:
             runs.append(run_scenario(scenario, method, solver, steps, progress=progress))
@@ -127,7 +131,7 @@ def compare_scenario(
     if closed:
         for r in runs:
             if r.method == "lexicographic":
-                agreement = closed_form_along(r, load_scenario(ref))
+                agreement = closed_form_along(r, scenario.rebuild())
                 comparison.agreements.append(agreement)
                 notes.append(agreement.describe())
         if any(r.method == "weighted" for r in runs):
