@@ -211,3 +211,22 @@ def test_solver_object_warm_start_matches_fresh_solve():
             fresh = tq.solve(stack, q, 0.01, solver=solver, limits=limits, fast_path=False)
             np.testing.assert_allclose(v, fresh, atol=100 * _tol(solver))
             q = q + 0.01 * v
+
+
+def test_native_daqp_hierarchy_matches_cascade_with_limits():
+    """DAQP's hierarchical mode (one call) against the null-space cascade."""
+    nv = 9
+    limits = [tq.VelocityLimit(v_max=np.full(nv, 0.2))]
+    for seed in range(4):
+        stack = random_stack(100 + seed, nv, [3, 2, 4])
+        cascade = tq.solve(stack, np.zeros(nv), 0.01, solver="daqp", limits=limits)
+        native = tq.Solver(stack, solver="daqp", limits=limits, native_hierarchy=True)
+        v = native.solve(np.zeros(nv), 0.01)
+        np.testing.assert_allclose(v, cascade, atol=1e-6)
+        assert np.all(np.abs(v) <= 0.2 + 1e-6)
+        assert native.last_result.backend.startswith("daqp")
+
+
+def test_native_hierarchy_refuses_other_backends():
+    with pytest.raises(tq.exceptions.UnsupportedError, match="daqp"):
+        tq.Solver(random_stack(1, 4, [2]), solver="quadprog", native_hierarchy=True)

@@ -70,11 +70,15 @@ class LexicographicQP:
         fast_path: Skip the QP when the level's closed-form step keeps every
             bound (default True; set False to exercise the backend on every level).
         regularization: ``μ`` on the directions a level leaves free, relative to the
-            level's largest σ² (default 1e-10; 0 for first-order backends, which handle a semidefinite Hessian and lose accuracy on a tiny one).
+            level's largest σ² (default 1e-10; 0 for first-order backends, which accept a
+            semidefinite Hessian and lose accuracy on a tiny one).
         on_infeasible: ``"raise"`` (default) or ``"soften"`` — hard constraints
             that cannot hold become a top soft level instead of failing.
         feasibility_tolerance: How far a closed-form step may overshoot a bound
             and still be accepted without a QP (default 0).
+        native_hierarchy: With ``solver="daqp"``, hand the whole hierarchy to
+            DAQP's hierarchical mode in one call
+            (:class:`~taskqp.formulations.lexicographic_daqp.DaqpHierarchy`).
     """
 
     method = "lexicographic"
@@ -86,8 +90,15 @@ class LexicographicQP:
         regularization: float | None = None,
         on_infeasible: str = "raise",
         feasibility_tolerance: float = 0.0,
+        native_hierarchy: bool = False,
     ) -> None:
         from ..backends import get_backend
+
+        self._native = None
+        if native_hierarchy:
+            from .lexicographic_daqp import DaqpHierarchy
+
+            self._native = DaqpHierarchy(owner)
 
         if on_infeasible not in ("raise", "soften"):
             raise UnsupportedError(
@@ -107,6 +118,10 @@ class LexicographicQP:
 
     # ------------------------------------------------------------------ solve
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        if self._native is not None:
+            v = self._native.solve(configuration, dt)
+            self.last_result = self._native.last_result
+            return v
         owner = self.owner
         eps = owner.eps
         hard = gather_hard(configuration, dt, owner.limits, owner.constraints)

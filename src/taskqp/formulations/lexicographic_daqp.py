@@ -1,0 +1,101 @@
+"""The lexicographic hierarchy handed whole to DAQP's native hierarchical mode.
+
+One DAQP call solves every level: the hard bounds and constraints, then each
+level's rows as soft constraints minimised in turn, the leftover freedom going
+to the minimum-norm velocity. Within a level DAQP normalises each row before
+penalising it, which would silently reweight rows of different norms; each
+level's equality rows are therefore first rewritten by
+:func:`taskqp.backends.daqp.equalize_rows` into rows of equal norm with the
+same least-squares objective. DAQP regularises each level's slack problem
+(about 1e-8 relative), so results agree with the cascade to ~1e-7, not to
+rounding; no singular-value truncation is applied (``eps`` is ignored).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..configuration import AnyConfiguration
+from ..exceptions import SolverError, UnsupportedError
+from .hard import gather_hard
+from .result import LevelReport, SolveResult
+from .rows import level_equality_rows, level_inequality_rows
+
+#: Accuracy of DAQP's hierarchical mode as used here (hard level and residuals).
+NATIVE_TOLERANCE = 1e-6
+
+
+class DaqpHierarchy:
+    """Lexicographic formulation solved by one native DAQP hierarchical call."""
+
+    method = "lexicographic"
+
+    def __init__(self, owner: Any) -> None:
+        from ..backends.daqp import DaqpBackend
+
+        name = owner.solver_name
+        if name not in (None, "daqp") and not isinstance(name, DaqpBackend):
+            raise UnsupportedError(
+                f"native_hierarchy=True needs solver='daqp', got {name!r}; drop the option to "
+                "use the null-space cascade with any backend"
+            )
+        self.owner = owner
+        self.backend = DaqpBackend()
+        self.backend.tolerance = NATIVE_TOLERANCE
+        self.last_result: SolveResult | None = None
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        from ..backends.daqp import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
+
+        nv = configuration.nv
+        hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
+        hard_rows = np.vstack([hard.E, hard.C])
+        hard_level = (
+            HierarchyLevel(
+                hard_rows,
+                np.concatenate([hard.d, hard.l]),
+                np.concatenate([hard.d, hard.u]),
+                "constraints",
+            )
+            if hard_rows.shape[0]
+            else None
+        )
+        levels, eq_blocks = [], []
+        for level in self.owner.stack:
+            A, b, _ = level_equality_rows(level, configuration, dt)
+            eq_blocks.append((A, b))
+            parts = []
+            if A.shape[0]:
+                parts.append(equalize_rows(A, b))
+            for ineq in level_inequality_rows(level, configuration, dt):
+                parts.append(HierarchyLevel(ineq.A, ineq.lower, ineq.upper, ineq.name))
+            if not parts:
+                continue
+            levels.append(
+                HierarchyLevel(
+                    np.vstack([p.A for p in parts]),
+                    np.concatenate([p.lower for p in parts]),
+                    np.concatenate([p.upper for p in parts]),
+                    level.label,
+                )
+            )
+        v = solve_hierarchy_daqp(
+            levels,
+            lb=hard.lb if hard.has_box else None,
+            ub=hard.ub if hard.has_box else None,
+            hard=hard_level,
+            n=nv,
+            tolerance=NATIVE_TOLERANCE,
+        )
+        if not np.all(np.isfinite(v)):
+            raise SolverError("daqp hierarchy returned a non-finite velocity", backend="daqp")
+        result = SolveResult(v.copy(), self.method, "daqp (native hierarchy)", qp_calls=1)
+        for level, (A, b) in zip(self.owner.stack, eq_blocks, strict=True):
+            result.levels.append(
+                LevelReport(level.label, residual=float(np.linalg.norm(A @ v - b)), used_qp=True)
+            )
+        result.active = hard.active(v, tol=NATIVE_TOLERANCE)
+        self.last_result = result
+        return v
