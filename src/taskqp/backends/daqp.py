@@ -87,6 +87,26 @@ def _to_daqp(qp: DenseQP) -> _Arrays:
     return _Arrays(A, bupper, blower, sense)
 
 
+def independent_equalities(qp: DenseQP, rcond: float = 1e-10) -> DenseQP | None:
+    """``qp`` with ``A_eq x = b_eq`` replaced by an orthonormal basis of its rows.
+
+    DAQP stops with exitflag -6 when equality rows are linearly dependent. If
+    they are consistent (``b_eq`` in the range of ``A_eq`` up to rounding) the
+    basis ``(U_rᵀA_eq) x = U_rᵀ b_eq`` describes the same set; returns None when
+    they are inconsistent (the QP is infeasible).
+    """
+    if qp.n_eq == 0:
+        return qp
+    U, S, _ = np.linalg.svd(qp.A_eq, full_matrices=False)
+    keep = S > rcond * max(1.0, float(S[0]))
+    basis = U[:, keep]
+    rows, rhs = basis.T @ qp.A_eq, basis.T @ qp.b_eq
+    gap = float(np.max(np.abs(basis @ rhs - qp.b_eq)))
+    if gap > 1e-9 * (1.0 + float(np.max(np.abs(qp.b_eq)))):
+        return None
+    return DenseQP(qp.H, qp.g, rows, rhs, qp.C, qp.l, qp.u, qp.lb, qp.ub, qp.has_bounds)
+
+
 class DaqpBackend(Backend):
     """DAQP, native, dense, exact.
 
@@ -171,6 +191,24 @@ class DaqpBackend(Backend):
         feasible = is_feasible(qp)
         if feasible is False:
             raise failure(self.name, _status(flag), level, infeasible=True)
+        reduced = independent_equalities(dense)
+        if reduced is not None and reduced.n_eq < dense.n_eq:
+            # Dependent (but consistent) equality rows: solve on a basis of them.
+            dense, arrays = reduced, _to_daqp(reduced)
+            x, _, flag2, _ = _require().solve(
+                np.ascontiguousarray(dense.H),
+                dense.g,
+                arrays.A,
+                arrays.bupper,
+                arrays.blower,
+                arrays.sense,
+                **self.settings,
+            )
+            if flag2 >= 1:
+                try:
+                    return verify(dense, np.array(x, dtype=float), self.tolerance, self.name, level)
+                except SolverError:
+                    pass
         H = np.ascontiguousarray(dense.H)
         for retry in _RETRY_SETTINGS:
             settings = {**self.settings, **retry}
@@ -200,32 +238,35 @@ class DaqpBackend(Backend):
     def _proximal(self, dense: DenseQP, arrays: _Arrays) -> np.ndarray | None:
         """Proximal-point iterations ``min f(x) + ε/2 ‖x − x_k‖²``, converging to a minimiser of f.
 
-        Each subproblem has the Hessian ``H + εI`` (ε = 1e-6 · max(1, max Hᵢᵢ)),
-        which DAQP handles where an ill-conditioned H (e.g. diagonal entries
-        from 1e-9 to 10) with a degenerate vertex made it report "infeasible".
-        Stops when an iterate moves less than 1e-13 (relative), else gives up.
+        Each subproblem has the Hessian ``H + εI``, which DAQP handles where an
+        ill-conditioned H (diagonal entries from 1e-10 to 1, say) with a
+        degenerate vertex made it report "infeasible". ε is tried at 1e-6, 1e-4
+        and 1e-2 times ``max(1, max Hᵢᵢ)``; the iterations stop when an iterate
+        moves less than 1e-13 (relative), which at a vertex takes two steps.
         """
         n = dense.n
-        eps = 1e-6 * max(1.0, float(np.max(np.diag(dense.H))))
-        model = _require().Model()
-        H = np.ascontiguousarray(dense.H + eps * np.eye(n))
-        x = np.zeros(n)
-        flag, _ = model.setup(
-            H, dense.g.copy(), arrays.A, arrays.bupper, arrays.blower, arrays.sense
-        )
-        if flag < 0:
-            return None
-        model.settings = dict(self.settings)
-        for _ in range(_PROXIMAL_ITERATIONS):
-            model.update(f=dense.g - eps * x)
-            x_new, _, flag, _ = model.solve()
-            if flag < 1:
-                return None
-            x_new = np.array(x_new, dtype=float)
-            step = float(np.max(np.abs(x_new - x)))
-            x = x_new
-            if step <= 1e-13 * (1.0 + float(np.max(np.abs(x)))):
-                return x
+        scale = max(1.0, float(np.max(np.diag(dense.H))))
+        for factor in (1e-6, 1e-4, 1e-2):
+            eps = factor * scale
+            model = _require().Model()
+            H = np.ascontiguousarray(dense.H + eps * np.eye(n))
+            flag, _ = model.setup(
+                H, dense.g.copy(), arrays.A, arrays.bupper, arrays.blower, arrays.sense
+            )
+            if flag < 0:
+                continue
+            model.settings = dict(self.settings)
+            x = np.zeros(n)
+            for _ in range(_PROXIMAL_ITERATIONS):
+                model.update(f=dense.g - eps * x)
+                x_new, _, flag, _ = model.solve()
+                if flag < 1:
+                    break
+                x_new = np.array(x_new, dtype=float)
+                step = float(np.max(np.abs(x_new - x)))
+                x = x_new
+                if step <= 1e-13 * (1.0 + float(np.max(np.abs(x)))):
+                    return x
         return None
 
 
@@ -252,6 +293,10 @@ def is_feasible(qp: QP) -> bool | None:
         return bool(
             np.all(np.abs(dense.b_eq) == 0) and np.all(dense.l <= 0) and np.all(dense.u >= 0)
         )
+    reduced = independent_equalities(dense)
+    if reduced is None:
+        return False  # inconsistent equalities
+    dense = reduced
     arrays = _to_daqp(dense)
     _, _, flag, _ = _daqp.solve(
         np.eye(dense.n),

@@ -8,10 +8,12 @@ pattern are unchanged, only the values are updated in place (``Px``, ``Ax``,
 ``q``, ``l``, ``u``) and the previous primal/dual point warm starts ADMM;
 otherwise the slot is set up again.
 
-OSQP runs at ``eps_abs = 1e-9``, ``eps_rel = 0`` with solution polishing; a
-polished solution is exact on its active set, an unpolished one is only ADMM
-accurate. Either way the returned x is checked against the constraints at
-:attr:`OsqpBackend.tolerance` before it is returned.
+OSQP runs at ``eps_abs = 1e-7``, ``eps_rel = 0`` with solution polishing: a
+polished solution is exact on its active set (that is where accuracy comes
+from; asking ADMM itself for 1e-9 made it stall on ill-conditioned level QPs
+of a 38-DoF humanoid), an unpolished one is only ADMM accurate. Either way
+the returned x is checked against the constraints, and its KKT conditions with
+OSQP's multipliers, at :attr:`OsqpBackend.tolerance` before it is returned.
 """
 
 from __future__ import annotations
@@ -39,6 +41,12 @@ def _require() -> Any:
     if _osqp is None:
         raise UnknownSolverError("backend 'osqp' needs osqp: `pip install osqp`")
     return _osqp
+
+
+# Used when OSQP reports "primal infeasible" on constraints DAQP finds feasible.
+_STRICT_CERTIFICATE = {"eps_prim_inf": 1e-12, "max_iter": 100_000}
+# ADMM tolerance of the refinement run when polishing fails.
+_REFINED_EPS = 1e-9
 
 
 class _Slot:
@@ -78,9 +86,9 @@ class OsqpBackend(Backend):
 
     def __init__(
         self,
-        eps_abs: float = 1e-9,
+        eps_abs: float = 1e-7,
         eps_rel: float = 0.0,
-        max_iter: int = 100_000,
+        max_iter: int = 20_000,
         polishing: bool = True,
         tolerance: float = 1e-6,
         **settings: Any,
@@ -141,16 +149,25 @@ class OsqpBackend(Backend):
             self._slots[slot] = _Slot(key, solver, P, A)
             result = solver.solve(raise_error=False)
         status = result.info.status_val
+        infeasible_status = status in (
+            osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
+            osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE,
+        )
+        if status != osqp.SolverStatus.OSQP_SOLVED:
+            from .daqp import is_feasible
+
+            feasible = is_feasible(qp)
+            if infeasible_status and feasible:
+                # OSQP's infeasibility certificate can be spurious on degenerate rows
+                # (sides equal up to rounding): ask again with a stricter certificate.
+                solver = osqp.OSQP()
+                solver.setup(P, dense.g, A, lo, hi, **{**self.settings, **_STRICT_CERTIFICATE})
+                self._slots[slot] = _Slot(key, solver, P, A)
+                result = solver.solve(raise_error=False)
+                status = result.info.status_val
         if status != osqp.SolverStatus.OSQP_SOLVED:
             self._slots.pop(slot, None)
-            infeasible = status in (
-                osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
-                osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE,
-            )
-            if not infeasible:
-                from .daqp import is_feasible
-
-                infeasible = is_feasible(qp) is False
+            infeasible = feasible is False
             raise failure(
                 self.name,
                 f"{result.info.status} after {result.info.iter} iterations",
@@ -166,7 +183,27 @@ class OsqpBackend(Backend):
                 level,
                 hint="tighten eps_abs or use an active-set backend (daqp)",
             )
-        return verify(dense, np.array(result.x, dtype=float), self.tolerance, self.name, level)
+        x = np.array(result.x, dtype=float)
+        if result.info.status_polish != 1 and self.settings["eps_abs"] > _REFINED_EPS:
+            x = self._refine(solver, dense, result, x)
+        return verify(dense, x, self.tolerance, self.name, level)
+
+    def _refine(self, solver: Any, dense: DenseQP, result: Any, x: np.ndarray) -> np.ndarray:
+        """Polishing failed: continue ADMM from this point at a tighter tolerance.
+
+        Keeps the first answer if the refined run does not converge (it already
+        passed the checks at :attr:`tolerance`).
+        """
+        osqp = _require()
+        solver.update_settings(eps_abs=_REFINED_EPS, max_iter=self.settings["max_iter"])
+        solver.warm_start(x=result.x, y=result.y)
+        refined = solver.solve(raise_error=False)
+        solver.update_settings(eps_abs=self.settings["eps_abs"])
+        if refined.info.status_val == osqp.SolverStatus.OSQP_SOLVED and self._optimal(
+            dense, refined
+        ):
+            return np.array(refined.x, dtype=float)
+        return x
 
     def _optimal(self, dense: DenseQP, result: Any) -> bool:
         y = np.asarray(result.y)

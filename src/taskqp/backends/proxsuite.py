@@ -71,6 +71,11 @@ class ProxqpBackend(Backend):
         st.eps_rel = 0.0
         st.max_iter = self.max_iter
         st.verbose = False
+        # Residuals alone let ProxQP stop on a wrong active set with a PSD Hessian;
+        # the duality gap closes that door.
+        st.check_duality_gap = True
+        st.eps_duality_gap_abs = self.eps_abs
+        st.eps_duality_gap_rel = 0.0
         for key, value in self.extra.items():
             if not hasattr(st, key):
                 raise UnknownSolverError(f"proxqp has no setting {key!r}")
@@ -113,21 +118,28 @@ class ProxqpBackend(Backend):
                 # (even "primal infeasible"): only a cold solve's verdict counts.
                 status = None
         if status is None:
-            solver = proxqp.dense.QP(dense.n, dense.n_eq, dense.n_in, dense.has_bounds)
-            self._configure(solver)
-            solver.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
-            solver.init(**data)
+            solver, status = self._cold(dense, data)
             self._work[slot] = (key, solver)
-            solver.solve()
-            status = solver.results.info.status
+        if status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE or (
+            status == proxqp.QPSolverOutput.PROXQP_SOLVED and not self._optimal(dense, solver)
+        ):
+            from .daqp import is_feasible
+
+            if is_feasible(qp) is not False:
+                # ProxQP can call a feasible degenerate QP infeasible, or stop on a
+                # wrong active set; its closest-feasible mode resolves both here.
+                solver, status = self._cold(dense, data, primal_infeasibility_solving=True)
+                self._work[slot] = (key, solver)
+                if status == proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE:
+                    # The closest feasible point of a feasible QP is its optimum; it
+                    # still has to pass the feasibility and optimality checks below.
+                    status = proxqp.QPSolverOutput.PROXQP_SOLVED
         if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             self._work.pop(slot, None)  # never warm start from a failed result
             text = str(status).rsplit(".", 1)[-1]
-            infeasible = status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
-            if not infeasible:  # ProxQP often runs out of iterations on infeasible QPs
-                from .daqp import is_feasible
+            from .daqp import is_feasible
 
-                infeasible = is_feasible(qp) is False
+            infeasible = is_feasible(qp) is False
             raise failure(
                 self.name,
                 f"{text} after {solver.results.info.iter} iterations",
@@ -146,6 +158,17 @@ class ProxqpBackend(Backend):
         return verify(
             dense, np.array(solver.results.x, dtype=float), self.tolerance, self.name, level
         )
+
+    def _cold(self, dense: DenseQP, data: dict[str, Any], **settings: Any) -> tuple[Any, Any]:
+        proxqp = _require()
+        solver = proxqp.dense.QP(dense.n, dense.n_eq, dense.n_in, dense.has_bounds)
+        self._configure(solver)
+        for key, value in settings.items():
+            setattr(solver.settings, key, value)
+        solver.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        solver.init(**data)
+        solver.solve()
+        return solver, solver.results.info.status
 
     def _optimal(self, dense: DenseQP, solver: Any) -> bool:
         res = solver.results
