@@ -220,3 +220,18 @@ def test_rebuild_starts_afresh_with_the_same_parameters():
     again = run_scenario(scenario.rebuild(), "nullspace")
     assert again.steps == 40
     np.testing.assert_array_equal(first.q, again.q)
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted", "nullspace"])
+def test_ur5_stays_sane_through_the_elbow_singularity(method):
+    scenario = load_scenario(TASKS / "ur5_circle.py")
+    result = run_scenario(scenario, method)
+    vmax = scenario.robot.model.velocityLimit
+    # the circle does take the arm to (near) the stretched-elbow singularity
+    assert result.metric("elbow bend (0 = singular)").min() < 0.3
+    # bounded joint speeds: the QPs by their limits, the closed form by its damping
+    assert np.all(np.abs(result.v) <= vmax + 1e-9)
+    # and the tool is back on its circle once the far side is passed
+    assert result.channel("tool position")[-50:].max() < 5e-3
+    if method != "weighted":  # the weighted QP trades some tracking for its damping
+        assert result.channel("tool position")[-50:].max() < 1e-3
