@@ -235,3 +235,22 @@ def test_ur5_stays_sane_through_the_elbow_singularity(method):
     assert result.channel("tool position")[-50:].max() < 5e-3
     if method != "weighted":  # the weighted QP trades some tracking for its damping
         assert result.channel("tool position")[-50:].max() < 1e-3
+
+
+def test_panda_reach_qp_holds_limits_and_converges_between_jumps():
+    path = TASKS / "panda_reach.py"
+    scenario = load_scenario(path)
+    qp = run_scenario(scenario, "lexicographic")
+    closed = run_scenario(load_scenario(path), "nullspace")
+    model = scenario.robot.model
+    lo, hi, vmax = model.lowerPositionLimit, model.upperPositionLimit, model.velocityLimit
+    assert np.all(qp.q >= lo - 1e-9) and np.all(qp.q <= hi + 1e-9)
+    assert np.all(np.abs(qp.v) <= vmax + 1e-9)
+    assert qp.active_steps.any()  # the jumps do saturate the QP
+    # each jump (every 100 steps after step 300) is reached before the next one
+    hand = qp.channel("hand position")
+    for end in (398, 498, 598):
+        assert hand[end] < 1e-6
+        assert hand[end - 97] > 1e-3  # ...and right after the jump it was far
+    # the closed form gets there faster by breaking the velocity limits
+    assert np.max(np.abs(closed.v) - vmax) > 1.0
