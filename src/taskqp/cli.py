@@ -175,6 +175,9 @@ def _scenarios() -> int:
         s = load_scenario(name)
         default = " (default)" if name == DEFAULT_SCENARIO else ""
         out.print(f"[bold]{name}[/bold]{default}: {s.description}; methods {', '.join(s.methods)}")
+    local = sorted(Path("tasks").glob("*.py"))
+    if local:
+        out.print(f"in ./tasks: {', '.join(p.name for p in local)}")
     out.print("Scenario files (e.g. tasks/talos_whole_body.py) run with `taskqp run FILE`.")
     return 0
 
@@ -192,6 +195,14 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="taskqp",
         description="Whole-body task-priority control: run, compare and plot task stacks.",
+        epilog=(
+            "examples:\n"
+            "  taskqp demo --plot demo.png\n"
+            "  taskqp run tasks/talos_whole_body.py --method lexicographic --solver daqp\n"
+            "  taskqp compare joint_limits --plot limits.png\n"
+            "  taskqp run tasks/panda_reach.py --record panda.npz && taskqp view panda.npz"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
