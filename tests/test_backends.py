@@ -9,6 +9,7 @@ because the random Hessians are positive definite).
 
 from __future__ import annotations
 
+import _qp_fixtures as fx
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
@@ -277,145 +278,13 @@ def test_unknown_solver_lists_installed_ones(name: str) -> None:
 
 
 # ---------------------------------------------------------------- DAQP specifics
-# A level QP captured from a lexicographic cascade (10 random rows, |v| ≤ 0.15, the
-# velocity sitting on several bounds at once): diagonal H from 4e-9 to 38 and a
-# degenerate vertex whose sides differ from 0 by rounding (±2.8e-17). Plain
-# DAQP 0.11 returns exitflag -1 (infeasible) on it although it is feasible.
-_DEGENERATE_H_DIAG = [
-    38.14663052202383,
-    28.541794551984594,
-    2.88055992541697,
-    3.814663052202383e-09,
-    3.814663052202383e-09,
-    3.814663052202383e-09,
-    3.814663052202383e-09,
-]
-_DEGENERATE_G = [-13.162976511852026, 7.282302348683986, -0.5234469454924402, 0.0, 0.0, 0.0, 0.0]
-_DEGENERATE_C = [
-    [
-        -0.5378387555715001,
-        0.40091329813822085,
-        -0.16550101149671273,
-        0.3464839650945091,
-        -0.07251307153787122,
-        -0.07776560362773431,
-        0.3552283493842772,
-    ],
-    [
-        0.43753535079125594,
-        0.6516921440725857,
-        0.05660054597987147,
-        -0.25139255158151724,
-        0.33315331386216734,
-        -0.17636061504298647,
-        -0.19991736482405442,
-    ],
-    [
-        0.31171363550201575,
-        -0.15957620230409014,
-        0.09574611246049176,
-        -0.20585866003676281,
-        -0.1584153647965835,
-        -0.3018282219188394,
-        0.48713318832326047,
-    ],
-    [
-        0.02773430792784869,
-        0.14999569589509024,
-        0.2154598445507644,
-        -0.2749793326415278,
-        -0.44695763577579817,
-        0.5318408536566984,
-        -0.23260003827113257,
-    ],
-    [
-        -0.09009461659051332,
-        -0.34222780901978145,
-        -0.1985688822338922,
-        -0.33688697315195687,
-        0.22538297681636277,
-        0.4744161036814611,
-        0.11682406145731264,
-    ],
-    [
-        -0.02897651715004422,
-        -0.10072474661663429,
-        0.6407846379765819,
-        0.32748945558764186,
-        0.5883551667564815,
-        0.2416162631951156,
-        0.0719978633907638,
-    ],
-    [
-        0.5545741429150867,
-        -0.06987546172045454,
-        -0.23786339173159768,
-        0.682713976090751,
-        -0.19688812645350165,
-        0.24649188821303256,
-        -0.0914819570320131,
-    ],
-    [
-        0.08367615603252757,
-        -0.07261860881523002,
-        -0.6201699665223354,
-        -0.06969325790565223,
-        0.46938757399557085,
-        0.07957732449915965,
-        0.008831831588484378,
-    ],
-    [
-        -0.09344522774564516,
-        0.46745761368430044,
-        -0.1294792138490678,
-        0.004956915612853628,
-        0.031779157520172026,
-        0.4413591687529181,
-        0.14858678660278504,
-    ],
-    [
-        0.29852108680559997,
-        0.10326951469514006,
-        0.07633040117453356,
-        -0.08388656083958346,
-        -0.04272394687657928,
-        0.20870241911605109,
-        0.7022021144464301,
-    ],
-]
-_DEGENERATE_L = [
-    -0.21799496943987673,
-    -0.30000000000000004,
-    2.7755575615628914e-17,
-    5.551115123125783e-17,
-    -0.3,
-    2.7755575615628914e-17,
-    -0.3,
-    2.7755575615628914e-17,
-    -0.30000000000000004,
-    -0.07424850861298717,
-]
-_DEGENERATE_U = [
-    0.08200503056012327,
-    -2.7755575615628914e-17,
-    0.30000000000000004,
-    0.30000000000000004,
-    0.0,
-    0.30000000000000004,
-    0.0,
-    0.30000000000000004,
-    -2.7755575615628914e-17,
-    0.22575149138701284,
-]
-
-
 def test_daqp_recovers_when_it_wrongly_reports_a_feasible_qp_infeasible() -> None:
     qp = QP(
-        np.diag(_DEGENERATE_H_DIAG),
-        np.array(_DEGENERATE_G),
-        C=np.array(_DEGENERATE_C),
-        l=np.array(_DEGENERATE_L),
-        u=np.array(_DEGENERATE_U),
+        np.diag(fx.DEGENERATE_H_DIAG),
+        np.array(fx.DEGENERATE_G),
+        C=np.array(fx.DEGENERATE_C),
+        l=np.array(fx.DEGENERATE_L),
+        u=np.array(fx.DEGENERATE_U),
     )
     x_ref = get_backend("proxqp").solve(qp)  # a different algorithm, run to 1e-10
     x = get_backend("daqp").solve(qp)
@@ -552,3 +421,36 @@ def test_first_order_warm_starts_never_return_a_wrong_active_set(name: str) -> N
     for _ in range(60):
         qp = QP(H, g + 0.05 * rng.standard_normal(n), A, A @ x0, C, l, u, lb, ub)
         np.testing.assert_allclose(warm.solve(qp, slot="w"), exact.solve(qp), atol=1e-6)
+
+
+def _fixture(prefix: str) -> QP:
+    return QP(
+        np.array(getattr(fx, f"{prefix}_H")),
+        np.array(getattr(fx, f"{prefix}_G")),
+        C=np.array(getattr(fx, f"{prefix}_C")),
+        l=np.array(getattr(fx, f"{prefix}_L")),
+        u=np.array(getattr(fx, f"{prefix}_U")),
+    )
+
+
+@pytest.mark.parametrize("name", ["daqp", "proxqp", "osqp", "quadprog"])
+@pytest.mark.parametrize("prefix", ["PROXQP_SPURIOUS", "DAQP_VERTEX"])
+def test_captured_pitfalls_are_solved_by_every_backend(name: str, prefix: str) -> None:
+    qp = _fixture(prefix)
+    backend = get_backend(name)
+    x = backend.solve(qp)
+    x_ref = get_backend("quadprog").solve(qp, slot="ref")
+    assert kkt_residual(qp, x_ref, active_tol=1e-9) < 1e-9
+    np.testing.assert_allclose(x, x_ref, atol=1e-8 if backend.exact else 1e-6)
+
+
+def test_dependent_equalities_consistent_are_solved_inconsistent_are_infeasible() -> None:
+    A = np.array([[1.0, 1.0, 0.0], [2.0, 2.0, 0.0], [0.0, 1.0, 1.0]])
+    H, g = np.diag([1.0, 2.0, 3.0]), np.array([0.5, -1.0, 0.2])
+    single = get_backend("quadprog").solve(QP(H, g, A[[0, 2]], np.array([1.0, 0.5])))
+    for name in ("daqp", "proxqp", "osqp"):
+        backend = get_backend(name)
+        x = backend.solve(QP(H, g, A, np.array([1.0, 2.0, 0.5])))
+        np.testing.assert_allclose(x, single, atol=1e-8 if backend.exact else 1e-6)
+        with pytest.raises(InfeasibleError):
+            backend.solve(QP(H, g, A, np.array([1.0, 2.5, 0.5])), slot="bad")

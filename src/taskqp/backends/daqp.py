@@ -169,8 +169,8 @@ class DaqpBackend(Backend):
                 flag = None
         if flag is None:
             model = self._setup(slot, key, dense, arrays)
-            if isinstance(model, (int, np.integer)):
-                raise failure(self.name, _status(model), level, hint="DAQP rejected the setup")
+            if isinstance(model, (int, np.integer)):  # setup rejected (e.g. -6)
+                return self._fallback(qp, dense, arrays, int(model), level)
             x, _, flag, _ = model.solve()
         if flag < 1:
             self._models.pop(slot, None)
