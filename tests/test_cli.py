@@ -159,3 +159,36 @@ def test_param_reaches_the_scenario_build(tmp_path, capsys):
     assert main([*argv, "--record", str(rec)]) == 0
     assert "0.9 m from its base" in _flat(capsys.readouterr().out)
     assert load_recording(rec).steps == 12
+
+
+@pytest.mark.parametrize(
+    ("value", "unit", "text"),
+    [
+        (0.00123, "m", "1.23 mm"),
+        (2e-7, "m", "200 nm"),
+        (1.5, "rad", "1.5 rad"),
+        (-0.3, "rad", "-300 mrad"),
+        (6.9e-16, "rad/s", "6.90e-16 rad/s"),
+        (0.0, "m", "0 m"),
+        (250.0, "µs", "250 µs"),
+        (1234.0, "µs", "1.23 ms"),
+        (0.4, "", "0.4"),
+        (float("inf"), "rad", "∞"),
+    ],
+)
+def test_quantities_carry_their_units(value, unit, text):
+    from taskqp.reporting import format_quantity
+
+    assert format_quantity(value, unit) == text
+
+
+def test_summary_marks_a_violated_limit_as_failed():
+    from taskqp.reporting import summary_rows
+    from taskqp.scenario import load_scenario, run_scenario
+
+    closed = run_scenario(load_scenario("joint_limits"), "nullspace")
+    held = run_scenario(load_scenario("joint_limits"), "lexicographic")
+    row = {r.label: r for r in summary_rows(closed)}["joint position margin (min)"]
+    assert row.ok is False and "VIOLATED" in row.cells[-1] and "joint3" in row.cells[-1]
+    row = {r.label: r for r in summary_rows(held)}["joint position margin (min)"]
+    assert row.ok is True

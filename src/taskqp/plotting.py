@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .exceptions import InvalidInputError
 from .scenario import RunResult
 
 _FLOOR = 1e-12  # log axes cannot show exact zeros
@@ -40,7 +41,7 @@ def _error_units(results: Sequence[RunResult]) -> list[str]:
 def plot_runs(results: Sequence[RunResult], path: str | Path, title: str | None = None) -> Path:
     """Write a PNG of one or several runs (same scenario) and return its path."""
     if not results:
-        raise ValueError("plot_runs needs at least one run")
+        raise InvalidInputError("plot_runs needs at least one run")
     plt = _pyplot()
     units = _error_units(results)
     n_panels = len(units) + 2
