@@ -80,6 +80,61 @@ def hierarchy_qr(levels: list[tuple[np.ndarray, np.ndarray]], nv: int, eps: floa
     return v
 
 
+def backend_overhead() -> list[tuple[str, float, float]]:
+    """A level QP captured on Talos (jump, past the first jump) through taskqp's daqp backend."""
+    import daqp
+    import harness
+
+    from taskqp.backends import get_backend
+    from taskqp.backends._problem import prepare, verify
+    from taskqp.backends.daqp import _to_daqp
+
+    problem = pb.talos("jump")
+    runner = harness.TaskqpRunner(problem, "lexicographic", "daqp")
+    runner.reset()
+    backend = runner.engine._impl.backend
+    caught = []
+    solve = backend.solve
+
+    def spy(qp, slot=0, level=None):
+        caught.append((qp, slot, level))
+        return solve(qp, slot=slot, level=level)
+
+    backend.solve = spy
+    for k in range(230):
+        runner.set_time(k * problem.dt)
+        runner.integrate(runner.solve())
+    qp, slot, level = max(caught[-8:], key=lambda c: c[0].n)
+    fresh = get_backend("daqp")
+    fresh.solve(qp, slot=slot, level=level)
+    dense = prepare(qp, "daqp", level)
+    arrays = _to_daqp(dense)
+    H = np.ascontiguousarray(dense.H)
+    model = daqp.Model()
+    model.setup(H, dense.g, arrays.A, arrays.bupper, arrays.blower, arrays.sense)
+
+    def warm():
+        model.update(H=H, f=dense.g, A=arrays.A, bupper=arrays.bupper, blower=arrays.blower)
+        return model.solve()
+
+    x = np.array(warm()[0])
+    m = 0 if qp.C is None else qp.C.shape[0]
+    return [
+        (
+            f"daqp backend.solve, one level QP (n={qp.n}, {m} rows) vs DAQP update+solve",
+            us(lambda: fresh.solve(qp, slot=slot, level=level)),
+            us(warm),
+        ),
+        (
+            "  of which prepare() / _to_daqp() / verify()",
+            us(lambda: prepare(qp, "daqp", level))
+            + us(lambda: _to_daqp(dense))
+            + us(lambda: verify(dense, x, 1e-8, "daqp", level)),
+            float("nan"),
+        ),
+    ]
+
+
 def main() -> None:
     problem = pb.talos("circle")
     built = pb.build_taskqp(problem)
@@ -212,6 +267,40 @@ def main() -> None:
             us(cho_solve),
         )
     )
+
+    # 8. Limits: velocity_box (names per index) vs the same bounds as two array operations.
+    from taskqp.limits import velocity_box
+
+    limits = built.limits
+    box = velocity_box(limits, cfg, dt)
+    iv = np.flatnonzero(np.isfinite(box.upper) & np.isfinite(box.lower))
+    q_lo = model.lowerPositionLimit[
+        iv + 1
+    ]  # one-DoF joints after the free-flyer: idx_q = idx_v + 1
+    q_hi = model.upperPositionLimit[iv + 1]
+    v_max = model.velocityLimit[iv]
+    gain = limits[0].gain
+
+    def lean_box():
+        qi = cfg.q[iv + 1]
+        lo = np.full(cfg.nv, -np.inf)
+        hi = np.full(cfg.nv, np.inf)
+        lo[iv] = np.maximum(gain * (q_lo - qi) / dt, -v_max)
+        hi[iv] = np.minimum(gain * (q_hi - qi) / dt, v_max)
+        return lo, hi
+
+    lo, hi = lean_box()
+    assert np.allclose(lo[iv], box.lower[iv]) and np.allclose(hi[iv], box.upper[iv])
+    out.append(
+        (
+            "velocity_box(ConfigurationLimit, VelocityLimit)",
+            us(lambda: velocity_box(limits, cfg, dt)),
+            us(lean_box),
+        )
+    )
+
+    # 9. One lexicographic level QP through the daqp backend vs DAQP's own warm solve.
+    out += backend_overhead()
 
     print(f"{'piece':<76} {'taskqp µs':>10} {'lean µs':>9}")
     for name, a, b_ in out:
