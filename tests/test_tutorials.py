@@ -115,7 +115,21 @@ def check_panda_reach(ns: dict[str, Any], out: str) -> None:
     assert res["weighted"]["pose_error"] > 100 * res["lexicographic"]["pose_error"]
 
 
+def check_seed_examples(ns: dict[str, Any], out: str) -> None:
+    assert ns["full_svd_failed"]
+    # The thin-SVD inverse is a true pseudoinverse of the tall J (Penrose conditions).
+    J, Jp = ns["J_tall"], ns["J_pinv"]
+    np.testing.assert_allclose(J @ Jp @ J, J, atol=1e-12)
+    np.testing.assert_allclose(Jp @ J @ Jp, Jp, atol=1e-12)
+    assert np.max(np.abs(ns["N_tall"])) < 1e-12
+    assert ns["closed_vs_formula"] < 1e-12
+    assert ns["qp_vs_formula"] < 1e-9
+    # The secondary term really acts on the redundant task (the comparison is not trivial).
+    assert np.max(np.abs(ns["v_formula"] - ns["Jp"] @ ns["x_dot"])) > 1e-3
+
+
 CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
+    "seed_examples": check_seed_examples,
     "panda_reach": check_panda_reach,
     "from_pink": check_from_pink,
     "first_stack": check_first_stack,
