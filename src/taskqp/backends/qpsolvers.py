@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
 from .backend import QP, Backend
 
 try:
@@ -61,6 +61,13 @@ def installed() -> list[str]:
     return [] if _qpsolvers is None else sorted(_qpsolvers.available_solvers)
 
 
+def _pinned(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Rows whose two finite sides coincide to 1e-10 (relative): solved at their midpoint."""
+    both = np.isfinite(lower) & np.isfinite(upper)
+    gap = np.where(both, upper - lower, np.inf)
+    return both & (gap <= 1e-10 * (1.0 + np.abs(np.where(both, upper, 0.0))))
+
+
 class QpsolversBackend(Backend):
     """One qpsolvers solver behind taskqp's interface.
 
@@ -95,14 +102,27 @@ class QpsolversBackend(Backend):
         self._previous.clear()
 
     def _problem(self, qp: DenseQP) -> Any:
-        upper = np.isfinite(qp.u)
-        lower = np.isfinite(qp.l)
+        # Two-sided rows with l = u (e.g. a joint far past its limit, whose velocity
+        # box collapses to one value) become equalities: as the pair C x <= u,
+        # -C x <= -l they are dependent at every feasible point and quadprog then
+        # reports "no solution". Same for bounds with lb = ub.
+        pinned = _pinned(qp.l, qp.u)
+        upper = np.isfinite(qp.u) & ~pinned
+        lower = np.isfinite(qp.l) & ~pinned
+        lb, ub = qp.lb, qp.ub
+        fixed = _pinned(lb, ub) if qp.has_bounds else np.zeros(qp.n, dtype=bool)
+        A_eq = np.vstack([qp.A_eq, qp.C[pinned], np.eye(qp.n)[fixed]])
+        b_eq = np.concatenate(
+            [qp.b_eq, 0.5 * (qp.l + qp.u)[pinned], lb[fixed] if fixed.any() else []]
+        )
+        if fixed.any():
+            lb, ub = np.where(fixed, -np.inf, lb), np.where(fixed, np.inf, ub)
         G = np.vstack([qp.C[upper], -qp.C[lower]])
         h = np.concatenate([qp.u[upper], -qp.l[lower]])
         matrices: dict[str, Any] = {
             "P": qp.H,
             "G": G if h.size else None,
-            "A": qp.A_eq if qp.n_eq else None,
+            "A": A_eq if b_eq.size else None,
         }
         if self._sparse:
             from scipy import sparse
@@ -114,9 +134,9 @@ class QpsolversBackend(Backend):
             matrices["G"],
             h if h.size else None,
             matrices["A"],
-            qp.b_eq if qp.n_eq else None,
-            qp.lb if qp.has_bounds else None,
-            qp.ub if qp.has_bounds else None,
+            b_eq if b_eq.size else None,
+            lb if qp.has_bounds else None,
+            ub if qp.has_bounds else None,
         )
 
     def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
@@ -161,5 +181,34 @@ class QpsolversBackend(Backend):
             raise failure(self.name, status, level, infeasible=feasible is False)
         x = np.asarray(x, dtype=float).reshape(-1)
         verify(dense, x, self.tolerance, self.name, level)
+        if not self.exact:
+            error = self._optimality(dense, x, solution)
+            if error is not None and error > self.tolerance:
+                self._previous.pop(slot, None)
+                raise failure(
+                    self.name,
+                    f"solved but not optimal (KKT error {error:.2g} > {self.tolerance:.2g})",
+                    level,
+                    hint="tighten the solver's tolerances or use an active-set backend (daqp)",
+                )
         self._previous[slot] = x
         return x.copy()
+
+    @staticmethod
+    def _optimality(dense: DenseQP, x: np.ndarray, solution: Any) -> float | None:
+        """KKT error with the solver's multipliers, or None if it returned none."""
+        if (solution.z is None and dense.n_in) or (solution.y is None and dense.n_eq):
+            return None
+        if dense.has_bounds and solution.z_box is None:
+            return None
+        z_in = np.zeros(dense.n_in)
+        if dense.n_in:
+            upper = np.isfinite(dense.u)
+            lower = np.isfinite(dense.l)
+            z = np.asarray(solution.z, dtype=float).reshape(-1)
+            k = int(upper.sum())
+            z_in[upper] += z[:k]
+            z_in[lower] -= z[k:]
+        y = np.asarray(solution.y, dtype=float).reshape(-1) if dense.n_eq else np.zeros(0)
+        z_box = np.asarray(solution.z_box, dtype=float).reshape(-1) if dense.has_bounds else None
+        return optimality_error(dense, x, y, z_in, z_box)
