@@ -155,6 +155,7 @@ def test_lexicographic_equals_closed_form_where_no_limit_is_active():
     inactive = ~agreement.active
     assert inactive.any() and agreement.active.any()
     assert np.all(agreement.difference[inactive] < 1e-8)
+    assert agreement.agree[inactive].all()
     # with a limit active the QP does not follow the closed form
     assert np.max(agreement.difference[agreement.active]) > 1e-3
 

@@ -20,10 +20,10 @@ import numpy as np
 
 from .configuration import Configuration
 from .exceptions import UnsupportedError
-from .reporting import format_quantity
+from .reporting import VIOLATION_TOLERANCE, format_quantity
 from .scenario import CLOSED_FORM_METHODS, RunResult, Scenario, load_scenario, run_scenario
 
-#: Velocities closer than this (rad/s, relative to max(1, ‖v‖)) count as the same.
+#: Velocities closer than this times max(1, ‖v_closed‖ in rad/s) count as the same.
 AGREE_TOLERANCE = 1e-6
 COMPARED_METHODS = ("nullspace", "lexicographic", "weighted")
 
@@ -35,11 +35,12 @@ class StepAgreement:
     method: str
     difference: np.ndarray  # ‖v_qp − v_closed‖ per step, rad/s (mixed with m/s on a free-flyer)
     active: np.ndarray  # bool per step: a hard limit / inequality was active in the QP
+    scale: np.ndarray  # max(1, ‖v_closed‖) per step, the tolerance's scale
 
     @property
     def agree(self) -> np.ndarray:
-        """Bool per step: the velocities match to :data:`AGREE_TOLERANCE`."""
-        return self.difference <= AGREE_TOLERANCE
+        """Bool per step: ``‖Δv‖ ≤ AGREE_TOLERANCE · max(1, ‖v_closed‖)``."""
+        return self.difference <= AGREE_TOLERANCE * self.scale
 
     def describe(self) -> str:
         """One sentence for people."""
@@ -48,7 +49,7 @@ class StepAgreement:
         inactive = ~self.active
         text = (
             f"{self.method} vs closed form at the same states: agree "
-            f"(‖Δv‖ ≤ {AGREE_TOLERANCE:g} rad/s) on {int(agree.sum())} of {n} steps"
+            f"(‖Δv‖ ≤ {AGREE_TOLERANCE:g} · max(1, ‖v‖)) on {int(agree.sum())} of {n} steps"
         )
         if inactive.any():
             text += (
@@ -91,14 +92,15 @@ def closed_form_along(reference: RunResult, scenario: Scenario) -> StepAgreement
     ctrl = scenario.make_solver("nullspace", damping=False)
     cfg = Configuration(scenario.robot, reference.q[0])
     diff = np.zeros(reference.steps)
+    scale = np.ones(reference.steps)
     for k in range(reference.steps):
         cfg.update(reference.q[k])
         if scenario.update is not None:
             scenario.update(k * reference.dt, cfg)
         v_cf = ctrl.solve(cfg, reference.dt)
-        scale = max(1.0, float(np.linalg.norm(v_cf)))
-        diff[k] = float(np.linalg.norm(reference.v[k] - v_cf)) / scale
-    return StepAgreement(reference.method, diff, reference.active_steps)
+        scale[k] = max(1.0, float(np.linalg.norm(v_cf)))
+        diff[k] = float(np.linalg.norm(reference.v[k] - v_cf))
+    return StepAgreement(reference.method, diff, reference.active_steps, scale)
 
 
 def compare_scenario(
@@ -141,9 +143,15 @@ def compare_scenario(
             )
         for r in closed:
             pos, joint = r.worst_position_margin
-            if pos < 0:
+            if pos < -VIOLATION_TOLERANCE:
                 notes.append(
                     f"{r.method} (closed form) ignores hard limits: it drove {joint} "
-                    f"{format_quantity(-pos, 'rad')} past its limit"
+                    f"{format_quantity(-pos, 'rad')} past its position limit"
+                )
+            vel, joint = r.worst_velocity_margin
+            if vel < -VIOLATION_TOLERANCE:
+                notes.append(
+                    f"{r.method} (closed form) ignores hard limits: it moved {joint} "
+                    f"{format_quantity(-vel, 'rad/s')} faster than its velocity limit"
                 )
     return comparison
