@@ -104,7 +104,13 @@ class Solver:
         return Formulation(self, **self.options)
 
     def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
-        """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``."""
+        """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``.
+
+        Args:
+            configuration: Current :class:`~taskqp.Configuration`, or a plain
+                joint vector ``q`` for stacks that need no robot model.
+            dt: Control period (s); task rows ask for ``gain · error / dt``.
+        """
         dt = check_dt(dt)
         cfg = as_configuration(configuration)
         if self.method.startswith("nullspace"):
@@ -153,7 +159,11 @@ def solve(
     damping: float | None = None,
     **options: Any,
 ) -> np.ndarray:
-    """One-shot solve; see :class:`Solver` for the arguments. Returns ``v`` (nv)."""
+    """One-shot solve; see :class:`Solver` for the arguments.
+
+    ``dt`` is the control period (s). Returns the joint velocity ``v`` (nv;
+    rad/s or m/s, a floating base's first six entries its twist in its own axes).
+    """
     return Solver(
         stack,
         method=method,
