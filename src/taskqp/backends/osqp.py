@@ -88,7 +88,7 @@ class OsqpBackend(Backend):
         self,
         eps_abs: float = 1e-7,
         eps_rel: float = 0.0,
-        max_iter: int = 20_000,
+        max_iter: int = 100_000,
         polishing: bool = True,
         tolerance: float = 1e-6,
         **settings: Any,
