@@ -8,10 +8,14 @@ and no intersphinx inventories are fetched.
 from __future__ import annotations
 
 import sys
+import warnings
 from importlib import metadata
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
+# sphinx-autodoc-typehints calls a Sphinx API that Sphinx 9 deprecates: noise in
+# the build log, not a problem of these docs.
+warnings.filterwarnings("ignore", category=DeprecationWarning, module="sphinx_autodoc_typehints")
 # Importable from a source checkout even before `pip install -e .`.
 sys.path.insert(0, str(DOCS.parent / "src"))
 
