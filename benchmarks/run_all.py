@@ -268,6 +268,10 @@ def main(argv: list[str] | None = None) -> None:
     if scale:
         md += ["## Scaling", "", scale["markdown"], "", "![scaling](scaling.png)", ""]
     (args.out / "results.md").write_text("\n".join(md) + "\n")
+    # The short form the README quotes: machine, targets, headline.
+    (args.out / "summary.md").write_text(
+        "\n".join([*md[2:3], "", targets_markdown(goal), "", headline_markdown(results), ""])
+    )
     (args.out / "results.json").write_text(
         json.dumps(
             {
