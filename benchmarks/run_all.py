@@ -207,8 +207,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--problems", nargs="*", default=None, help="e.g. panda/circle talos/jump")
     parser.add_argument("--quick", action="store_true", help="Pink with daqp and quadprog only")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
+    parser.add_argument(
+        "--render", action="store_true", help="only re-render the markdown from OUT/results.json"
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.render:
+        render(json.loads((args.out / "results.json").read_text()), args.out)
+        return
     start = time.time()
     info = machine()
     chosen = pb.comparison_problems()
@@ -240,6 +246,28 @@ def main(argv: list[str] | None = None) -> None:
     goal = targets(results, scale)
     info["load_avg_end"] = os.getloadavg()
     info["wall_s"] = round(time.time() - start, 1)
+    info["command"] = (
+        f"python benchmarks/run_all.py --steps {args.steps} --rounds {args.rounds} --out {args.out}"
+    )
+    info["settings"] = {"steps": args.steps, "rounds": args.rounds, "warmup": args.warmup}
+    data = {
+        "machine": info,
+        "targets": goal,
+        "comparison": results,
+        "scaling": {k: v for k, v in (scale or {}).items() if k != "markdown"},
+    }
+    (args.out / "results.json").write_text(json.dumps(data, indent=1, default=float))
+    (args.out / "machine.json").write_text(json.dumps(info, indent=1))
+    render(data, args.out)
+    print((args.out / "results.md").read_text())
+    print(f"\nwrote {args.out}/results.md, results.json ({info['wall_s']} s)")
+
+
+def render(data: dict, out: Path) -> None:
+    """Write ``results.md`` and ``summary.md`` from the numbers of ``results.json``."""
+    info, results, scale = data["machine"], data["comparison"], data.get("scaling") or None
+    goal = targets(results, scale) if scale is not None else data["targets"]
+    st = info.get("settings", {})
     md = [
         "# taskqp benchmarks",
         "",
@@ -249,9 +277,9 @@ def main(argv: list[str] | None = None) -> None:
         f"proxsuite {info['proxsuite']}, osqp {info['osqp']}, quadprog {info['quadprog']}; "
         f"taskqp {info['taskqp_commit']}; {info['date_utc']}.",
         "",
-        f"Command: `python benchmarks/run_all.py --steps {args.steps} --rounds {args.rounds} "
-        f"--out {args.out}`; {args.rounds} interleaved runs × {args.steps} steps (after "
-        f"{args.warmup} warm-up steps) per contender; a step is solve + integrate.",
+        f"Command: `{info.get('command', 'python benchmarks/run_all.py')}`; "
+        f"{st.get('rounds', '?')} interleaved runs × {st.get('steps', '?')} steps (after "
+        f"{st.get('warmup', '?')} warm-up steps) per contender; a step is solve + integrate.",
         "",
         "## Targets (issue 4)",
         "",
@@ -265,28 +293,14 @@ def main(argv: list[str] | None = None) -> None:
         "",
         report.comparison_markdown(results),
     ]
-    if scale:
-        md += ["## Scaling", "", scale["markdown"], "", "![scaling](scaling.png)", ""]
-    (args.out / "results.md").write_text("\n".join(md) + "\n")
+    if scale and scale.get("levels"):
+        table = scaling.markdown(scale["levels"], scale["dof"], scale["fits"])
+        md += ["## Scaling", "", table, "", "![scaling](scaling.png)", ""]
+    (out / "results.md").write_text("\n".join(md) + "\n")
     # The short form the README quotes: machine, targets, headline.
-    (args.out / "summary.md").write_text(
+    (out / "summary.md").write_text(
         "\n".join([*md[2:3], "", targets_markdown(goal), "", headline_markdown(results), ""])
     )
-    (args.out / "results.json").write_text(
-        json.dumps(
-            {
-                "machine": info,
-                "targets": goal,
-                "comparison": results,
-                "scaling": {k: v for k, v in (scale or {}).items() if k != "markdown"},
-            },
-            indent=1,
-            default=float,
-        )
-    )
-    (args.out / "machine.json").write_text(json.dumps(info, indent=1))
-    print("\n".join(md))
-    print(f"\nwrote {args.out}/results.md, results.json ({info['wall_s']} s)")
 
 
 if __name__ == "__main__":
