@@ -11,6 +11,22 @@ Names:
   ``"piqp"``, ``"highs"`` ...): the same as ``"qpsolvers:<name>"``.
 
 :func:`get_backend` also accepts a :class:`Backend` instance and returns it.
+
+What ``Backend.tolerance`` promises: the returned x violates no constraint by
+more than ``tolerance · (1 + max |finite rhs|)`` (row violations measured per
+unit row norm), and for first-order backends the KKT conditions with the
+solver's own multipliers hold to the same relative level; otherwise the
+backend raises. It does not bound ``‖x − x*‖`` directly: in directions where
+the Hessian's curvature is κ (and no constraint is active) the error can be
+``tolerance / κ``, which is large for damping-only directions (κ ~ 1e-9).
+Active-set backends (``exact = True``) do not have that problem.
+
+Measured on this machine (``benchmarks/backends_micro.py``, n = 7 / 20 / 38
+variables, n/4 equalities, n/2 inequalities, a box; median µs per solve, warm
+= same slot, perturbed g): daqp 86 / 104 / 165, quadprog 132 / 200 / 531,
+proxqp 218 / 258 / 417, osqp 419 / 762 / 3756; daqp and quadprog agree to
+1e-13, proxqp to 1e-9, osqp (polished) to 1e-13. Most of daqp's time at
+n = 7 is taskqp's validation, not DAQP (≈ 4 µs).
 """
 
 from __future__ import annotations
