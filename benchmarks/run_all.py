@@ -191,6 +191,28 @@ def headline_markdown(results: list[dict]) -> str:
     return "\n".join(out)
 
 
+def health_markdown(results: list[dict]) -> str:
+    """Failures and limit violations per library and solver, summed over every problem."""
+    totals: dict[str, list[int]] = {}
+    for res in results:
+        for s in res["summaries"]:
+            if s["family"] == "numpy" or s["method"] == "nullspace":
+                continue  # the closed forms take no limits
+            row = totals.setdefault(s["label"], [0, 0, 0, 0])
+            row[0] += s["steps"]
+            row[1] += s["failures"]
+            row[2] += s["q_violations"]
+            row[3] += s["v_violations"]
+    out = [
+        "| contender | steps | solver failures | steps with q beyond a limit | "
+        "steps with v beyond a limit |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for label, (n, f, q, v) in totals.items():
+        out.append(f"| {label} | {n} | {f} | {q} | {v} |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000, help="timed steps per run")
@@ -289,6 +311,10 @@ def render(data: dict, out: Path) -> None:
         "",
         headline_markdown(results),
         "",
+        "## Failures and limit violations (every timed step of every problem)",
+        "",
+        health_markdown(results),
+        "",
         "## Side by side with Pink",
         "",
         report.comparison_markdown(results),
@@ -299,7 +325,18 @@ def render(data: dict, out: Path) -> None:
     (out / "results.md").write_text("\n".join(md) + "\n")
     # The short form the README quotes: machine, targets, headline.
     (out / "summary.md").write_text(
-        "\n".join([*md[2:3], "", targets_markdown(goal), "", headline_markdown(results), ""])
+        "\n".join(
+            [
+                *md[2:3],
+                "",
+                targets_markdown(goal),
+                "",
+                headline_markdown(results),
+                "",
+                health_markdown(results),
+                "",
+            ]
+        )
     )
 
 
