@@ -87,6 +87,23 @@ def _to_daqp(qp: DenseQP) -> _Arrays:
     return _Arrays(A, bupper, blower, sense)
 
 
+def _quick_feasible(arrays: _Arrays, x: np.ndarray, tolerance: float) -> bool:
+    """Sufficient test of :func:`verify`'s condition on DAQP's stacked arrays (fewer numpy calls).
+
+    Unscaled row violations bound the row-norm-scaled ones from above, so a
+    pass here implies a pass there; a failure falls back to the exact check.
+    """
+    values = arrays.A @ x
+    if arrays.bupper.size > values.size:  # simple bounds come first
+        values = np.concatenate([x, values])
+    if not values.size:
+        return bool(np.isfinite(x).all())
+    worst = float(np.max(np.maximum(arrays.blower - values, values - arrays.bupper)))
+    sides = np.abs(np.concatenate([arrays.bupper, arrays.blower]))
+    scale = 1.0 + float(np.max(sides, where=sides < _INF, initial=0.0))
+    return worst <= tolerance * scale  # NaN in x fails this comparison
+
+
 def independent_equalities(qp: DenseQP, rcond: float = 1e-10) -> DenseQP | None:
     """``qp`` with ``A_eq x = b_eq`` replaced by an orthonormal basis of its rows.
 
@@ -175,7 +192,10 @@ class DaqpBackend(Backend):
         if flag < 1:
             self._models.pop(slot, None)
             return self._fallback(qp, dense, arrays, int(flag), level)
-        return verify(dense, np.array(x, dtype=float), self.tolerance, self.name, level)
+        x = np.array(x, dtype=float)
+        if _quick_feasible(arrays, x, self.tolerance):
+            return x
+        return verify(dense, x, self.tolerance, self.name, level)
 
     def _fallback(
         self, qp: QP, dense: DenseQP, arrays: _Arrays, flag: int, level: int | None
