@@ -24,6 +24,7 @@ from taskqp.backends.daqp import (
 )
 from taskqp.exceptions import (
     InfeasibleError,
+    InvalidInputError,
     NonFiniteError,
     ShapeError,
     SolverError,
@@ -197,6 +198,8 @@ def test_bad_input_is_rejected_before_any_solver_sees_it() -> None:
         backend.solve(QP(H, np.zeros(2), A_eq=np.ones((1, 3)), b_eq=np.ones(1)))
     with pytest.raises(ShapeError, match="lb"):
         backend.solve(QP(H, np.zeros(2), lb=np.zeros(3)))
+    with pytest.raises(InvalidInputError, match="symmetric"):
+        backend.solve(QP(np.array([[1.0, 0.5], [0.0, 1.0]]), np.zeros(2)))
 
 
 # ---------------------------------------------------------------- failures

@@ -15,7 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import InfeasibleError, NonFiniteError, ShapeError, SolverError
+from ..exceptions import (
+    InfeasibleError,
+    InvalidInputError,
+    NonFiniteError,
+    ShapeError,
+    SolverError,
+)
 from .backend import QP
 
 
@@ -113,6 +119,13 @@ def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
     if not _all_finite(g):
         raise NonFiniteError("QP vector g holds NaN or infinity")
     H = _matrix(qp.H, n, n, "H")
+    if n > 1:
+        asym = float(np.max(np.abs(H - H.T)))
+        if asym > 1e-10 * (1.0 + float(np.max(np.abs(H)))):
+            # Solvers read different triangles of H: an asymmetric one means different QPs.
+            raise InvalidInputError(
+                f"QP Hessian H is not symmetric (max |H − Hᵀ| = {asym:.3g}); pass (H + Hᵀ)/2"
+            )
     A_eq = _matrix(qp.A_eq, None, n, "A_eq")
     b_eq = _vector(qp.b_eq, A_eq.shape[0], "b_eq", 0.0, allow_inf=False)
     C = _matrix(qp.C, None, n, "C")
