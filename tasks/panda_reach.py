@@ -57,7 +57,7 @@ def build(
         [(1.0, tq.JointLimitCost())], alpha=0.5, cost=0.1, name="joint-limit cost"
     )
     switch = 0.5 * steps * dt
-    jumps = random_reachable_poses(robot, count=int(np.ceil(switch)) + 1)
+    jumps = random_reachable_poses(robot, count=max(1, int(np.ceil(steps * dt - switch))))
 
     def update(t: float, c: tq.Configuration) -> None:
         if t < switch:
@@ -65,7 +65,8 @@ def build(
             hand.set_target(home)
             track_point(hand, c, p, dp)
         else:
-            hand.set_target(jumps[int(t - switch)])
+            # the run's end (t = steps·dt) keeps the last target rather than starting a new one
+            hand.set_target(jumps[min(int(t - switch), len(jumps) - 1)])
             hand.set_feedforward(None)
 
     return tq.Scenario(
