@@ -311,7 +311,7 @@ def _box_violation(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float
 
 
 def _task_probes(
-    task: BaseTask, cfg: Configuration, dt: float
+    task: BaseTask, dt: float
 ) -> list[tuple[str, str, Callable[[Configuration, np.ndarray], float]]]:
     """``(quantity, unit, fn(cfg, v))`` for each reported quantity of ``task``."""
     if isinstance(task, FrameTask):
@@ -553,11 +553,11 @@ def run_scenario(
     probes: list[tuple[Channel, Callable[[Configuration, np.ndarray], float]]] = []
     if scenario.constraints:
         for task in scenario.constraints:
-            for quantity, unit, fn in _task_probes(task, cfg, dt):
+            for quantity, unit, fn in _task_probes(task, dt):
                 probes.append((Channel(0, task.name, quantity, unit), fn))
     for level in scenario.stack:
         for task in level.tasks:
-            for quantity, unit, fn in _task_probes(task, cfg, dt):
+            for quantity, unit, fn in _task_probes(task, dt):
                 probes.append((Channel(level.index, task.name, quantity, unit), fn))
 
     nq, nv = cfg.nq, cfg.nv
