@@ -62,10 +62,10 @@ def installed() -> list[str]:
 
 
 def _pinned(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Rows whose two finite sides coincide to 1e-10 (relative): solved at their midpoint."""
+    """Rows whose two finite sides coincide to 1e-12 (relative): solved at their midpoint."""
     both = np.isfinite(lower) & np.isfinite(upper)
     gap = np.where(both, upper - lower, np.inf)
-    return both & (gap <= 1e-10 * (1.0 + np.abs(np.where(both, upper, 0.0))))
+    return both & (gap <= 1e-12 * (1.0 + np.abs(np.where(both, upper, 0.0))))
 
 
 class QpsolversBackend(Backend):
@@ -196,19 +196,32 @@ class QpsolversBackend(Backend):
 
     @staticmethod
     def _optimality(dense: DenseQP, x: np.ndarray, solution: Any) -> float | None:
-        """KKT error with the solver's multipliers, or None if it returned none."""
-        if (solution.z is None and dense.n_in) or (solution.y is None and dense.n_eq):
+        """KKT error with the solver's multipliers, or None if it returned none.
+
+        The multipliers are mapped back through :meth:`_problem`'s rewriting:
+        ``y`` holds the equalities, then the pinned rows, then the fixed bounds;
+        ``z`` the finite upper sides, then the finite lower sides.
+        """
+        pinned = _pinned(dense.l, dense.u)
+        fixed = _pinned(dense.lb, dense.ub) if dense.has_bounds else np.zeros(dense.n, dtype=bool)
+        upper = np.isfinite(dense.u) & ~pinned
+        lower = np.isfinite(dense.l) & ~pinned
+        n_y = dense.n_eq + int(pinned.sum()) + int(fixed.sum())
+        k = int(upper.sum())
+        if (solution.y is None and n_y) or (solution.z is None and k + int(lower.sum())):
             return None
         if dense.has_bounds and solution.z_box is None:
             return None
+        y_all = np.asarray(solution.y, dtype=float).reshape(-1) if n_y else np.zeros(0)
+        y = y_all[: dense.n_eq]
         z_in = np.zeros(dense.n_in)
-        if dense.n_in:
-            upper = np.isfinite(dense.u)
-            lower = np.isfinite(dense.l)
+        z_in[pinned] = y_all[dense.n_eq : dense.n_eq + int(pinned.sum())]
+        if k + int(lower.sum()):
             z = np.asarray(solution.z, dtype=float).reshape(-1)
-            k = int(upper.sum())
             z_in[upper] += z[:k]
             z_in[lower] -= z[k:]
-        y = np.asarray(solution.y, dtype=float).reshape(-1) if dense.n_eq else np.zeros(0)
-        z_box = np.asarray(solution.z_box, dtype=float).reshape(-1) if dense.has_bounds else None
+        z_box = None
+        if dense.has_bounds:
+            z_box = np.asarray(solution.z_box, dtype=float).reshape(-1).copy()
+            z_box[fixed] = y_all[dense.n_eq + int(pinned.sum()) :]
         return optimality_error(dense, x, y, z_in, z_box)
