@@ -192,3 +192,9 @@ def test_summary_marks_a_violated_limit_as_failed():
     assert row.ok is False and "VIOLATED" in row.cells[-1] and "joint3" in row.cells[-1]
     row = {r.label: r for r in summary_rows(held)}["joint position margin (min)"]
     assert row.ok is True
+
+
+def test_check_flag_sets_the_exit_status(capsys):
+    assert main(["run", "joint_limits", "--method", "nullspace", "--check"]) == 1
+    assert "check failed: joint position margin" in _flat(capsys.readouterr().out)
+    assert main(["run", "joint_limits", "--method", "lexicographic", "--check"]) == 0

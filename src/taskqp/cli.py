@@ -22,6 +22,8 @@ from typing import Any
 #: Runs at least this long show a progress bar.
 PROGRESS_MIN_STEPS = 100
 EXIT_USAGE = 2
+#: ``--check``: a metric missed its tolerance, a limit was broken or the solver failed.
+EXIT_CHECK_FAILED = 1
 
 
 class _UsageError(Exception):
@@ -120,6 +122,13 @@ def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
 
         save_recording(result, args.record)
         out.print(f"recording written to {args.record} (replay: taskqp view {args.record})")
+    if args.check:
+        from .reporting import summary_rows
+
+        failed = [row.label for row in summary_rows(result) if row.ok is False]
+        if failed:
+            out.print(f"check failed: {', '.join(failed)}")
+            return EXIT_CHECK_FAILED
     return 0
 
 
@@ -212,6 +221,11 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--steps", type=int, help="number of control steps")
         p.add_argument("--plot", metavar="FILE.png", help="write a figure of the run")
         p.add_argument("--record", metavar="FILE.npz", help="save the trajectory")
+        p.add_argument(
+            "--check",
+            action="store_true",
+            help="exit 1 if a metric misses its tolerance, a limit breaks or the solver fails",
+        )
         p.add_argument(
             "--param",
             action="append",
