@@ -457,3 +457,25 @@ def test_dependent_equalities_consistent_are_solved_inconsistent_are_infeasible(
         np.testing.assert_allclose(x, single, atol=1e-8 if backend.exact else 1e-6)
         with pytest.raises(InfeasibleError):
             backend.solve(QP(H, g, A, np.array([1.0, 2.5, 0.5])), slot="bad")
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_rows_with_equal_sides_and_fixed_variables(name: str) -> None:
+    """l = u rows and lb = ub bounds (a velocity box collapsed to one value)."""
+    backend = _backend(name)
+    H, g = np.diag([1.0, 2.0, 3.0]), np.array([1.0, -1.0, 0.5])
+    C = np.array([[1.0, 1.0, 0.0], [0.0, 1.0, -1.0]])
+    qp = QP(
+        H,
+        g,
+        C=C,
+        l=np.array([0.3, -np.inf]),
+        u=np.array([0.3, 0.1]),
+        lb=np.array([-1.0, 0.2, -1.0]),
+        ub=np.array([1.0, 0.2, 1.0]),
+    )
+    # By hand: x1 = 0.2 fixed, x0 = 0.3 − x1 = 0.1 pinned; x2 minimises 1.5 x2² + 0.5 x2
+    # subject to x1 − x2 ≤ 0.1, i.e. x2 ≥ 0.1: so x2 = 0.1.
+    np.testing.assert_allclose(
+        backend.solve(qp), [0.1, 0.2, 0.1], atol=1e-9 if backend.exact else 1e-6
+    )
