@@ -423,10 +423,15 @@ def solve_hierarchy_daqp(
     :func:`equalize_rows`) subject to every level above holding with the slacks
     it reached; ties within a level and the freedom left after the last level
     go to the minimum-norm ``x`` (its LDP objective is ½‖x‖²). Each slack
-    minimisation is regularised by DAQP's ``rho_soft`` = 1e-8 against ‖x‖², so a
-    level's residual can exceed its exact optimum by about 1e-8 relative: this
-    mode is accurate to ~1e-7, not to rounding. When every degree of freedom is
-    spent DAQP stops early; the remaining levels then cannot change x anyway.
+    minimisation is regularised against ‖x‖² (DAQP's internal ``rho_soft`` of
+    1e-8, not a setting), so a level's residual exceeds its exact optimum a
+    little and x is accurate to about 1e-5, not to rounding: against a cascade
+    of exact QPs, 4 levels on 8 variables with active bounds, the largest
+    difference over 300 random draws was 9e-6 (median 7e-7). Inequality levels
+    are weighted by 1/‖aᵢ‖² per row (no :func:`equalize_rows` for them). When
+    every degree of freedom is spent DAQP stops early; the remaining levels then
+    cannot change x anyway. Use it as a fast path whose result is checked, not
+    as an exact reference.
 
     Level 0 is soft in DAQP too; we raise :class:`InfeasibleError` when its slack
     exceeds ``tolerance`` (the hard constraints cannot hold).
