@@ -230,3 +230,14 @@ def test_native_daqp_hierarchy_matches_cascade_with_limits():
 def test_native_hierarchy_refuses_other_backends():
     with pytest.raises(tq.exceptions.UnsupportedError, match="daqp"):
         tq.Solver(random_stack(1, 4, [2]), solver="quadprog", native_hierarchy=True)
+
+
+def test_damped_hierarchy_equals_damped_closed_form():
+    stack = random_stack(31, 8, [3, 3, 2])
+    q = np.zeros(8)
+    for lam in (0.05, 0.5):
+        ref = tq.solve(stack, q, 0.01, method="nullspace", damping=lam)
+        undamped = tq.solve(stack, q, 0.01, method="nullspace")
+        v = tq.solve(stack, q, 0.01, solver="daqp", damping=lam, fast_path=False)
+        np.testing.assert_allclose(v, ref, atol=1e-8)
+        assert np.linalg.norm(v) < np.linalg.norm(undamped)

@@ -50,7 +50,8 @@ class Solver:
         constraints: Tasks held as hard equalities/inequalities.
         eps: Singular-value truncation threshold of the closed form and of
             the lexicographic null-space bases.
-        damping: Closed form: damped-inverse λ. Weighted QP: the ``½ λ‖v‖²`` regulariser.
+        damping: Closed form and lexicographic QP: the damped inverse's λ (each level
+            inverts σ as σ/(σ² + λ²)). Weighted QP: the ``½ λ‖v‖²`` regulariser.
     """
 
     def __init__(

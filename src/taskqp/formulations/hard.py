@@ -63,19 +63,11 @@ class HardSet:
     def inequality_violation(self, v: np.ndarray) -> float:
         """Largest violation of the box and the inequality rows at ``v`` (0 if none)."""
         worst = 0.0
-        if self.has_box:
-            worst = max(
-                worst,
-                float(np.max(self.lb - v, initial=0.0)),
-                float(np.max(v - self.ub, initial=0.0)),
-            )
+        if self.has_box and v.size:
+            worst = max(worst, float((self.lb - v).max()), float((v - self.ub).max()))
         if self.C.shape[0]:
             Cv = self.C @ v
-            worst = max(
-                worst,
-                float(np.max(self.l - Cv, initial=0.0)),
-                float(np.max(Cv - self.u, initial=0.0)),
-            )
+            worst = max(worst, float((self.l - Cv).max()), float((Cv - self.u).max()))
         return worst
 
     def active(self, v: np.ndarray, tol: float = 1e-9) -> list[str]:

@@ -76,6 +76,8 @@ class LexicographicQP:
             that cannot hold become a top soft level instead of failing.
         feasibility_tolerance: How far a closed-form step may overshoot a bound
             and still be accepted without a QP (default 0).
+        damping: (of the Solver) λ: each level's step inverts σ as σ/(σ² + λ²)
+            instead of 1/σ, as ``method="nullspace"`` does with the same damping.
         native_hierarchy: With ``solver="daqp"``, hand the whole hierarchy to
             DAQP's hierarchical mode in one call
             (:class:`~taskqp.formulations.lexicographic_daqp.DaqpHierarchy`).
@@ -111,6 +113,8 @@ class LexicographicQP:
         # get a larger (still negligible) weight on the directions a level leaves free.
         default = 1e-10 if self.backend.exact else 0.0
         self.mu = default if regularization is None else float(regularization)
+        # Damped least squares per level (σ/(σ² + λ²)), as the closed form's damping.
+        self._lam2 = float(owner.damping or 0.0) ** 2
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
@@ -154,7 +158,7 @@ class LexicographicQP:
         v = state.v
         self._check_hard(hard, v)
         result.v = v.copy()
-        result.active = hard.active(v, tol=max(1e-9, self.backend.tolerance))
+        result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
         self.last_result = result
         return v
 
@@ -184,7 +188,7 @@ class LexicographicQP:
             p = int(np.count_nonzero(S > eps))
             V = Vt.T
             rhs = U[:, :p].T @ (b - A @ state.v)
-            x_p = rhs / S[:p]
+            x_p = S[:p] * rhs / (S[:p] ** 2 + self._lam2)
         else:
             p = 0
             V = np.eye(r)
@@ -249,7 +253,7 @@ class LexicographicQP:
         scale = float(np.max(S_p) ** 2) if p else 1.0
         mu = self.mu * max(scale, 1.0)
         h = np.full(n, mu)
-        h[:p] = S_p**2
+        h[:p] = S_p**2 + self._lam2
         if mi:
             h[r:] = np.maximum(ci**2, mu)
         g = np.zeros(n)

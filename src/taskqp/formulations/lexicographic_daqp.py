@@ -96,6 +96,6 @@ class DaqpHierarchy:
             result.levels.append(
                 LevelReport(level.label, residual=float(np.linalg.norm(A @ v - b)), used_qp=True)
             )
-        result.active = hard.active(v, tol=NATIVE_TOLERANCE)
+        result.hard, result.active_tolerance = hard, NATIVE_TOLERANCE
         self.last_result = result
         return v

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -30,14 +31,34 @@ class LevelReport:
 
 @dataclass
 class SolveResult:
-    """Velocity and diagnostics of one solve."""
+    """Velocity and diagnostics of one solve.
+
+    ``active`` (the limits and hard inequality rows that hold with equality at
+    ``v``) is worked out on first access, so a control loop that never reads it
+    does not pay for the names.
+    """
 
     v: np.ndarray
     method: str
     backend: str
     levels: list[LevelReport] = field(default_factory=list)
-    active: list[str] = field(default_factory=list)
     qp_calls: int = 0
+    hard: Any = None
+    active_tolerance: float = 1e-9
+    _active: list[str] | None = None
+
+    @property
+    def active(self) -> list[str]:
+        """Names of the bounds and hard rows active at ``v``."""
+        if self._active is None:
+            self._active = (
+                [] if self.hard is None else self.hard.active(self.v, tol=self.active_tolerance)
+            )
+        return self._active
+
+    @active.setter
+    def active(self, names: list[str]) -> None:
+        self._active = list(names)
 
     @property
     def anything_active(self) -> bool:

@@ -14,7 +14,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.linalg import LinAlgError, cho_factor, cho_solve
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError
@@ -63,7 +65,8 @@ class WeightedQP:
             ineq += level_inequality_rows(level, configuration, dt)
         A = np.vstack(blocks_A)
         b = np.concatenate(blocks_b)
-        H = A.T @ A + self.damping * np.eye(nv)
+        H = A.T @ A
+        H.flat[:: nv + 1] += self.damping
         g = -(A.T @ b)
         Ai = np.vstack([x.A for x in ineq]) if ineq else np.zeros((0, nv))
         li = np.concatenate([x.lower for x in ineq]) if ineq else np.zeros(0)
@@ -129,7 +132,7 @@ class WeightedQP:
                     used_qp=result.qp_calls > 0,
                 )
             )
-        result.active = hard.active(v, tol=max(1e-9, self.backend.tolerance))
+        result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
         self.last_result = result
         return v
 
@@ -138,7 +141,11 @@ class WeightedQP:
         """Unconstrained (or equality-constrained) minimiser; None if the KKT system is singular."""
         try:
             if hard.E.shape[0] == 0:
-                return cho_solve(cho_factor(H, check_finite=False), -g, check_finite=False)
+                L, info = _dpotrf(H, lower=1, clean=0)
+                if info != 0:
+                    return None
+                x, info = _dpotrs(L, -g, lower=1)
+                return x if info == 0 else None
             me = hard.E.shape[0]
             K = np.block([[H, hard.E.T], [hard.E, np.zeros((me, me))]])
             sol = np.linalg.solve(K, np.concatenate([-g, hard.d]))
