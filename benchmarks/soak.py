@@ -71,6 +71,9 @@ class SoakResult:
     max_sole_drift_m: float = 0.0
     max_sole_drift_rad: float = 0.0
     max_hand_error_m: float = 0.0
+    fast_path: bool = True
+    qp_calls: int = 0
+    steps_with_qp: int = 0
     rss_mib: dict[str, float] = field(default_factory=dict)
     python_heap_mib: dict[str, float] = field(default_factory=dict)
 
@@ -85,7 +88,9 @@ class SoakResult:
         )
 
 
-def soak(solver_name: str, method: str, steps: int, use_tracemalloc: bool) -> SoakResult:
+def soak(
+    solver_name: str, method: str, steps: int, use_tracemalloc: bool, fast_path: bool = True
+) -> SoakResult:
     scenario = load_scenario(SCENARIO)
     limits = list(scenario.limits) or [ConfigurationLimit(gain=0.5), VelocityLimit()]
     solver = tq.Solver(
@@ -94,7 +99,7 @@ def soak(solver_name: str, method: str, steps: int, use_tracemalloc: bool) -> So
         solver=solver_name,
         limits=limits,
         constraints=list(scenario.constraints),
-        **scenario.options,
+        **{**scenario.options, "fast_path": fast_path},
     )
     backend = solver._impl.backend
     cfg = scenario.initial_configuration()
@@ -105,7 +110,7 @@ def soak(solver_name: str, method: str, steps: int, use_tracemalloc: bool) -> So
     q_lo, q_hi = model.lowerPositionLimit, model.upperPositionLimit
     bounded = np.isfinite(q_lo) & np.isfinite(q_hi)
     bounded[:7] = False  # free flyer
-    out = SoakResult(backend.name, method, steps)
+    out = SoakResult(backend.name, method, steps, fast_path=fast_path)
     box_tol = max(1e-9, 10 * backend.tolerance)
     marks = {"warm-up": min(1000, steps // 10), "middle": steps // 2, "end": steps - 1}
     if use_tracemalloc:
@@ -122,6 +127,10 @@ def soak(solver_name: str, method: str, steps: int, use_tracemalloc: bool) -> So
             if len(out.failure_messages) < 5:
                 out.failure_messages.append(f"step {k}: {type(exc).__name__}: {exc}")
             v = np.zeros(model.nv)
+        else:
+            calls = getattr(solver.last_result, "qp_calls", 0)
+            out.qp_calls += calls
+            out.steps_with_qp += calls > 0
         if not np.all(np.isfinite(v)):
             out.nan_velocities += 1
             v = np.zeros(model.nv)
@@ -170,16 +179,23 @@ def main() -> int:
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--solver", nargs="+", default=["daqp"], help="backend names")
     parser.add_argument("--method", default="lexicographic", choices=["lexicographic", "weighted"])
+    parser.add_argument(
+        "--no-fast-path",
+        action="store_true",
+        help="make the backend solve every level (default: closed-form steps when they fit)",
+    )
     parser.add_argument("--tracemalloc", action="store_true", help="also sample the Python heap")
     parser.add_argument("--json", type=Path, help="write the results to this file")
     args = parser.parse_args()
     results = []
     for name in args.solver:
-        res = soak(name, args.method, args.steps, args.tracemalloc)
+        res = soak(name, args.method, args.steps, args.tracemalloc, not args.no_fast_path)
         results.append(res)
         print(
-            f"{res.solver:10s} {res.method:13s} {res.steps} steps in {res.seconds:.0f} s "
-            f"({res.steps / res.seconds:.0f} steps/s): NaN {res.nan_velocities}, "
+            f"{res.solver:10s} {res.method:13s} fast_path={res.fast_path} "
+            f"{res.steps} steps in {res.seconds:.0f} s "
+            f"({res.steps / res.seconds:.0f} steps/s; QP calls {res.qp_calls} in "
+            f"{res.steps_with_qp} steps): NaN {res.nan_velocities}, "
             f"box violations {res.velocity_box_violations} (worst {res.worst_box_excess:.2e}), "
             f"q-limit violations {res.position_limit_violations} "
             f"(worst {res.worst_position_excess:.2e}), failures {res.solver_failures}, "
