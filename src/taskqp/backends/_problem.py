@@ -106,14 +106,75 @@ def _vector(a: object, size: int, what: str, fill: float, allow_inf: bool) -> np
     return arr
 
 
-def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
-    """Validate ``qp`` and fill its absent blocks.
+def _empty_blocks(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Read-only ``(zeros((0, n)), zeros(0), full(n, -inf), full(n, inf))``, shared per n."""
+    blocks = _EMPTY.get(n)
+    if blocks is None:
+        blocks = (np.zeros((0, n)), np.zeros(0), np.full(n, -np.inf), np.full(n, np.inf))
+        for arr in blocks:
+            arr.setflags(write=False)  # shared between calls: nobody may write into them
+        _EMPTY[n] = blocks
+    return blocks
+
+
+_EMPTY: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
+def _check_crossed(
+    lo: np.ndarray, hi: np.ndarray, what: str, backend: str, level: int | None
+) -> None:
+    if not lo.size or not (lo > hi).any():
+        return
+    i = int(np.flatnonzero(lo > hi)[0])
+    raise InfeasibleError(
+        f"{backend}: {what} {i} has lower side {lo[i]:.6g} above upper side "
+        f"{hi[i]:.6g}{_where(level)}; no point satisfies it",
+        backend=backend,
+        status="crossed bounds",
+        level=level,
+        conflicting=[f"{'C' if what.startswith('ineq') else 'x'}[{i}]"],
+    )
+
+
+def prepare_trusted(qp: QP, backend: str, level: int | None = None) -> DenseQP:
+    """Fill the absent blocks of a QP that a formulation built from validated rows.
+
+    Skips what :func:`prepare` checks about the caller's data (shapes, NaN,
+    symmetry of H): the formulations assemble their QPs from task rows and
+    limit boxes that were checked when they were computed. Crossed sides are
+    still refused with :func:`prepare`'s error, since they are a verdict on
+    feasibility rather than a check of the input.
+    """
+    g = qp.g
+    n = g.size
+    zeros_rows, zeros_vec, minus_inf, plus_inf = _empty_blocks(n)
+    A_eq = zeros_rows if qp.A_eq is None else qp.A_eq
+    b_eq = zeros_vec if qp.b_eq is None else qp.b_eq
+    C = zeros_rows if qp.C is None else qp.C
+    if qp.C is None:
+        l = u = zeros_vec
+    else:
+        l = np.full(C.shape[0], -np.inf) if qp.l is None else qp.l
+        u = np.full(C.shape[0], np.inf) if qp.u is None else qp.u
+        _check_crossed(l, u, "inequality row", backend, level)
+    has_bounds = qp.lb is not None or qp.ub is not None
+    lb = minus_inf if qp.lb is None else qp.lb
+    ub = plus_inf if qp.ub is None else qp.ub
+    if has_bounds:
+        _check_crossed(lb, ub, "bound on variable", backend, level)
+    return DenseQP(qp.H, g, A_eq, b_eq, C, l, u, lb, ub, has_bounds)
+
+
+def prepare(qp: QP, backend: str, level: int | None = None, trusted: bool = False) -> DenseQP:
+    """Validate ``qp`` and fill its absent blocks (``trusted``: see :func:`prepare_trusted`).
 
     Raises:
         ShapeError: blocks of inconsistent sizes.
         NonFiniteError: NaN anywhere, or infinity outside the bound vectors.
         InfeasibleError: a lower side above its upper side (named by row).
     """
+    if trusted:
+        return prepare_trusted(qp, backend, level)
     g = np.asarray(qp.g, dtype=float).reshape(-1)
     n = g.size
     if not _all_finite(g):
@@ -135,20 +196,8 @@ def prepare(qp: QP, backend: str, level: int | None = None) -> DenseQP:
     has_bounds = qp.lb is not None or qp.ub is not None
     lb = _vector(qp.lb, n, "lb", -np.inf, allow_inf=True)
     ub = _vector(qp.ub, n, "ub", np.inf, allow_inf=True)
-    for lo, hi, what in ((l, u, "inequality row"), (lb, ub, "bound on variable")):
-        if not lo.size or not (lo > hi).any():
-            continue
-        crossed = np.flatnonzero(lo > hi)
-        if crossed.size:
-            i = int(crossed[0])
-            raise InfeasibleError(
-                f"{backend}: {what} {i} has lower side {lo[i]:.6g} above upper side "
-                f"{hi[i]:.6g}{_where(level)}; no point satisfies it",
-                backend=backend,
-                status="crossed bounds",
-                level=level,
-                conflicting=[f"{'C' if what.startswith('ineq') else 'x'}[{i}]"],
-            )
+    _check_crossed(l, u, "inequality row", backend, level)
+    _check_crossed(lb, ub, "bound on variable", backend, level)
     return DenseQP(H, g, A_eq, b_eq, C, l, u, lb, ub, has_bounds)
 
 
@@ -182,23 +231,26 @@ def constraint_violation(qp: DenseQP, x: np.ndarray) -> tuple[float, str]:
     return worst, where
 
 
+# np.max's Python wrapper costs more than the reduction itself at these sizes.
+_largest = np.maximum.reduce
+
+
 def feasibility_scale(qp: DenseQP) -> float:
     """``1 + `` the largest finite right-hand side: tolerances are relative to it."""
-    rhs = np.concatenate([qp.b_eq, qp.l, qp.u, qp.lb, qp.ub])
-    rhs = np.abs(rhs[np.isfinite(rhs)])
-    return 1.0 + (float(rhs.max()) if rhs.size else 0.0)
+    rhs = np.abs(np.concatenate([qp.b_eq, qp.l, qp.u, qp.lb, qp.ub]))
+    return 1.0 + float(_largest(np.where(rhs < np.inf, rhs, 0.0), initial=0.0))
 
 
 def _violation_upper_bound(qp: DenseQP, x: np.ndarray) -> float:
     """Cheap bound on :func:`constraint_violation` (rows not divided by their norms ≥ 1)."""
     worst = 0.0
     if qp.n_eq:
-        worst = float(np.max(np.abs(qp.A_eq @ x - qp.b_eq)))
+        worst = float(_largest(np.abs(qp.A_eq @ x - qp.b_eq)))
     if qp.n_in:
         cx = qp.C @ x
-        worst = max(worst, float(np.max(np.maximum(qp.l - cx, cx - qp.u))))
+        worst = max(worst, float(_largest(np.maximum(qp.l - cx, cx - qp.u))))
     if qp.has_bounds and qp.n:
-        worst = max(worst, float(np.max(np.maximum(qp.lb - x, x - qp.ub))))
+        worst = max(worst, float(_largest(np.maximum(qp.lb - x, x - qp.ub))))
     return worst
 
 

@@ -58,8 +58,17 @@ class Backend(ABC):
     tolerance: float = 1e-9
 
     @abstractmethod
-    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+    def solve(
+        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    ) -> np.ndarray:
         """Optimal ``x`` of ``qp``; ``slot`` selects the warm-start workspace.
+
+        ``trusted=True`` is for formulations that assembled ``qp`` from rows
+        and limits already checked: the backend then skips re-validating
+        shapes, NaN and the symmetry of ``H`` (crossed bounds, the solver's
+        status and the feasibility of the returned ``x`` are still checked).
+        Every block must then be a float64 numpy array of the right shape, or
+        None; anything else is undefined behaviour.
 
         Raises:
             SolverError: not converged / failed (message names backend, status, level).

@@ -87,21 +87,58 @@ def _to_daqp(qp: DenseQP) -> _Arrays:
     return _Arrays(A, bupper, blower, sense)
 
 
+def _refresh_daqp(qp: DenseQP, arrays: _Arrays) -> None:
+    """Write ``qp`` into the arrays :func:`_to_daqp` built for a QP of the same dimensions.
+
+    The slot's DAQP model reads these very buffers, and ``sense`` (which
+    holds DAQP's warm-start active set) is left alone.
+    """
+    nb = qp.n if qp.has_bounds else 0
+    ne = qp.n_eq
+    bu, bl = arrays.bupper, arrays.blower
+    if ne:
+        np.copyto(arrays.A[:ne], qp.A_eq)
+        bu[nb : nb + ne] = qp.b_eq
+        bl[nb : nb + ne] = qp.b_eq
+    if qp.n_in:
+        np.copyto(arrays.A[ne:], qp.C)
+        bu[nb + ne :] = qp.u
+        bl[nb + ne :] = qp.l
+    if nb:
+        bu[:nb] = qp.ub
+        bl[:nb] = qp.lb
+    # What _clip_inf does, without np.clip's Python-level overhead.
+    for side in (bu, bl):
+        np.minimum(side, _INF, out=side)
+        np.maximum(side, -_INF, out=side)
+
+
+_largest = np.maximum.reduce  # np.max's Python wrapper costs more than the reduction here
+
+
 def _quick_feasible(arrays: _Arrays, x: np.ndarray, tolerance: float) -> bool:
     """Sufficient test of :func:`verify`'s condition on DAQP's stacked arrays (fewer numpy calls).
 
     Unscaled row violations bound the row-norm-scaled ones from above, so a
     pass here implies a pass there; a failure falls back to the exact check.
     """
-    values = arrays.A @ x
-    if arrays.bupper.size > values.size:  # simple bounds come first
-        values = np.concatenate([x, values])
-    if not values.size:
+    bu, bl = arrays.bupper, arrays.blower
+    if not bu.size:
         return bool(np.isfinite(x).all())
-    worst = float(np.max(np.maximum(arrays.blower - values, values - arrays.bupper)))
-    sides = np.abs(np.concatenate([arrays.bupper, arrays.blower]))
-    scale = 1.0 + float(np.max(sides, where=sides < _INF, initial=0.0))
-    return worst <= tolerance * scale  # NaN in x fails this comparison
+    nb = bu.size - arrays.A.shape[0]  # simple bounds come first
+    values = np.empty(bu.size)
+    if nb:
+        values[:nb] = x
+    np.matmul(arrays.A, x, out=values[nb:])
+    viol = bl - values
+    np.maximum(viol, values - bu, out=viol)
+    worst = float(_largest(viol))  # NaN in x propagates here and fails both tests below
+    if worst <= tolerance:  # the scale below is >= 1
+        return True
+    # Sides clipped to ±_INF are absent sides: they do not set the scale.
+    sides = np.abs(np.concatenate([bu, bl]))
+    big = float(_largest(np.where(sides < _INF, sides, 0.0)))
+    return worst <= tolerance * (1.0 + big)
 
 
 def independent_equalities(qp: DenseQP, rcond: float = 1e-10) -> DenseQP | None:
@@ -146,7 +183,8 @@ class DaqpBackend(Backend):
         }
         # Feasibility after the solve is checked at this level, relative to 1 + |rhs|.
         self.tolerance = max(1e-9, 10 * primal_tol)
-        self._models: dict[Hashable, tuple[tuple, Any]] = {}
+        # slot -> (dimensions, daqp.Model, the arrays the model reads)
+        self._models: dict[Hashable, tuple[tuple, Any, _Arrays]] = {}
 
     def reset(self) -> None:
         self._models.clear()
@@ -160,20 +198,22 @@ class DaqpBackend(Backend):
             self._models.pop(slot, None)
             return flag
         model.settings = dict(self.settings)
-        self._models[slot] = (key, model)
+        self._models[slot] = (key, model, arrays)
         return model
 
-    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
-        dense = prepare(qp, self.name, level)
+    def solve(
+        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    ) -> np.ndarray:
+        dense = prepare(qp, self.name, level, trusted)
         trivial = trivial_solution(dense, self.name, level)
         if trivial is not None:
             return trivial
-        arrays = _to_daqp(dense)
         key = dense.dimensions()
         cached = self._models.get(slot)
         flag = None
         if cached is not None and cached[0] == key:
-            model = cached[1]
+            model, arrays = cached[1], cached[2]
+            _refresh_daqp(dense, arrays)
             model.update(
                 H=np.ascontiguousarray(dense.H),
                 f=dense.g,
@@ -184,6 +224,9 @@ class DaqpBackend(Backend):
             x, _, flag, _ = model.solve()
             if flag < 1:  # the warm start may have led DAQP astray: retry cold once
                 flag = None
+                arrays = _to_daqp(dense)  # a fresh `sense`: DAQP keeps its active set there
+        else:
+            arrays = _to_daqp(dense)
         if flag is None:
             model = self._setup(slot, key, dense, arrays)
             if isinstance(model, (int, np.integer)):  # setup rejected (e.g. -6)

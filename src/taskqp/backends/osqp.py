@@ -125,9 +125,11 @@ class OsqpBackend(Backend):
         A.sort_indices()
         return P, A, lo, hi
 
-    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+    def solve(
+        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    ) -> np.ndarray:
         osqp = _require()
-        dense = prepare(qp, self.name, level)
+        dense = prepare(qp, self.name, level, trusted)
         trivial = trivial_solution(dense, self.name, level)
         if trivial is not None:
             return trivial

@@ -97,9 +97,11 @@ class ProxqpBackend(Backend):
             data["u_box"] = np.clip(qp.ub, -_INF, _INF)
         return data
 
-    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
+    def solve(
+        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    ) -> np.ndarray:
         proxqp = _require()
-        dense = prepare(qp, self.name, level)
+        dense = prepare(qp, self.name, level, trusted)
         trivial = trivial_solution(dense, self.name, level)
         if trivial is not None:
             return trivial

@@ -139,8 +139,10 @@ class QpsolversBackend(Backend):
             ub if qp.has_bounds else None,
         )
 
-    def solve(self, qp: QP, slot: Hashable = 0, level: int | None = None) -> np.ndarray:
-        dense = prepare(qp, self.name, level)
+    def solve(
+        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    ) -> np.ndarray:
+        dense = prepare(qp, self.name, level, trusted)
         trivial = trivial_solution(dense, self.name, level)
         if trivial is not None:
             return trivial
