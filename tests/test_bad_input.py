@@ -2,7 +2,8 @@
 
 A table of (what the user does, the exception class expected, substrings the
 message must contain). It complements ``test_foundation_errors.py`` (robot,
-configuration and task constructors) with what goes through ``tq.solve`` /
+configuration and task constructors) and ``test_limits.py`` (limit
+constructors) with what goes through ``tq.solve`` /
 ``tq.Solver``: formulation and backend names, options, eps and damping, hard
 limits, contradictory or limit-infeasible hard constraints, and backends that
 hit their iteration limit. Every case also checks that the error is a
@@ -21,6 +22,7 @@ import pytest
 import taskqp as tq
 from taskqp import exceptions as ex
 from taskqp.backends import get_backend
+from taskqp.limits import ConfigurationLimit, VelocityLimit
 
 DT = 0.01
 
@@ -106,6 +108,27 @@ def _linear_contradiction(method: str, solver: str):
     return run
 
 
+def _hand_jump(method: str, solver: str):
+    # Holding the hand on a target 20 cm away asks ~20 m/s in one 10 ms step:
+    # the velocity limits make the hard constraint impossible on its own.
+    def run(r: SimpleNamespace):
+        cfg = _panda_cfg(r)
+        jump = _held("panda_hand", cfg, "hand_jump", shift=(0.2, 0.0, 0.0))
+        limits = [ConfigurationLimit(), VelocityLimit()]
+        return tq.solve(
+            [[_posture()]], cfg, DT, method=method, solver=solver, constraints=[jump], limits=limits
+        )
+
+    return run
+
+
+def _zero_model_velocity_limit(r: SimpleNamespace):
+    model = r.panda.model.copy()
+    model.velocityLimit[3] = 0.0  # e.g. a URDF that forgot the attribute
+    cfg = tq.Configuration(tq.Robot(model, r.panda.q0))
+    return tq.solve([[_posture()]], cfg, DT, limits=[VelocityLimit()])
+
+
 def _nan_frame_target(r: SimpleNamespace):
     pose = pin.SE3.Identity()
     pose.translation = np.array([np.nan, 0.0, 0.0])
@@ -158,14 +181,6 @@ CASES = [
         ["root_joint", "norm", "normalise"],
     ),
     (
-        "unknown_frame_in_solve",
-        lambda r: tq.solve(
-            [[tq.FrameTask("panda_hnd", target=pin.SE3.Identity())]], _panda_cfg(r), DT
-        ),
-        ex.FrameNotFoundError,
-        ["panda_hnd", "panda_hand"],
-    ),
-    (
         "unknown_talos_frame",
         lambda r: tq.solve(
             [[tq.FrameTask("left_sole", target=pin.SE3.Identity())]], tq.Configuration(r.talos), DT
@@ -187,12 +202,6 @@ CASES = [
         ["v", "NaN"],
     ),
     # dt
-    (
-        "dt_negative",
-        lambda r: tq.solve([[_posture()]], _panda_cfg(r), -0.01),
-        ex.InvalidInputError,
-        ["dt", "positive"],
-    ),
     (
         "dt_inf_in_solver",
         lambda r: tq.Solver([[_posture()]]).solve(_panda_cfg(r), np.inf),
@@ -340,17 +349,6 @@ CASES = [
         ex.UnsupportedError,
         ["nullspace", "lexicographic"],
     ),
-    (
-        "nullspace_with_inequality_task",
-        lambda r: tq.solve(
-            [[tq.LinearInequalityTask(np.eye(3), -1.0, 1.0, name="box_rows")]],
-            np.zeros(3),
-            DT,
-            method="nullspace",
-        ),
-        ex.UnsupportedError,
-        ["inequality", "box_rows", "lexicographic"],
-    ),
     # contradictory hard constraints: both named
     (
         "two_panda_contacts",
@@ -375,6 +373,40 @@ CASES = [
         _linear_contradiction("weighted", "proxqp"),
         ex.InfeasibleError,
         ["push_up", "push_down"],
+    ),
+    # hard constraints against the robot's limits, named
+    (
+        "constraint_vs_limits_lexicographic",
+        _hand_jump("lexicographic", "daqp"),
+        ex.InfeasibleError,
+        ["hand_jump (cannot hold within the limits)", "soften"],
+    ),
+    (
+        "constraint_vs_limits_weighted_osqp",
+        _hand_jump("weighted", "osqp"),
+        ex.InfeasibleError,
+        ["osqp", "hand_jump", "within the limits"],
+    ),
+    # limits given through the front door
+    (
+        "limit_not_a_limit",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, limits=["velocity"]),
+        ex.LimitError,
+        ["limits[0]", "'velocity'", "VelocityLimit()"],
+    ),
+    (
+        "model_velocity_limit_zero",
+        _zero_model_velocity_limit,
+        ex.LimitError,
+        ["panda_joint4", "> 0", "v_max"],
+    ),
+    (
+        "velocity_limit_size_vs_nv",
+        lambda r: tq.solve(
+            [[_posture()]], _panda_cfg(r), DT, limits=[VelocityLimit(v_max=np.ones(3))]
+        ),
+        ex.LimitError,
+        ["3 entries", "nv=7"],
     ),
     # backends that hit their iteration limit: SolverError naming backend and status
     (

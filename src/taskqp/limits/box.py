@@ -91,6 +91,11 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
         key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
     )
     for index, limit in ordered:
+        if not callable(getattr(limit, "compute_bounds", None)):
+            raise LimitError(
+                f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
+                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
+            )
         name = _name(limit, index)
         lo, hi = limit.compute_bounds(configuration, dt)
         lo = np.asarray(lo, dtype=float).reshape(-1)
