@@ -23,17 +23,20 @@ active rows, proxqp at its iteration limit, mostly on weighted QPs with the
 default λ = 1e-9), but must never return a wrong velocity.
 
 The CI profile (``HYPOTHESIS_PROFILE=ci``, see conftest) runs 40 draws per
-property; ``HYPOTHESIS_PROFILE=dev`` runs 300.
+property, derandomised here so that CI is reproducible; ``HYPOTHESIS_PROFILE=dev``
+runs 300 fresh draws. A failing draw prints ``params``: rebuild it with
+``build_draw(*params)``.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 from _reference import lexicographic_reference
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import taskqp as tq
@@ -46,12 +49,16 @@ DT = 0.01
 EPS = 1e-9  # below every σ a draw keeps (filtered), so truncation is not in play
 EXACT = ["daqp", "quadprog"]
 FIRST_ORDER = ["proxqp", "osqp"]
+#: Same draws on every CI run (the dev profile explores fresh ones).
+_settings = settings(derandomize=os.environ.get("HYPOTHESIS_PROFILE", "ci") == "ci")
 #: Backends that must solve every draw; the others may refuse with a SolverError.
 MUST_SOLVE = ("daqp",)
 
 
 @dataclass
 class Draw:
+    #: build_draw's arguments, so a failing draw can be rebuilt by hand
+    params: tuple
     robot: tq.Robot
     cfg: tq.Configuration
     stack: tq.Stack
@@ -132,7 +139,8 @@ def build_draw(n: int, n_levels: int, where: str, seed: int, with_inequalities: 
         # v = 0 keeps every bound when q is inside its range, so this always holds.
         row = rng.standard_normal((1, n))
         constraints = [tq.LinearTask(row, [0.0], name="hard_row")]
-    return Draw(robot, cfg, tq.Stack(levels), limits, constraints, where == "inside")
+    params = (n, n_levels, where, seed, with_inequalities)
+    return Draw(params, robot, cfg, tq.Stack(levels), limits, constraints, where == "inside")
 
 
 @st.composite
@@ -220,6 +228,7 @@ def _well_conditioned(levels: list, nv: int) -> bool:
     return True
 
 
+@_settings
 @given(draws())
 def test_velocity_finite_and_box_holds(d: Draw):
     box = velocity_box(d.limits, d.cfg, DT)
@@ -238,6 +247,7 @@ def test_velocity_finite_and_box_holds(d: Draw):
                 assert np.allclose(rows.A @ v, rows.b, atol=1e-6 * scale), (method, solver)
 
 
+@_settings
 @given(draws())
 def test_lexicographic_optimal_against_reference(d: Draw):
     levels = _levels(d)
@@ -255,6 +265,7 @@ def test_lexicographic_optimal_against_reference(d: Draw):
         assert abs(a - b) <= 1e-6 * (1.0 + b), f"level {k}: taskqp {a:.9g}, reference {b:.9g}"
 
 
+@_settings
 @given(draws())
 def test_backends_agree(d: Draw):
     levels = _levels(d)
@@ -279,6 +290,7 @@ def test_backends_agree(d: Draw):
                 )
 
 
+@_settings
 @given(draws(with_inequalities=False))
 def test_qp_equals_closed_form_when_nothing_is_active(d: Draw):
     # Wide limits from a state inside the range: nothing can be active unless the
