@@ -24,7 +24,7 @@ ever relaxed beyond what a higher-precedence limit imposes.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +34,35 @@ from ..exceptions import LimitError
 from .limit import Limit
 
 _DEFAULT_PRECEDENCE = 2
+
+
+class _Sources(Sequence):
+    """Read-only sequence: the name of the limit that set each side of the box (None if free).
+
+    Stores the winning limit's position per index; names are only made when
+    someone reads them (messages, :meth:`Box.active`), not on every step.
+    """
+
+    def __init__(self, winner: np.ndarray, limits: Sequence[Limit]) -> None:
+        self._winner = winner
+        self._limits = limits
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        j = int(self._winner[i])
+        return None if j < 0 else _name(self._limits[j], j)
+
+    def __len__(self) -> int:
+        return int(self._winner.size)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Sequence):
+            return list(self) == list(other)
+        return NotImplemented
+
+    def __repr__(self) -> str:
+        return repr(list(self))
 
 
 @dataclass
@@ -49,8 +78,8 @@ class Box:
 
     lower: np.ndarray
     upper: np.ndarray
-    lower_source: list[str | None]
-    upper_source: list[str | None]
+    lower_source: Sequence[str | None]
+    upper_source: Sequence[str | None]
     clipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
     @property
@@ -81,46 +110,58 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
         LimitError: a limit returned bounds of the wrong size, NaN, or lower > upper.
     """
     nv = configuration.nv
-    lower = np.full(nv, -np.inf)
-    upper = np.full(nv, np.inf)
-    lower_source: list[str | None] = [None] * nv
-    upper_source: list[str | None] = [None] * nv
-    clipped = np.zeros(nv, dtype=bool)
+    limits = list(limits)
     ordered = sorted(
         enumerate(limits),
         key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
     )
+    lower = upper = None
+    # Position (in `limits`) of the limit that set each side; -1 where free.
+    lower_winner = upper_winner = clipped = None
     for index, limit in ordered:
         if not callable(getattr(limit, "compute_bounds", None)):
             raise LimitError(
                 f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
                 "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
             )
-        name = _name(limit, index)
         lo, hi = limit.compute_bounds(configuration, dt)
         lo = np.asarray(lo, dtype=float).reshape(-1)
         hi = np.asarray(hi, dtype=float).reshape(-1)
         if lo.size != nv or hi.size != nv:
             raise LimitError(
-                f"limit {name!r} returned bounds of size {lo.size}/{hi.size}, not nv={nv}"
+                f"limit {_name(limit, index)!r} returned bounds of size {lo.size}/{hi.size}, "
+                f"not nv={nv}"
             )
-        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
-            raise LimitError(f"limit {name!r} returned NaN bounds")
-        crossed = np.flatnonzero(lo > hi)
-        if crossed.size:
-            i = int(crossed[0])
+        if not (lo <= hi).all():  # false for NaN as well as for crossed sides
+            if np.isnan(lo).any() or np.isnan(hi).any():
+                raise LimitError(f"limit {_name(limit, index)!r} returned NaN bounds")
+            i = int(np.flatnonzero(lo > hi)[0])
             raise LimitError(
-                f"limit {name!r} returned lower {lo[i]:.6g} > upper {hi[i]:.6g} at v[{i}]"
+                f"limit {_name(limit, index)!r} returned lower {lo[i]:.6g} > upper {hi[i]:.6g} "
+                f"at v[{i}]"
             )
+        if lower is None:  # the first box: nothing to intersect with yet
+            lower, upper = lo.copy(), hi.copy()
+            lower_winner = np.where(lo > -np.inf, index, -1)
+            upper_winner = np.where(hi < np.inf, index, -1)
+            continue
         # Outside the current box on the far side: clipping turns an empty
         # intersection into the nearest admissible velocity.
         outside = (hi < lower) | (lo > upper)
-        clipped |= outside
-        new_lo = np.clip(lo, lower, upper)
-        new_hi = np.clip(hi, lower, upper)
-        for i in np.flatnonzero(new_lo > lower):
-            lower_source[i] = name
-        for i in np.flatnonzero(new_hi < upper):
-            upper_source[i] = name
+        clipped = outside if clipped is None else clipped | outside
+        # np.clip(x, lower, upper), without its Python-level overhead (lower <= upper here).
+        new_lo = np.minimum(np.maximum(lo, lower), upper)
+        new_hi = np.minimum(np.maximum(hi, lower), upper)
+        np.copyto(lower_winner, index, where=new_lo > lower)
+        np.copyto(upper_winner, index, where=new_hi < upper)
         lower, upper = new_lo, new_hi
-    return Box(lower, upper, lower_source, upper_source, np.flatnonzero(clipped))
+    if lower is None:
+        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+        lower_winner = upper_winner = np.full(nv, -1)
+    return Box(
+        lower,
+        upper,
+        _Sources(lower_winner, limits),
+        _Sources(upper_winner, limits),
+        np.zeros(0, dtype=int) if clipped is None else np.flatnonzero(clipped),
+    )
