@@ -87,3 +87,25 @@ def test_compare_reports_active_limits(planar):
         assert_closed_form_agrees(
             stack, cfg, 0.01, limits=limits, methods=["lexicographic"], solvers=["daqp"]
         )
+
+
+@pytest.mark.parametrize("solver", ["daqp", "quadprog", "proxqp"])
+def test_panda_reach_through_degenerate_vertices(panda, solver):
+    """A far reach saturates several joints at once; the level QPs then sit on degenerate
+    vertices (nearly parallel active bounds). Regression: DAQP called one infeasible."""
+    cfg = tq.Configuration(panda)
+    hand = tq.FrameTask("panda_hand", position_cost=1.0, orientation_cost=0.0, gain=0.3)
+    target = cfg.get_transform_frame_to_world("panda_hand")
+    target.translation = np.array([0.9, 0.0, 0.5])
+    hand.set_target(target)
+    stack = tq.Stack([[hand], [tq.PostureTask(cost=0.1, gain=0.1)]])
+    limits = [tq.ConfigurationLimit(), tq.VelocityLimit()]
+    solver_obj = tq.Solver(stack, solver=solver, limits=limits)
+    model = panda.model
+    tol = 1e-9 if solver != "proxqp" else 1e-6
+    for _ in range(160):
+        v = solver_obj.solve(cfg, 0.01)
+        assert np.all(np.abs(v) <= model.velocityLimit + tol)
+        cfg.integrate_inplace(v, 0.01)
+        assert np.all(cfg.q <= model.upperPositionLimit + 1e-6)
+        assert np.all(cfg.q >= model.lowerPositionLimit - 1e-6)

@@ -119,6 +119,9 @@ class LexicographicQP:
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
         self._last_v = np.zeros(0)
+        self._fallback: Any = None
+        #: Level QPs a second exact backend solved after this one failed (see _solve_qp).
+        self.fallback_solves = 0
 
     # ------------------------------------------------------------------ solve
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
@@ -144,9 +147,7 @@ class LexicographicQP:
             state.hard.ineq_names = []
             report = self._step(state, hard.E, hard.d, hard_ineq, eps, 0, "constraints", result)
             held = self._hard_tolerance()
-            if (report.residual > held or report.slack > held) and (
-                self.on_infeasible == "raise"
-            ):
+            if (report.residual > held or report.slack > held) and (self.on_infeasible == "raise"):
                 self._raise_infeasible(configuration, dt, hard, report)
             result.levels.append(report)
         for level in owner.stack:
@@ -320,22 +321,53 @@ class LexicographicQP:
         result.qp_calls += 1
 
     def _solve_qp(self, qp: Any, slot: Hashable, level: int | None) -> np.ndarray:
-        """Backend solve; on failure of a QP that ``x = 0`` satisfies, retry once widened.
+        """Backend solve, with two retries for a QP that ``x = 0`` is known to satisfy.
 
-        Bounds made active by the levels above meet at ``x = 0`` in more rows than
-        there are variables (a degenerate vertex) and dual active-set solvers
-        (quadprog) may then call a feasible QP infeasible. The retry widens every
-        side by 1e-12 (relative), which removes the degeneracy; the result can
-        overshoot a bound by that much, far below every backend's tolerance.
+        The levels above leave ``v*`` feasible, so ``x = 0`` satisfies every level
+        QP up to rounding; a backend that still fails has met a degenerate
+        vertex: bounds made active above meet at ``x = 0`` in more rows than
+        there are variables, some nearly parallel. Dual active-set solvers
+        (quadprog, DAQP) may then call the feasible QP infeasible. Retries:
+
+        1. the same backend with every side widened by 1e-12 (relative), which
+           removes exact degeneracy at an overshoot far below any tolerance;
+        2. the other exact active-set backends (quadprog, DAQP) in turn, on the
+           widened QP. Their answer passes the same final checks.
+
+        A QP that ``x = 0`` does not satisfy (a bound the robot already breaks,
+        or a real conflict) is not retried: its error goes to the caller.
         """
         try:
             return self.backend.solve(qp, slot=slot, level=level)
-        except SolverError:
+        except SolverError as first:
             if qp.C is None or np.any(qp.l > 0.0) or np.any(qp.u < 0.0):
                 raise
             widen = 1e-12 * (1.0 + float(np.max(np.abs(self._last_v), initial=0.0)))
             qp.l, qp.u = qp.l - widen, qp.u + widen
-            return self.backend.solve(qp, slot=(slot, "widened"), level=level)
+            try:
+                return self.backend.solve(qp, slot=(slot, "widened"), level=level)
+            except SolverError:
+                pass
+            for other in self._fallback_backends():
+                try:
+                    x = other.solve(qp, slot=(slot, "fallback"), level=level)
+                except SolverError:
+                    continue
+                self.fallback_solves += 1
+                return x
+            raise first from None
+
+    def _fallback_backends(self) -> list[Any]:
+        from ..backends import available_solvers, get_backend
+
+        if self._fallback is None:
+            installed = available_solvers()
+            self._fallback = [
+                get_backend(name)
+                for name in ("quadprog", "daqp")
+                if name != self.backend.name and name in installed
+            ]
+        return self._fallback
 
     def _hard_tolerance(self) -> float:
         """Residual under which the hard level counts as held (looser for first-order backends)."""
