@@ -109,3 +109,24 @@ def test_panda_reach_through_degenerate_vertices(panda, solver):
         cfg.integrate_inplace(v, 0.01)
         assert np.all(cfg.q <= model.upperPositionLimit + 1e-6)
         assert np.all(cfg.q >= model.lowerPositionLimit - 1e-6)
+
+
+def test_backends_agree_with_inequality_level_and_limits():
+    rng = np.random.default_rng(3)
+    nv = 7
+    box = tq.LinearInequalityTask(rng.standard_normal((2, nv)), -0.05, 0.05, name="box")
+    track = tq.LinearTask(rng.standard_normal((3, nv)), 2 * rng.standard_normal(3))
+    stack = tq.Stack([[box], [track], [tq.DampingTask(0.1)]])
+    limits = [tq.VelocityLimit(v_max=np.full(nv, 0.3))]
+    with pytest.raises(tq.exceptions.UnsupportedError, match="reference='quadprog'"):
+        compare(stack, np.zeros(nv), 0.01, limits=limits, methods=["lexicographic"])
+    report = tq.testing.assert_backends_agree(
+        stack,
+        np.zeros(nv),
+        0.01,
+        limits=limits,
+        methods=["lexicographic"],
+        solvers=["daqp", "proxqp"],
+        atol=1e-5,
+    )
+    assert any(r.active for r in report.runs)

@@ -4,7 +4,7 @@ Declare a stack of tasks, pick a formulation (closed-form null space, weighted
 QP, lexicographic QP) and a backend, and get the joint velocity.
 """
 
-from . import exceptions, linalg
+from . import exceptions, linalg, testing
 from .backends import available_solvers, get_backend
 from .configuration import Configuration, JointSpaceConfiguration
 from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
@@ -84,6 +84,7 @@ __all__ = [
     "nullspace_projector_svd",
     "run_scenario",
     "solve",
+    "testing",
     "truncated_pinv",
     "velocity_box",
 ]

@@ -103,8 +103,17 @@ def compare(
     eps: float = DEFAULT_EPS,
     damping: float | None = None,
     atol: float | None = None,
+    reference: str = "closed_form",
 ) -> Comparison:
-    """Solve with each method and backend, and compare with the closed-form reference."""
+    """Solve with each method and backend, and compare with a reference.
+
+    Args:
+        reference: ``"closed_form"`` (default; needs equality tasks only) or the
+            name of an exact backend (``"quadprog"``, ``"daqp"``): then every run is
+            compared with that backend's answer to the same problem, which also
+            works with inequality tasks, limits and hard inequality constraints.
+    """
+    from .exceptions import UnsupportedError
     from .solve import Solver
 
     stack = as_stack(stack)
@@ -112,14 +121,32 @@ def compare(
     constraints = list(constraints or [])
     levels = ([list(constraints)] if constraints else []) + [list(lv.tasks) for lv in stack]
     out = Comparison()
+    inequalities = [t.name for t in [*constraints, *stack.tasks] if t.is_inequality]
+    if reference == "closed_form" and inequalities:
+        raise UnsupportedError(
+            f"no closed-form reference for inequality tasks ({', '.join(inequalities)}); "
+            "pass reference='quadprog' (or another exact backend) to compare backends instead"
+        )
     for method in methods:
-        if method == "lexicographic":
-            reference = solve_nullspace(Stack(levels), cfg, dt, eps=eps)
+        if reference != "closed_form":
+            ref_solver = Solver(
+                stack,
+                method=method,
+                solver=reference,
+                limits=limits,
+                constraints=constraints,
+                eps=eps,
+                damping=damping,
+                fast_path=False,
+            )
+            reference_v = ref_solver.solve(cfg, dt)
+        elif method == "lexicographic":
+            reference_v = solve_nullspace(Stack(levels), cfg, dt, eps=eps)
         elif method == "weighted":
             if constraints:
                 raise ValueError("the weighted reference has no hard constraints; drop them")
             lam = DEFAULT_DAMPING if damping is None else damping
-            reference = weighted_least_squares(stack, cfg, dt, lam)
+            reference_v = weighted_least_squares(stack, cfg, dt, lam)
         else:
             raise ValueError(f"no closed-form reference for method {method!r}")
         for name in solvers:
@@ -140,7 +167,7 @@ def compare(
                     method,
                     solver._impl.backend.name,
                     v,
-                    reference,
+                    reference_v,
                     list(res.active) if res else [],
                     _tolerance(solver, atol),
                 )
@@ -182,4 +209,45 @@ def assert_closed_form_agrees(
             + ":\n"
             + str(report)
         )
+    return report
+
+
+def assert_backends_agree(
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    limits: Sequence[Any] | None = None,
+    constraints: Sequence[Any] | None = None,
+    methods: Sequence[str] = ("lexicographic", "weighted"),
+    solvers: Sequence[str | None] = ("daqp", "proxqp", "osqp"),
+    reference: str = "quadprog",
+    eps: float = DEFAULT_EPS,
+    damping: float | None = None,
+    atol: float | None = None,
+) -> Comparison:
+    """Assert every backend's velocity equals an exact reference backend's, limits active or not.
+
+    Works for stacks the closed form cannot take (inequality tasks, hard
+    inequality constraints). Where the QP's optimum is not unique in ``v``
+    (e.g. a weighted stack with no damping) backends may legitimately differ.
+
+    Raises:
+        AssertionError: with the largest difference and where.
+    """
+    report = compare(
+        stack,
+        configuration,
+        dt,
+        limits,
+        constraints,
+        methods,
+        solvers,
+        eps,
+        damping,
+        atol,
+        reference=reference,
+    )
+    bad = [r for r in report.runs if not r.agrees]
+    if bad:
+        raise AssertionError(f"backends disagree with {reference!r}:\n{report}")
     return report
