@@ -50,7 +50,7 @@ class InequalityRows:
     name: str = ""
 
 
-def _check_rows(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) -> None:
+def _check_shapes(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) -> None:
     if A.ndim != 2 or A.shape[1] != nv:
         raise ShapeError(
             f"task {task.name!r} produced a Jacobian of shape {A.shape}; it must have nv={nv} "
@@ -61,7 +61,11 @@ def _check_rows(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) ->
             raise ShapeError(
                 f"task {task.name!r} produced {vec.shape} values for {A.shape[0]} rows"
             )
-    if not (np.isfinite(A).all() and all(np.isfinite(v).all() for v in vectors)):
+
+
+def check_finite_rows(task: BaseTask, rows: TaskRows) -> None:
+    """Raise :class:`NonFiniteError` naming ``task`` if its rows hold NaN or inf."""
+    if not (np.isfinite(rows.A).all() and np.isfinite(rows.b).all()):
         raise NonFiniteError(f"task {task.name!r} produced NaN or inf rows")
 
 
@@ -76,16 +80,28 @@ class BaseTask:
         self.cost = check_nonnegative(cost, "cost", self.name)
 
     def row_costs(self, m: int) -> np.ndarray:
-        """Cost of each of ``m`` rows (broadcast from a scalar or a vector)."""
+        """Cost of each of ``m`` rows (broadcast from a scalar or a vector).
+
+        The result is kept for the next call with the same ``m`` and the same
+        ``cost`` object (reassigning ``cost``, as :meth:`set_cost` does, makes a
+        new one); a broadcast scalar is read-only since it is shared between steps.
+        """
+        cached = getattr(self, "_row_costs_cache", None)
+        if cached is not None and cached[0] is self.cost and cached[1] == m:
+            return cached[2]
         cost = np.asarray(self.cost, dtype=float)
         if cost.ndim == 0:
-            return np.full(m, float(cost))
-        if cost.size != m:
+            out = np.full(m, float(cost))
+            out.setflags(write=False)
+        elif cost.size != m:
             raise TaskDefinitionError(
                 f"task {self.name!r} has {cost.size} costs for {m} rows; "
                 "give one cost per row or a scalar"
             )
-        return cost
+        else:
+            out = cost
+        self._row_costs_cache = (self.cost, m, out)
+        return out
 
     def set_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost (scalar or one per row, >= 0)."""
@@ -134,6 +150,17 @@ class Task(BaseTask):
 
     def compute_rows(self, configuration: AnyConfiguration, dt: float) -> TaskRows:
         """Rows ``A v ≈ b`` with ``b = b_ff − (gain/dt) e``."""
+        rows = self.compute_rows_unchecked(configuration, dt)
+        check_finite_rows(self, rows)
+        return rows
+
+    def compute_rows_unchecked(self, configuration: AnyConfiguration, dt: float) -> TaskRows:
+        """:meth:`compute_rows` without its NaN/inf check (shapes are still checked).
+
+        For callers that check the stacked rows of many tasks at once and name
+        the culprit with :func:`check_finite_rows` when that fails
+        (:func:`~taskqp.formulations.rows.level_equality_rows`).
+        """
         e = np.asarray(self.compute_error(configuration), dtype=float)
         A = np.asarray(self.compute_jacobian(configuration), dtype=float)
         b = -(self.gain / dt) * e
@@ -141,7 +168,7 @@ class Task(BaseTask):
         if ff is not None:
             b = b + ff
         cost = self.row_costs(A.shape[0])
-        _check_rows(self, A, configuration.nv, b)
+        _check_shapes(self, A, configuration.nv, b)
         return TaskRows(A, b, cost, self.name)
 
 

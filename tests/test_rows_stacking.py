@@ -1,0 +1,70 @@
+"""level_equality_rows: one finiteness check per level still names the culprit; cached costs.
+
+The stacked block is compared with the per-task definition ``diag(c) A`` /
+``c ∘ b`` built from each task's own (checked) ``compute_rows``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import taskqp as tq
+from taskqp.exceptions import NonFiniteError
+from taskqp.formulations.rows import level_equality_rows
+from taskqp.stack import Level, Stack
+from taskqp.tasks.task import Task
+
+
+class _NanTask(Task):
+    """A task whose Jacobian holds NaN (a broken user task)."""
+
+    def compute_error(self, configuration):
+        return np.zeros(2)
+
+    def compute_jacobian(self, configuration):
+        J = np.ones((2, configuration.nv))
+        J[1, 0] = np.nan
+        return J
+
+
+def _level(*tasks) -> Level:
+    return Stack([list(tasks)]).levels[0]
+
+
+def test_stacked_rows_equal_the_per_task_definition() -> None:
+    robot = tq.Robot.planar(n_links=5)
+    cfg = tq.Configuration(robot, np.linspace(0.2, -0.4, 5))
+    frame = tq.FrameTask("end_effector", position_cost=[1.0, 2.0, 0.5], orientation_cost=0.3)
+    frame.set_target_from_configuration(tq.Configuration(robot, np.zeros(5)))
+    posture = tq.PostureTask(cost=0.2, gain=0.5)
+    linear = tq.LinearTask(np.arange(10.0).reshape(2, 5), np.array([1.0, -1.0]), cost=3.0)
+    level = _level(frame, posture, linear)
+    A, b, rows = level_equality_rows(level, cfg, 0.01)
+    ref = [t.compute_rows(cfg, 0.01) for t in (frame, posture, linear)]
+    np.testing.assert_array_equal(A, np.vstack([r.A * r.cost[:, None] for r in ref]))
+    np.testing.assert_array_equal(b, np.concatenate([r.b * r.cost for r in ref]))
+    assert [r.name for r in rows] == [r.name for r in ref]
+
+
+def test_nan_rows_name_the_task_in_a_stacked_level() -> None:
+    cfg = tq.Configuration(tq.Robot.planar(n_links=3))
+    level = _level(tq.PostureTask(), _NanTask(name="broken"), tq.DampingTask())
+    with pytest.raises(NonFiniteError, match="'broken' produced NaN or inf rows"):
+        level_equality_rows(level, cfg, 0.01)
+    with pytest.raises(NonFiniteError, match="'broken'"):
+        _NanTask(name="broken").compute_rows(cfg, 0.01)  # the task's own check is kept
+
+
+def test_cost_changes_reach_the_rows() -> None:
+    cfg = tq.Configuration(tq.Robot.planar(n_links=3), np.array([0.3, 0.2, 0.1]))
+    posture = tq.PostureTask(cost=1.0)
+    np.testing.assert_array_equal(posture.compute_rows(cfg, 0.01).cost, np.ones(3))
+    posture.set_cost(2.0)
+    np.testing.assert_array_equal(posture.compute_rows(cfg, 0.01).cost, np.full(3, 2.0))
+    posture.set_cost(np.array([1.0, 2.0, 3.0]))
+    np.testing.assert_array_equal(posture.compute_rows(cfg, 0.01).cost, [1.0, 2.0, 3.0])
+    frame = tq.FrameTask("end_effector", position_cost=1.0, orientation_cost=1.0)
+    frame.set_target_from_configuration(cfg)
+    frame.set_orientation_cost(0.0)
+    np.testing.assert_array_equal(frame.compute_rows(cfg, 0.01).cost, [1, 1, 1, 0, 0, 0])
