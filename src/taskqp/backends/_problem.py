@@ -304,17 +304,17 @@ def optimality_error(
         grad = grad + qp.C.T @ z_in
         cx = qp.C @ x
         gap = np.where(z_in > 0, qp.u - cx, cx - qp.l)
-        comp = float(np.max(np.abs(z_in) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+        comp = float(_largest(np.abs(z_in) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
     if z_box is not None and z_box.size:
         grad = grad + z_box
         gap = np.where(z_box > 0, qp.ub - x, x - qp.lb)
         comp = max(
-            comp, float(np.max(np.abs(z_box) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+            comp, float(_largest(np.abs(z_box) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
         )
-    scale = 1.0 + float(np.max(np.abs(qp.g), initial=0.0)) * (
-        1.0 + float(np.max(np.abs(x), initial=0.0))
+    scale = 1.0 + float(_largest(np.abs(qp.g), initial=0.0)) * (
+        1.0 + float(_largest(np.abs(x), initial=0.0))
     )
-    return max(float(np.max(np.abs(grad), initial=0.0)), comp) / scale
+    return max(float(_largest(np.abs(grad), initial=0.0)), comp) / scale
 
 
 def failure(
