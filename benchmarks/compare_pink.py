@@ -41,7 +41,13 @@ def best(
     summaries: list[harness.Summary], family: str, method: str | None = None, clean: bool = True
 ) -> harness.Summary | None:
     """Fastest contender of a family (and method); ``clean``: without failures or violations."""
-    pool = [s for s in summaries if s.family == family and (method is None or s.method == method)]
+    pool = [
+        s
+        for s in summaries
+        if s.family == family
+        and (method is None or s.method == method)
+        and s.median_us == s.median_us  # not NaN: the run produced timings
+    ]
     if clean:
         pool = [
             s for s in pool if s.failures == 0 and s.q_violations == 0 and s.v_violations == 0
@@ -64,11 +70,20 @@ def compare(
     log(f"== {problem.name}")
     runners = contenders(problem, quick)
     summaries = harness.alternate(runners, steps, warmup, rounds, log)
+    budget = harness.RUN_BUDGET_S
+    stalled = {s.label for s in summaries if s.timeouts}
     for runner, summary in zip(runners, summaries, strict=True):
-        summary.split_us = harness.measure_split(runner, split_steps, warmup)
+        if summary.label in stalled:
+            continue
+        status, value, _ = harness.isolated(
+            harness.measure_split, budget, runner, split_steps, warmup
+        )
+        summary.split_us = value if status == "ok" else {}
     checks = []
     backends = harness.taskqp_solvers()
     for runner in runners:
+        if runner.label in stalled:
+            continue
         if isinstance(runner, harness.TaskqpRunner) and runner.method in (
             "weighted",
             "lexicographic",
@@ -77,16 +92,19 @@ def compare(
             reference = next(
                 (b for b in ("daqp", "quadprog") if b in backends and b != runner.solver), None
             )
-            checks += [
-                c.as_dict()
-                for c in harness.cross_check(
-                    problem,
-                    harness.TaskqpRunner(problem, runner.method, runner.solver or None),
-                    min(steps, check_steps),
-                    check_every,
-                    reference,
-                )
-            ]
+            status, value, done = harness.isolated(
+                harness.cross_check,
+                budget,
+                problem,
+                harness.TaskqpRunner(problem, runner.method, runner.solver or None),
+                min(steps, check_steps),
+                check_every,
+                reference,
+            )
+            if status == "ok":
+                checks += [c.as_dict() for c in value]
+            else:
+                log(f"    cross-check of {runner.label} stopped at step {done}: {status} {value}")
     pink_best = best(summaries, "pink")
     ratios = {}
     for s in summaries:

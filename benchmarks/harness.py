@@ -186,6 +186,8 @@ class RunRecord:
     max_v_violation: float = 0.0
     track_err_mean_mm: float = 0.0
     track_err_max_mm: float = 0.0
+    timed_out: bool = False  # killed after the wall-clock budget (see isolated)
+    steps_done: int = 0
 
 
 class LimitChecker:
@@ -239,8 +241,12 @@ def _current_target(runner: Runner) -> object:
     raise AttributeError(f"no target on {task!r}")
 
 
-def timed_run(runner: Runner, steps: int, warmup: int) -> RunRecord:
-    """Reset, warm up, then time ``steps`` steps of solve + integrate."""
+def timed_run(runner: Runner, steps: int, warmup: int, progress=None) -> RunRecord:
+    """Reset, warm up, then time ``steps`` steps of solve + integrate.
+
+    ``progress``: optional shared counter set to the number of steps done (for
+    a parent process that may have to stop a run that hangs).
+    """
     problem = runner.problem
     runner.reset()
     checker = LimitChecker(load_robot(problem.robot).model, problem.velocity_limit)
@@ -266,6 +272,8 @@ def timed_run(runner: Runner, steps: int, warmup: int) -> RunRecord:
                 if len(rec.failure_messages) < 3:
                     rec.failure_messages.append(f"step {k}: {type(exc).__name__}: {exc}"[:300])
         t1 = clock()
+        if progress is not None:
+            progress.value = k + 1
         if k < warmup:
             continue
         i = k - warmup
@@ -281,6 +289,61 @@ def timed_run(runner: Runner, steps: int, warmup: int) -> RunRecord:
         errs[i] = tracker.error(q, _current_target(runner))
     rec.track_err_mean_mm = float(np.mean(errs) * 1e3)
     rec.track_err_max_mm = float(np.max(errs) * 1e3)
+    rec.steps_done = steps
+    return rec
+
+
+#: Wall-clock budget (s) of one run in a child process; a backend that hangs
+#: in C code cannot be interrupted any other way.
+RUN_BUDGET_S = 150.0
+
+
+def isolated(fn: Callable, budget_s: float, *args, **kwargs) -> tuple[str, object, int]:
+    """Run ``fn(*args, progress=counter, **kwargs)`` in a forked child with a time budget.
+
+    Returns ``(status, value, steps_done)`` with status ``"ok"``, ``"error"``
+    (value: the message) or ``"timeout"`` (the child was killed).
+    """
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    counter = ctx.Value("i", 0, lock=False)
+    recv, send = ctx.Pipe(duplex=False)
+
+    def child() -> None:
+        try:
+            send.send(("ok", fn(*args, progress=counter, **kwargs)))
+        except BaseException as exc:  # reported to the parent, never swallowed
+            send.send(("error", f"{type(exc).__name__}: {exc}"[:300]))
+        finally:
+            send.close()
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    send.close()
+    status, value = "timeout", None
+    if recv.poll(budget_s):
+        try:
+            status, value = recv.recv()
+        except EOFError:
+            status, value = "error", f"child exited with code {proc.exitcode}"
+    proc.join(timeout=2.0)
+    if proc.is_alive():
+        proc.kill()
+        proc.join()
+    recv.close()
+    return status, value, int(counter.value)
+
+
+def guarded_run(runner: Runner, steps: int, warmup: int, budget_s: float) -> RunRecord:
+    """:func:`timed_run` in a child process; a run past ``budget_s`` is recorded as timed out."""
+    status, value, done = isolated(timed_run, budget_s, runner, steps, warmup)
+    if status == "ok":
+        return value
+    rec = RunRecord(runner.label, np.empty(0), timed_out=status == "timeout", steps_done=done)
+    rec.failures = 1
+    what = f"no answer within {budget_s:.0f} s" if rec.timed_out else str(value)
+    rec.failure_messages = [f"run stopped at step {done} of {warmup + steps}: {what}"]
     return rec
 
 
@@ -305,6 +368,7 @@ class Summary:
     track_err_mean_mm: float
     track_err_max_mm: float
     failure_messages: list[str]
+    timeouts: int = 0
     split_us: dict[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
@@ -312,42 +376,60 @@ class Summary:
 
 
 def summarise(runner: Runner, records: list[RunRecord]) -> Summary:
-    pooled = np.concatenate([r.times_us for r in records])
+    done = [r for r in records if r.times_us.size]
+    pooled = np.concatenate([r.times_us for r in done]) if done else np.empty(0)
+    nan = float("nan")
     return Summary(
         label=runner.label,
         family=runner.family,
         method=runner.method,
         solver=runner.solver,
-        median_us=float(np.median(pooled)),
-        p95_us=float(np.percentile(pooled, 95)),
-        round_medians_us=[float(np.median(r.times_us)) for r in records],
+        median_us=float(np.median(pooled)) if pooled.size else nan,
+        p95_us=float(np.percentile(pooled, 95)) if pooled.size else nan,
+        round_medians_us=[float(np.median(r.times_us)) for r in done],
         steps=int(pooled.size),
         failures=sum(r.failures for r in records),
         q_violations=sum(r.q_violations for r in records),
         v_violations=sum(r.v_violations for r in records),
         max_q_violation=max(r.max_q_violation for r in records),
         max_v_violation=max(r.max_v_violation for r in records),
-        track_err_mean_mm=float(np.mean([r.track_err_mean_mm for r in records])),
-        track_err_max_mm=max(r.track_err_max_mm for r in records),
-        failure_messages=records[0].failure_messages
-        or next((r.failure_messages for r in records if r.failure_messages), []),
+        track_err_mean_mm=float(np.mean([r.track_err_mean_mm for r in done])) if done else nan,
+        track_err_max_mm=max((r.track_err_max_mm for r in done), default=nan),
+        failure_messages=next((r.failure_messages for r in records if r.failure_messages), []),
+        timeouts=sum(r.timed_out for r in records),
     )
 
 
 def alternate(
-    runners: list[Runner], steps: int, warmup: int, rounds: int, log: Callable[[str], None] = print
+    runners: list[Runner],
+    steps: int,
+    warmup: int,
+    rounds: int,
+    log: Callable[[str], None] = print,
+    budget_s: float | None = None,
 ) -> list[Summary]:
-    """Run every runner ``rounds`` times, interleaved, reversing the order each round."""
+    """Run every runner ``rounds`` times, interleaved, reversing the order each round.
+
+    Each run is a child process with a wall-clock budget; a contender that
+    times out once is not run again (it would only stall the others).
+    """
+    budget_s = RUN_BUDGET_S if budget_s is None else budget_s
     records: dict[int, list[RunRecord]] = {i: [] for i in range(len(runners))}
     order = list(range(len(runners)))
     for r in range(rounds):
         seq = order if r % 2 == 0 else order[::-1]
         for i in seq:
-            rec = timed_run(runners[i], steps, warmup)
+            if any(rec.timed_out for rec in records[i]):
+                continue
+            rec = guarded_run(runners[i], steps, warmup, budget_s)
             records[i].append(rec)
+            label = f"    round {r + 1}/{rounds} {runners[i].label:<34}"
+            if not rec.times_us.size:
+                log(f"{label} STOPPED: {rec.failure_messages[0]}")
+                continue
             med = np.median(rec.times_us)
             fail = f"  FAIL {rec.failures}" if rec.failures else ""
-            log(f"    round {r + 1}/{rounds} {runners[i].label:<34} median {med:8.1f} µs{fail}")
+            log(f"{label} median {med:8.1f} µs{fail}")
     return [summarise(runners[i], records[i]) for i in range(len(runners))]
 
 
@@ -445,7 +527,7 @@ def _instrument_taskqp(
     return lambda: None
 
 
-def measure_split(runner: Runner, steps: int, warmup: int) -> dict[str, float]:
+def measure_split(runner: Runner, steps: int, warmup: int, progress=None) -> dict[str, float]:
     """Median-free split: mean µs per step in each bucket over an instrumented run.
 
     The wrappers add ~0.2 µs per wrapped call; ``overhead`` is everything the
@@ -473,6 +555,8 @@ def measure_split(runner: Runner, steps: int, warmup: int) -> dict[str, float]:
             except Exception:
                 pass
             total += clock() - t0
+            if progress is not None:
+                progress.value = k + 1
     finally:
         undo()
     out = {k: 0.0 for k in ("kinematics", "task rows", "limits", "solver")}  # 0: never called
@@ -562,6 +646,7 @@ def cross_check(
     steps: int,
     every: int,
     reference_backend: str | None,
+    progress=None,
 ) -> list[CrossCheck]:
     """Step ``runner`` through the trajectory and compare its ``v`` with references.
 
@@ -598,6 +683,8 @@ def cross_check(
             check.max_diff_inactive = max(check.max_diff_inactive, diff)
 
     for k in range(steps):
+        if progress is not None:
+            progress.value = k
         runner.set_time(k * dt)
         try:
             v = runner.solve()

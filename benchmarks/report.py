@@ -34,6 +34,9 @@ def comparison_markdown(results: list[dict]) -> str:
         out.append("|---|---:|---:|---:|---:|---:|---:|---:|")
         for s in res["summaries"]:
             ratio = res["ratios_to_pink_best"].get(s["label"])
+            if s.get("timeouts") and not s["steps"]:
+                out.append(f"| {s['label']} | stopped | — | — | — | {s['failures']} | — | — |")
+                continue
             out.append(
                 f"| {s['label']} | {s['median_us']:.1f} | {s['p95_us']:.1f} | "
                 f"{_spread(s['round_medians_us'])} | {_fmt(ratio, 2)} | {s['failures']} | "

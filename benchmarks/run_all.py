@@ -226,6 +226,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scaling-steps", type=int, default=1000)
     parser.add_argument("--scaling-rounds", type=int, default=2)
     parser.add_argument("--no-scaling", action="store_true")
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=harness.RUN_BUDGET_S,
+        help="wall-clock seconds one run may take before it is stopped and counted as failed",
+    )
     parser.add_argument("--problems", nargs="*", default=None, help="e.g. panda/circle talos/jump")
     parser.add_argument("--quick", action="store_true", help="Pink with daqp and quadprog only")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
@@ -237,6 +243,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.render:
         render(json.loads((args.out / "results.json").read_text()), args.out)
         return
+    harness.RUN_BUDGET_S = args.budget
     start = time.time()
     info = machine()
     chosen = pb.comparison_problems()
