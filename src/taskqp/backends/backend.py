@@ -16,6 +16,7 @@ it never returns a half-solved ``x``.
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Hashable
 from dataclasses import dataclass
@@ -77,3 +78,19 @@ class Backend(ABC):
 
     def reset(self) -> None:  # noqa: B027 - optional hook, stateless backends keep the no-op
         """Forget every workspace and warm start."""
+
+
+def trusted_kwargs(backend: Backend) -> dict[str, bool]:
+    """``trusted=True`` for backends that take it: the formulation built the QP from checked rows.
+
+    A user's own :class:`~taskqp.backends.backend.Backend` written against the
+    older signature is called without it.
+    """
+    flag = _TRUSTS.get(type(backend))
+    if flag is None:
+        flag = "trusted" in inspect.signature(backend.solve).parameters
+        _TRUSTS[type(backend)] = flag
+    return {"trusted": True} if flag else {}
+
+
+_TRUSTS: dict[type, bool] = {}

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
 from ..tasks.task import InequalityRows
@@ -338,19 +339,21 @@ class LexicographicQP:
         or a real conflict) is not retried: its error goes to the caller.
         """
         try:
-            return self.backend.solve(qp, slot=slot, level=level)
+            return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
         except SolverError as first:
             if qp.C is None or np.any(qp.l > 0.0) or np.any(qp.u < 0.0):
                 raise
             widen = 1e-12 * (1.0 + float(np.max(np.abs(self._last_v), initial=0.0)))
             qp.l, qp.u = qp.l - widen, qp.u + widen
             try:
-                return self.backend.solve(qp, slot=(slot, "widened"), level=level)
+                return self.backend.solve(
+                    qp, slot=(slot, "widened"), level=level, **_trusted(self.backend)
+                )
             except SolverError:
                 pass
             for other in self._fallback_backends():
                 try:
-                    x = other.solve(qp, slot=(slot, "fallback"), level=level)
+                    x = other.solve(qp, slot=(slot, "fallback"), level=level, **_trusted(other))
                 except SolverError:
                     continue
                 self.fallback_solves += 1

@@ -18,6 +18,7 @@ from scipy.linalg import LinAlgError
 from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dpotrs as _dpotrs
 
+from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError
 from .hard import HardSet, gather_hard
@@ -110,7 +111,7 @@ class WeightedQP:
             if rows:
                 qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
             try:
-                x = self.backend.solve(qp, slot="weighted")
+                x = self.backend.solve(qp, slot="weighted", **_trusted(self.backend))
             except InfeasibleError as exc:
                 raise InfeasibleError(
                     f"{exc} — the hard constraints "
