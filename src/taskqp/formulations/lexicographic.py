@@ -39,6 +39,7 @@ from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
 from ..tasks.task import InequalityRows
 from .hard import HardSet, gather_hard
+from .level_basis import LevelBasis, level_basis
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows
 
@@ -185,19 +186,10 @@ class LexicographicQP:
         names = [x.name for x in ineq for _ in range(x.A.shape[0])]
         Z = state.basis()
         if A.shape[0] and r:
-            M = A @ Z
-            U, S, Vt = np.linalg.svd(M, full_matrices=True)
-            p = int(np.count_nonzero(S > eps))
-            V = Vt.T
-            rhs = U[:, :p].T @ (b - A @ state.v)
-            x_p = S[:p] * rhs / (S[:p] ** 2 + self._lam2)
+            split = level_basis(A @ Z, b - A @ state.v, Z, eps, self._lam2)
         else:
-            p = 0
-            V = np.eye(r)
-            S = np.zeros(0)
-            rhs = np.zeros(0)
-            x_p = np.zeros(0)
-        B = Z @ V  # n x r, orthonormal columns; first p columns: this level's directions
+            split = LevelBasis(Z, 0, np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0)
+        B, p, x_p = split.B, split.p, split.t_p  # B: n x r orthonormal, this level's p first
         report.rank = p
         v_try = state.v + B[:, :p] @ x_p
         accepted = False
@@ -215,7 +207,7 @@ class LexicographicQP:
         elif r == 0:
             slack = _violation(Ai @ state.v, li, ui) if Ai.shape[0] else np.zeros(0)
         else:
-            x, slack = self._level_qp(state, B, S[:p], rhs, p, Ai, li, ui, ci, slot, report)
+            x, slack = self._level_qp(state, split, Ai, li, ui, ci, slot, report)
             result.qp_calls += 1
             state.v = state.v + B @ x
         if Ai.shape[0]:
@@ -235,10 +227,7 @@ class LexicographicQP:
     def _level_qp(
         self,
         state: _Cascade,
-        B: np.ndarray,
-        S_p: np.ndarray,
-        rhs: np.ndarray,
-        p: int,
+        split: LevelBasis,
         Ai: np.ndarray,
         li: np.ndarray,
         ui: np.ndarray,
@@ -249,17 +238,18 @@ class LexicographicQP:
         from ..backends.backend import QP
 
         report.used_qp = True
+        B, p = split.B, split.p
         r = B.shape[1]
         mi = Ai.shape[0]
         n = r + mi
-        scale = float(np.max(S_p) ** 2) if p else 1.0
-        mu = self.mu * max(scale, 1.0)
-        h = np.full(n, mu)
-        h[:p] = S_p**2 + self._lam2
+        mu = self.mu * max(split.scale, 1.0)
+        H = np.zeros((n, n))
+        H.flat[:: n + 1] = mu
+        H[:p, :p] = split.H_p
         if mi:
-            h[r:] = np.maximum(ci**2, mu)
+            H.flat[r * (n + 1) :: n + 1] = np.maximum(ci**2, mu)
         g = np.zeros(n)
-        g[:p] = -S_p * rhs
+        g[:p] = split.g_p
         rows, lo, hi = [], [], []
         hard = state.hard
         v = state.v
@@ -278,7 +268,7 @@ class LexicographicQP:
             rows.append(np.hstack([Ai @ B, -np.eye(mi)]))
             lo.append(li - Av)
             hi.append(ui - Av)
-        qp = QP(np.diag(h), g)
+        qp = QP(H, g)
         if rows:
             qp.C = np.vstack(rows)
             qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))

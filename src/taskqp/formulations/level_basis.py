@@ -1,0 +1,50 @@
+"""One level's split of the remaining freedom: its own directions and what it leaves.
+
+Given ``M = A Z`` (the level's weighted rows in the coordinates of the freedom
+``Z``) and ``c = b − A v*``, find an orthonormal change of coordinates ``Q``
+(r x r) whose first p columns span the level's retained row space and the rest
+its null space, the level's objective in those coordinates
+(``½ t_pᵀ H_p t_p + g_pᵀ t_p``) and its unconstrained minimiser ``t_p``.
+
+The split is the thin-to-full SVD ``M = U S Vᵀ`` keeping ``σ > eps`` —
+exactly the closed form's truncation — so that with nothing active the
+cascade reproduces the closed-form recursion; ``H_p = diag(σ² + λ²)``.
+(A pivoted QR through LAPACK was tried: with its rank checks it was no
+faster than numpy's SVD at the sizes of a humanoid's levels.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class LevelBasis:
+    """``B = Z Q`` (n x r) with the level's p directions first, and its objective there."""
+
+    B: np.ndarray
+    p: int
+    H_p: np.ndarray  # p x p
+    g_p: np.ndarray  # p
+    t_p: np.ndarray  # unconstrained minimiser (p)
+    scale: float  # largest curvature of the level (for the regulariser)
+
+
+def level_basis(
+    M: np.ndarray, c: np.ndarray, Z: np.ndarray, eps: float, lam2: float = 0.0
+) -> LevelBasis:
+    """Split the freedom ``Z`` (n x r) by the level's rows ``M = A Z`` (m x r), ``c = b − A v*``."""
+    U, S, Vt = np.linalg.svd(M, full_matrices=True)
+    p = int(np.count_nonzero(S > eps))
+    rhs = U[:, :p].T @ c
+    Sp = S[:p]
+    return LevelBasis(
+        Z @ Vt.T,
+        p,
+        np.diag(Sp**2 + lam2),
+        -Sp * rhs,
+        Sp * rhs / (Sp**2 + lam2),
+        float(Sp[0] ** 2) if p else 1.0,
+    )
