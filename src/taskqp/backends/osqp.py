@@ -25,6 +25,7 @@ import numpy as np
 
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
+from ._quiet import c_stdout_silenced
 from .backend import QP, Backend
 
 try:
@@ -140,7 +141,7 @@ class OsqpBackend(Backend):
         if state is not None and state.same_pattern(key, P, A):
             solver = state.solver
             solver.update(q=dense.g, l=lo, u=hi, Px=P.data, Ax=A.data if A.nnz else None)
-            result = solver.solve(raise_error=False)
+            result = _quiet_solve(solver)
             if result.info.status_val != osqp.SolverStatus.OSQP_SOLVED or not self._optimal(
                 dense, result
             ):
@@ -149,7 +150,7 @@ class OsqpBackend(Backend):
             solver = osqp.OSQP()
             solver.setup(P, dense.g, A, lo, hi, **self.settings)
             self._slots[slot] = _Slot(key, solver, P, A)
-            result = solver.solve(raise_error=False)
+            result = _quiet_solve(solver)
         status = result.info.status_val
         infeasible_status = status in (
             osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
@@ -165,7 +166,7 @@ class OsqpBackend(Backend):
                 solver = osqp.OSQP()
                 solver.setup(P, dense.g, A, lo, hi, **{**self.settings, **_STRICT_CERTIFICATE})
                 self._slots[slot] = _Slot(key, solver, P, A)
-                result = solver.solve(raise_error=False)
+                result = _quiet_solve(solver)
                 status = result.info.status_val
         if status != osqp.SolverStatus.OSQP_SOLVED:
             self._slots.pop(slot, None)
@@ -199,7 +200,7 @@ class OsqpBackend(Backend):
         osqp = _require()
         solver.update_settings(eps_abs=_REFINED_EPS, max_iter=self.settings["max_iter"])
         solver.warm_start(x=result.x, y=result.y)
-        refined = solver.solve(raise_error=False)
+        refined = _quiet_solve(solver)
         solver.update_settings(eps_abs=self.settings["eps_abs"])
         if refined.info.status_val == osqp.SolverStatus.OSQP_SOLVED and self._optimal(
             dense, refined
@@ -213,3 +214,9 @@ class OsqpBackend(Backend):
         z_box = y[m:] if dense.has_bounds else None
         error = optimality_error(dense, np.asarray(result.x), y[:k], y[k:m], z_box)
         return error <= self.tolerance
+
+
+def _quiet_solve(solver: Any) -> Any:
+    """``solver.solve`` with OSQP's unconditional C prints kept off standard output."""
+    with c_stdout_silenced():
+        return solver.solve(raise_error=False)

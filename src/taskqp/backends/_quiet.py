@@ -1,0 +1,35 @@
+"""Silence a C library's own prints to the process's standard output.
+
+OSQP 1.x prints "Polishing not needed ..." from C even with ``verbose=False``;
+in a control loop at 1 kHz that floods the terminal. The file descriptor is
+redirected to the null device around the call (two ``dup2`` system calls,
+a few µs against OSQP's own hundreds).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
+
+
+@contextlib.contextmanager
+def c_stdout_silenced() -> Iterator[None]:
+    """Send file descriptor 1 to the null device for the duration of the block."""
+    try:
+        fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else 1
+    except (AttributeError, OSError, ValueError):  # no real stdout (embedded, notebooks)
+        yield
+        return
+    with contextlib.suppress(Exception):
+        sys.stdout.flush()
+    saved = os.dup(fd)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, fd)
+        yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        os.close(devnull)
