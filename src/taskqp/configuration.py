@@ -81,9 +81,7 @@ class Configuration:
         try:
             q = as_finite_vector(q, "q", self.nq)
         except Exception as exc:
-            raise ConfigurationError(
-                f"{exc} (robot {self.robot.name!r} has nq={self.nq})"
-            ) from exc
+            raise ConfigurationError(f"{exc} (robot {self.robot.name!r} has nq={self.nq})") from exc
         for name, i, n in self._unit_slices:
             norm = float(np.sqrt(q[i : i + n] @ q[i : i + n]))
             if abs(norm - 1.0) > _QUAT_TOL:
