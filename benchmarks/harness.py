@@ -726,6 +726,17 @@ def cross_check(
 
 
 # ------------------------------------------------------------------ solvers
+def import_everything() -> None:
+    """Import taskqp's formulations, backends and limits (they are otherwise imported lazily)."""
+    import importlib
+    import pkgutil
+
+    for package in ("taskqp.formulations", "taskqp.backends", "taskqp.limits"):
+        module = importlib.import_module(package)
+        for info in pkgutil.iter_modules(module.__path__):
+            importlib.import_module(f"{package}.{info.name}")
+
+
 def pink_solvers() -> list[str]:
     import qpsolvers
 

@@ -46,14 +46,18 @@ def machine() -> dict:
         except metadata.PackageNotFoundError:
             return "not installed"
 
+    commit = os.environ.get("TASKQP_COMMIT", "")  # set when benchmarking a snapshot
     try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-            cwd=Path(__file__).parent,
-        ).stdout.strip()
+        commit = (
+            commit
+            or subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"],
+                capture_output=True,
+                text=True,
+                check=False,
+                cwd=Path(__file__).parent,
+            ).stdout.strip()
+        )
     except OSError:
         commit = ""
     return {
@@ -244,6 +248,9 @@ def main(argv: list[str] | None = None) -> None:
         render(json.loads((args.out / "results.json").read_text()), args.out)
         return
     harness.RUN_BUDGET_S = args.budget
+    # Import every formulation and backend now: the children of later runs must not pick
+    # up a half-edited module if the source tree changes while the benchmark runs.
+    harness.import_everything()
     start = time.time()
     info = machine()
     chosen = pb.comparison_problems()
