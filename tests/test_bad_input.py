@@ -249,7 +249,7 @@ CASES = [
         "unknown_option",
         lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, max_iter=5),
         ex.UnsupportedError,
-        ["max_iter", "fast_path", "get_backend"],
+        ["max_iter", "fast_path", "backend_options"],
     ),
     (
         "on_infeasible_unknown",
@@ -286,7 +286,7 @@ CASES = [
         "inequality_lower_above_upper",
         _crossed_band,
         ex.TaskDefinitionError,
-        ["crossed", "lower > upper"],
+        ["crossed", "lower", "> upper"],
     ),
     (
         "posture_cost_per_row_negative",
@@ -501,3 +501,46 @@ def test_contradiction_lexicographic_every_backend(solver):
     with pytest.raises(ex.InfeasibleError) as info:
         _linear_contradiction("lexicographic", solver)(None)
     assert "push_up vs push_down" in str(info.value)
+
+
+def test_backend_options_reach_the_backend():
+    """backend_options go to the backend by name: an iteration limit of 1 makes osqp refuse."""
+    rng = np.random.default_rng(0)
+    task = tq.LinearTask(rng.standard_normal((4, 6)), 5 * rng.standard_normal(4))
+    stack = tq.Stack([[task, tq.DampingTask(0.1)]])
+    limits = [tq.VelocityLimit(v_max=np.full(6, 0.2))]
+    v = tq.solve(
+        stack, np.zeros(6), 0.01, method="weighted", solver="osqp", limits=limits, fast_path=False
+    )
+    assert np.all(np.abs(v) <= 0.2 + 1e-6)
+    with pytest.raises(tq.exceptions.SolverError, match="osqp"):
+        tq.solve(
+            stack,
+            np.zeros(6),
+            0.01,
+            method="weighted",
+            solver="osqp",
+            limits=limits,
+            fast_path=False,
+            backend_options={"max_iter": 1},
+        )
+    with pytest.raises(tq.exceptions.UnknownSolverError, match="no_such_setting"):
+        tq.solve(
+            stack,
+            np.zeros(6),
+            0.01,
+            method="weighted",
+            solver="proxqp",
+            limits=limits,
+            fast_path=False,
+            backend_options={"no_such_setting": 1},
+        )
+
+
+def test_wrong_types_are_taskqp_errors():
+    with pytest.raises(tq.exceptions.WrongTypeError, match="from_example"):
+        tq.Robot("panda")
+    with pytest.raises(tq.exceptions.WrongTypeError, match="Robot"):
+        tq.Configuration("panda")
+    with pytest.raises(tq.exceptions.TaskDefinitionError, match="row 1"):
+        tq.LinearInequalityTask(np.eye(2), lower=[0.0, 1.0], upper=[1.0, 0.0])

@@ -15,7 +15,12 @@ import numpy as np
 import pinocchio as pin
 
 from ._validation import as_finite_vector, check_dt
-from .exceptions import ConfigurationError, FrameNotFoundError, UnsupportedError
+from .exceptions import (
+    ConfigurationError,
+    FrameNotFoundError,
+    UnsupportedError,
+    WrongTypeError,
+)
 from .robot import Robot
 
 _QUAT_TOL = 1e-6
@@ -38,7 +43,10 @@ class Configuration:
         if isinstance(robot, pin.Model):
             robot = Robot(robot)
         if not isinstance(robot, Robot):
-            raise TypeError(f"Configuration expects a taskqp.Robot, got {type(robot).__name__}")
+            raise WrongTypeError(
+                f"Configuration expects a taskqp.Robot (or a pin.Model), got "
+                f"{type(robot).__name__}; load one with tq.Robot.from_example(...) or from_urdf"
+            )
         self.robot = robot
         self.model: pin.Model = robot.model
         self.data: pin.Data = robot.model.createData()

@@ -17,6 +17,10 @@ class InvalidInputError(TaskqpError, ValueError):
     """An argument has the wrong shape, a non-finite value or an illegal value."""
 
 
+class WrongTypeError(InvalidInputError, TypeError):
+    """An argument is of the wrong kind (e.g. a string where a ``pin.Model`` is expected)."""
+
+
 class ShapeError(InvalidInputError):
     """An array does not have the size the model or the task needs."""
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import JointNotFoundError, RobotNotFoundError, ShapeError
+from .exceptions import JointNotFoundError, RobotNotFoundError, ShapeError, WrongTypeError
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,10 @@ class Robot:
 
     def __init__(self, model: pin.Model, q0: np.ndarray | None = None, name: str = "") -> None:
         if not isinstance(model, pin.Model):
-            raise TypeError(f"Robot expects a pinocchio.Model, got {type(model).__name__}")
+            raise WrongTypeError(
+                f"Robot expects a pinocchio.Model, got {type(model).__name__}; for a file or a "
+                "name use Robot.from_urdf(path) or Robot.from_example(name)"
+            )
         self.model = model
         self.name = name or model.name
         if q0 is None:

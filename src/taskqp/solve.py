@@ -52,6 +52,10 @@ class Solver:
             the lexicographic null-space bases.
         damping: Closed form and lexicographic QP: the damped inverse's λ (each level
             inverts σ as σ/(σ² + λ²)). Weighted QP: the ``½ λ‖v‖²`` regulariser.
+        backend_options: Settings passed to the backend by name, e.g.
+            ``{"max_iter": 200}`` for osqp, ``{"eps_abs": 1e-8}`` for proxqp.
+        **options: Formulation options (``fast_path``, ``on_infeasible``,
+            ``native_hierarchy``...; see the formulation classes).
     """
 
     def __init__(
@@ -63,9 +67,11 @@ class Solver:
         constraints: Sequence[Any] | None = None,
         eps: float = DEFAULT_EPS,
         damping: float | None = None,
+        backend_options: dict[str, Any] | None = None,
         **options: Any,
     ) -> None:
         self.stack = as_stack(stack)
+        self.backend_options = dict(backend_options or {})
         self.method = _check_method(method)
         self.solver_name = solver
         self.limits = list(limits or [])
@@ -100,7 +106,7 @@ class Solver:
             raise UnsupportedError(
                 f"method {self.method!r} does not take option(s) {', '.join(unknown)}; "
                 f"it takes: {', '.join(accepted)}. For backend settings pass "
-                "solver=taskqp.backends.get_backend(name, max_iter=...)"
+                "backend_options={'max_iter': ...}"
             )
         return Formulation(self, **self.options)
 
@@ -158,6 +164,7 @@ def solve(
     constraints: Sequence[Any] | None = None,
     eps: float = DEFAULT_EPS,
     damping: float | None = None,
+    backend_options: dict[str, Any] | None = None,
     **options: Any,
 ) -> np.ndarray:
     """One-shot solve; see :class:`Solver` for the arguments.
@@ -173,5 +180,6 @@ def solve(
         constraints=constraints,
         eps=eps,
         damping=damping,
+        backend_options=backend_options,
         **options,
     ).solve(configuration, dt)

@@ -144,11 +144,17 @@ def compare(
             reference_v = solve_nullspace(Stack(levels), cfg, dt, eps=eps)
         elif method == "weighted":
             if constraints:
-                raise ValueError("the weighted reference has no hard constraints; drop them")
+                raise UnsupportedError(
+                    "the weighted closed-form reference has no hard constraints; drop them or "
+                    "pass reference='quadprog' to compare backends instead"
+                )
             lam = DEFAULT_DAMPING if damping is None else damping
             reference_v = weighted_least_squares(stack, cfg, dt, lam)
         else:
-            raise ValueError(f"no closed-form reference for method {method!r}")
+            raise UnsupportedError(
+                f"no closed-form reference for method {method!r}: use 'lexicographic' or "
+                "'weighted', or pass reference='quadprog'"
+            )
         for name in solvers:
             solver = Solver(
                 stack,

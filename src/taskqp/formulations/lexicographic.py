@@ -109,7 +109,7 @@ class LexicographicQP:
                 f"on_infeasible must be 'raise' or 'soften', got {on_infeasible!r}"
             )
         self.owner = owner
-        self.backend = get_backend(owner.solver_name)
+        self.backend = get_backend(owner.solver_name, **owner.backend_options)
         self.fast_path = bool(fast_path)
         # First-order backends lose accuracy on very ill-conditioned Hessians, so they
         # get a larger (still negligible) weight on the directions a level leaves free.

@@ -42,7 +42,7 @@ class WeightedQP:
         from ..backends import get_backend
 
         self.owner = owner
-        self.backend = get_backend(owner.solver_name)
+        self.backend = get_backend(owner.solver_name, **owner.backend_options)
         self.fast_path = bool(fast_path)
         self.last_result: SolveResult | None = None
 

@@ -48,8 +48,13 @@ class LinearInequalityTask(InequalityTask):
         m = self.A.shape[0]
         self.lower = _bound(lower, m, -np.inf, f"lower of {self.name!r}")
         self.upper = _bound(upper, m, np.inf, f"upper of {self.name!r}")
-        if np.any(self.lower > self.upper):
-            raise TaskDefinitionError(f"{self.name!r}: lower > upper on some rows")
+        crossed = np.flatnonzero(self.lower > self.upper)
+        if crossed.size:
+            i = int(crossed[0])
+            raise TaskDefinitionError(
+                f"{self.name!r}: row {i} has lower {self.lower[i]:.6g} > upper "
+                f"{self.upper[i]:.6g}; swap or fix the bounds"
+            )
 
     def compute_inequality(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
         return InequalityRows(
