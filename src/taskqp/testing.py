@@ -185,27 +185,21 @@ def assert_closed_form_agrees(
     stack: Stack | Sequence,
     configuration: AnyConfiguration | Any,
     dt: float,
-    limits: Sequence[Any] | None = None,
-    constraints: Sequence[Any] | None = None,
-    methods: Sequence[str] = ("lexicographic", "weighted"),
-    solvers: Sequence[str | None] = (None,),
-    eps: float = DEFAULT_EPS,
-    damping: float | None = None,
-    atol: float | None = None,
     require_inactive: bool = True,
+    **options: Any,
 ) -> Comparison:
     """Assert every QP run equals its closed-form reference when nothing is active.
 
-    Runs with an active limit or hard inequality are not compared (the two laws
-    legitimately differ there); with ``require_inactive=True`` (default) such a
-    run fails the assertion instead, since the test meant to compare.
+    ``options`` are those of :func:`compare` (limits, constraints, methods,
+    solvers, eps, damping, atol). Runs with an active limit or hard inequality
+    are not compared (the two laws legitimately differ there); with
+    ``require_inactive=True`` (default) such a run fails the assertion instead,
+    since the test meant to compare.
 
     Raises:
         AssertionError: with the largest difference, where, and what was active.
     """
-    report = compare(
-        stack, configuration, dt, limits, constraints, methods, solvers, eps, damping, atol
-    )
+    report = compare(stack, configuration, dt, **options)
     bad = [r for r in report.runs if (not r.active and not r.agrees)]
     blocked = [r for r in report.runs if r.active] if require_inactive else []
     if bad or blocked:
@@ -222,37 +216,21 @@ def assert_backends_agree(
     stack: Stack | Sequence,
     configuration: AnyConfiguration | Any,
     dt: float,
-    limits: Sequence[Any] | None = None,
-    constraints: Sequence[Any] | None = None,
-    methods: Sequence[str] = ("lexicographic", "weighted"),
     solvers: Sequence[str | None] = ("daqp", "proxqp", "osqp"),
     reference: str = "quadprog",
-    eps: float = DEFAULT_EPS,
-    damping: float | None = None,
-    atol: float | None = None,
+    **options: Any,
 ) -> Comparison:
     """Assert every backend's velocity equals an exact reference backend's, limits active or not.
 
-    Works for stacks the closed form cannot take (inequality tasks, hard
-    inequality constraints). Where the QP's optimum is not unique in ``v``
-    (e.g. a weighted stack with no damping) backends may legitimately differ.
+    ``options`` are those of :func:`compare`. Works for stacks the closed form
+    cannot take (inequality tasks, hard inequality constraints). Where the QP's
+    optimum is not unique in ``v`` (e.g. a weighted stack with no damping)
+    backends may legitimately differ.
 
     Raises:
         AssertionError: with the largest difference and where.
     """
-    report = compare(
-        stack,
-        configuration,
-        dt,
-        limits,
-        constraints,
-        methods,
-        solvers,
-        eps,
-        damping,
-        atol,
-        reference=reference,
-    )
+    report = compare(stack, configuration, dt, solvers=solvers, reference=reference, **options)
     bad = [r for r in report.runs if not r.agrees]
     if bad:
         raise AssertionError(f"backends disagree with {reference!r}:\n{report}")

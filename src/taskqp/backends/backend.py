@@ -17,11 +17,14 @@ it never returns a half-solved ``x``.
 from __future__ import annotations
 
 import inspect
-from abc import ABC, abstractmethod
 from collections.abc import Hashable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ._problem import DenseQP
 
 
 @dataclass
@@ -44,7 +47,7 @@ class QP:
         return int(self.g.size)
 
 
-class Backend(ABC):
+class Backend:
     """A QP solver adapter.
 
     Attributes:
@@ -58,11 +61,13 @@ class Backend(ABC):
     exact: bool = True
     tolerance: float = 1e-9
 
-    @abstractmethod
     def solve(
         self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
     ) -> np.ndarray:
         """Optimal ``x`` of ``qp``; ``slot`` selects the warm-start workspace.
+
+        Checks the problem, answers the trivial ones (no variables, nothing but
+        bounds on a zero Hessian...) and hands the rest to :meth:`solve_prepared`.
 
         ``trusted=True`` is for formulations that assembled ``qp`` from rows
         and limits already checked: the backend then skips re-validating
@@ -75,8 +80,27 @@ class Backend(ABC):
             SolverError: not converged / failed (message names backend, status, level).
             InfeasibleError: the constraints cannot hold.
         """
+        from ._problem import prepare, trivial_solution
 
-    def reset(self) -> None:  # noqa: B027 - optional hook, stateless backends keep the no-op
+        dense = prepare(qp, self.name, level, trusted)
+        trivial = trivial_solution(dense, self.name, level)
+        if trivial is not None:
+            return trivial
+        return self.solve_prepared(qp, dense, slot, level)
+
+    def solve_prepared(
+        self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
+    ) -> np.ndarray:
+        """Solve a checked, non-trivial problem (``dense`` is ``qp`` in normal form).
+
+        Each backend implements this; a backend written against the older
+        interface may override :meth:`solve` instead.
+        """
+        raise NotImplementedError(
+            f"{type(self).__name__} implements neither solve nor solve_prepared"
+        )
+
+    def reset(self) -> None:
         """Forget every workspace and warm start."""
 
 

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import InfeasibleError, ShapeError, SolverError, UnknownSolverError
-from ._problem import DenseQP, failure, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, prepare, verify
 from .backend import QP, Backend
 
 try:
@@ -201,13 +201,9 @@ class DaqpBackend(Backend):
         self._models[slot] = (key, model, arrays)
         return model
 
-    def solve(
-        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    def solve_prepared(
+        self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
     ) -> np.ndarray:
-        dense = prepare(qp, self.name, level, trusted)
-        trivial = trivial_solution(dense, self.name, level)
-        if trivial is not None:
-            return trivial
         key = dense.dimensions()
         cached = self._models.get(slot)
         flag = None

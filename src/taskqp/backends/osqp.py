@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, optimality_error, verify
 from ._quiet import c_stdout_silenced
 from .backend import QP, Backend
 
@@ -126,14 +126,10 @@ class OsqpBackend(Backend):
         A.sort_indices()
         return P, A, lo, hi
 
-    def solve(
-        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    def solve_prepared(
+        self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
     ) -> np.ndarray:
         osqp = _require()
-        dense = prepare(qp, self.name, level, trusted)
-        trivial = trivial_solution(dense, self.name, level)
-        if trivial is not None:
-            return trivial
         P, A, lo, hi = self._matrices(dense)
         key = dense.dimensions()
         state = self._slots.get(slot)

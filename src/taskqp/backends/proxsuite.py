@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, optimality_error, verify
 from .backend import QP, Backend
 
 try:
@@ -97,14 +97,10 @@ class ProxqpBackend(Backend):
             data["u_box"] = np.clip(qp.ub, -_INF, _INF)
         return data
 
-    def solve(
-        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    def solve_prepared(
+        self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
     ) -> np.ndarray:
         proxqp = _require()
-        dense = prepare(qp, self.name, level, trusted)
-        trivial = trivial_solution(dense, self.name, level)
-        if trivial is not None:
-            return trivial
         key = dense.dimensions()
         cached = self._work.get(slot)
         data = self._data(dense)

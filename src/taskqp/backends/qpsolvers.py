@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, optimality_error, prepare, trivial_solution, verify
+from ._problem import DenseQP, failure, optimality_error, verify
 from .backend import QP, Backend
 
 try:
@@ -139,13 +139,9 @@ class QpsolversBackend(Backend):
             ub if qp.has_bounds else None,
         )
 
-    def solve(
-        self, qp: QP, slot: Hashable = 0, level: int | None = None, trusted: bool = False
+    def solve_prepared(
+        self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
     ) -> np.ndarray:
-        dense = prepare(qp, self.name, level, trusted)
-        trivial = trivial_solution(dense, self.name, level)
-        if trivial is not None:
-            return trivial
         previous = self._previous.get(slot)
         if previous is not None and previous.size != dense.n:
             previous = None
