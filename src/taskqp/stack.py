@@ -22,6 +22,7 @@ class Level:
     tasks: tuple[BaseTask, ...]
     name: str = ""
     index: int = field(default=0)
+    _label: str | None = field(default=None, repr=False, compare=False)
 
     @property
     def has_inequalities(self) -> bool:
@@ -30,9 +31,11 @@ class Level:
 
     @property
     def label(self) -> str:
-        """``level 2 (com)``-style label for messages."""
-        names = self.name or ", ".join(t.name for t in self.tasks)
-        return f"level {self.index} ({names})"
+        """``level 2 (com)``-style label for messages (built once: it is read every step)."""
+        if self._label is None:
+            names = self.name or ", ".join(t.name for t in self.tasks)
+            self._label = f"level {self.index} ({names})"
+        return self._label
 
 
 class Stack:

@@ -56,13 +56,12 @@ class WeightedQP:
 
         nv = configuration.nv
         hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
-        blocks_A, blocks_b, labels = [], [], []
+        blocks_A, blocks_b = [], []
         ineq = []
         for level in self.owner.stack:
             A, b, _ = level_equality_rows(level, configuration, dt)
             blocks_A.append(A)
             blocks_b.append(b)
-            labels.append(level.label)
             ineq += level_inequality_rows(level, configuration, dt)
         A = np.vstack(blocks_A)
         b = np.concatenate(blocks_b)
