@@ -513,7 +513,13 @@ def _instrument_taskqp(
     cfg = runner.built.configuration
     cfg.update = buckets.wrap("kinematics", cfg.update)
     for task in runner.built.tasks.values():
-        for name in ("compute_rows", "compute_bounds"):
+        for name in (
+            "compute_rows",
+            "compute_rows_unchecked",
+            "compute_error",
+            "compute_jacobian",
+            "compute_bounds",
+        ):
             if hasattr(task, name):
                 setattr(task, name, buckets.wrap("task rows", getattr(task, name)))
     for lim in runner.built.limits:
