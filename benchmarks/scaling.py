@@ -201,21 +201,25 @@ def markdown(levels: list[dict], dof: list[dict], fit: dict) -> str:
         )
     out += [
         "",
-        "Fits (least squares): levels → µs per added level; DoF → log–log exponent.",
+        "Fits: levels → least-squares µs per added level; DoF → log–log exponent over "
+        "7–100 joints (flattened by the constant per-step overhead) and the local exponent "
+        "between 50 and 100 joints, where the linear algebra dominates.",
         "",
-        "| series | slope µs/level | t(8)/t(1) | DoF exponent | t(100)/t(7) |",
-        "|---|---:|---:|---:|---:|",
+        "| series | slope µs/level | t(8)/t(1) | DoF exponent 7–100 | exponent 50→100 | "
+        "t(100)/t(7) |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
+    by_nv = {r["nv"]: r for r in dof if r["robot"].startswith("planar")}
     for key in keys:
         lv, dv = fit["levels"].get(key), fit["dof"].get(key)
-        out.append(
-            f"| {key} | {lv['slope_us']:.1f} | {lv['last_over_first']:.2f} | "
-            if lv
-            else f"| {key} | — | — | "
-        )
-        out[-1] += (
-            f"{dv['loglog_exponent']:.2f} | {dv['last_over_first']:.1f} |" if dv else "— | — |"
-        )
+        row = f"| {key} | "
+        row += f"{lv['slope_us']:.1f} | {lv['last_over_first']:.2f} | " if lv else "— | — | "
+        if dv and 50 in by_nv and 100 in by_nv and key in by_nv[50]:
+            local = np.log(by_nv[100][key] / by_nv[50][key]) / np.log(2.0)
+            row += f"{dv['loglog_exponent']:.2f} | {local:.2f} | {dv['last_over_first']:.1f} |"
+        else:
+            row += "— | — | — |"
+        out.append(row)
     return "\n".join(out)
 
 
