@@ -441,6 +441,15 @@ def _fixture(prefix: str) -> QP:
 def test_captured_pitfalls_are_solved_by_every_backend(name: str, prefix: str) -> None:
     qp = _fixture(prefix)
     backend = get_backend(name)
+    if (name, prefix) == ("proxqp", "PROXQP_SPURIOUS"):
+        # ProxQP calls this feasible QP infeasible; its closest-feasible mode would solve
+        # it but ignores max_iter (seconds on a Talos level), so the backend refuses
+        # instead — quickly, and without claiming infeasibility.
+        with pytest.raises(SolverError) as info:
+            backend.solve(qp)
+        assert not isinstance(info.value, InfeasibleError)
+        assert "proxqp" in str(info.value)
+        return
     x = backend.solve(qp)
     x_ref = get_backend("quadprog").solve(qp, slot="ref")
     assert kkt_residual(qp, x_ref, active_tol=1e-9) < 1e-9

@@ -118,20 +118,11 @@ class ProxqpBackend(Backend):
         if status is None:
             solver, status = self._cold(dense, data)
             self._work[slot] = (key, solver)
-        if status == proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE or (
-            status == proxqp.QPSolverOutput.PROXQP_SOLVED and not self._optimal(dense, solver)
-        ):
-            from .daqp import is_feasible
-
-            if is_feasible(qp) is not False:
-                # ProxQP can call a feasible degenerate QP infeasible, or stop on a
-                # wrong active set; its closest-feasible mode resolves both here.
-                solver, status = self._cold(dense, data, primal_infeasibility_solving=True)
-                self._work[slot] = (key, solver)
-                if status == proxqp.QPSolverOutput.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE:
-                    # The closest feasible point of a feasible QP is its optimum; it
-                    # still has to pass the feasibility and optimality checks below.
-                    status = proxqp.QPSolverOutput.PROXQP_SOLVED
+        # ProxQP can call a feasible degenerate QP infeasible, or stop on a wrong active
+        # set. Its closest-feasible mode resolved some of those cases, but it does not
+        # honour max_iter (a Talos level QP ran 699 060 iterations, 9-18 s): a control
+        # loop cannot wait on it. Such QPs are reported as failures below; the
+        # lexicographic formulation then retries them with an exact backend.
         if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             self._work.pop(slot, None)  # never warm start from a failed result
             text = str(status).rsplit(".", 1)[-1]
