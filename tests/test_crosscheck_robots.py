@@ -81,6 +81,7 @@ def test_compare_reports_active_limits(planar):
     report = compare(stack, cfg, 0.01, limits=limits, methods=["lexicographic"], solvers=["daqp"])
     run = report.runs[0]
     assert run.active, "a 0.6 m jump in 10 ms must saturate the 2 rad/s velocity limits"
+    assert all(name.startswith("joint") and "(velocity)" in name for name in run.active)
     assert "active" in str(report)
     assert np.all(np.abs(run.v) <= 2.0 + 1e-9)
     with pytest.raises(AssertionError, match="active"):

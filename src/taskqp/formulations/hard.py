@@ -28,6 +28,7 @@ class HardSet:
     ineq_names: list[str] = field(default_factory=list)
     box: Any = None
     _has_box: bool | None = None
+    model: Any = None  # for joint names in reports (None in joint space)
 
     @property
     def nv(self) -> int:
@@ -58,6 +59,7 @@ class HardSet:
             list(self.eq_names),
             list(self.ineq_names),
             self.box,
+            model=self.model,
         )
 
     def inequality_violation(self, v: np.ndarray) -> float:
@@ -74,11 +76,15 @@ class HardSet:
         """Names of the box sides and inequality rows that hold with equality at ``v``."""
         out: list[str] = []
         if self.has_box:
-            names = getattr(self.box, "names", None)
+            joint = _joint_names(self.model, self.nv)
+            lower_src = getattr(self.box, "lower_source", None)
+            upper_src = getattr(self.box, "upper_source", None)
             for i in np.flatnonzero(np.abs(v - self.lb) <= tol):
-                out.append(f"v[{i}] at lower bound" + (f" ({names[i]})" if names else ""))
+                src = lower_src[i] if lower_src is not None else None
+                out.append(f"{joint[i]} at lower bound" + (f" ({src})" if src else ""))
             for i in np.flatnonzero(np.abs(v - self.ub) <= tol):
-                out.append(f"v[{i}] at upper bound" + (f" ({names[i]})" if names else ""))
+                src = upper_src[i] if upper_src is not None else None
+                out.append(f"{joint[i]} at upper bound" + (f" ({src})" if src else ""))
         if self.C.shape[0]:
             Cv = self.C @ v
             for i in np.flatnonzero((np.abs(Cv - self.l) <= tol) | (np.abs(Cv - self.u) <= tol)):
@@ -128,4 +134,20 @@ def gather_hard(
     C = np.vstack(C_rows) if C_rows else np.zeros((0, nv))
     lo = np.concatenate(l_rows) if l_rows else np.zeros(0)
     up = np.concatenate(u_rows) if u_rows else np.zeros(0)
-    return HardSet(lb, ub, E, d, C, lo, up, eq_names, ineq_names, box)
+    hard = HardSet(lb, ub, E, d, C, lo, up, eq_names, ineq_names, box)
+    hard.model = getattr(configuration, "model", None)
+    return hard
+
+
+def _joint_names(model: Any, nv: int) -> list[str]:
+    """``joint3 (v[2])`` per tangent index, or ``v[i]`` without a model."""
+    names = [f"v[{i}]" for i in range(nv)]
+    if model is None:
+        return names
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        for k in range(joint.nv):
+            i = joint.idx_v + k
+            suffix = f"[{k}]" if joint.nv > 1 else ""
+            names[i] = f"{model.names[j]}{suffix} (v[{i}])"
+    return names
