@@ -7,41 +7,19 @@ from typing import Any
 
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError
-from ..tasks.task import InequalityRows
 from .hard import gather_hard
 
 
 def _holds(formulation: Any, configuration: AnyConfiguration, dt: float, subset: list) -> bool:
-    from .lexicographic import HARD_TOLERANCE, _Cascade
+    """Whether ``subset`` of the constraints can hold within the limits on its own."""
     from .result import SolveResult
 
-    owner = formulation.owner
-    hard = gather_hard(configuration, dt, owner.limits, subset)
-    state = _Cascade(configuration.nv, hard.copy())
-    state.hard.C = hard.C[:0]
-    state.hard.l = hard.l[:0]
-    state.hard.u = hard.u[:0]
-    state.hard.ineq_names = []
-    ineq = (
-        [InequalityRows(hard.C, hard.l, hard.u, hard.l * 0 + 1, "constraints")]
-        if hard.C.shape[0]
-        else []
-    )
+    hard = gather_hard(configuration, dt, formulation.owner.limits, subset)
     try:
-        report = formulation._step(
-            state,
-            hard.E,
-            hard.d,
-            ineq,
-            owner.eps,
-            "diagnose",
-            "diagnose",
-            SolveResult(hard.lb, "diagnose", ""),
-        )
+        _, report = formulation._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
     except (InfeasibleError, SolverError):
         return False
-    held = max(HARD_TOLERANCE, formulation._hard_tolerance())
-    return report.residual <= held and report.slack <= held
+    return report is None or formulation._held(report)
 
 
 def conflicting_constraints(

@@ -40,12 +40,18 @@ class HardSet:
             self._has_box = bool(np.isfinite(self.lb).any() or np.isfinite(self.ub).any())
         return self._has_box
 
-    def add_inequality(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, name: str) -> None:
-        """Append rows ``l ≤ C v ≤ u``."""
+    def add_inequality(self, C: np.ndarray, l: np.ndarray, u: np.ndarray, names: list[str]) -> None:
+        """Append rows ``l ≤ C v ≤ u``, one name per row."""
         self.C = np.vstack([self.C, C])
         self.l = np.concatenate([self.l, l])
         self.u = np.concatenate([self.u, u])
-        self.ineq_names += [name] * C.shape[0]
+        self.ineq_names += names
+
+    def box_only(self) -> HardSet:
+        """The same box and equalities without the inequality rows (they become a level)."""
+        out = self.copy()
+        out.C, out.l, out.u, out.ineq_names = self.C[:0], self.l[:0], self.u[:0], []
+        return out
 
     def copy(self) -> HardSet:
         return HardSet(
@@ -68,8 +74,7 @@ class HardSet:
         if self.has_box and v.size:
             worst = max(worst, float((self.lb - v).max()), float((v - self.ub).max()))
         if self.C.shape[0]:
-            Cv = self.C @ v
-            worst = max(worst, float((self.l - Cv).max()), float((Cv - self.u).max()))
+            worst = max(worst, row_violation(self.C @ v, self.l, self.u))
         return worst
 
     def active(self, v: np.ndarray, tol: float = 1e-9) -> list[str]:
@@ -137,6 +142,13 @@ def gather_hard(
     hard = HardSet(lb, ub, E, d, C, lo, up, eq_names, ineq_names, box)
     hard.model = getattr(configuration, "model", None)
     return hard
+
+
+def row_violation(Av: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """Largest amount by which ``lower ≤ Av ≤ upper`` fails (0 if it holds or has no rows)."""
+    if not Av.size:
+        return 0.0
+    return max(0.0, float((lower - Av).max()), float((Av - upper).max()))
 
 
 def _joint_names(model: Any, nv: int) -> list[str]:

@@ -38,10 +38,10 @@ from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
 from ..tasks.task import InequalityRows
-from .hard import HardSet, gather_hard
+from .hard import HardSet, gather_hard, row_violation
 from .level_basis import LevelBasis, level_basis
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows
+from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.
 HARD_TOLERANCE = 1e-7
@@ -134,22 +134,10 @@ class LexicographicQP:
         owner = self.owner
         eps = owner.eps
         hard = gather_hard(configuration, dt, owner.limits, owner.constraints)
-        state = _Cascade(configuration.nv, hard.copy())
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
-        # Level 0: hard constraints, solved like a level, then checked.
-        hard_ineq = (
-            [InequalityRows(hard.C, hard.l, hard.u, np.ones(hard.C.shape[0]), "constraints")]
-            if hard.C.shape[0]
-            else []
-        )
-        if hard.E.shape[0] or hard_ineq:
-            state.hard.C = np.zeros((0, configuration.nv))
-            state.hard.l = np.zeros(0)
-            state.hard.u = np.zeros(0)
-            state.hard.ineq_names = []
-            report = self._step(state, hard.E, hard.d, hard_ineq, eps, 0, "constraints", result)
-            held = self._hard_tolerance()
-            if (report.residual > held or report.slack > held) and (self.on_infeasible == "raise"):
+        state, report = self._hard_level(hard, 0, result)
+        if report is not None:
+            if not self._held(report) and self.on_infeasible == "raise":
                 self._raise_infeasible(configuration, dt, hard, report)
             result.levels.append(report)
         for level in owner.stack:
@@ -165,6 +153,32 @@ class LexicographicQP:
         self.last_result = result
         return v
 
+    def _hard_level(
+        self, hard: HardSet, slot: Hashable, result: SolveResult
+    ) -> tuple[_Cascade, LevelReport | None]:
+        """Level 0: the hard constraints solved like a level within the box (None if none).
+
+        Its inequality rows enter as a level with slacks, so that whether they
+        can hold shows in the report instead of as a solver failure.
+        """
+        state = _Cascade(hard.nv, hard.box_only())
+        if not (hard.E.shape[0] or hard.C.shape[0]):
+            return state, None
+        ineq = (
+            [InequalityRows(hard.C, hard.l, hard.u, np.ones(hard.C.shape[0]), "constraints")]
+            if hard.C.shape[0]
+            else []
+        )
+        report = self._step(
+            state, hard.E, hard.d, ineq, self.owner.eps, slot, "constraints", result
+        )
+        return state, report
+
+    def _held(self, report: LevelReport) -> bool:
+        """The hard level's residual and slack are within :meth:`_hard_tolerance`."""
+        held = self._hard_tolerance()
+        return report.residual <= held and report.slack <= held
+
     # -------------------------------------------------------------- one level
     def _step(
         self,
@@ -179,11 +193,7 @@ class LexicographicQP:
     ) -> LevelReport:
         report = LevelReport(label)
         r = state.freedom
-        Ai = np.vstack([x.A * 1.0 for x in ineq]) if ineq else np.zeros((0, state.v.size))
-        li = np.concatenate([x.lower for x in ineq]) if ineq else np.zeros(0)
-        ui = np.concatenate([x.upper for x in ineq]) if ineq else np.zeros(0)
-        ci = np.concatenate([x.cost for x in ineq]) if ineq else np.zeros(0)
-        names = [x.name for x in ineq for _ in range(x.A.shape[0])]
+        Ai, li, ui, ci, names = stack_inequalities(ineq, state.v.size)
         Z = state.basis()
         if A.shape[0] and r:
             split = level_basis(A @ Z, b - A @ state.v, Z, eps, self._lam2)
@@ -194,12 +204,7 @@ class LexicographicQP:
         v_try = state.v + B[:, :p] @ x_p
         accepted = False
         if self.fast_path:
-            over = state.hard.inequality_violation(v_try)
-            if Ai.shape[0]:
-                Av = Ai @ v_try
-                over = max(
-                    over, float(np.max(li - Av, initial=0.0)), float(np.max(Av - ui, initial=0.0))
-                )
+            over = max(state.hard.inequality_violation(v_try), row_violation(Ai @ v_try, li, ui))
             accepted = over <= self.feas_tol
         if accepted:
             state.v = v_try
@@ -215,8 +220,7 @@ class LexicographicQP:
             pad = 1e-10 * (1.0 + np.abs(slack))
             lo = np.where(finite_lo, li + slack - pad, -np.inf)
             hi = np.where(finite_hi, ui + slack + pad, np.inf)
-            state.hard.add_inequality(Ai, lo, hi, names[0] if names else label)
-            state.hard.ineq_names[-Ai.shape[0] :] = names
+            state.hard.add_inequality(Ai, lo, hi, names)
             report.slack = float(np.linalg.norm(ci * slack))
         state.Z = B[:, p:]
         report.freedom = state.freedom

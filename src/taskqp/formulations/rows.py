@@ -51,6 +51,21 @@ def level_equality_rows(
     return A, b, rows
 
 
+def stack_inequalities(
+    rows: list[InequalityRows], nv: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    """``(A, lower, upper, cost, name per row)`` of several inequality blocks, stacked."""
+    if not rows:
+        return np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros(0), []
+    return (
+        np.vstack([r.A for r in rows]),
+        np.concatenate([r.lower for r in rows]),
+        np.concatenate([r.upper for r in rows]),
+        np.concatenate([r.cost for r in rows]),
+        [r.name for r in rows for _ in range(r.A.shape[0])],
+    )
+
+
 def level_inequality_rows(
     level: Level, configuration: AnyConfiguration, dt: float
 ) -> list[InequalityRows]:

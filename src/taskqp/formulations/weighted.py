@@ -21,9 +21,9 @@ from scipy.linalg.lapack import dpotrs as _dpotrs
 from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError
-from .hard import HardSet, gather_hard
+from .hard import HardSet, gather_hard, row_violation
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows
+from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 
 #: Default λ of the ``½ λ‖v‖²`` regulariser (keeps the QP strictly convex).
 DEFAULT_DAMPING = 1e-9
@@ -68,19 +68,11 @@ class WeightedQP:
         H = A.T @ A
         H.flat[:: nv + 1] += self.damping
         g = -(A.T @ b)
-        Ai = np.vstack([x.A for x in ineq]) if ineq else np.zeros((0, nv))
-        li = np.concatenate([x.lower for x in ineq]) if ineq else np.zeros(0)
-        ui = np.concatenate([x.upper for x in ineq]) if ineq else np.zeros(0)
-        ci = np.concatenate([x.cost for x in ineq]) if ineq else np.zeros(0)
+        Ai, li, ui, ci, _ = stack_inequalities(ineq, nv)
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         v = self._closed_form(H, g, hard) if self.fast_path else None
         if v is not None:
-            over = hard.inequality_violation(v)
-            if Ai.shape[0]:
-                Av = Ai @ v
-                over = max(
-                    over, float(np.max(li - Av, initial=0.0)), float(np.max(Av - ui, initial=0.0))
-                )
+            over = max(hard.inequality_violation(v), row_violation(Ai @ v, li, ui))
             if over > 0.0:
                 v = None
         if v is None:
