@@ -241,3 +241,16 @@ def test_damped_hierarchy_equals_damped_closed_form():
         v = tq.solve(stack, q, 0.01, solver="daqp", damping=lam, fast_path=False)
         np.testing.assert_allclose(v, ref, atol=1e-8)
         assert np.linalg.norm(v) < np.linalg.norm(undamped)
+
+
+def test_solver_reset_starts_acceleration_limit_from_rest():
+    """reset() forgets the previous velocity: the next step is bounded by a_max dt from zero."""
+    stack = tq.Stack([[tq.LinearTask(np.eye(2), [1.0, 1.0])]])
+    limit = tq.AccelerationLimit(np.full(2, 10.0))
+    solver = tq.Solver(stack, limits=[limit])
+    v = np.zeros(2)
+    for _ in range(5):
+        v = solver.solve(np.zeros(2), 0.01)
+    assert np.allclose(v, 0.5)  # 5 steps of 10 rad/s² × 10 ms
+    solver.reset()
+    np.testing.assert_allclose(solver.solve(np.zeros(2), 0.01), 0.1, atol=1e-9)

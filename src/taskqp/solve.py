@@ -149,9 +149,9 @@ class Solver:
         if backend is not None:
             backend.reset()
         for limit in self.limits:
-            remember = getattr(limit, "set_previous_velocity", None)
-            if remember is not None:
-                remember(None)
+            forget = getattr(limit, "reset", None)  # AccelerationLimit: start again from rest
+            if forget is not None:
+                forget()
 
 
 def solve(

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..configuration import AnyConfiguration
-from ..exceptions import StackError
+from ..exceptions import SolverError, StackError
 from ..tasks.task import BaseTask
 
 
@@ -76,6 +76,31 @@ class HardSet:
         if self.C.shape[0]:
             worst = max(worst, row_violation(self.C @ v, self.l, self.u))
         return worst
+
+    def ensure_holds(self, v: np.ndarray, backend: Any, equalities: bool = False) -> None:
+        """Raise :class:`SolverError` if ``v`` breaks the box or a hard inequality row
+        (and, with ``equalities``, a hard equality) beyond the backend's tolerance.
+
+        The last line of defence: a backend's answer that passed its own checks
+        but breaks a hard limit never reaches the robot.
+        """
+        tol = max(1e-9, 10 * backend.tolerance)
+        scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
+        worst = self.inequality_violation(v)
+        eq = 0.0
+        if equalities and self.E.shape[0]:
+            eq = float(np.max(np.abs(self.E @ v - self.d)))
+        if worst > tol * scale or eq > max(tol, 1e-7) * scale:
+            broken = f"a hard limit by {worst:.3g}" if worst > tol * scale else ""
+            if eq > max(tol, 1e-7) * scale:
+                broken += (" and " if broken else "") + f"a hard constraint by {eq:.3g}"
+            raise SolverError(
+                f"backend {backend.name!r} returned a velocity that breaks {broken} "
+                f"(tolerance {tol:.1g}); no velocity is returned. Try an active-set backend "
+                "(solver='daqp' or 'quadprog')",
+                backend=backend.name,
+                status="limit violated" if worst > tol * scale else "constraint violated",
+            )
 
     def active(self, v: np.ndarray, tol: float = 1e-9) -> list[str]:
         """Names of the box sides and inequality rows that hold with equality at ``v``."""

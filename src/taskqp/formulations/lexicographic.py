@@ -147,7 +147,7 @@ class LexicographicQP:
             result.levels.append(report)
         self._minimum_norm(state, result)
         v = state.v
-        self._check_hard(hard, v)
+        hard.ensure_holds(v, self.backend)
         result.v = v.copy()
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
         self.last_result = result
@@ -376,18 +376,6 @@ class LexicographicQP:
         """Overshoot of a bound that counts as rounding of the levels above (see below)."""
         self._last_v = v
         return max(1e-9, self.backend.tolerance) * (1.0 + float(np.max(np.abs(v), initial=0.0)))
-
-    def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:
-        tol = max(1e-9, 10 * self.backend.tolerance)
-        worst = hard.inequality_violation(v)
-        if worst > tol * (1.0 + float(np.max(np.abs(v), initial=0.0))):
-            raise SolverError(
-                f"backend {self.backend.name!r} returned a velocity that breaks a hard limit by "
-                f"{worst:.3g} (tolerance {tol:.1g}); no velocity is returned. Try an "
-                "active-set backend (solver='daqp' or 'quadprog')",
-                backend=self.backend.name,
-                status="limit violated",
-            )
 
     def _raise_infeasible(
         self, configuration: AnyConfiguration, dt: float, hard: HardSet, report: LevelReport

@@ -20,7 +20,7 @@ from scipy.linalg.lapack import dpotrs as _dpotrs
 
 from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
-from ..exceptions import InfeasibleError, SolverError
+from ..exceptions import InfeasibleError
 from .hard import HardSet, gather_hard, row_violation
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
@@ -114,7 +114,7 @@ class WeightedQP:
                 ) from exc
             v = x[:nv]
             result.qp_calls = 1
-        self._check_hard(hard, v)
+        hard.ensure_holds(v, self.backend, equalities=True)
         result.v = v.copy()
         for level, A_l, b_l in zip(self.owner.stack, blocks_A, blocks_b, strict=True):
             result.levels.append(
@@ -147,17 +147,3 @@ class WeightedQP:
             return v
         except (np.linalg.LinAlgError, LinAlgError):
             return None
-
-    def _check_hard(self, hard: HardSet, v: np.ndarray) -> None:
-        tol = max(1e-9, 10 * self.backend.tolerance)
-        scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
-        worst = hard.inequality_violation(v)
-        eq = float(np.max(np.abs(hard.E @ v - hard.d), initial=0.0)) if hard.E.shape[0] else 0.0
-        if worst > tol * scale or eq > max(tol, 1e-7) * scale:
-            raise SolverError(
-                f"backend {self.backend.name!r} returned a velocity that breaks a hard limit by "
-                f"{worst:.3g} or a hard constraint by {eq:.3g}; no velocity is returned. Try an "
-                "active-set backend (solver='daqp' or 'quadprog')",
-                backend=self.backend.name,
-                status="constraint violated",
-            )
