@@ -254,17 +254,42 @@ class LexicographicQP:
             H.flat[r * (n + 1) :: n + 1] = np.maximum(ci**2, mu)
         g = np.zeros(n)
         g[:p] = split.g_p
+        qp = QP(H, g)
+        qp.C, qp.l, qp.u = self._constraints_in(state, B, Ai, li, ui)
+        level = slot if isinstance(slot, int) else None
+        x = self._solve_qp(qp, ("lex", slot), level)
+        return x[:r], x[r:]
+
+    def _constraints_in(
+        self,
+        state: _Cascade,
+        B: np.ndarray,
+        Ai: np.ndarray | None = None,
+        li: np.ndarray | None = None,
+        ui: np.ndarray | None = None,
+    ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
+        """Every hard row in the coordinates ``x`` of ``v = v* + B x`` (then slack columns).
+
+        The box and the inequality rows kept so far, plus, when given, the
+        level's own rows ``li ≤ Ai v − s ≤ ui`` with their slacks ``s``; rounding
+        overshoot forgiven and immovable rows pruned (:func:`_keep_zero_feasible`,
+        :func:`_prune`). ``(None, None, None)`` when nothing constrains ``x``.
+        """
+        hard, v = state.hard, state.v
+        mi = 0 if Ai is None else Ai.shape[0]
+
+        def padded(M: np.ndarray) -> np.ndarray:
+            return np.hstack([M, np.zeros((M.shape[0], mi))]) if mi else M
+
         rows, lo, hi = [], [], []
-        hard = state.hard
-        v = state.v
         if hard.has_box:
             keep = np.isfinite(hard.lb) | np.isfinite(hard.ub)
-            rows.append(np.hstack([B[keep], np.zeros((int(keep.sum()), mi))]))
+            rows.append(padded(B[keep]))
             lo.append(hard.lb[keep] - v[keep])
             hi.append(hard.ub[keep] - v[keep])
         if hard.C.shape[0]:
             Cv = hard.C @ v
-            rows.append(np.hstack([hard.C @ B, np.zeros((hard.C.shape[0], mi))]))
+            rows.append(padded(hard.C @ B))
             lo.append(hard.l - Cv)
             hi.append(hard.u - Cv)
         if mi:
@@ -272,14 +297,10 @@ class LexicographicQP:
             rows.append(np.hstack([Ai @ B, -np.eye(mi)]))
             lo.append(li - Av)
             hi.append(ui - Av)
-        qp = QP(H, g)
-        if rows:
-            qp.C = np.vstack(rows)
-            qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
-            qp.C, qp.l, qp.u = _prune(qp.C, qp.l, qp.u)
-        level = slot if isinstance(slot, int) else None
-        x = self._solve_qp(qp, ("lex", slot), level)
-        return x[:r], x[r:]
+        if not rows:
+            return None, None, None
+        l, u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
+        return _prune(np.vstack(rows), l, u)
 
     # ------------------------------------------------------------ the rest
     def _minimum_norm(self, state: _Cascade, result: SolveResult) -> None:
@@ -295,24 +316,9 @@ class LexicographicQP:
             return
         from ..backends.backend import QP
 
-        rows, lo, hi = [], [], []
-        hard, v = state.hard, state.v
-        if hard.has_box:
-            keep = np.isfinite(hard.lb) | np.isfinite(hard.ub)
-            rows.append(Z[keep])
-            lo.append(hard.lb[keep] - v[keep])
-            hi.append(hard.ub[keep] - v[keep])
-        if hard.C.shape[0]:
-            Cv = hard.C @ v
-            rows.append(hard.C @ Z)
-            lo.append(hard.l - Cv)
-            hi.append(hard.u - Cv)
-        qp = QP(np.eye(r), Z.T @ v)
-        if rows:
-            qp.C = np.vstack(rows)
-            qp.l, qp.u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
-            qp.C, qp.l, qp.u = _prune(qp.C, qp.l, qp.u)
-        state.v = v + Z @ self._solve_qp(qp, ("lex", "final"), None)
+        qp = QP(np.eye(r), Z.T @ state.v)
+        qp.C, qp.l, qp.u = self._constraints_in(state, Z)
+        state.v = state.v + Z @ self._solve_qp(qp, ("lex", "final"), None)
         result.qp_calls += 1
 
     def _solve_qp(self, qp: Any, slot: Hashable, level: int | None) -> np.ndarray:
