@@ -11,7 +11,7 @@ from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ._joints import one_dof_indices
 from .limit import Limit
-from .velocity import check_positive_limits
+from .velocity import positive_limits
 
 
 class AccelerationLimit(Limit):
@@ -33,16 +33,7 @@ class AccelerationLimit(Limit):
     precedence = 1
 
     def __init__(self, a_max: Any) -> None:
-        self.a_max = np.array(a_max, dtype=float)
-        if self.a_max.ndim > 1:
-            raise LimitError(
-                f"AccelerationLimit: a_max must be a scalar or a vector, got shape "
-                f"{self.a_max.shape}"
-            )
-        flat = self.a_max.reshape(-1)
-        check_positive_limits(
-            flat, [f"v[{i}]" for i in range(flat.size)], "AccelerationLimit", "pass a_max > 0"
-        )
+        self.a_max = positive_limits(a_max, "AccelerationLimit", "a_max", "pass a_max > 0")
         self.v_prev: np.ndarray | None = None
 
     def set_previous_velocity(self, v: Any) -> None:

@@ -23,6 +23,16 @@ def check_positive_limits(values: np.ndarray, names: list[str], owner: str, hint
         )
 
 
+def positive_limits(value: Any, owner: str, label: str, hint: str) -> np.ndarray:
+    """``value`` as a scalar or vector of limits, each > 0 (inf for none); else LimitError."""
+    arr = np.array(value, dtype=float)
+    if arr.ndim > 1:
+        raise LimitError(f"{owner}: {label} must be a scalar or a vector, got shape {arr.shape}")
+    flat = arr.reshape(-1)
+    check_positive_limits(flat, [f"v[{i}]" for i in range(flat.size)], owner, hint)
+    return arr
+
+
 class VelocityLimit(Limit):
     """``−v_max ≤ v ≤ v_max`` (rad/s or m/s).
 
@@ -41,17 +51,11 @@ class VelocityLimit(Limit):
     precedence = 0
 
     def __init__(self, v_max: Any = None) -> None:
-        self.v_max = None if v_max is None else np.array(v_max, dtype=float)
-        if self.v_max is not None:
-            if self.v_max.ndim > 1:
-                raise LimitError(
-                    f"VelocityLimit: v_max must be a scalar or a vector, got "
-                    f"shape {self.v_max.shape}"
-                )
-            flat = self.v_max.reshape(-1)
-            check_positive_limits(
-                flat, [f"v[{i}]" for i in range(flat.size)], "VelocityLimit", "pass v_max > 0"
-            )
+        self.v_max = (
+            None
+            if v_max is None
+            else positive_limits(v_max, "VelocityLimit", "v_max", "pass v_max > 0")
+        )
         self._cache: tuple[Any, np.ndarray] | None = None
 
     def _v_max(self, configuration: AnyConfiguration) -> np.ndarray:
