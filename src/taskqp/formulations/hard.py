@@ -29,6 +29,17 @@ class HardSet:
     box: Any = None
     _has_box: bool | None = None
     model: Any = None  # for joint names in reports (None in joint space)
+    _bounded: np.ndarray | None = None
+
+    def bounded_index(self) -> np.ndarray:
+        """Velocity indices with a finite bound on either side (none without a box)."""
+        if self._bounded is None:
+            self._bounded = (
+                np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
+                if self.has_box
+                else np.zeros(0, dtype=np.intp)
+            )
+        return self._bounded
 
     @property
     def nv(self) -> int:
@@ -65,7 +76,9 @@ class HardSet:
             list(self.eq_names),
             list(self.ineq_names),
             self.box,
-            model=self.model,
+            self._has_box,
+            self.model,
+            self._bounded,
         )
 
     def inequality_violation(self, v: np.ndarray) -> float:

@@ -4,13 +4,13 @@ Given ``M = A Z`` (the level's weighted rows in the coordinates of the freedom
 ``Z``) and ``c = b − A v*``, find an orthonormal change of coordinates ``Q``
 (r x r) whose first p columns span the level's retained row space and the rest
 its null space, the level's objective in those coordinates
-(``½ t_pᵀ H_p t_p + g_pᵀ t_p``) and its unconstrained minimiser ``t_p``.
+(``½ t_pᵀ diag(h_p) t_p + g_pᵀ t_p``) and its unconstrained minimiser ``t_p``.
 
 The split is the thin-to-full SVD ``M = U S Vᵀ`` keeping ``σ > eps`` —
 exactly the closed form's truncation — so that with nothing active the
-cascade reproduces the closed-form recursion; ``H_p = diag(σ² + λ²)``.
+cascade reproduces the closed-form recursion; ``h_p = σ² + λ²``.
 (A pivoted QR through LAPACK was tried: with its rank checks it was no
-faster than numpy's SVD at the sizes of a humanoid's levels.)
+faster than the SVD at the sizes of a humanoid's levels.)
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgesvd as _dgesvd
 
 
 @dataclass
@@ -26,25 +27,41 @@ class LevelBasis:
 
     B: np.ndarray
     p: int
-    H_p: np.ndarray  # p x p
+    h_p: np.ndarray  # diagonal of the level's Hessian in those p directions
     g_p: np.ndarray  # p
     t_p: np.ndarray  # unconstrained minimiser (p)
     scale: float  # largest curvature of the level (for the regulariser)
 
 
+def full_svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(U, S, V)`` with ``M = U diag(S) Vᵀ``, U (m x m) and V (r x r) square orthogonal.
+
+    LAPACK's QR-iteration SVD (``gesvd``) beats numpy's divide-and-conquer
+    (``gesdd``) by up to 1.6x at a level's sizes (3-40 rows, 6-40 columns),
+    and ``Mᵀ`` is ``M``'s own memory in the column order LAPACK reads, so the
+    transpose costs no copy and its left vectors are ``V``.
+    """
+    V, S, Ut, info = _dgesvd(M.T, full_matrices=1)
+    if info != 0:  # did not converge: numpy raises LinAlgError if it fails too
+        U, S, Vt = np.linalg.svd(M, full_matrices=True)
+        return U, S, Vt.T
+    return Ut.T, S, V
+
+
 def level_basis(
-    M: np.ndarray, c: np.ndarray, Z: np.ndarray, eps: float, lam2: float = 0.0
+    M: np.ndarray, c: np.ndarray, Z: np.ndarray | None, eps: float, lam2: float = 0.0
 ) -> LevelBasis:
-    """Split the freedom ``Z`` (n x r) by the level's rows ``M = A Z`` (m x r), ``c = b − A v*``."""
-    U, S, Vt = np.linalg.svd(M, full_matrices=True)
+    """Split the freedom ``Z`` (n x r; None: identity) by ``M = A Z`` (m x r), ``c = b − A v*``."""
+    U, S, V = full_svd(M)
     p = int(np.count_nonzero(S > eps))
-    rhs = U[:, :p].T @ c
     Sp = S[:p]
+    rhs = U[:, :p].T @ c
+    h_p = Sp * Sp + lam2
     return LevelBasis(
-        Z @ Vt.T,
+        V if Z is None else Z @ V,
         p,
-        np.diag(Sp**2 + lam2),
+        h_p,
         -Sp * rhs,
-        Sp * rhs / (Sp**2 + lam2),
-        float(Sp[0] ** 2) if p else 1.0,
+        Sp * rhs / h_p,
+        float(Sp[0] * Sp[0]) if p else 1.0,
     )

@@ -194,11 +194,11 @@ class LexicographicQP:
         report = LevelReport(label)
         r = state.freedom
         Ai, li, ui, ci, names = stack_inequalities(ineq, state.v.size)
-        Z = state.basis()
         if A.shape[0] and r:
-            split = level_basis(A @ Z, b - A @ state.v, Z, eps, self._lam2)
+            Z = state.Z
+            split = level_basis(A if Z is None else A @ Z, b - A @ state.v, Z, eps, self._lam2)
         else:
-            split = LevelBasis(Z, 0, np.zeros((0, 0)), np.zeros(0), np.zeros(0), 1.0)
+            split = LevelBasis(state.basis(), 0, np.zeros(0), np.zeros(0), np.zeros(0), 1.0)
         B, p, x_p = split.B, split.p, split.t_p  # B: n x r orthonormal, this level's p first
         report.rank = p
         v_try = state.v + B[:, :p] @ x_p
@@ -249,7 +249,7 @@ class LexicographicQP:
         mu = self.mu * max(split.scale, 1.0)
         H = np.zeros((n, n))
         H.flat[:: n + 1] = mu
-        H[:p, :p] = split.H_p
+        H.flat[: p * (n + 1) : n + 1] = split.h_p
         if mi:
             H.flat[r * (n + 1) :: n + 1] = np.maximum(ci**2, mu)
         g = np.zeros(n)
@@ -276,31 +276,35 @@ class LexicographicQP:
         :func:`_prune`). ``(None, None, None)`` when nothing constrains ``x``.
         """
         hard, v = state.hard, state.v
+        r = B.shape[1]
         mi = 0 if Ai is None else Ai.shape[0]
-
-        def padded(M: np.ndarray) -> np.ndarray:
-            return np.hstack([M, np.zeros((M.shape[0], mi))]) if mi else M
-
-        rows, lo, hi = [], [], []
-        if hard.has_box:
-            keep = np.isfinite(hard.lb) | np.isfinite(hard.ub)
-            rows.append(padded(B[keep]))
-            lo.append(hard.lb[keep] - v[keep])
-            hi.append(hard.ub[keep] - v[keep])
-        if hard.C.shape[0]:
+        bounded = hard.bounded_index()
+        nb, nc = bounded.size, hard.C.shape[0]
+        m = nb + nc + mi
+        if m == 0:
+            return None, None, None
+        # One block filled in place: the slack columns are zero except the level's -I.
+        C = np.zeros((m, r + mi)) if mi else np.empty((m, r))
+        lo, hi = np.empty(m), np.empty(m)
+        if nb:
+            v_b = v[bounded]
+            C[:nb, :r] = B[bounded]
+            np.subtract(hard.lb[bounded], v_b, out=lo[:nb])
+            np.subtract(hard.ub[bounded], v_b, out=hi[:nb])
+        if nc:
             Cv = hard.C @ v
-            rows.append(padded(hard.C @ B))
-            lo.append(hard.l - Cv)
-            hi.append(hard.u - Cv)
+            C[nb : nb + nc, :r] = hard.C @ B
+            np.subtract(hard.l, Cv, out=lo[nb : nb + nc])
+            np.subtract(hard.u, Cv, out=hi[nb : nb + nc])
         if mi:
             Av = Ai @ v
-            rows.append(np.hstack([Ai @ B, -np.eye(mi)]))
-            lo.append(li - Av)
-            hi.append(ui - Av)
-        if not rows:
-            return None, None, None
-        l, u = _keep_zero_feasible(np.concatenate(lo), np.concatenate(hi), self._slop(v))
-        return _prune(np.vstack(rows), l, u)
+            start = nb + nc
+            C[start:, :r] = Ai @ B
+            C[start:, r:].flat[:: mi + 1] = -1.0
+            np.subtract(li, Av, out=lo[start:])
+            np.subtract(ui, Av, out=hi[start:])
+        _keep_zero_feasible(lo, hi, self._slop(v))
+        return _prune(C, lo, hi)
 
     # ------------------------------------------------------------ the rest
     def _minimum_norm(self, state: _Cascade, result: SolveResult) -> None:
@@ -381,7 +385,7 @@ class LexicographicQP:
     def _slop(self, v: np.ndarray) -> float:
         """Overshoot of a bound that counts as rounding of the levels above (see below)."""
         self._last_v = v
-        return max(1e-9, self.backend.tolerance) * (1.0 + float(np.max(np.abs(v), initial=0.0)))
+        return max(1e-9, self.backend.tolerance) * (1.0 + _abs_max(v))
 
     def _raise_infeasible(
         self, configuration: AnyConfiguration, dt: float, hard: HardSet, report: LevelReport
@@ -402,10 +406,8 @@ class LexicographicQP:
         )
 
 
-def _keep_zero_feasible(
-    lo: np.ndarray, hi: np.ndarray, slop: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Widen ``lo ≤ C x ≤ hi`` so that ``x = 0`` stays feasible when ``v*`` is past by rounding.
+def _keep_zero_feasible(lo: np.ndarray, hi: np.ndarray, slop: float) -> None:
+    """Widen ``lo ≤ C x ≤ hi`` in place: ``x = 0`` stays feasible when ``v*`` is past by rounding.
 
     A higher level's QP may leave ``v*`` past a bound it made active by the
     backend's rounding (1e-16 for daqp, 1e-12 for quadprog); with little
@@ -414,9 +416,9 @@ def _keep_zero_feasible(
     are forgiven: a bound ``v*`` really breaks (a joint outside its range
     before the first QP) is kept, and the final check still bounds the result.
     """
-    lo = np.where((lo > 0.0) & (lo <= slop), 0.0, lo)
-    hi = np.where((hi < 0.0) & (hi >= -slop), 0.0, hi)
-    return lo, hi
+    # lo in (0, slop] becomes 0; lo <= 0 is unchanged by the minimum; lo > slop is kept.
+    np.minimum(lo, 0.0, out=lo, where=lo <= slop)
+    np.maximum(hi, 0.0, out=hi, where=hi >= -slop)
 
 
 def _prune(
@@ -429,14 +431,26 @@ def _prune(
     can fail on such degenerate rows. Such a row is kept only if ``x = 0``
     breaks it, so a real inconsistency still reaches the solver.
     """
-    norms = np.sqrt(np.einsum("ij,ij->i", C, C))
-    movable = norms > 1e-10 * (1.0 + float(np.max(norms, initial=0.0)))
-    broken = (lo > 0.0) | (hi < 0.0)
-    bounded = np.isfinite(lo) | np.isfinite(hi)
-    keep = bounded & (movable | broken)
+    norms2 = np.add.reduce(C * C, axis=1)
+    if not norms2.size:
+        return None, None, None
+    floor = 1e-10 * (1.0 + float(np.sqrt(_largest(norms2))))
+    keep = norms2 > floor * floor  # movable
+    keep |= lo > 0.0  # broken: kept whether movable or not
+    keep |= hi < 0.0
+    keep &= np.isfinite(lo) | np.isfinite(hi)
+    if keep.all():
+        return C, lo, hi
     if not keep.any():
         return None, None, None
     return C[keep], lo[keep], hi[keep]
+
+
+_largest = np.maximum.reduce  # np.max's Python wrapper costs more than the reduction here
+
+
+def _abs_max(v: np.ndarray) -> float:
+    return float(_largest(np.abs(v))) if v.size else 0.0
 
 
 def _violation(Av: np.ndarray, l: np.ndarray, u: np.ndarray) -> np.ndarray:
