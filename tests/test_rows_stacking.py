@@ -68,3 +68,31 @@ def test_cost_changes_reach_the_rows() -> None:
     frame.set_target_from_configuration(cfg)
     frame.set_orientation_cost(0.0)
     np.testing.assert_array_equal(frame.compute_rows(cfg, 0.01).cost, [1, 1, 1, 0, 0, 0])
+
+
+def test_rows_of_cost_zero_are_left_out_and_the_objective_is_unchanged() -> None:
+    robot = tq.Robot.planar(n_links=5)
+    cfg = tq.Configuration(robot, np.linspace(0.2, -0.4, 5))
+    frame = tq.FrameTask("end_effector", position_cost=[1.0, 0.0, 2.0], orientation_cost=0.0)
+    frame.set_target_from_configuration(tq.Configuration(robot, np.zeros(5)))
+    posture = tq.PostureTask(cost=np.array([0.5, 0.0, 1.0, 0.0, 2.0]))
+    level = _level(frame, posture)
+    A, b, _ = level_equality_rows(level, cfg, 0.01)
+    ref = [t.compute_rows(cfg, 0.01) for t in (frame, posture)]
+    A_all = np.vstack([r.A * r.cost[:, None] for r in ref])
+    b_all = np.concatenate([r.b * r.cost for r in ref])
+    assert A.shape[0] == 2 + 3  # frame x, z; posture joints 0, 2, 4
+    np.testing.assert_allclose(A.T @ A, A_all.T @ A_all, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(A.T @ b, A_all.T @ b_all, rtol=1e-14, atol=1e-14)
+    # A cost set afresh is seen by the next call (the row selection is not stale).
+    frame.set_orientation_cost(1.0)
+    posture.set_cost(1.0)
+    assert level_equality_rows(level, cfg, 0.01)[0].shape[0] == 5 + 5  # frame y still off
+
+
+def test_a_task_cost_is_changed_through_its_setter_not_in_place() -> None:
+    posture = tq.PostureTask(cost=np.array([1.0, 2.0, 3.0]))
+    with pytest.raises(ValueError, match="read-only"):
+        posture.cost[0] = 0.0
+    posture.set_cost(np.array([0.0, 2.0, 3.0]))
+    np.testing.assert_array_equal(posture.cost, [0.0, 2.0, 3.0])

@@ -74,4 +74,10 @@ def check_nonnegative(value: Any, name: str, owner: str = "") -> float | np.ndar
         raise TaskDefinitionError(
             f"{name}{where} must be >= 0, got {value!r}; use 0 to switch a term off"
         )
-    return float(arr) if arr.ndim == 0 else arr.reshape(-1)
+    if arr.ndim == 0:
+        return float(arr)
+    # Read-only: the value is our own copy, and per-step caches key on its identity
+    # (change it through the owner's setter, e.g. Task.set_cost).
+    arr = arr.reshape(-1)
+    arr.setflags(write=False)
+    return arr

@@ -30,25 +30,51 @@ def level_equality_rows(
     Raises:
         NonFiniteError: a task produced NaN or inf rows (named).
     """
-    rows = [_rows_of(t, configuration, dt) for t in level.tasks if not t.is_inequality]
+    tasks = [t for t in level.tasks if not t.is_inequality]
+    rows = [_rows_of(t, configuration, dt) for t in tasks]
     nv = configuration.nv
     if not rows:
         return np.zeros((0, nv)), np.zeros(0), rows
-    m = sum(r.b.size for r in rows)
+    # Rows of cost zero (e.g. a frame task's position when only its orientation
+    # counts) add nothing to any objective: leaving them out keeps every
+    # factorisation of the level smaller.
+    kept = [_weighted_rows(t, r.cost) for t, r in zip(tasks, rows, strict=True)]
+    m = sum(r.b.size if k is None else k.size for r, k in zip(rows, kept, strict=True))
     A = np.empty((m, nv))
     b = np.empty(m)
     start = 0
-    for r in rows:
-        stop = start + r.b.size
-        np.multiply(r.A, r.cost[:, None], out=A[start:stop])
-        np.multiply(r.b, r.cost, out=b[start:stop])
+    for r, k in zip(rows, kept, strict=True):
+        if k is None:
+            stop = start + r.b.size
+            np.multiply(r.A, r.cost[:, None], out=A[start:stop])
+            np.multiply(r.b, r.cost, out=b[start:stop])
+        else:
+            stop = start + k.size
+            np.multiply(r.A[k], r.cost[k, None], out=A[start:stop])
+            np.multiply(r.b[k], r.cost[k], out=b[start:stop])
         start = stop
     # One check for the whole level; costs are finite, so only a task's own rows (or an
     # overflow of the product, left to the solvers as before) can make this fail.
     if not (np.isfinite(A).all() and np.isfinite(b).all()):
-        for task, r in zip((t for t in level.tasks if not t.is_inequality), rows, strict=True):
+        for task, r in zip(tasks, rows, strict=True):
             check_finite_rows(task, r)
     return A, b, rows
+
+
+def _weighted_rows(task: BaseTask, cost: np.ndarray) -> np.ndarray | None:
+    """Indices of the rows with a nonzero cost, or None when every row counts.
+
+    Kept on the task for a read-only cost vector (the shared broadcast of a
+    scalar cost, which cannot change behind our back); a user's writable cost
+    vector is looked at afresh every step.
+    """
+    cached = getattr(task, "_weighted_rows_cache", None)
+    if cached is not None and cached[0] is cost:
+        return cached[1]
+    kept = None if cost.all() else np.flatnonzero(cost)
+    if not cost.flags.writeable:
+        task._weighted_rows_cache = (cost, kept)
+    return kept
 
 
 def stack_inequalities(

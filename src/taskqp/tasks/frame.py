@@ -48,12 +48,14 @@ class FrameTask(Task):
             self.set_target(target)
 
     def _costs(self) -> np.ndarray:
-        return np.concatenate(
+        out = np.concatenate(
             [
                 np.broadcast_to(np.asarray(self.position_cost, dtype=float), (3,)),
                 np.broadcast_to(np.asarray(self.orientation_cost, dtype=float), (3,)),
             ]
         )
+        out.setflags(write=False)  # changed through set_position_cost / set_orientation_cost
+        return out
 
     def set_position_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost of the linear rows."""
