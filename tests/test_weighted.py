@@ -59,3 +59,29 @@ def test_limits_hold_when_active(solver):
     tol = 1e-9 if solver in EXACT else 1e-5
     assert np.all(np.abs(v) <= v_max + tol)
     assert np.isclose(np.abs(v).max(), 0.3, atol=1e-6)
+
+
+def test_closed_form_skipped_after_active_steps_gives_the_same_velocities():
+    """The shortcut is retried only after a free answer; every answer equals the QP's.
+
+    A target that moves far then comes back presses the velocity limits for a
+    while and then frees them again: the solver with the shortcut must match
+    the one that always solves the QP, and use the shortcut again once free.
+    """
+    rng = np.random.default_rng(11)
+    nv = 7
+    J = rng.standard_normal((3, nv))
+    limits = [tq.VelocityLimit(v_max=np.full(nv, 0.4))]
+    task = tq.LinearTask(J, np.zeros(3))
+    stack = tq.Stack([[task, tq.DampingTask(0.05)]])
+    quick = tq.Solver(stack, method="weighted", solver="daqp", limits=limits)
+    always = tq.Solver(stack, method="weighted", solver="daqp", limits=limits, fast_path=False)
+    used_qp = []
+    for k in range(60):
+        amplitude = 40.0 if 10 <= k < 30 else 0.05
+        task.set_rows(J, amplitude * np.sin(0.3 * k + np.arange(3)))
+        v = quick.solve(np.zeros(nv), 0.01)
+        np.testing.assert_allclose(v, always.solve(np.zeros(nv), 0.01), atol=1e-9)
+        used_qp.append(quick.last_result.qp_calls)
+    assert all(used_qp[10:30])  # pressed on the limits
+    assert not any(used_qp[32:])  # free again: back to the closed form

@@ -90,6 +90,18 @@ class HardSet:
             worst = max(worst, row_violation(self.C @ v, self.l, self.u))
         return worst
 
+    def touches(self, v: np.ndarray, tol: float) -> bool:
+        """True if ``v`` is within ``tol (1 + max|v|)`` of a box side or an inequality row side."""
+        if not v.size:
+            return False
+        near = tol * (1.0 + float(np.abs(v).max()))
+        if self.has_box and ((v - self.lb).min() <= near or (self.ub - v).min() <= near):
+            return True
+        if self.C.shape[0]:
+            Cv = self.C @ v
+            return bool((Cv - self.l).min() <= near or (self.u - Cv).min() <= near)
+        return False
+
     def ensure_holds(self, v: np.ndarray, backend: Any, equalities: bool = False) -> None:
         """Raise :class:`SolverError` if ``v`` breaks the box or a hard inequality row
         (and, with ``equalities``, a hard equality) beyond the backend's tolerance.

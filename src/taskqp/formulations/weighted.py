@@ -34,6 +34,8 @@ class WeightedQP:
 
     Options:
         fast_path: Return the closed-form minimiser when it keeps every bound (default True).
+            It is tried when the previous answer touched no bound (the QP would
+            only find the same unique minimiser again).
     """
 
     method = "weighted"
@@ -44,6 +46,7 @@ class WeightedQP:
         self.owner = owner
         self.backend = get_backend(owner.solver_name, **owner.backend_options)
         self.fast_path = bool(fast_path)
+        self._try_closed_form = self.fast_path
         self.last_result: SolveResult | None = None
 
     @property
@@ -70,7 +73,7 @@ class WeightedQP:
         g = -(A.T @ b)
         Ai, li, ui, ci, _ = stack_inequalities(ineq, nv)
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
-        v = self._closed_form(H, g, hard) if self.fast_path else None
+        v = self._closed_form(H, g, hard) if self._try_closed_form else None
         if v is not None:
             over = max(hard.inequality_violation(v), row_violation(Ai @ v, li, ui))
             if over > 0.0:
@@ -78,15 +81,17 @@ class WeightedQP:
         if v is None:
             mi = Ai.shape[0]
             n = nv + mi
-            Hx = np.zeros((n, n))
-            Hx[:nv, :nv] = H
             if mi:
-                Hx[nv:, nv:] = np.diag(np.maximum(ci**2, self.damping))
-            gx = np.concatenate([g, np.zeros(mi)])
+                Hx = np.zeros((n, n))
+                Hx[:nv, :nv] = H
+                Hx.flat[nv * (n + 1) :: n + 1] = np.maximum(ci**2, self.damping)
+                gx = np.concatenate([g, np.zeros(mi)])
+            else:
+                Hx, gx = H, g
             qp = QP(Hx, gx)
             if hard.has_box:
-                qp.lb = np.concatenate([hard.lb, np.full(mi, -np.inf)])
-                qp.ub = np.concatenate([hard.ub, np.full(mi, np.inf)])
+                qp.lb = np.concatenate([hard.lb, np.full(mi, -np.inf)]) if mi else hard.lb
+                qp.ub = np.concatenate([hard.ub, np.full(mi, np.inf)]) if mi else hard.ub
             if hard.E.shape[0]:
                 qp.A_eq = np.hstack([hard.E, np.zeros((hard.E.shape[0], mi))])
                 qp.b_eq = hard.d
@@ -115,13 +120,18 @@ class WeightedQP:
             v = x[:nv]
             result.qp_calls = 1
         hard.ensure_holds(v, self.backend, equalities=True)
+        if self.fast_path:
+            # The QP's minimiser is unique, so the closed form is only a shortcut to it:
+            # worth trying next step unless this answer presses on a bound or a row.
+            self._try_closed_form = result.qp_calls == 0 or not hard.touches(
+                v, max(1e-9, self.backend.tolerance)
+            )
         result.v = v.copy()
         for level, A_l, b_l in zip(self.owner.stack, blocks_A, blocks_b, strict=True):
+            r = A_l @ v - b_l
             result.levels.append(
                 LevelReport(
-                    level.label,
-                    residual=float(np.linalg.norm(A_l @ v - b_l)),
-                    used_qp=result.qp_calls > 0,
+                    level.label, residual=float(np.sqrt(r @ r)), used_qp=result.qp_calls > 0
                 )
             )
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
