@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,7 +23,9 @@ from ..exceptions import (
     ShapeError,
     SolverError,
 )
-from .backend import QP
+
+if TYPE_CHECKING:
+    from .backend import QP
 
 
 @dataclass

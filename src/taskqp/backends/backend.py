@@ -23,6 +23,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import _problem
+
 if TYPE_CHECKING:
     from ._problem import DenseQP
 
@@ -80,10 +82,8 @@ class Backend:
             SolverError: not converged / failed (message names backend, status, level).
             InfeasibleError: the constraints cannot hold.
         """
-        from ._problem import prepare, trivial_solution
-
-        dense = prepare(qp, self.name, level, trusted)
-        trivial = trivial_solution(dense, self.name, level)
+        dense = _problem.prepare(qp, self.name, level, trusted)
+        trivial = _problem.trivial_solution(dense, self.name, level)
         if trivial is not None:
             return trivial
         return self.solve_prepared(qp, dense, slot, level)

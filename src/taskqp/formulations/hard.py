@@ -10,6 +10,7 @@ import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import SolverError, StackError
+from ..limits.box import velocity_box
 from ..tasks.task import BaseTask
 
 
@@ -163,8 +164,6 @@ def gather_hard(
     ub = np.full(nv, np.inf)
     box = None
     if limits:
-        from ..limits import velocity_box
-
         box = velocity_box(list(limits), configuration, dt)
         lb, ub = np.asarray(box.lower, dtype=float), np.asarray(box.upper, dtype=float)
     E_rows, d_rows, eq_names = [], [], []

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from ..backends.backend import QP
 from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
@@ -194,6 +195,7 @@ class LexicographicQP:
         report = LevelReport(label)
         r = state.freedom
         Ai, li, ui, ci, names = stack_inequalities(ineq, state.v.size)
+        mi = Ai.shape[0]
         if A.shape[0] and r:
             Z = state.Z
             split = level_basis(A if Z is None else A @ Z, b - A @ state.v, Z, eps, self._lam2)
@@ -204,18 +206,20 @@ class LexicographicQP:
         v_try = state.v + B[:, :p] @ x_p
         accepted = False
         if self.fast_path:
-            over = max(state.hard.inequality_violation(v_try), row_violation(Ai @ v_try, li, ui))
+            over = state.hard.inequality_violation(v_try)
+            if mi:
+                over = max(over, row_violation(Ai @ v_try, li, ui))
             accepted = over <= self.feas_tol
         if accepted:
             state.v = v_try
-            slack = np.zeros(Ai.shape[0])
+            slack = np.zeros(mi)
         elif r == 0:
-            slack = _violation(Ai @ state.v, li, ui) if Ai.shape[0] else np.zeros(0)
+            slack = _violation(Ai @ state.v, li, ui) if mi else np.zeros(0)
         else:
             x, slack = self._level_qp(state, split, Ai, li, ui, ci, slot, report)
             result.qp_calls += 1
             state.v = state.v + B @ x
-        if Ai.shape[0]:
+        if mi:
             finite_lo, finite_hi = np.isfinite(li), np.isfinite(ui)
             pad = 1e-10 * (1.0 + np.abs(slack))
             lo = np.where(finite_lo, li + slack - pad, -np.inf)
@@ -225,7 +229,8 @@ class LexicographicQP:
         state.Z = B[:, p:]
         report.freedom = state.freedom
         if A.shape[0]:
-            report.residual = float(np.linalg.norm(A @ state.v - b))
+            residual = A @ state.v - b
+            report.residual = float(np.sqrt(residual @ residual))
         return report
 
     def _level_qp(
@@ -239,8 +244,6 @@ class LexicographicQP:
         slot: Hashable,
         report: LevelReport,
     ) -> tuple[np.ndarray, np.ndarray]:
-        from ..backends.backend import QP
-
         report.used_qp = True
         B, p = split.B, split.p
         r = B.shape[1]
@@ -318,8 +321,6 @@ class LexicographicQP:
         if self.fast_path and state.hard.inequality_violation(v_try) <= self.feas_tol:
             state.v = v_try
             return
-        from ..backends.backend import QP
-
         qp = QP(np.eye(r), Z.T @ state.v)
         qp.C, qp.l, qp.u = self._constraints_in(state, Z)
         state.v = state.v + Z @ self._solve_qp(qp, ("lex", "final"), None)

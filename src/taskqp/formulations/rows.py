@@ -82,7 +82,7 @@ def stack_inequalities(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """``(A, lower, upper, cost, name per row)`` of several inequality blocks, stacked."""
     if not rows:
-        return np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros(0), []
+        return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, _no_rows(nv))
     return (
         np.vstack([r.A for r in rows]),
         np.concatenate([r.lower for r in rows]),
@@ -90,6 +90,16 @@ def stack_inequalities(
         np.concatenate([r.cost for r in rows]),
         [r.name for r in rows for _ in range(r.A.shape[0])],
     )
+
+
+def _no_rows(nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+    blocks = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros(0))
+    for block in blocks:
+        block.setflags(write=False)  # shared by every level without inequality rows
+    return (*blocks, [])
+
+
+_NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]] = {}
 
 
 def level_inequality_rows(

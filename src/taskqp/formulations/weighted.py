@@ -18,6 +18,7 @@ from scipy.linalg import LinAlgError
 from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dpotrs as _dpotrs
 
+from ..backends.backend import QP
 from ..backends.backend import trusted_kwargs as _trusted
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError
@@ -55,8 +56,6 @@ class WeightedQP:
         return DEFAULT_DAMPING if lam is None else float(lam)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        from ..backends.backend import QP
-
         nv = configuration.nv
         hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
         blocks_A, blocks_b = [], []
