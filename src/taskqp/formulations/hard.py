@@ -61,9 +61,21 @@ class HardSet:
 
     def box_only(self) -> HardSet:
         """The same box and equalities without the inequality rows (they become a level)."""
-        out = self.copy()
-        out.C, out.l, out.u, out.ineq_names = self.C[:0], self.l[:0], self.u[:0], []
-        return out
+        return HardSet(
+            self.lb,
+            self.ub,
+            self.E,
+            self.d,
+            self.C[:0],
+            self.l[:0],
+            self.u[:0],
+            list(self.eq_names),
+            [],
+            self.box,
+            self._has_box,
+            self.model,
+            self._bounded,
+        )
 
     def copy(self) -> HardSet:
         return HardSet(
@@ -160,12 +172,12 @@ def gather_hard(
     row mask here, not a weight: a constraint holds exactly or not at all).
     """
     nv = configuration.nv
-    lb = np.full(nv, -np.inf)
-    ub = np.full(nv, np.inf)
     box = None
     if limits:
         box = velocity_box(list(limits), configuration, dt)
         lb, ub = np.asarray(box.lower, dtype=float), np.asarray(box.upper, dtype=float)
+    else:
+        lb, ub = np.full(nv, -np.inf), np.full(nv, np.inf)
     E_rows, d_rows, eq_names = [], [], []
     C_rows, l_rows, u_rows, ineq_names = [], [], [], []
     for task in constraints:
