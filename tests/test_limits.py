@@ -271,3 +271,30 @@ def test_model_with_crossed_limits_names_the_joint(panda) -> None:
     cfg = tq.Configuration(tq.Robot(model, panda.q0))
     with pytest.raises(LimitError, match="panda_joint3"):
         tq.ConfigurationLimit().compute_bounds(cfg, DT)
+
+
+class _ReusedBuffers(tq.limits.Limit):
+    """A user limit that hands out the same two arrays every step, rewritten in place."""
+
+    name = "reused"
+
+    def __init__(self, nv: int) -> None:
+        self.lo, self.hi = np.full(nv, -1.0), np.full(nv, 1.0)
+
+    def compute_bounds(self, configuration, dt):
+        return self.lo, self.hi
+
+
+def test_sources_asked_late_describe_their_own_step() -> None:
+    """Which limit set a side is worked out on demand; a later step must not change it."""
+    cfg = tq.JointSpaceConfiguration(np.zeros(2))
+    user = _ReusedBuffers(2)
+    limits = [tq.VelocityLimit(v_max=np.array([0.5, 2.0])), user]
+    first = velocity_box(limits, cfg, DT)
+    user.lo[:] = -0.1  # the next step rewrites the user's buffers
+    user.hi[:] = 0.1
+    second = velocity_box(limits, cfg, DT)
+    assert list(first.upper_source) == [limits[0].name or "VelocityLimit#0", "reused"]
+    assert list(second.upper_source) == ["reused", "reused"]
+    np.testing.assert_allclose(first.upper, [0.5, 1.0])
+    np.testing.assert_allclose(second.upper, [0.1, 0.1])

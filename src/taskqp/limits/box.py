@@ -74,13 +74,35 @@ class Box:
         lower_source, upper_source: Name of the limit that set each side (None where free).
         clipped: Indices where a lower-precedence bound had to be clipped into
             a higher-precedence one (e.g. a joint outside its position limits).
+
+    Which limit set which side is worked out when first asked for (reports,
+    messages), from the limits' own bounds kept as they were applied, so a
+    control step that never asks does not pay for it.
     """
 
     lower: np.ndarray
     upper: np.ndarray
-    lower_source: Sequence[str | None]
-    upper_source: Sequence[str | None]
-    clipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    #: ``(position in limits, lower, upper)`` of each limit, in the order applied.
+    parts: list[tuple[int, np.ndarray, np.ndarray]] = field(default_factory=list, repr=False)
+    limits: Sequence[Limit] = field(default_factory=list, repr=False)
+    _provenance: tuple | None = field(default=None, repr=False, compare=False)
+
+    def _who(self) -> tuple[_Sources, _Sources, np.ndarray]:
+        if self._provenance is None:
+            self._provenance = _replay(self.parts, self.limits, self.nv)
+        return self._provenance
+
+    @property
+    def lower_source(self) -> Sequence[str | None]:
+        return self._who()[0]
+
+    @property
+    def upper_source(self) -> Sequence[str | None]:
+        return self._who()[1]
+
+    @property
+    def clipped(self) -> np.ndarray:
+        return self._who()[2]
 
     @property
     def nv(self) -> int:
@@ -116,8 +138,7 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
         key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
     )
     lower = upper = None
-    # Position (in `limits`) of the limit that set each side; -1 where free.
-    lower_winner = upper_winner = clipped = None
+    parts: list[tuple[int, np.ndarray, np.ndarray]] = []
     for index, limit in ordered:
         if not callable(getattr(limit, "compute_bounds", None)):
             raise LimitError(
@@ -125,8 +146,9 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
                 "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
             )
         lo, hi = limit.compute_bounds(configuration, dt)
-        lo = np.asarray(lo, dtype=float).reshape(-1)
-        hi = np.asarray(hi, dtype=float).reshape(-1)
+        # Copies: the sources are worked out later, from bounds a limit may reuse as buffers.
+        lo = np.array(lo, dtype=float).reshape(-1)
+        hi = np.array(hi, dtype=float).reshape(-1)
         if lo.size != nv or hi.size != nv:
             raise LimitError(
                 f"limit {_name(limit, index)!r} returned bounds of size {lo.size}/{hi.size}, "
@@ -140,28 +162,41 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
                 f"limit {_name(limit, index)!r} returned lower {lo[i]:.6g} > upper {hi[i]:.6g} "
                 f"at v[{i}]"
             )
+        parts.append((index, lo, hi))
         if lower is None:  # the first box: nothing to intersect with yet
-            lower, upper = lo.copy(), hi.copy()
-            lower_winner = np.where(lo > -np.inf, index, -1)
-            upper_winner = np.where(hi < np.inf, index, -1)
+            lower, upper = lo, hi
             continue
         # Outside the current box on the far side: clipping turns an empty
         # intersection into the nearest admissible velocity.
-        outside = (hi < lower) | (lo > upper)
-        clipped = outside if clipped is None else clipped | outside
         # np.clip(x, lower, upper), without its Python-level overhead (lower <= upper here).
+        lower, upper = (
+            np.minimum(np.maximum(lo, lower), upper),
+            np.minimum(np.maximum(hi, lower), upper),
+        )
+    if lower is None:
+        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+    elif len(parts) == 1:
+        lower, upper = lower.copy(), upper.copy()  # the limit's own arrays stay in `parts`
+    return Box(lower, upper, parts, limits)
+
+
+def _replay(
+    parts: list[tuple[int, np.ndarray, np.ndarray]], limits: Sequence[Limit], nv: int
+) -> tuple[_Sources, _Sources, np.ndarray]:
+    """Which limit set each side and where a bound was clipped, as :func:`velocity_box` built it."""
+    lower_winner, upper_winner = np.full(nv, -1), np.full(nv, -1)
+    clipped = np.zeros(nv, dtype=bool)
+    lower = upper = None
+    for index, lo, hi in parts:
+        if lower is None:
+            np.copyto(lower_winner, index, where=lo > -np.inf)
+            np.copyto(upper_winner, index, where=hi < np.inf)
+            lower, upper = lo, hi
+            continue
+        clipped |= (hi < lower) | (lo > upper)
         new_lo = np.minimum(np.maximum(lo, lower), upper)
         new_hi = np.minimum(np.maximum(hi, lower), upper)
         np.copyto(lower_winner, index, where=new_lo > lower)
         np.copyto(upper_winner, index, where=new_hi < upper)
         lower, upper = new_lo, new_hi
-    if lower is None:
-        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
-        lower_winner = upper_winner = np.full(nv, -1)
-    return Box(
-        lower,
-        upper,
-        _Sources(lower_winner, limits),
-        _Sources(upper_winner, limits),
-        np.zeros(0, dtype=int) if clipped is None else np.flatnonzero(clipped),
-    )
+    return _Sources(lower_winner, limits), _Sources(upper_winner, limits), np.flatnonzero(clipped)
