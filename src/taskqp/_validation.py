@@ -8,9 +8,20 @@ import numpy as np
 
 from .exceptions import InvalidInputError, NonFiniteError, ShapeError
 
+_FLOAT = np.dtype(float)
+
 
 def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarray:
-    """Return ``value`` as a 1-D float array, checking its size and finiteness."""
+    """Return ``value`` as a 1-D float array (a copy), checking its size and finiteness."""
+    # The control loop's own vectors skip the generic conversion (same checks).
+    if (
+        type(value) is np.ndarray
+        and value.ndim == 1
+        and value.dtype == _FLOAT
+        and (size is None or value.size == size)
+        and np.isfinite(value).all()
+    ):
+        return value.copy()
     try:
         arr = np.array(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
     except (TypeError, ValueError) as exc:
