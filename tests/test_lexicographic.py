@@ -254,3 +254,21 @@ def test_solver_reset_starts_acceleration_limit_from_rest():
     assert np.allclose(v, 0.5)  # 5 steps of 10 rad/s² × 10 ms
     solver.reset()
     np.testing.assert_allclose(solver.solve(np.zeros(2), 0.01), 0.1, atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_level_residuals_describe_the_returned_velocity(method):
+    """Residuals are worked out when read; changing the returned v in place must not alter them."""
+    rng = np.random.default_rng(5)
+    nv = 6
+    tasks = [
+        tq.LinearTask(rng.standard_normal((3, nv)), rng.standard_normal(3)),
+        tq.LinearTask(rng.standard_normal((4, nv)), rng.standard_normal(4)),
+    ]
+    solver = tq.Solver(tq.Stack([[tasks[0]], [tasks[1]]]), method=method)
+    v = solver.solve(np.zeros(nv), 0.01)
+    expected = [float(np.linalg.norm(t.A @ v - t.b)) for t in tasks]
+    v *= 0.0  # the caller's array, e.g. scaled in place before sending it to the robot
+    got = [level.residual for level in solver.last_result.levels]
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12)
+    assert got[1] > 1e-3  # the lower level cannot be met exactly: the test has teeth

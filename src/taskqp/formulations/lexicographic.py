@@ -148,8 +148,12 @@ class LexicographicQP:
             result.levels.append(report)
         self._minimum_norm(state, result)
         v = state.v
-        hard.ensure_holds(v, self.backend)
+        if result.qp_calls or self.feas_tol > 0.0:
+            # Without a QP every step was accepted only if it kept every bound exactly.
+            hard.ensure_holds(v, self.backend)
         result.v = v.copy()
+        for report in result.levels:  # the caller owns `v` and may change it in place
+            report.evaluate_at(result.v)
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
         self.last_result = result
         return v
@@ -229,8 +233,7 @@ class LexicographicQP:
         state.Z = B[:, p:]
         report.freedom = state.freedom
         if A.shape[0]:
-            residual = A @ state.v - b
-            report.residual = float(np.sqrt(residual @ residual))
+            report.defer_residual(A, b, state.v)  # the cascade replaces state.v, never edits it
         return report
 
     def _level_qp(

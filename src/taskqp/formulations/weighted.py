@@ -118,7 +118,9 @@ class WeightedQP:
                 ) from exc
             v = x[:nv]
             result.qp_calls = 1
-        hard.ensure_holds(v, self.backend, equalities=True)
+        if result.qp_calls:
+            # The closed form was accepted only if it kept every bound (and equality) exactly.
+            hard.ensure_holds(v, self.backend, equalities=True)
         if self.fast_path:
             # The QP's minimiser is unique, so the closed form is only a shortcut to it:
             # worth trying next step unless this answer presses on a bound or a row.
@@ -127,12 +129,9 @@ class WeightedQP:
             )
         result.v = v.copy()
         for level, A_l, b_l in zip(self.owner.stack, blocks_A, blocks_b, strict=True):
-            r = A_l @ v - b_l
-            result.levels.append(
-                LevelReport(
-                    level.label, residual=float(np.sqrt(r @ r)), used_qp=result.qp_calls > 0
-                )
-            )
+            report = LevelReport(level.label, used_qp=result.qp_calls > 0)
+            report.defer_residual(A_l, b_l, result.v)
+            result.levels.append(report)
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
         self.last_result = result
         return v
