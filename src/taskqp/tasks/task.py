@@ -50,6 +50,15 @@ class InequalityRows:
     name: str = ""
 
 
+_FLOAT = np.dtype(float)
+
+
+def _as_float(x: object) -> np.ndarray:
+    if type(x) is np.ndarray and x.dtype == _FLOAT:
+        return x
+    return np.asarray(x, dtype=float)
+
+
 def _check_shapes(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) -> None:
     if A.ndim != 2 or A.shape[1] != nv:
         raise ShapeError(
@@ -161,14 +170,16 @@ class Task(BaseTask):
         the culprit with :func:`check_finite_rows` when that fails
         (:func:`~taskqp.formulations.rows.level_equality_rows`).
         """
-        e = np.asarray(self.compute_error(configuration), dtype=float)
-        A = np.asarray(self.compute_jacobian(configuration), dtype=float)
-        b = -(self.gain / dt) * e
-        ff = self.compute_feedforward(configuration)
-        if ff is not None:
-            b = b + ff
+        e = _as_float(self.compute_error(configuration))
+        A = _as_float(self.compute_jacobian(configuration))
+        b = e * (-self.gain / dt)
+        if type(self).compute_feedforward is not Task.compute_feedforward:
+            ff = self.compute_feedforward(configuration)
+            if ff is not None:
+                b = b + ff
         cost = self.row_costs(A.shape[0])
-        _check_shapes(self, A, configuration.nv, b)
+        if A.ndim != 2 or A.shape[1] != configuration.nv or b.shape != (A.shape[0],):
+            _check_shapes(self, A, configuration.nv, b)
         return TaskRows(A, b, cost, self.name)
 
 
