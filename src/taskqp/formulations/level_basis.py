@@ -19,6 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg.lapack import dgesvd as _dgesvd
+from scipy.linalg.lapack import dgesvd_lwork as _dgesvd_lwork
+
+_LWORK: dict[tuple[int, int], int] = {}
 
 
 @dataclass
@@ -41,7 +44,11 @@ def full_svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     and ``Mᵀ`` is ``M``'s own memory in the column order LAPACK reads, so the
     transpose costs no copy and its left vectors are ``V``.
     """
-    V, S, Ut, info = _dgesvd(M.T, full_matrices=1)
+    r, m = M.T.shape
+    lwork = _LWORK.get((r, m))
+    if lwork is None:  # LAPACK's preferred workspace (scipy's default is its minimum)
+        lwork = _LWORK[(r, m)] = max(1, int(_dgesvd_lwork(r, m, compute_uv=1, full_matrices=1)[0]))
+    V, S, Ut, info = _dgesvd(M.T, full_matrices=1, lwork=lwork)
     if info != 0:  # did not converge: numpy raises LinAlgError if it fails too
         U, S, Vt = np.linalg.svd(M, full_matrices=True)
         return U, S, Vt.T
