@@ -96,3 +96,28 @@ def test_a_task_cost_is_changed_through_its_setter_not_in_place() -> None:
         posture.cost[0] = 0.0
     posture.set_cost(np.array([0.0, 2.0, 3.0]))
     np.testing.assert_array_equal(posture.cost, [0.0, 2.0, 3.0])
+
+
+@pytest.mark.parametrize("kind", ["frame", "com", "posture"])
+def test_rows_are_the_task_error_and_jacobian(kind) -> None:
+    """The one-pass rows (``compute_error_and_jacobian``) equal the two separate methods."""
+    robot = tq.Robot.from_example("panda")
+    rng = np.random.default_rng(3)
+    q = robot.q0 + 0.3 * rng.standard_normal(robot.nq)
+    cfg = tq.Configuration(robot, q)
+    if kind == "frame":
+        task = tq.FrameTask("panda_hand", position_cost=1.0, orientation_cost=0.5, gain=0.7)
+        task.set_target_from_configuration(tq.Configuration(robot))
+        task.set_feedforward(rng.standard_normal(6))
+    elif kind == "com":
+        task = tq.ComTask(gain=0.4)
+        task.set_target(np.array([0.1, 0.0, 0.5]))
+    else:
+        task = tq.PostureTask(gain=0.3)
+    dt = 0.005
+    rows = task.compute_rows(cfg, dt)
+    ff = task.compute_feedforward(cfg)
+    b = -(task.gain / dt) * task.compute_error(cfg) + (0.0 if ff is None else ff)
+    np.testing.assert_allclose(rows.A, task.compute_jacobian(cfg), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rows.b, b, rtol=1e-14, atol=1e-14)
+    assert np.abs(rows.b).max() > 1e-3  # a real error, not a trivial zero

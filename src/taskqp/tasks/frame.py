@@ -113,6 +113,14 @@ class FrameTask(Task):
         err = self._error_transform(configuration)
         return pin.Jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
 
+    def compute_error_and_jacobian(
+        self, configuration: AnyConfiguration
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One error transform for both (the per-step cache is for separate calls)."""
+        err = self._compute_error_transform(configuration)
+        J = pin.Jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
+        return pin.log6(err).vector, J
+
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
         return self.feedforward_twist
 

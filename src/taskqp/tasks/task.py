@@ -153,6 +153,12 @@ class Task(BaseTask):
     def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
         """Jacobian ``∂e/∂q`` (m x nv) in the tangent space."""
 
+    def compute_error_and_jacobian(
+        self, configuration: AnyConfiguration
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Both at once (what the rows need); a task whose two share work overrides this."""
+        return self.compute_error(configuration), self.compute_jacobian(configuration)
+
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
         """Feed-forward term ``b_ff`` (size m), or None."""
         return None
@@ -170,8 +176,8 @@ class Task(BaseTask):
         the culprit with :func:`check_finite_rows` when that fails
         (:func:`~taskqp.formulations.rows.level_equality_rows`).
         """
-        e = _as_float(self.compute_error(configuration))
-        A = _as_float(self.compute_jacobian(configuration))
+        e, A = self.compute_error_and_jacobian(configuration)
+        e, A = _as_float(e), _as_float(A)
         b = e * (-self.gain / dt)
         if type(self).compute_feedforward is not Task.compute_feedforward:
             ff = self.compute_feedforward(configuration)
