@@ -488,3 +488,17 @@ def test_rows_with_equal_sides_and_fixed_variables(name: str) -> None:
     np.testing.assert_allclose(
         backend.solve(qp), [0.1, 0.2, 0.1], atol=1e-9 if backend.exact else 1e-6
     )
+
+
+def test_proxqp_work_per_solve_is_bounded():
+    """Both of ProxQP's iteration limits reach its solver (its defaults allow minutes per QP)."""
+    pytest.importorskip("proxsuite")
+    from taskqp.backends.proxsuite import ProxqpBackend
+
+    backend = ProxqpBackend(max_iter=30, max_iter_in=7)
+    x = backend.solve(QP(np.eye(2), np.array([1.0, -1.0])), slot="s")
+    np.testing.assert_allclose(x, [-1.0, 1.0], atol=1e-8)
+    settings = backend._work["s"][1].settings
+    assert (settings.max_iter, settings.max_iter_in) == (30, 7)
+    default = ProxqpBackend()
+    assert default.max_iter * default.max_iter_in <= 10_000

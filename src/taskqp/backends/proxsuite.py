@@ -39,7 +39,13 @@ class ProxqpBackend(Backend):
 
     Args:
         eps_abs: Absolute stopping tolerance of ProxQP (primal and dual residuals).
-        max_iter: Iteration limit.
+        max_iter: Outer (proximal) iteration limit.
+        max_iter_in: Inner iteration limit per outer iteration. ProxQP's own
+            defaults (10 000 x 1 500) let one degenerate level QP of a Talos
+            cascade run for minutes; 200 x 50 bounds a solve to ~0.1 s here
+            while the QPs of the benchmarks and tests converge well within it.
+            A solve that hits the limit raises SolverError (the lexicographic
+            cascade then retries with an exact backend). Raise both for offline use.
         tolerance: Constraint violation accepted on return, relative to
             ``1 + max |rhs|``. Defaults to ``100 · eps_abs`` (at least 1e-8).
         **settings: Other ``proxqp`` settings, by attribute name.
@@ -51,13 +57,15 @@ class ProxqpBackend(Backend):
     def __init__(
         self,
         eps_abs: float = 1e-10,
-        max_iter: int = 10_000,
+        max_iter: int = 200,
+        max_iter_in: int = 50,
         tolerance: float | None = None,
         **settings: Any,
     ) -> None:
         _require()
         self.eps_abs = eps_abs
         self.max_iter = max_iter
+        self.max_iter_in = max_iter_in
         self.extra = settings
         self.tolerance = max(1e-8, 100 * eps_abs) if tolerance is None else tolerance
         self._work: dict[Hashable, tuple[tuple, Any]] = {}
@@ -70,6 +78,7 @@ class ProxqpBackend(Backend):
         st.eps_abs = self.eps_abs
         st.eps_rel = 0.0
         st.max_iter = self.max_iter
+        st.max_iter_in = self.max_iter_in
         st.verbose = False
         # Residuals alone let ProxQP stop on a wrong active set with a PSD Hessian;
         # the duality gap closes that door.
