@@ -30,29 +30,39 @@ def level_equality_rows(
     Raises:
         NonFiniteError: a task produced NaN or inf rows (named).
     """
-    tasks = [t for t in level.tasks if not t.is_inequality]
-    rows = [_rows_of(t, configuration, dt) for t in tasks]
     nv = configuration.nv
+    tasks, rows, kept = [], [], []
+    m = 0
+    for task in level.tasks:
+        if task.is_inequality:
+            continue
+        r = _rows_of(task, configuration, dt)
+        # Rows of cost zero (e.g. a frame task's position when only its orientation
+        # counts) add nothing to any objective: leaving them out keeps every
+        # factorisation of the level smaller.
+        k = _weighted_rows(task, r.cost)
+        m += r.b.size if k is None else k.size
+        tasks.append(task)
+        rows.append(r)
+        kept.append(k)
     if not rows:
         return np.zeros((0, nv)), np.zeros(0), rows
-    # Rows of cost zero (e.g. a frame task's position when only its orientation
-    # counts) add nothing to any objective: leaving them out keeps every
-    # factorisation of the level smaller.
-    kept = [_weighted_rows(t, r.cost) for t, r in zip(tasks, rows, strict=True)]
-    m = sum(r.b.size if k is None else k.size for r, k in zip(rows, kept, strict=True))
-    A = np.empty((m, nv))
-    b = np.empty(m)
-    start = 0
-    for r, k in zip(rows, kept, strict=True):
-        if k is None:
-            stop = start + r.b.size
-            np.multiply(r.A, r.cost[:, None], out=A[start:stop])
-            np.multiply(r.b, r.cost, out=b[start:stop])
-        else:
-            stop = start + k.size
-            np.multiply(r.A[k], r.cost[k, None], out=A[start:stop])
-            np.multiply(r.b[k], r.cost[k], out=b[start:stop])
-        start = stop
+    if len(rows) == 1 and kept[0] is None:  # one task, every row counts: nothing to stack
+        r = rows[0]
+        A, b = r.A * r.cost[:, None], r.b * r.cost
+    else:
+        A, b = np.empty((m, nv)), np.empty(m)
+        start = 0
+        for r, k in zip(rows, kept, strict=True):
+            if k is None:
+                stop = start + r.b.size
+                np.multiply(r.A, r.cost[:, None], out=A[start:stop])
+                np.multiply(r.b, r.cost, out=b[start:stop])
+            else:
+                stop = start + k.size
+                np.multiply(r.A[k], r.cost[k, None], out=A[start:stop])
+                np.multiply(r.b[k], r.cost[k], out=b[start:stop])
+            start = stop
     # One check for the whole level; costs are finite, so only a task's own rows (or an
     # overflow of the product, left to the solvers as before) can make this fail.
     if not (np.isfinite(A).all() and np.isfinite(b).all()):
