@@ -30,16 +30,21 @@ class HardSet:
     box: Any = None
     _has_box: bool | None = None
     model: Any = None  # for joint names in reports (None in joint space)
-    _bounded: np.ndarray | None = None
+    _bounded: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def bounded_index(self) -> np.ndarray:
         """Velocity indices with a finite bound on either side (none without a box)."""
+        return self.bounded_box()[0]
+
+    def bounded_box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(indices, lb[indices], ub[indices])`` of the bounded velocity entries."""
         if self._bounded is None:
-            self._bounded = (
+            idx = (
                 np.flatnonzero(np.isfinite(self.lb) | np.isfinite(self.ub))
                 if self.has_box
                 else np.zeros(0, dtype=np.intp)
             )
+            self._bounded = (idx, self.lb[idx], self.ub[idx])
         return self._bounded
 
     @property

@@ -284,7 +284,7 @@ class LexicographicQP:
         hard, v = state.hard, state.v
         r = B.shape[1]
         mi = 0 if Ai is None else Ai.shape[0]
-        bounded = hard.bounded_index()
+        bounded, lb, ub = hard.bounded_box()
         nb, nc = bounded.size, hard.C.shape[0]
         m = nb + nc + mi
         if m == 0:
@@ -295,8 +295,8 @@ class LexicographicQP:
         if nb:
             v_b = v[bounded]
             C[:nb, :r] = B[bounded]
-            np.subtract(hard.lb[bounded], v_b, out=lo[:nb])
-            np.subtract(hard.ub[bounded], v_b, out=hi[:nb])
+            np.subtract(lb, v_b, out=lo[:nb])
+            np.subtract(ub, v_b, out=hi[:nb])
         if nc:
             Cv = hard.C @ v
             C[nb : nb + nc, :r] = hard.C @ B
@@ -310,7 +310,7 @@ class LexicographicQP:
             np.subtract(li, Av, out=lo[start:])
             np.subtract(ui, Av, out=hi[start:])
         _keep_zero_feasible(lo, hi, self._slop(v))
-        return _prune(C, lo, hi)
+        return _prune(C, lo, hi, nb)
 
     # ------------------------------------------------------------ the rest
     def _minimum_norm(self, state: _Cascade, result: SolveResult) -> None:
@@ -426,7 +426,7 @@ def _keep_zero_feasible(lo: np.ndarray, hi: np.ndarray, slop: float) -> None:
 
 
 def _prune(
-    C: np.ndarray, lo: np.ndarray, hi: np.ndarray
+    C: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_bounded: int = 0
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
     """Drop rows this level cannot move (``‖Cᵢ‖ ≈ 0``) and rows with no finite side.
 
@@ -442,7 +442,8 @@ def _prune(
     keep = norms2 > floor * floor  # movable
     keep |= lo > 0.0  # broken: kept whether movable or not
     keep |= hi < 0.0
-    keep &= np.isfinite(lo) | np.isfinite(hi)
+    if n_bounded < lo.size:  # the first n_bounded rows have a finite side by construction
+        keep[n_bounded:] &= np.isfinite(lo[n_bounded:]) | np.isfinite(hi[n_bounded:])
     if keep.all():
         return C, lo, hi
     if not keep.any():
