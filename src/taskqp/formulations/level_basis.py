@@ -38,7 +38,8 @@ def level_basis(
     M: np.ndarray, c: np.ndarray, Z: np.ndarray | None, eps: float, lam2: float = 0.0
 ) -> LevelBasis:
     """Split the freedom ``Z`` (n x r; None: identity) by ``M = A Z`` (m x r), ``c = b − A v*``."""
-    U, S, V = svd(M, full_matrices=True)
+    # V must be square (r x r); U only needs its first p columns, so a tall M skips the rest.
+    U, S, V = svd(M, full_matrices=M.shape[0] < M.shape[1])
     p = int(np.count_nonzero(S > eps))
     Sp = S[:p]
     rhs = U[:, :p].T @ c
