@@ -13,6 +13,7 @@ extra solves never disturb the timed runs' caches.
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import logging
 import os
@@ -444,6 +445,10 @@ class _Buckets:
     def wrap(self, bucket: str, fn: Callable) -> Callable:
         clock = time.perf_counter_ns
 
+        # wraps: signature inspection (e.g. taskqp's check for a backend's `trusted`
+        # fast path) must see the wrapped function, or the instrumented run takes
+        # a slower path than the timed one.
+        @functools.wraps(fn)
         def timed(*args, **kwargs):
             # Only the outermost instrumented call counts, so buckets never double count.
             if self.depth:
