@@ -9,6 +9,8 @@ singular values above ``eps``.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dgesdd as _dgesdd
+from scipy.linalg.lapack import dgesdd_lwork as _dgesdd_lwork
 from scipy.linalg.lapack import dgesvd as _dgesvd
 from scipy.linalg.lapack import dgesvd_lwork as _dgesvd_lwork
 
@@ -16,25 +18,33 @@ from .exceptions import InvalidInputError
 
 DEFAULT_EPS = 1e-4
 
-_LWORK: dict[tuple[int, int, int], int] = {}
+_LWORK: dict[tuple[str, int, int, int], int] = {}
+
+#: Smaller side up to which LAPACK's QR-iteration SVD (gesvd) is used; above it,
+#: divide and conquer (gesdd) is faster (1.3x at 38 x 38 here, equal at 24).
+_GESVD_MAX_SIDE = 24
 
 
 def svd(J: np.ndarray, full_matrices: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(U, S, V)`` with ``J = U diag(S) Vᵀ`` (thin, or U and V square with ``full_matrices``).
 
-    LAPACK's QR-iteration SVD (``gesvd``) with its preferred workspace, on
-    ``Jᵀ`` — ``J``'s own memory in the column order LAPACK reads, so no copy,
-    and its left vectors are ``V``. At the sizes of task levels (3-40 rows,
-    6-40 columns) this is up to 1.6x faster than ``np.linalg.svd`` (``gesdd``).
-    Falls back to numpy if LAPACK does not converge (numpy then raises).
+    Straight to LAPACK on ``Jᵀ`` — ``J``'s own memory in the column order
+    LAPACK reads, so no copy, and its left vectors are ``V`` — with the
+    driver's preferred workspace (queried once per shape): ``gesvd`` for the
+    small levels of a task stack, ``gesdd`` past a side of 24. This is
+    1.1-1.6x faster than ``np.linalg.svd`` at task-level sizes. Falls back to
+    numpy if LAPACK does not converge (numpy then raises).
     """
     n, m = J.T.shape
     full = int(bool(full_matrices))
-    key = (n, m, full)
+    driver = "gesvd" if min(n, m) <= _GESVD_MAX_SIDE else "gesdd"
+    key = (driver, n, m, full)
     lwork = _LWORK.get(key)
     if lwork is None:
-        lwork = _LWORK[key] = max(1, int(_dgesvd_lwork(n, m, compute_uv=1, full_matrices=full)[0]))
-    V, S, Ut, info = _dgesvd(J.T, full_matrices=full, lwork=lwork)
+        query = _dgesvd_lwork if driver == "gesvd" else _dgesdd_lwork
+        lwork = _LWORK[key] = max(1, int(query(n, m, compute_uv=1, full_matrices=full)[0]))
+    solve = _dgesvd if driver == "gesvd" else _dgesdd
+    V, S, Ut, info = solve(J.T, full_matrices=full, lwork=lwork)
     if info != 0:
         U, S, Vt = np.linalg.svd(J, full_matrices=bool(full_matrices))
         return U, S, Vt.T
