@@ -9,8 +9,6 @@ singular values above ``eps``.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dgesdd as _dgesdd
-from scipy.linalg.lapack import dgesdd_lwork as _dgesdd_lwork
 from scipy.linalg.lapack import dgesvd as _dgesvd
 from scipy.linalg.lapack import dgesvd_lwork as _dgesvd_lwork
 
@@ -18,37 +16,40 @@ from .exceptions import InvalidInputError
 
 DEFAULT_EPS = 1e-4
 
-_LWORK: dict[tuple[str, int, int, int], int] = {}
+_LWORK: dict[tuple[int, int, int], int] = {}
 
-#: Smaller side up to which LAPACK's QR-iteration SVD (gesvd) is used; above it,
-#: divide and conquer (gesdd) is faster (1.3x at 38 x 38 here, equal at 24).
+#: Sizes up to which scipy's LAPACK ``gesvd`` is called directly. Beyond them
+#: numpy's SVD (``gesdd``, divide and conquer) is as fast or faster, and it runs
+#: on numpy's own BLAS: scipy's BLAS threads, left spinning after an SVD with a
+#: 100 x 100 factor, slowed the 100-joint cascade's numpy products six-fold on
+#: two cores.
 _GESVD_MAX_SIDE = 24
+_GESVD_MAX_LONG_SIDE = 48
 
 
 def svd(J: np.ndarray, full_matrices: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(U, S, V)`` with ``J = U diag(S) Vᵀ`` (thin, or U and V square with ``full_matrices``).
 
-    Straight to LAPACK on ``Jᵀ`` — ``J``'s own memory in the column order
-    LAPACK reads, so no copy, and its left vectors are ``V`` — with the
-    driver's preferred workspace (queried once per shape): ``gesvd`` for the
-    small levels of a task stack, ``gesdd`` past a side of 24. This is
-    1.1-1.6x faster than ``np.linalg.svd`` at task-level sizes. Falls back to
-    numpy if LAPACK does not converge (numpy then raises).
+    For the small levels of a task stack: LAPACK's QR-iteration SVD
+    (``gesvd``) on ``Jᵀ`` — ``J``'s own memory in the column order LAPACK
+    reads, so no copy, and its left vectors are ``V`` — with its preferred
+    workspace (queried once per shape), 1.1-1.6x faster than
+    ``np.linalg.svd`` at those sizes. Larger matrices, and the rare case where
+    LAPACK does not converge, go to ``np.linalg.svd`` (which raises if it fails too).
     """
     n, m = J.T.shape
-    full = int(bool(full_matrices))
-    driver = "gesvd" if min(n, m) <= _GESVD_MAX_SIDE else "gesdd"
-    key = (driver, n, m, full)
-    lwork = _LWORK.get(key)
-    if lwork is None:
-        query = _dgesvd_lwork if driver == "gesvd" else _dgesdd_lwork
-        lwork = _LWORK[key] = max(1, int(query(n, m, compute_uv=1, full_matrices=full)[0]))
-    solve = _dgesvd if driver == "gesvd" else _dgesdd
-    V, S, Ut, info = solve(J.T, full_matrices=full, lwork=lwork)
-    if info != 0:
-        U, S, Vt = np.linalg.svd(J, full_matrices=bool(full_matrices))
-        return U, S, Vt.T
-    return Ut.T, S, V
+    if min(n, m) <= _GESVD_MAX_SIDE and max(n, m) <= _GESVD_MAX_LONG_SIDE:
+        full = int(bool(full_matrices))
+        key = (n, m, full)
+        lwork = _LWORK.get(key)
+        if lwork is None:
+            query = _dgesvd_lwork(n, m, compute_uv=1, full_matrices=full)
+            lwork = _LWORK[key] = max(1, int(query[0]))
+        V, S, Ut, info = _dgesvd(J.T, full_matrices=full, lwork=lwork)
+        if info == 0:
+            return Ut.T, S, V
+    U, S, Vt = np.linalg.svd(J, full_matrices=bool(full_matrices))
+    return U, S, Vt.T
 
 
 def _check_eps(eps: float) -> float:
