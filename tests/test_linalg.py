@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -106,3 +107,22 @@ def test_empty_rows_give_identity_projector():
     np.testing.assert_allclose(tq.nullspace_projector(J), np.eye(4))
     np.testing.assert_allclose(tq.nullspace_projector_svd(J), np.eye(4))
     assert tq.truncated_pinv(J).shape == (4, 0)
+
+
+@pytest.mark.parametrize(
+    "shape", [(3, 7), (12, 38), (18, 23), (32, 6), (32, 38), (5, 60), (60, 50)]
+)
+@pytest.mark.parametrize("full", [False, True])
+def test_svd_factors_and_shapes(shape, full):
+    """``linalg.svd`` (LAPACK directly for small, numpy for large) against numpy's SVD."""
+    rng = np.random.default_rng(sum(shape))
+    J = rng.standard_normal(shape)
+    J[-1] = J[0]  # a dependent row: the rank-deficient case the truncation is for
+    m, n = shape
+    k = min(m, n)
+    U, S, V = tq.linalg.svd(J, full_matrices=full)
+    assert U.shape == ((m, m) if full else (m, k)) and V.shape == ((n, n) if full else (n, k))
+    np.testing.assert_allclose(U[:, :k] * S @ V[:, :k].T, J, atol=1e-12)
+    np.testing.assert_allclose(U.T @ U, np.eye(U.shape[1]), atol=1e-12)
+    np.testing.assert_allclose(V.T @ V, np.eye(V.shape[1]), atol=1e-12)
+    np.testing.assert_allclose(S, np.linalg.svd(J, compute_uv=False), rtol=1e-12, atol=1e-12)
