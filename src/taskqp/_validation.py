@@ -11,6 +11,13 @@ from .exceptions import InvalidInputError, NonFiniteError, ShapeError
 _FLOAT = np.dtype(float)
 
 
+def as_float_array(x: Any) -> np.ndarray:
+    """``x`` as a float64 array; an array that already is one is returned as is (no copy)."""
+    if type(x) is np.ndarray and x.dtype == _FLOAT:
+        return x
+    return np.asarray(x, dtype=float)
+
+
 def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarray:
     """Return ``value`` as a 1-D float array (a copy), checking its size and finiteness."""
     # The control loop's own vectors skip the generic conversion (same checks).

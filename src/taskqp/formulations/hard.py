@@ -32,10 +32,6 @@ class HardSet:
     model: Any = None  # for joint names in reports (None in joint space)
     _bounded: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
-    def bounded_index(self) -> np.ndarray:
-        """Velocity indices with a finite bound on either side (none without a box)."""
-        return self.bounded_box()[0]
-
     def bounded_box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(indices, lb[indices], ub[indices])`` of the bounded velocity entries."""
         if self._bounded is None:
@@ -66,33 +62,27 @@ class HardSet:
 
     def box_only(self) -> HardSet:
         """The same box and equalities without the inequality rows (they become a level)."""
-        return HardSet(
-            self.lb,
-            self.ub,
-            self.E,
-            self.d,
-            self.C[:0],
-            self.l[:0],
-            self.u[:0],
-            list(self.eq_names),
-            [],
-            self.box,
-            self._has_box,
-            self.model,
-            self._bounded,
-        )
+        return self._with_inequalities(self.C[:0], self.l[:0], self.u[:0], [])
 
     def copy(self) -> HardSet:
+        return self._with_inequalities(
+            self.C.copy(), self.l.copy(), self.u.copy(), list(self.ineq_names)
+        )
+
+    def _with_inequalities(
+        self, C: np.ndarray, l: np.ndarray, u: np.ndarray, names: list[str]
+    ) -> HardSet:
+        """This box and these equalities (and what is cached about them) with other rows."""
         return HardSet(
             self.lb,
             self.ub,
             self.E,
             self.d,
-            self.C.copy(),
-            self.l.copy(),
-            self.u.copy(),
+            C,
+            l,
+            u,
             list(self.eq_names),
-            list(self.ineq_names),
+            names,
             self.box,
             self._has_box,
             self.model,

@@ -74,9 +74,9 @@ def level_equality_rows(
 def _weighted_rows(task: BaseTask, cost: np.ndarray) -> np.ndarray | None:
     """Indices of the rows with a nonzero cost, or None when every row counts.
 
-    Kept on the task for a read-only cost vector (the shared broadcast of a
-    scalar cost, which cannot change behind our back); a user's writable cost
-    vector is looked at afresh every step.
+    Kept on the task for a read-only cost vector (what ``check_nonnegative``
+    and the tasks' setters store, which cannot change behind our back); a
+    writable vector a subclass supplies is looked at afresh every step.
     """
     cached = getattr(task, "_weighted_rows_cache", None)
     if cached is not None and cached[0] is cost:
@@ -92,7 +92,8 @@ def stack_inequalities(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
     """``(A, lower, upper, cost, name per row)`` of several inequality blocks, stacked."""
     if not rows:
-        return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, _no_rows(nv))
+        blocks = _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, _no_rows(nv))
+        return (*blocks, [])  # a fresh names list: callers may extend theirs
     return (
         np.vstack([r.A for r in rows]),
         np.concatenate([r.lower for r in rows]),
@@ -102,14 +103,14 @@ def stack_inequalities(
     )
 
 
-def _no_rows(nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]:
+def _no_rows(nv: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     blocks = (np.zeros((0, nv)), np.zeros(0), np.zeros(0), np.zeros(0))
     for block in blocks:
         block.setflags(write=False)  # shared by every level without inequality rows
-    return (*blocks, [])
+    return blocks
 
 
-_NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[str]]] = {}
+_NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 def level_inequality_rows(

@@ -166,18 +166,24 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
         if lower is None:  # the first box: nothing to intersect with yet
             lower, upper = lo, hi
             continue
-        # Outside the current box on the far side: clipping turns an empty
-        # intersection into the nearest admissible velocity.
-        # np.clip(x, lower, upper), without its Python-level overhead (lower <= upper here).
-        lower, upper = (
-            np.minimum(np.maximum(lo, lower), upper),
-            np.minimum(np.maximum(hi, lower), upper),
-        )
+        lower, upper = _clip_into(lo, hi, lower, upper)
     if lower is None:
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
     elif len(parts) == 1:
         lower, upper = lower.copy(), upper.copy()  # the limit's own arrays stay in `parts`
     return Box(lower, upper, parts, limits)
+
+
+def _clip_into(
+    lo: np.ndarray, hi: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """A limit's box ``[lo, hi]`` intersected with the box built so far, ``[lower, upper]``.
+
+    Where they do not overlap (the limit lies outside on the far side), its bounds
+    are clipped into the box instead: the nearest admissible velocity. This is
+    ``np.clip(x, lower, upper)`` without its Python-level overhead (lower <= upper).
+    """
+    return np.minimum(np.maximum(lo, lower), upper), np.minimum(np.maximum(hi, lower), upper)
 
 
 def _replay(
@@ -194,8 +200,7 @@ def _replay(
             lower, upper = lo, hi
             continue
         clipped |= (hi < lower) | (lo > upper)
-        new_lo = np.minimum(np.maximum(lo, lower), upper)
-        new_hi = np.minimum(np.maximum(hi, lower), upper)
+        new_lo, new_hi = _clip_into(lo, hi, lower, upper)
         np.copyto(lower_winner, index, where=new_lo > lower)
         np.copyto(upper_winner, index, where=new_hi < upper)
         lower, upper = new_lo, new_hi

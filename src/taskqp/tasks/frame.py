@@ -110,7 +110,9 @@ class FrameTask(Task):
 
     def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
         """``Jlog6(T_target⁻¹ T_frame) J_frame^LOCAL`` (6 x nv)."""
-        err = self._error_transform(configuration)
+        return self._jacobian_at(self._error_transform(configuration), configuration)
+
+    def _jacobian_at(self, err: pin.SE3, configuration: AnyConfiguration) -> np.ndarray:
         return pin.Jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
 
     def compute_error_and_jacobian(
@@ -118,8 +120,7 @@ class FrameTask(Task):
     ) -> tuple[np.ndarray, np.ndarray]:
         """One error transform for both (the per-step cache is for separate calls)."""
         err = self._compute_error_transform(configuration)
-        J = pin.Jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
-        return pin.log6(err).vector, J
+        return pin.log6(err).vector, self._jacobian_at(err, configuration)
 
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
         return self.feedforward_twist

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_nonnegative
+from .._validation import as_float_array, check_nonnegative
 from ..configuration import AnyConfiguration
 from ..exceptions import NonFiniteError, ShapeError, TaskDefinitionError
 
@@ -48,15 +48,6 @@ class InequalityRows:
     upper: np.ndarray
     cost: np.ndarray
     name: str = ""
-
-
-_FLOAT = np.dtype(float)
-
-
-def _as_float(x: object) -> np.ndarray:
-    if type(x) is np.ndarray and x.dtype == _FLOAT:
-        return x
-    return np.asarray(x, dtype=float)
 
 
 def _check_shapes(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) -> None:
@@ -177,7 +168,7 @@ class Task(BaseTask):
         (:func:`~taskqp.formulations.rows.level_equality_rows`).
         """
         e, A = self.compute_error_and_jacobian(configuration)
-        e, A = _as_float(e), _as_float(A)
+        e, A = as_float_array(e), as_float_array(A)
         b = e * (-self.gain / dt)
         if type(self).compute_feedforward is not Task.compute_feedforward:
             ff = self.compute_feedforward(configuration)
