@@ -1,12 +1,14 @@
-"""taskqp side by side with Pink on the same problems, in one process.
+"""taskqp side by side with Pink, placo and mink on the same problems, in one process.
 
     python benchmarks/compare_pink.py --steps 2000 --problems panda/circle talos/jump
 
-Each contender (Pink with every installed solver; taskqp weighted and
-lexicographic on every backend; taskqp's closed form; a bare numpy pinv step)
-runs the same trajectory from the same posture, interleaved over several
-rounds. Reports median/p95 µs per step, the time split, failures, limit
-violations, tracking error and cross-checks.
+Each contender (Pink with every installed solver; placo, and on Talos placo
+with the soles hard; mink; taskqp weighted and lexicographic on every backend;
+taskqp's closed form; a bare numpy pinv step) runs the same trajectory from
+the same posture, interleaved over several rounds. placo and mink are
+optional: when one does not import, it is skipped with a note. Reports
+median/p95/p99 µs per step, the time split, failures, limit violations,
+tracking error and cross-checks.
 """
 
 from __future__ import annotations
@@ -18,13 +20,37 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import compare_mink
+import compare_placo
 import harness
 import problems as pb
 
+_NOTED: set[str] = set()
 
-def contenders(problem: pb.Problem, quick: bool = False) -> list[harness.Runner]:
-    """Every runner for a problem: Pink × solvers, taskqp × methods × backends, closed forms."""
+
+def _note_once(key: str, message: str, log=print) -> None:
+    if key not in _NOTED:
+        _NOTED.add(key)
+        log(message)
+
+
+def other_libraries(problem: pb.Problem, log=print) -> list[harness.Runner]:
+    """placo and mink runners for ``problem``; a library that does not import is skipped."""
+    out: list[harness.Runner] = []
+    for name, module in (("placo", compare_placo), ("mink", compare_mink)):
+        ok, why = module.available()
+        if ok:
+            out += module.runners(problem)
+        else:
+            _note_once(name, f"note: {name} is not importable ({why}); skipping it", log)
+    return out
+
+
+def contenders(problem: pb.Problem, quick: bool = False, log=print) -> list[harness.Runner]:
+    """Every runner for a problem: Pink × solvers, placo, mink, taskqp × methods × backends,
+    closed forms."""
     out: list[harness.Runner] = [harness.PinkRunner(problem, s) for s in harness.pink_solvers()]
+    out += other_libraries(problem, log)
     backends = harness.taskqp_solvers()
     for method in harness.taskqp_methods():
         for backend in backends or [None]:
@@ -65,10 +91,14 @@ def compare(
     quick: bool = False,
     check_steps: int = 1000,
     log=print,
+    runners: list[harness.Runner] | None = None,
 ) -> dict:
-    """Time, split and cross-check every contender on ``problem``; return a JSON-able dict."""
+    """Time, split and cross-check every contender on ``problem``; return a JSON-able dict.
+
+    ``runners``: the contenders (default: :func:`contenders`).
+    """
     log(f"== {problem.name}")
-    runners = contenders(problem, quick)
+    runners = contenders(problem, quick, log) if runners is None else runners
     summaries = harness.alternate(runners, steps, warmup, rounds, log)
     budget = harness.RUN_BUDGET_S
     stalled = {s.label for s in summaries if s.timeouts}
@@ -105,11 +135,32 @@ def compare(
                 checks += [c.as_dict() for c in value]
             else:
                 log(f"    cross-check of {runner.label} stopped at step {done}: {status} {value}")
+        elif hasattr(runner, "reference_problem"):
+            # placo / mink against taskqp weighted at their own states.
+            reference = next((b for b in ("daqp", "quadprog") if b in backends), None)
+            status, value, done = harness.isolated(
+                harness.cross_check_other,
+                budget,
+                runner,
+                min(steps, check_steps),
+                check_every,
+                reference,
+            )
+            if status == "ok":
+                checks += [c.as_dict() for c in value]
+            else:
+                log(f"    cross-check of {runner.label} stopped at step {done}: {status} {value}")
     pink_best = best(summaries, "pink")
     ratios = {}
     for s in summaries:
         if pink_best is not None:
             ratios[s.label] = s.median_us / pink_best.median_us
+    # placo with every task weighted, as taskqp weighted and Pink (not the hard-soles variant).
+    placo = best(summaries, "placo", "weighted")
+    ratios_placo = {}
+    for s in summaries:
+        if placo is not None:
+            ratios_placo[s.label] = s.median_us / placo.median_us
     numpy_step = best(summaries, "numpy")
     closed = next((s for s in summaries if s.method == "nullspace" and s.family == "taskqp"), None)
     return {
@@ -124,6 +175,8 @@ def compare(
         "summaries": [s.as_dict() for s in summaries],
         "pink_best": pink_best.label if pink_best else None,
         "ratios_to_pink_best": ratios,
+        "placo": placo.label if placo else None,
+        "ratios_to_placo": ratios_placo,
         "closed_form_vs_numpy": (closed.median_us / numpy_step.median_us)
         if closed and numpy_step
         else None,

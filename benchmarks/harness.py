@@ -1,5 +1,10 @@
 """Timing harness: runners for Pink and taskqp, timed loops, checks and cross-checks.
 
+placo's and mink's runners (``compare_placo.py``, ``compare_mink.py``) plug into
+the same loops: they keep their own joint layout and convert, untimed, through
+:meth:`Runner.q` and :meth:`Runner.pin_velocity`; :func:`cross_check_other`
+compares them with taskqp weighted.
+
 Every runner steps one library through a :class:`~problems.Problem` from its
 initial posture: set the targets for time ``t`` (untimed), then solve and
 integrate (timed, one ``perf_counter_ns`` pair per step). After each step the
@@ -57,7 +62,7 @@ class Runner:
     """One library + method + solver on one problem. Subclasses fill ``reset`` and ``solve``."""
 
     label: str = ""
-    family: str = ""  # "pink", "taskqp", "numpy"
+    family: str = ""  # "pink", "taskqp", "numpy", "placo", "mink"
     method: str = ""
     solver: str = ""
 
@@ -81,7 +86,20 @@ class Runner:
 
     @property
     def q(self) -> np.ndarray:
+        """Configuration in the Pinocchio layout of :func:`problems.load_robot` (untimed)."""
         return np.array(self.built.configuration.q)
+
+    def pin_velocity(self, v: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:
+        """``v`` as returned by :meth:`solve`, in the Pinocchio layout (untimed, for checks).
+
+        ``q``: the configuration (Pinocchio layout) ``v`` was computed at, for
+        layouts whose conversion depends on it; default: the current one.
+        """
+        return v
+
+    def tracking_target(self) -> object:
+        """Current target of the moving task (``pin.SE3`` or CoM position)."""
+        return _current_target(self)
 
 
 class PinkRunner(Runner):
@@ -256,7 +274,6 @@ def timed_run(runner: Runner, steps: int, warmup: int, progress=None) -> RunReco
     rec = RunRecord(runner.label, times)
     errs = np.empty(steps)
     clock = time.perf_counter_ns
-    nv = load_robot(problem.robot).model.nv
     gc.collect()
     for k in range(warmup + steps):
         runner.set_time(k * problem.dt)
@@ -267,7 +284,7 @@ def timed_run(runner: Runner, steps: int, warmup: int, progress=None) -> RunReco
                 raise FloatingPointError("non-finite velocity")
             runner.integrate(v)
         except Exception as exc:  # counted, never hidden: every failure is reported
-            v = np.zeros(nv)
+            v = None  # nothing commanded: no velocity to check
             if k >= warmup:
                 rec.failures += 1
                 if len(rec.failure_messages) < 3:
@@ -280,14 +297,15 @@ def timed_run(runner: Runner, steps: int, warmup: int, progress=None) -> RunReco
         i = k - warmup
         times[i] = (t1 - t0) * 1e-3
         q = runner.q
-        dq, dv = checker.q_excess(q), checker.v_excess(v)
+        dq = checker.q_excess(q)
+        dv = 0.0 if v is None else checker.v_excess(runner.pin_velocity(v))
         if dq > Q_TOL:
             rec.q_violations += 1
         if dv > 0.0:
             rec.v_violations += 1
         rec.max_q_violation = max(rec.max_q_violation, dq)
         rec.max_v_violation = max(rec.max_v_violation, dv)
-        errs[i] = tracker.error(q, _current_target(runner))
+        errs[i] = tracker.error(q, runner.tracking_target())
     rec.track_err_mean_mm = float(np.mean(errs) * 1e3)
     rec.track_err_max_mm = float(np.max(errs) * 1e3)
     rec.steps_done = steps
@@ -359,6 +377,7 @@ class Summary:
     solver: str
     median_us: float
     p95_us: float
+    p99_us: float
     round_medians_us: list[float]
     steps: int
     failures: int
@@ -387,6 +406,7 @@ def summarise(runner: Runner, records: list[RunRecord]) -> Summary:
         solver=runner.solver,
         median_us=float(np.median(pooled)) if pooled.size else nan,
         p95_us=float(np.percentile(pooled, 95)) if pooled.size else nan,
+        p99_us=float(np.percentile(pooled, 99)) if pooled.size else nan,
         round_medians_us=[float(np.median(r.times_us)) for r in done],
         steps=int(pooled.size),
         failures=sum(r.failures for r in records),
@@ -547,7 +567,11 @@ def measure_split(runner: Runner, steps: int, warmup: int, progress=None) -> dic
     problem = runner.problem
     runner.reset()
     buckets = _Buckets()
-    if isinstance(runner, PinkRunner):
+    keys: tuple[str, ...] = ("kinematics", "task rows", "limits", "solver")
+    if hasattr(runner, "instrument"):  # other libraries (placo, mink) say what they can split
+        undo = runner.instrument(buckets)
+        keys = runner.split_keys
+    elif isinstance(runner, PinkRunner):
         undo = _instrument_pink(runner, buckets)
     else:
         undo = _instrument_taskqp(runner, buckets)
@@ -570,7 +594,7 @@ def measure_split(runner: Runner, steps: int, warmup: int, progress=None) -> dic
                 progress.value = k + 1
     finally:
         undo()
-    out = {k: 0.0 for k in ("kinematics", "task rows", "limits", "solver")}  # 0: never called
+    out = {k: 0.0 for k in keys}  # 0: never called; a key left out cannot be split
     out.update({k: v * 1e-3 / steps for k, v in buckets.ns.items()})
     out["overhead"] = total * 1e-3 / steps - sum(out.values())
     out["total"] = total * 1e-3 / steps
@@ -734,6 +758,98 @@ def cross_check(
                     pass
         runner.integrate(v)
     return [c for c in checks.values() if c.checked_steps]
+
+
+def _hard_constraint_solver(
+    problem: Problem, built: Built, hard: tuple[str, ...], backend: str | None
+) -> tq.Solver:
+    """taskqp weighted with the tasks ``hard`` as hard equality constraints."""
+    levels = [[built.tasks[s.name] for s in lv if s.name not in hard] for lv in problem.levels]
+    levels = [lv for lv in levels if lv]
+    return tq.Solver(
+        tq.Stack(levels),
+        method="weighted",
+        solver=backend,
+        limits=built.limits,
+        constraints=[built.tasks[name] for name in hard],
+        damping=problem.damping,
+    )
+
+
+def cross_check_other(
+    runner: Runner, steps: int, every: int, backend: str | None, progress=None
+) -> list[CrossCheck]:
+    """Another library's velocities against taskqp weighted, at that library's own states.
+
+    ``runner`` (placo, mink) steps through its trajectory; every ``every``
+    steps, taskqp weighted on ``runner.reference_problem`` (the same problem,
+    with the other library's limit gain where it has no choice) solves at the
+    same configuration and targets, and the largest ``|Δv|`` (Pinocchio layout,
+    free-flyer included) is recorded. ``runner.hard``: tasks the other library
+    holds as hard constraints, held so by taskqp too. 'free' steps are those
+    where the unconstrained weighted least squares (Pink's Hessian, soft tasks
+    only) already satisfies every limit.
+    """
+    problem = runner.reference_problem
+    hard = tuple(getattr(runner, "hard", ()))
+    runner.reset()
+    ref = TaskqpRunner(problem, "weighted", backend)
+    ref.reset()
+    if hard:
+        ref.engine = _hard_constraint_solver(problem, ref.built, hard, backend)
+    try:
+        pink_qp = _PinkQP(problem)  # limit rows, and the least squares for 'free' steps
+    except ImportError:
+        pink_qp = None
+    own = getattr(runner, "formulation_velocity", None)
+    own_check = CrossCheck(runner.label, getattr(runner, "formulation_note", "own QP rebuilt"))
+    note = getattr(runner, "reference_note", "")
+    reference = f"taskqp weighted {backend or ''}".rstrip()
+    if hard:
+        reference += f", {'+'.join(hard)} hard"
+    if note:
+        reference += f" ({note})"
+    check = CrossCheck(runner.label, reference)
+    dt = problem.dt
+    for k in range(steps):
+        if progress is not None:
+            progress.value = k
+        runner.set_time(k * dt)
+        q = runner.q
+        try:
+            v = runner.solve()
+        except Exception:
+            continue
+        if k % every == 0:
+            ref.set_time(k * dt)
+            ref.built.configuration.update(q)
+            try:
+                v_ref = ref.solve()
+            except Exception:
+                v_ref = None
+            v_pin = runner.pin_velocity(v, q)
+            inactive = False
+            qp = None
+            if pink_qp is not None:
+                qp = pink_qp.qp(q, _targets_of(ref.built))
+                # With hard tasks the soft least squares is no reference: no 'free' steps.
+                inactive = not hard and pink_qp.inactive(qp, pink_qp.closed_form(qp))
+            if v_ref is not None:
+                _record(check, float(np.max(np.abs(v_pin - v_ref))), inactive)
+            if own is not None and qp is not None:
+                v_own = own(q, _targets_of(ref.built), qp.G, qp.h)
+                if v_own is not None:
+                    _record(own_check, float(np.max(np.abs(v_pin - v_own))), inactive)
+        runner.integrate(v)
+    return [c for c in (check, own_check) if c.checked_steps]
+
+
+def _record(check: CrossCheck, diff: float, inactive: bool) -> None:
+    check.checked_steps += 1
+    check.max_diff_all = max(check.max_diff_all, diff)
+    if inactive:
+        check.inactive_steps += 1
+        check.max_diff_inactive = max(check.max_diff_inactive, diff)
 
 
 # ------------------------------------------------------------------ solvers

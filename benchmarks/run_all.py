@@ -1,9 +1,11 @@
-"""Every benchmark in one command: side by side with Pink, scaling, targets.
+"""Every benchmark in one command: side by side with Pink, placo and mink, scaling, targets.
 
     python benchmarks/run_all.py --steps 2000 --out benchmarks/results
 
-Writes ``results.md`` (tables), ``results.json`` (every number), ``scaling.png``
-and ``machine.json`` into ``--out``. Timings are wall-clock medians on a shared
+Writes ``results.md`` (tables), ``summary.md`` (what the README quotes),
+``results.json`` (every number), ``scaling.png`` and ``machine.json`` into
+``--out``. placo and mink are optional: one that does not import is skipped
+with a note. Timings are wall-clock medians on a shared
 machine: read the round-to-round spread before trusting a digit.
 """
 
@@ -74,6 +76,9 @@ def machine() -> dict:
         "proxsuite": version("proxsuite"),
         "osqp": version("osqp"),
         "quadprog": version("quadprog"),
+        "placo": version("placo"),
+        "mink": version("mink"),
+        "mujoco": version("mujoco"),
         "taskqp_commit": commit,
     }
 
@@ -310,7 +315,9 @@ def render(data: dict, out: Path) -> None:
         f"Machine: {info['cpu']}, {info['nproc']} cores, load {info['load_avg'][0]:.2f} → "
         f"{info['load_avg_end'][0]:.2f}; Python {info['python']}, numpy {info['numpy']}, "
         f"pin {info['pin']}, pin-pink {info['pin-pink']}, daqp {info['daqp']}, "
-        f"proxsuite {info['proxsuite']}, osqp {info['osqp']}, quadprog {info['quadprog']}; "
+        f"proxsuite {info['proxsuite']}, osqp {info['osqp']}, quadprog {info['quadprog']}, "
+        f"placo {info.get('placo', '?')}, mink {info.get('mink', '?')}, "
+        f"mujoco {info.get('mujoco', '?')}; "
         f"taskqp {info['taskqp_commit']}; {info['date_utc']}.",
         "",
         f"Command: `{info.get('command', 'python benchmarks/run_all.py')}`; "
@@ -324,6 +331,14 @@ def render(data: dict, out: Path) -> None:
         "## Headline",
         "",
         headline_markdown(results),
+        "",
+        "## placo, Pink, mink and taskqp (µs per step)",
+        "",
+        report.libraries_markdown(results),
+        "",
+        "### Velocities of placo and mink against taskqp weighted",
+        "",
+        report.libraries_checks_markdown(results),
         "",
         "## Failures and limit violations (every timed step of every problem)",
         "",
@@ -342,6 +357,12 @@ def render(data: dict, out: Path) -> None:
         "\n".join(
             [
                 *md[2:3],
+                "",
+                "placo, Pink, mink and taskqp, µs per step (a step is solve + integrate; "
+                "each library's fastest solver without failures or limit violations; "
+                "× placo: taskqp's median over placo's):",
+                "",
+                report.libraries_markdown(results),
                 "",
                 targets_markdown(goal),
                 "",
