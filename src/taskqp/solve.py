@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from . import kernel
 from ._validation import check_dt
 from .configuration import AnyConfiguration, as_configuration
 from .exceptions import InvalidInputError, NonFiniteError, UnknownMethodError, UnsupportedError
@@ -45,7 +46,10 @@ class Solver:
         method: ``"lexicographic"`` (strict priorities, QP), ``"weighted"``
             (one QP), ``"nullspace"`` (closed form, reference) or
             ``"nullspace_successive"`` (the seed's section-7 formula).
-        solver: QP backend name (see :func:`taskqp.available_solvers`); None picks the default.
+        solver: None (default) or ``"kernel"``: the compiled kernel runs the whole
+            cascade / weighted QP. Any backend name (see
+            :func:`taskqp.available_solvers`) runs the Python formulation with that
+            backend's level QPs.
         limits: Hard limits (``ConfigurationLimit``, ``VelocityLimit``...).
         constraints: Tasks held as hard equalities/inequalities.
         eps: Singular-value truncation threshold of the closed form and of
@@ -94,8 +98,14 @@ class Solver:
     def _make_qp(self) -> Any:
         import inspect
 
+        compiled = self._uses_kernel()
         if self.method == "weighted":
-            from .formulations.weighted import WeightedQP as Formulation
+            if compiled:
+                from .formulations.compiled import CompiledWeighted as Formulation
+            else:
+                from .formulations.weighted import WeightedQP as Formulation
+        elif compiled:
+            from .formulations.compiled import CompiledLexicographic as Formulation
         else:
             from .formulations.lexicographic import LexicographicQP as Formulation
         accepted = [p for p in inspect.signature(Formulation).parameters if p != "owner"]
@@ -109,6 +119,31 @@ class Solver:
                 "backend_options={'max_iter': ...}"
             )
         return Formulation(self, **self.options)
+
+    def _uses_kernel(self) -> bool:
+        """``solver=None`` (the default) and ``solver="kernel"`` run the compiled kernel.
+
+        Without a built kernel the default falls back to the Python cascade on
+        DAQP (with a warning); asking for ``"kernel"`` by name then raises.
+        """
+        name = self.solver_name
+        asked = isinstance(name, str) and name.lower() == kernel.NAME
+        if not (asked or name is None):
+            return False
+        if asked:
+            if self.backend_options:
+                raise UnsupportedError(
+                    "solver='kernel' takes no backend_options; its settings are the "
+                    "formulation's options (fast_path, regularization, ...)"
+                )
+            kernel.module()  # a clear error when it was not built
+            return True
+        if self.options.get("native_hierarchy") or self.backend_options:
+            return False  # DAQP's own hierarchy, or settings meant for the default backend
+        if not kernel.available():
+            kernel.warn_missing()
+            return False
+        return True
 
     def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
         """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``.

@@ -88,6 +88,9 @@ class SolveResult:
     qp_calls: int = 0
     hard: Any = None
     active_tolerance: float = 1e-9
+    #: Set when the compiled kernel could not finish the step and an exact Python
+    #: backend solved it instead: ``"daqp (why)"``.
+    fallback: str | None = None
     _active: list[str] | None = None
 
     @property

@@ -1,0 +1,53 @@
+# The compiled kernel of taskqp: the lexicographic cascade, the weighted QP and
+# a dense Goldfarb-Idnani QP solver, in C++17 with Eigen, bound with nanobind.
+# Built by scikit-build-core from pip-only build requirements (pyproject.toml).
+cmake_minimum_required(VERSION 3.18...3.31)
+project(${SKBUILD_PROJECT_NAME} LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+find_package(nanobind CONFIG REQUIRED)
+
+# Eigen's headers: the cmeel-eigen wheel of the build environment (a build
+# requirement), else an Eigen the system provides.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import os, sys; print(next((os.path.join(p, 'cmeel.prefix', 'include', 'eigen3') for p in sys.path if os.path.isfile(os.path.join(p, 'cmeel.prefix', 'include', 'eigen3', 'Eigen', 'Core'))), ''))"
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE TASKQP_EIGEN_DIR)
+if(TASKQP_EIGEN_DIR STREQUAL "")
+  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+  get_target_property(TASKQP_EIGEN_DIR Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+endif()
+message(STATUS "taskqp: Eigen headers from ${TASKQP_EIGEN_DIR}")
+
+nanobind_add_module(
+  _kernel NB_STATIC
+  cpp/bindings.cpp
+  cpp/qp.cpp
+  cpp/level_split.cpp
+  cpp/cascade.cpp
+  cpp/weighted.cpp)
+target_include_directories(_kernel SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
+target_include_directories(_kernel PRIVATE cpp)
+# Small dense matrices: Eigen's run-time debug checks off, and by default the
+# build machine's own vector instructions (3x faster products at these sizes).
+# A wheel meant for other machines is built with -C cmake.define.TASKQP_NATIVE=OFF.
+option(TASKQP_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+target_compile_definitions(_kernel PRIVATE EIGEN_NO_DEBUG EIGEN_MPL2_ONLY)
+target_compile_options(_kernel PRIVATE -O3)
+if(TASKQP_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native TASKQP_HAS_MARCH_NATIVE)
+  if(TASKQP_HAS_MARCH_NATIVE)
+    target_compile_options(_kernel PRIVATE -march=native)
+  endif()
+endif()
+install(TARGETS _kernel LIBRARY DESTINATION taskqp)

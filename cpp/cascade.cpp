@@ -1,0 +1,297 @@
+#include "cascade.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace taskqp {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Largest amount by which lo ≤ w ≤ hi fails (0 if it holds).
+double excess(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
+  double worst = 0.0;
+  for (Index i = 0; i < w.size(); ++i) worst = std::max({worst, lo(i) - w(i), w(i) - hi(i)});
+  return worst;
+}
+
+// Signed slack s of least magnitude with lo ≤ w − s ≤ hi.
+VectorXd signed_violation(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
+  VectorXd s = VectorXd::Zero(w.size());
+  for (Index i = 0; i < w.size(); ++i) {
+    if (w(i) > hi(i)) s(i) = w(i) - hi(i);
+    if (w(i) < lo(i)) s(i) = w(i) - lo(i);
+  }
+  return s;
+}
+
+double abs_max(const VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
+
+}  // namespace
+
+void Cascade::reset(const HardRows& hard) {
+  nv_ = hard.lb.size();
+  v_.setZero(nv_);
+  z_identity_ = true;
+  lb_ = hard.lb;
+  ub_ = hard.ub;
+  bounded_.clear();
+  for (Index j = 0; j < nv_; ++j) {
+    if (lb_(j) > -kInf || ub_(j) < kInf) bounded_.push_back(j);
+  }
+  nh_ = 0;
+}
+
+double Cascade::violation_at(const VectorXd& v, const RowMatrixRef* Ai, const VectorRef* li,
+                             const VectorRef* ui) const {
+  double worst = 0.0;
+  for (Index j : bounded_) worst = std::max({worst, lb_(j) - v(j), v(j) - ub_(j)});
+  if (nh_) {
+    const VectorXd w = Ch_.topRows(nh_) * v;
+    worst = std::max(worst, excess(w, lh_.head(nh_), uh_.head(nh_)));
+  }
+  if (Ai && Ai->rows()) {
+    const VectorXd w = (*Ai) * v;
+    worst = std::max(worst, excess(w, *li, *ui));
+  }
+  return worst;
+}
+
+// Every hard row in the coordinates x of v = v* + B x, then the level's rows
+// li ≤ Ai v − s ≤ ui with slack columns (eq. L-4). Overshoot of v* that is only
+// rounding of the levels above is forgiven, so x = 0 stays feasible; rows the
+// level cannot move are dropped unless x = 0 breaks them (a real conflict).
+void Cascade::constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
+                             const VectorRef* ui) {
+  const Index r = B.cols();
+  const Index mi = Ai ? Ai->rows() : 0;
+  const Index nb = static_cast<Index>(bounded_.size());
+  const Index m = nb + nh_ + mi;
+  Cq_.resize(m, r + mi);
+  lq_.resize(m);
+  uq_.resize(m);
+  if (mi) Cq_.rightCols(mi).setZero();
+  for (Index k = 0; k < nb; ++k) {
+    const Index j = bounded_[k];
+    Cq_.row(k).head(r) = B.row(j);
+    lq_(k) = lb_(j) - v_(j);
+    uq_(k) = ub_(j) - v_(j);
+  }
+  if (nh_) {
+    Cq_.block(nb, 0, nh_, r).noalias() = Ch_.topRows(nh_) * B;
+    const VectorXd w = Ch_.topRows(nh_) * v_;
+    lq_.segment(nb, nh_) = lh_.head(nh_) - w;
+    uq_.segment(nb, nh_) = uh_.head(nh_) - w;
+  }
+  if (mi) {
+    const Index s = nb + nh_;
+    Cq_.block(s, 0, mi, r).noalias() = (*Ai) * B;
+    Cq_.block(s, r, mi, mi).diagonal().setConstant(-1.0);
+    const VectorXd w = (*Ai) * v_;
+    lq_.segment(s, mi) = *li - w;
+    uq_.segment(s, mi) = *ui - w;
+  }
+  const double slop = std::max(1e-9, settings_.tolerance) * (1.0 + abs_max(v_));
+  for (Index i = 0; i < m; ++i) {
+    if (lq_(i) <= slop) lq_(i) = std::min(lq_(i), 0.0);
+    if (uq_(i) >= -slop) uq_(i) = std::max(uq_(i), 0.0);
+  }
+  const VectorXd norms2 = Cq_.rowwise().squaredNorm();
+  const double floor = m ? 1e-10 * (1.0 + std::sqrt(norms2.maxCoeff())) : 0.0;
+  mq_ = 0;
+  for (Index i = 0; i < m; ++i) {
+    bool keep = norms2(i) > floor * floor || lq_(i) > 0.0 || uq_(i) < 0.0;
+    if (i >= nb) keep = keep && (lq_(i) > -kInf || uq_(i) < kInf);
+    if (!keep) continue;
+    if (mq_ != i) {
+      Cq_.row(mq_) = Cq_.row(i);
+      lq_(mq_) = lq_(i);
+      uq_(mq_) = uq_(i);
+    }
+    ++mq_;
+  }
+}
+
+// The level QP from its factor J0_ and minimiser x0_ (eq. L-4); one retry with
+// every side widened by 1e-12 (relative) when x = 0 is feasible, which lifts an
+// exactly degenerate vertex far below any tolerance.
+bool Cascade::solve_level_qp() {
+  const MatrixXd none(0, 0);
+  const VectorXd empty(0);
+  const Index n = x0_.size();
+  const MatrixXd no_rows(0, n);
+  QpSettings qs;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    QpData qp{none, empty, no_rows, empty, Cq_.topRows(mq_), lq_.head(mq_), uq_.head(mq_),
+              empty, empty, false};
+    qp.factor = &J0_;
+    qp.x0 = &x0_;
+    if (qp_.solve(qp, qs, qp_result_) == QpStatus::kOptimal) return true;
+    const bool zero_feasible =
+        (lq_.head(mq_).array() <= 0.0).all() && (uq_.head(mq_).array() >= 0.0).all();
+    if (attempt == 1 || !zero_feasible) break;
+    const double widen = 1e-12 * (1.0 + abs_max(v_));
+    lq_.head(mq_).array() -= widen;
+    uq_.head(mq_).array() += widen;
+  }
+  out_.status = qp_result_.status;
+  return false;
+}
+
+bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
+                   const VectorRef& li, const VectorRef& ui, const VectorRef& ci,
+                   LevelOutcome& out, Index slack_start) {
+  const Index r = z_identity_ ? nv_ : Z_.cols();
+  const Index m = A.rows();
+  const Index mi = Ai.rows();
+  Index p = 0;
+  split_.scale = 1.0;
+  if (m && r) {
+    const VectorXd c = b - A * v_;
+    if (z_identity_) {
+      splitter_.split(A, c, settings_.eps, settings_.lam2, split_);
+    } else {
+      splitter_.split(A * Z_, c, settings_.eps, settings_.lam2, split_);
+    }
+    p = split_.p;
+    if (!split_.rotate) {
+      B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+    } else if (z_identity_) {
+      B_ = split_.Q;
+    } else {
+      B_.noalias() = Z_ * split_.Q;
+    }
+  } else {
+    B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+  }
+  out.rank = static_cast<int>(p);
+  VectorXd v_try = v_;
+  if (p) v_try.noalias() += B_.leftCols(p) * split_.t;
+  const bool accepted =
+      settings_.fast_path &&
+      violation_at(v_try, &Ai, &li, &ui) <= settings_.feasibility_tolerance;
+  VectorXd slack = VectorXd::Zero(mi);
+  if (accepted) {
+    v_ = v_try;
+  } else if (r == 0) {
+    if (mi) slack = signed_violation(Ai * v_, li, ui);
+  } else {
+    // Eq. L-4 in (y, s): H = blockdiag(H₁₁, μ I, diag(max(c², μ))), minimiser (t, 0, 0).
+    const Index n = r + mi;
+    const double mu = settings_.mu * std::max(split_.scale, 1.0);
+    J0_.setZero(n, n);
+    J0_.topLeftCorner(p, p) = split_.F;
+    for (Index i = p; i < r; ++i) J0_(i, i) = 1.0 / std::sqrt(mu);
+    for (Index i = 0; i < mi; ++i) J0_(r + i, r + i) = 1.0 / std::sqrt(std::max(ci(i) * ci(i), mu));
+    x0_.setZero(n);
+    x0_.head(p) = split_.t;
+    constraints_in(B_, &Ai, &li, &ui);
+    if (!solve_level_qp()) return false;
+    v_.noalias() += B_ * qp_result_.x.head(r);
+    slack = qp_result_.x.tail(mi);
+    out.used_qp = true;
+    ++out_.qp_calls;
+  }
+  if (mi) {
+    // Lower levels keep this level's optimal slacks: li + s ≤ Ai v ≤ ui + s.
+    if (Ch_.rows() < nh_ + mi || Ch_.cols() != nv_) {
+      Ch_.conservativeResize(std::max<Index>(2 * (nh_ + mi), 16), nv_);
+      lh_.conservativeResize(Ch_.rows());
+      uh_.conservativeResize(Ch_.rows());
+    }
+    Ch_.middleRows(nh_, mi) = Ai;
+    for (Index i = 0; i < mi; ++i) {
+      const double pad = 1e-10 * (1.0 + std::abs(slack(i)));
+      lh_(nh_ + i) = li(i) > -kInf ? li(i) + slack(i) - pad : -kInf;
+      uh_(nh_ + i) = ui(i) < kInf ? ui(i) + slack(i) + pad : kInf;
+    }
+    nh_ += mi;
+    out.slack = ci.cwiseProduct(slack).norm();
+    out_.slacks.segment(slack_start, mi) = slack;
+  }
+  if (!(z_identity_ && p == 0)) {
+    Z_ = B_.rightCols(r - p);
+    z_identity_ = false;
+  }
+  out.freedom = static_cast<int>(r - p);
+  return true;
+}
+
+// Leftover freedom to the smallest velocity (eq. L-5), as the closed form does.
+bool Cascade::minimum_norm() {
+  const Index r = z_identity_ ? nv_ : Z_.cols();
+  if (r == 0) return true;
+  const MatrixXd Zm = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+  const VectorXd w = Zm.transpose() * v_;
+  const VectorXd v_try = v_ - Zm * w;
+  if (settings_.fast_path && violation_at(v_try, nullptr, nullptr, nullptr) <=
+                                 settings_.feasibility_tolerance) {
+    v_ = v_try;
+    return true;
+  }
+  constraints_in(Zm, nullptr, nullptr, nullptr);
+  J0_.setIdentity(r, r);  // H = I, g = Zᵀv: minimiser −Zᵀv
+  x0_ = -w;
+  if (!solve_level_qp()) return false;
+  v_.noalias() += Zm * qp_result_.x;
+  ++out_.qp_calls;
+  return true;
+}
+
+const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<LevelRows>& levels) {
+  reset(hard);
+  out_.levels.clear();
+  out_.qp_calls = 0;
+  out_.status = QpStatus::kOptimal;
+  out_.failed_level = -1;
+  out_.violation = 0.0;
+  Index total = hard.C.rows();
+  for (const LevelRows& level : levels) total += level.Ai.rows();
+  out_.slacks.setZero(total);
+  Index slack_start = 0;
+  if (hard.E.rows() || hard.C.rows()) {
+    LevelOutcome o;
+    const VectorXd ones = VectorXd::Ones(hard.C.rows());
+    if (!step(hard.E, hard.d, hard.C, hard.l, hard.u, ones, o, 0)) {
+      out_.failed_level = 0;
+      out_.v = v_;
+      return out_;
+    }
+    o.residual = (hard.E * v_ - hard.d).norm();
+    out_.levels.push_back(o);
+    slack_start = hard.C.rows();
+  }
+  const size_t first = out_.levels.size();
+  for (const LevelRows& level : levels) {
+    LevelOutcome o;
+    const MatrixXd A = level.w.asDiagonal() * level.A;  // diag(w) A, w ∘ b
+    const VectorXd b = level.w.cwiseProduct(level.b);
+    if (!step(A, b, level.Ai, level.li, level.ui, level.ci, o, slack_start)) {
+      out_.failed_level = static_cast<int>(out_.levels.size());
+      out_.v = v_;
+      return out_;
+    }
+    slack_start += level.Ai.rows();
+    out_.levels.push_back(o);
+  }
+  if (!minimum_norm()) {
+    out_.failed_level = static_cast<int>(out_.levels.size());
+    out_.v = v_;
+    return out_;
+  }
+  for (size_t k = 0; k < levels.size(); ++k) {
+    const LevelRows& level = levels[k];
+    out_.levels[first + k].residual = level.w.cwiseProduct(level.A * v_ - level.b).norm();
+  }
+  // The final check of the original hard rows (not the slack-shifted ones).
+  double worst = 0.0;
+  for (Index j : bounded_) worst = std::max({worst, lb_(j) - v_(j), v_(j) - ub_(j)});
+  if (hard.C.rows()) worst = std::max(worst, excess(hard.C * v_, hard.l, hard.u));
+  out_.violation = worst;
+  out_.v = v_;
+  return out_;
+}
+
+}  // namespace taskqp

@@ -1,0 +1,114 @@
+// The lexicographic cascade (docs/theory, "Strict priorities as a cascade").
+//
+// Level by level v = v* + Z w, Z an orthonormal basis of the freedom the
+// levels above leave. Each level is split by LevelSplitter (eqs. L-1 to L-3);
+// its closed-form step is kept when it breaks no hard bound, else one QP in
+// the level's coordinates (and slacks of its inequality rows) is solved with
+// the dual active-set method (eq. L-4). Inequality rows of a level then keep
+// their optimal slacks as hard rows for the levels below (Kanoun et al. 2011).
+// Freedom left after the last level goes to the minimum-norm velocity (eq. L-5),
+// so with nothing active the result is the closed-form recursion.
+//
+// This is the compiled twin of taskqp/formulations/lexicographic.py, which
+// stays the readable reference; the tests assert that the two agree.
+#pragma once
+
+#include <vector>
+
+#include "level_split.hpp"
+#include "qp.hpp"
+
+namespace taskqp {
+
+struct CascadeSettings {
+  double eps = 1e-4;           // singular values at or below this are truncated
+  double lam2 = 0.0;           // damping λ²: a level inverts σ as σ/(σ² + λ²)
+  double mu = 1e-10;           // weight of the directions a level leaves free, × its largest σ²
+  double feasibility_tolerance = 0.0;  // overshoot a closed-form step may keep
+  double tolerance = 1e-9;     // the kernel's promise on bounds (what rounding may cost)
+  bool fast_path = true;       // try the closed-form step before a QP
+};
+
+// One level's rows A v ≈ b with their costs w (the objective is ½‖diag(w)(A v − b)‖²).
+struct LevelRows {
+  RowMatrixRef A;
+  VectorRef b;
+  VectorRef w;
+  RowMatrixRef Ai;  // inequality rows li ≤ Ai v ≤ ui, slacks weighted by ci
+  VectorRef li;
+  VectorRef ui;
+  VectorRef ci;
+};
+
+// The hard part: lb ≤ v ≤ ub, E v = d (a level of its own, first), l ≤ C v ≤ u.
+struct HardRows {
+  VectorRef lb;
+  VectorRef ub;
+  RowMatrixRef E;
+  VectorRef d;
+  RowMatrixRef C;
+  VectorRef l;
+  VectorRef u;
+};
+
+struct LevelOutcome {
+  int rank = 0;     // directions the level fixed
+  int freedom = 0;  // dimension left below it
+  bool used_qp = false;
+  double residual = 0.0;  // ‖A v − b‖ (at the final v; the hard level: right after it)
+  double slack = 0.0;     // ‖diag(c) s‖ of its inequality rows
+};
+
+struct CascadeOutcome {
+  VectorXd v;
+  std::vector<LevelOutcome> levels;  // the hard level first when it has rows
+  VectorXd slacks;                   // per inequality row: hard rows, then each level's
+  int qp_calls = 0;
+  QpStatus status = QpStatus::kOptimal;
+  int failed_level = -1;   // index into `levels` of a QP that failed
+  double violation = 0.0;  // largest excess over the box and hard rows at v
+};
+
+class Cascade {
+ public:
+  explicit Cascade(const CascadeSettings& settings) : settings_(settings) {}
+  const CascadeOutcome& solve(const HardRows& hard, const std::vector<LevelRows>& levels);
+
+ private:
+  // Rows that bind every later level: the box and inequality rows with kept slacks.
+  void reset(const HardRows& hard);
+  double violation_at(const VectorXd& v, const RowMatrixRef* Ai, const VectorRef* li,
+                      const VectorRef* ui) const;
+  bool step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai, const VectorRef& li,
+            const VectorRef& ui, const VectorRef& ci, LevelOutcome& out, Index slack_start);
+  void constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
+                      const VectorRef* ui);
+  bool solve_level_qp();
+  bool minimum_norm();
+
+  CascadeSettings settings_;
+  CascadeOutcome out_;
+  Index nv_ = 0;
+  VectorXd v_;
+  MatrixXd Z_;
+  bool z_identity_ = true;
+  // The box, its bounded entries, and the hard inequality rows gathered so far.
+  VectorXd lb_, ub_;
+  std::vector<Index> bounded_;
+  MatrixXd Ch_;
+  VectorXd lh_, uh_;
+  Index nh_ = 0;
+  // The level QP: constraint rows in the level's coordinates, after pruning.
+  MatrixXd Cq_;
+  VectorXd lq_, uq_;
+  Index mq_ = 0;
+  LevelSplit split_;
+  LevelSplitter splitter_;
+  MatrixXd B_;
+  MatrixXd J0_;  // the level QP's starting factor (F Fᵀ = H⁻¹) and point
+  VectorXd x0_;
+  DualActiveSetQp qp_;
+  QpResult qp_result_;
+};
+
+}  // namespace taskqp

@@ -1,0 +1,111 @@
+#include "level_split.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace taskqp {
+
+namespace {
+
+// ‖R⁻¹‖_F for the leading k x k triangle of a packed QR (inf if singular), and R⁻¹.
+double inverse_norm(const MatrixXd& packed, Index k, MatrixXd& Rinv) {
+  Rinv.setIdentity(k, k);
+  packed.topLeftCorner(k, k).triangularView<Eigen::Upper>().solveInPlace(Rinv);
+  const double norm = Rinv.norm();
+  return std::isfinite(norm) ? norm : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
+// Eq. L-1a, wide level (m ≤ r): Mᵀ P = Q R. With R₂₂ dropped, Pᵀ M = T Q₁ᵀ with
+// T = [R₁₁ R₁₂]ᵀ (m x k), so in y = Qᵀx the objective is ½‖T y₁ − Pᵀc‖²:
+// T = Q_T R_T gives F = R_T⁻¹ and t = R_T⁻¹ Q_Tᵀ Pᵀ c (when k = m, T = Rᵀ and
+// F = R⁻ᵀ directly).
+bool LevelSplitter::wide_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
+                               LevelSplit& split) {
+  const Index m = M.rows();
+  pivoted_.compute(M.transpose());
+  const MatrixXd& packed = pivoted_.matrixQR();
+  // k: the leading block whose trailing remainder is rounding (column pivoting
+  // puts the largest remaining column first, so the remainder shrinks with k).
+  const double rounding = 64.0 * std::numeric_limits<double>::epsilon() *
+                          std::max(1.0, std::abs(packed(0, 0)));
+  Index k = m;
+  double tail2 = 0.0;
+  while (k > 0) {
+    // Row k−1 of R from its diagonal on (below it, `packed` holds reflectors).
+    const double add = packed.block(k - 1, k - 1, 1, m - k + 1).squaredNorm();
+    if (std::sqrt(tail2 + add) > rounding) break;
+    tail2 += add;
+    --k;
+  }
+  if (k == 0) return false;
+  if (inverse_norm(packed, k, Rinv_) * eps >= 1.0) return false;
+  const VectorXd pc = pivoted_.colsPermutation().transpose() * c;  // Pᵀc
+  split.p = k;
+  split.used_svd = false;
+  split.rotate = true;
+  split.scale = packed(0, 0) * packed(0, 0);  // the largest row norm² of M ≤ σ₀²
+  split.Q = pivoted_.householderQ();
+  if (k == m) {
+    split.F = Rinv_.transpose();
+    split.t.noalias() = split.F * pc;
+    return true;
+  }
+  const MatrixXd T = packed.topRows(k).transpose().triangularView<Eigen::Lower>();
+  small_.compute(T);
+  if (inverse_norm(small_.matrixQR(), k, Rinv_) * eps >= 1.0) return false;
+  split.F = Rinv_;
+  const VectorXd qc = small_.householderQ().transpose() * pc;
+  split.t.noalias() = Rinv_ * qc.head(k);
+  return true;
+}
+
+// Eq. L-1a, tall level (m > r) of full column rank: M = Q R takes every
+// direction: H = RᵀR, F = R⁻¹, t = R⁻¹ Q₁ᵀ c (least squares).
+bool LevelSplitter::tall_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
+                               LevelSplit& split) {
+  const Index r = M.cols();
+  qr_.compute(M);
+  if (inverse_norm(qr_.matrixQR(), r, Rinv_) * eps >= 1.0) return false;
+  split.p = r;
+  split.used_svd = false;
+  split.rotate = false;
+  split.scale = M.rowwise().squaredNorm().maxCoeff();
+  split.F = Rinv_;
+  const VectorXd qc = qr_.householderQ().transpose() * c;
+  split.t.noalias() = Rinv_ * qc.head(r);
+  return true;
+}
+
+// Eq. L-1b: M = U S Vᵀ keeping σ > eps; h = σ² + λ², t = σ ∘ Uᵀc / h (eqs. L-2, L-3).
+void LevelSplitter::by_svd(const MatrixXd& M, const VectorXd& c, double eps, double lam2,
+                           LevelSplit& split) {
+  Eigen::JacobiSVD<MatrixXd> svd(M, Eigen::ComputeThinU | Eigen::ComputeFullV);
+  const VectorXd& sigma = svd.singularValues();
+  Index p = 0;
+  while (p < sigma.size() && sigma(p) > eps) ++p;
+  split.p = p;
+  split.used_svd = true;
+  split.rotate = true;
+  split.Q = svd.matrixV();
+  const VectorXd rhs = svd.matrixU().leftCols(p).transpose() * c;  // U_pᵀ c
+  const VectorXd s = sigma.head(p);
+  const VectorXd h = s.cwiseProduct(s).array() + lam2;
+  split.t = s.cwiseProduct(rhs).cwiseQuotient(h);
+  split.F = h.cwiseSqrt().cwiseInverse().asDiagonal();
+  split.scale = p ? s(0) * s(0) : 1.0;
+}
+
+void LevelSplitter::split(const MatrixXd& M, const VectorXd& c, double eps, double lam2,
+                          LevelSplit& split) {
+  if (lam2 == 0.0) {
+    const bool done = M.rows() <= M.cols() ? wide_by_qr(M, c, eps, split)
+                                           : tall_by_qr(M, c, eps, split);
+    if (done) return;
+  }
+  by_svd(M, c, eps, lam2, split);
+}
+
+}  // namespace taskqp

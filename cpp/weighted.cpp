@@ -1,0 +1,124 @@
+#include "weighted.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace taskqp {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double excess(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
+  double worst = 0.0;
+  for (Index i = 0; i < w.size(); ++i) worst = std::max({worst, lo(i) - w(i), w(i) - hi(i)});
+  return worst;
+}
+
+// Smallest distance of w to a finite side of lo ≤ w ≤ hi (inf if none).
+double margin(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
+  double m = kInf;
+  for (Index i = 0; i < w.size(); ++i) m = std::min({m, w(i) - lo(i), hi(i) - w(i)});
+  return m;
+}
+
+}  // namespace
+
+// Eq. W-2: Cholesky of H, or the KKT system [H Eᵀ; E 0] with hard equalities.
+bool Weighted::closed_form(const HardRows& hard) {
+  const Index nv = g_.size();
+  if (hard.E.rows() == 0) {
+    if (llt_.info() != Eigen::Success) return false;
+    out_.v = -llt_.solve(g_);
+    return out_.v.allFinite();
+  }
+  const Index me = hard.E.rows();
+  MatrixXd K = MatrixXd::Zero(nv + me, nv + me);
+  K.topLeftCorner(nv, nv) = H_;
+  K.topRightCorner(nv, me) = hard.E.transpose();
+  K.bottomLeftCorner(me, nv) = hard.E;
+  VectorXd rhs(nv + me);
+  rhs << -g_, hard.d;
+  Eigen::PartialPivLU<MatrixXd> lu(K);
+  const VectorXd sol = lu.solve(rhs);
+  if (!sol.allFinite()) return false;
+  out_.v = sol.head(nv);
+  return (hard.E * out_.v - hard.d).norm() <= 1e-9 * (1.0 + hard.d.norm());
+}
+
+const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& rows) {
+  const Index nv = hard.lb.size();
+  const Index mi = rows.Ai.rows();
+  const MatrixXd A = rows.w.asDiagonal() * rows.A;  // diag(w) A, w ∘ b
+  const VectorXd b = rows.w.cwiseProduct(rows.b);
+  H_.setZero(nv, nv);
+  H_.selfadjointView<Eigen::Lower>().rankUpdate(A.transpose());
+  H_.diagonal().array() += damping_;
+  H_.triangularView<Eigen::StrictlyUpper>() = H_.transpose();
+  g_.noalias() = -(A.transpose() * b);
+  llt_.compute(H_);
+  out_.used_qp = false;
+  out_.status = QpStatus::kOptimal;
+  bool done = false;
+  if (try_closed_form_ && closed_form(hard)) {
+    double over = excess(out_.v, hard.lb, hard.ub);
+    if (hard.C.rows()) over = std::max(over, excess(hard.C * out_.v, hard.l, hard.u));
+    if (mi) over = std::max(over, excess(rows.Ai * out_.v, rows.li, rows.ui));
+    done = over <= 0.0;
+  }
+  if (!done) {
+    // Variables (v, s): the slacks of the inequality rows are free, weighted by c².
+    // The QP starts from H's Cholesky factor: J = blockdiag(L⁻ᵀ, 1/c), x₀ = (−H⁻¹g, 0).
+    if (llt_.info() != Eigen::Success) {
+      out_.status = QpStatus::kNotConvex;
+      return out_;
+    }
+    const Index n = nv + mi;
+    J0_.setZero(n, n);
+    J0_.topLeftCorner(nv, nv).setIdentity();
+    llt_.matrixU().solveInPlace(J0_.topLeftCorner(nv, nv));
+    for (Index i = 0; i < mi; ++i) {
+      J0_(nv + i, nv + i) = 1.0 / std::sqrt(std::max(rows.ci(i) * rows.ci(i), damping_));
+    }
+    x0_.setZero(n);
+    x0_.head(nv) = -llt_.solve(g_);
+    VectorXd lb = VectorXd::Constant(n, -kInf), ub = VectorXd::Constant(n, kInf);
+    lb.head(nv) = hard.lb;
+    ub.head(nv) = hard.ub;
+    MatrixXd E = MatrixXd::Zero(hard.E.rows(), n);
+    E.leftCols(nv) = hard.E;
+    const Index mc = hard.C.rows();
+    MatrixXd C = MatrixXd::Zero(mc + mi, n);
+    VectorXd l(mc + mi), u(mc + mi);
+    C.topLeftCorner(mc, nv) = hard.C;
+    l.head(mc) = hard.l;
+    u.head(mc) = hard.u;
+    C.bottomLeftCorner(mi, nv) = rows.Ai;
+    C.bottomRightCorner(mi, mi).diagonal().setConstant(-1.0);
+    l.tail(mi) = rows.li;
+    u.tail(mi) = rows.ui;
+    const MatrixXd none(0, 0);
+    const VectorXd empty(0);
+    QpData qp{none, empty, E, hard.d, C, l, u, lb, ub, false};
+    qp.factor = &J0_;
+    qp.x0 = &x0_;
+    out_.status = qp_.solve(qp, QpSettings{}, qp_result_);
+    if (out_.status != QpStatus::kOptimal) return out_;
+    out_.v = qp_result_.x.head(nv);
+    out_.used_qp = true;
+  }
+  out_.violation = excess(out_.v, hard.lb, hard.ub);
+  if (hard.C.rows()) out_.violation = std::max(out_.violation, excess(hard.C * out_.v, hard.l, hard.u));
+  out_.eq_violation = hard.E.rows() ? (hard.E * out_.v - hard.d).cwiseAbs().maxCoeff() : 0.0;
+  // The QP's minimiser is unique, so the closed form is only a shortcut to it:
+  // worth trying next step unless this answer presses on a bound or a hard row.
+  const double near = std::max(1e-9, tolerance_) * (1.0 + (nv ? out_.v.cwiseAbs().maxCoeff() : 0.0));
+  double m = margin(out_.v, hard.lb, hard.ub);
+  if (hard.C.rows()) m = std::min(m, margin(hard.C * out_.v, hard.l, hard.u));
+  out_.touches = m <= near;
+  if (fast_path_) try_closed_form_ = !out_.used_qp || !out_.touches;
+  return out_;
+}
+
+}  // namespace taskqp

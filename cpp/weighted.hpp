@@ -1,0 +1,47 @@
+// Every task in one QP, combined by its costs (docs/theory, eq. W-1):
+//
+//     minimise  ½ ‖A v − b‖² + ½ λ ‖v‖² + ½ ‖diag(c) s‖²
+//     subject to lb ≤ v ≤ ub,  E v = d,  l ≤ C v ≤ u,  li ≤ Ai v − s ≤ ui
+//
+// With nothing active the minimiser is the weighted least squares
+// v = −H⁻¹g, H = AᵀA + λI, g = −Aᵀb (eq. W-2; with E, its KKT system), which
+// is returned when it keeps every bound; otherwise the dual active-set QP.
+// The compiled twin of taskqp/formulations/weighted.py.
+#pragma once
+
+#include "cascade.hpp"
+#include "qp.hpp"
+
+namespace taskqp {
+
+struct WeightedOutcome {
+  VectorXd v;
+  bool used_qp = false;
+  QpStatus status = QpStatus::kOptimal;
+  double violation = 0.0;  // box and hard rows at v
+  double eq_violation = 0.0;  // max |E v − d|
+  bool touches = false;    // v within tolerance of a box side or hard row side
+};
+
+class Weighted {
+ public:
+  Weighted(double damping, double tolerance, bool fast_path)
+      : damping_(damping), tolerance_(tolerance), fast_path_(fast_path),
+        try_closed_form_(fast_path) {}
+  const WeightedOutcome& solve(const HardRows& hard, const LevelRows& rows);
+
+ private:
+  bool closed_form(const HardRows& hard);
+  double damping_, tolerance_;
+  bool fast_path_, try_closed_form_;
+  MatrixXd H_;
+  VectorXd g_;
+  Eigen::LLT<MatrixXd> llt_;  // of H_, shared by the closed form and the QP's factor
+  MatrixXd J0_;
+  VectorXd x0_;
+  WeightedOutcome out_;
+  DualActiveSetQp qp_;
+  QpResult qp_result_;
+};
+
+}  // namespace taskqp

@@ -1,0 +1,256 @@
+"""The lexicographic and weighted formulations stepped by the compiled kernel.
+
+The stack is laid out once (:class:`~taskqp.problem.ProblemLayout`); each step
+the tasks fill their blocks and one call into the kernel runs the whole
+cascade (or the weighted QP) — level splits, closed-form steps, level QPs by
+the kernel's dual active-set method — and returns the velocity with its
+per-level report. The readable Python formulations
+(:mod:`~taskqp.formulations.lexicographic`, :mod:`~taskqp.formulations.weighted`)
+are the reference the tests hold the kernel to.
+
+A step the kernel cannot finish (a level QP it could not solve, a velocity
+past a bound beyond its tolerance, hard constraints that cannot hold) is
+solved again by the Python reference on DAQP: its answer, or its error with
+the conflicting constraints named, is what the caller gets, and
+``last_result.fallback`` says so.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .. import kernel
+from ..configuration import AnyConfiguration
+from ..exceptions import UnsupportedError
+from ..problem import ProblemLayout
+from .lexicographic import HARD_TOLERANCE
+from .result import LevelReport, SolveResult
+from .weighted import DEFAULT_DAMPING
+
+#: What the kernel promises on bounds and hard rows (its QP is exact to rounding).
+KERNEL_TOLERANCE = 1e-9
+
+#: Exact Python backend that re-solves a step the kernel could not finish.
+FALLBACK_BACKEND = "daqp"
+
+
+class _KernelBackendInfo:
+    """What reports and checks read of a backend (the kernel is not a Python backend)."""
+
+    name = kernel.NAME
+    exact = True
+    tolerance = KERNEL_TOLERANCE
+
+    def reset(self) -> None:
+        """The kernel keeps no warm start between steps."""
+
+
+class _Compiled:
+    """Shared by both compiled formulations: the layout, the fallback, the result."""
+
+    method = ""
+
+    def __init__(self, owner: Any) -> None:
+        self.owner = owner
+        self.backend = _KernelBackendInfo()
+        self.layout: ProblemLayout | None = None
+        self.last_result: SolveResult | None = None
+        self._reference: Any = None
+        #: Steps the Python reference had to solve (see the module docstring).
+        self.fallback_steps = 0
+
+    def _fill(self, configuration: AnyConfiguration, dt: float) -> ProblemLayout:
+        layout = self.layout
+        if layout is None or layout.nv != configuration.nv:
+            layout = self.layout = ProblemLayout(
+                self.owner.stack, self.owner.constraints, self.owner.limits, configuration, dt
+            )
+        layout.fill(configuration, dt)
+        return layout
+
+    def _fall_back(self, configuration: AnyConfiguration, dt: float, why: str) -> np.ndarray:
+        """Solve this step with the Python reference on an exact backend (see the docstring)."""
+        if self._reference is None:
+            self._reference = self._make_reference()
+        self.fallback_steps += 1
+        v = self._reference.solve(configuration, dt)
+        self.last_result = self._reference.last_result
+        if self.last_result is not None:
+            self.last_result.fallback = f"{FALLBACK_BACKEND} ({why})"
+        return v
+
+    def _make_reference(self) -> Any:
+        raise NotImplementedError
+
+    def _finish(self, result: SolveResult, layout: ProblemLayout, configuration: Any) -> None:
+        result.hard = layout.hard_set(getattr(configuration, "model", None))
+        result.active_tolerance = KERNEL_TOLERANCE
+        self.last_result = result
+
+
+class _ReferenceOwner:
+    """The owner's settings with the fallback backend (what a reference formulation reads)."""
+
+    def __init__(self, owner: Any) -> None:
+        self.stack = owner.stack
+        self.limits = owner.limits
+        self.constraints = owner.constraints
+        self.eps = owner.eps
+        self.damping = owner.damping
+        self.solver_name = FALLBACK_BACKEND
+        self.backend_options: dict[str, Any] = {}
+
+
+class CompiledLexicographic(_Compiled):
+    """``method="lexicographic"`` on the kernel (options as :class:`LexicographicQP`'s)."""
+
+    method = "lexicographic"
+
+    def __init__(
+        self,
+        owner: Any,
+        fast_path: bool = True,
+        regularization: float | None = None,
+        on_infeasible: str = "raise",
+        feasibility_tolerance: float = 0.0,
+        native_hierarchy: bool = False,
+    ) -> None:
+        super().__init__(owner)
+        if native_hierarchy:
+            raise UnsupportedError(
+                "native_hierarchy=True is DAQP's own hierarchy: pass solver='daqp' with it"
+            )
+        if on_infeasible not in ("raise", "soften"):
+            raise UnsupportedError(
+                f"on_infeasible must be 'raise' or 'soften', got {on_infeasible!r}"
+            )
+        self.on_infeasible = on_infeasible
+        self._options = {
+            "fast_path": bool(fast_path),
+            "regularization": regularization,
+            "on_infeasible": on_infeasible,
+            "feasibility_tolerance": float(feasibility_tolerance),
+        }
+        mu = 1e-10 if regularization is None else float(regularization)
+        lam = float(owner.damping or 0.0)
+        self.feas_tol = float(feasibility_tolerance)
+        self._cascade = kernel.module().Cascade(
+            eps=float(owner.eps),
+            lam2=lam * lam,
+            mu=mu,
+            feasibility_tolerance=self.feas_tol,
+            tolerance=KERNEL_TOLERANCE,
+            fast_path=bool(fast_path),
+        )
+
+    def _make_reference(self) -> Any:
+        from .lexicographic import LexicographicQP
+
+        return LexicographicQP(_ReferenceOwner(self.owner), **self._options)
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        layout = self._fill(configuration, dt)
+        status, failed, v, stats, _slacks, qp_calls, violation = self._cascade.solve(
+            layout.lb,
+            layout.ub,
+            layout.E,
+            layout.d,
+            layout.C,
+            layout.l,
+            layout.u,
+            layout.A,
+            layout.b,
+            layout.weights,
+            layout.eq_offsets,
+            layout.Ai,
+            layout.lower,
+            layout.upper,
+            layout.cost,
+            layout.in_offsets,
+        )
+        if failed >= 0:
+            name = kernel.module().status_name(status)
+            return self._fall_back(configuration, dt, f"kernel level QP: {name}")
+        has_hard = bool(layout.E.shape[0] or layout.C.shape[0])
+        held = not has_hard or max(stats[0, 3], stats[0, 4]) <= HARD_TOLERANCE
+        if not held and self.on_infeasible == "raise":
+            # The reference names the conflicting constraints in its error.
+            return self._fall_back(configuration, dt, "hard constraints")
+        if qp_calls or self.feas_tol > 0.0:
+            scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
+            if violation > 10 * KERNEL_TOLERANCE * scale:
+                return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
+        result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=int(qp_calls))
+        labels = (["constraints"] if has_hard else []) + [lv.label for lv in self.owner.stack]
+        for label, row in zip(labels, stats, strict=True):
+            result.levels.append(
+                LevelReport(
+                    label,
+                    residual=float(row[3]),
+                    slack=float(row[4]),
+                    rank=int(row[0]),
+                    freedom=int(row[1]),
+                    used_qp=bool(row[2]),
+                )
+            )
+        self._finish(result, layout, configuration)
+        return v
+
+
+class CompiledWeighted(_Compiled):
+    """``method="weighted"`` on the kernel (options as :class:`WeightedQP`'s)."""
+
+    method = "weighted"
+
+    def __init__(self, owner: Any, fast_path: bool = True) -> None:
+        super().__init__(owner)
+        self.fast_path = bool(fast_path)
+        lam = owner.damping
+        self.damping = DEFAULT_DAMPING if lam is None else float(lam)
+        self._weighted = kernel.module().Weighted(
+            damping=self.damping, tolerance=KERNEL_TOLERANCE, fast_path=self.fast_path
+        )
+
+    def _make_reference(self) -> Any:
+        from .weighted import WeightedQP
+
+        return WeightedQP(_ReferenceOwner(self.owner), fast_path=self.fast_path)
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        layout = self._fill(configuration, dt)
+        status, v, used_qp, violation, eq_violation, _touches = self._weighted.solve(
+            layout.lb,
+            layout.ub,
+            layout.E,
+            layout.d,
+            layout.C,
+            layout.l,
+            layout.u,
+            layout.A,
+            layout.b,
+            layout.weights,
+            layout.Ai,
+            layout.lower,
+            layout.upper,
+            layout.cost,
+        )
+        if status != 0:
+            name = kernel.module().status_name(status)
+            return self._fall_back(configuration, dt, f"kernel QP: {name}")
+        if used_qp:
+            scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
+            tol = 10 * KERNEL_TOLERANCE
+            if violation > tol * scale or eq_violation > max(tol, 1e-7) * scale:
+                return self._fall_back(configuration, dt, "bound broken")
+        result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=int(used_qp))
+        r = (layout.A @ result.v - layout.b) * layout.weights
+        ends = layout.eq_offsets
+        for k, level in enumerate(self.owner.stack):
+            part = r[ends[k] : ends[k + 1]]
+            result.levels.append(
+                LevelReport(level.label, residual=float(np.sqrt(part @ part)), used_qp=used_qp)
+            )
+        self._finish(result, layout, configuration)
+        return v

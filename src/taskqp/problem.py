@@ -1,0 +1,335 @@
+"""The problem layout: a stack compiled once into fixed row blocks, filled in place.
+
+When a :class:`~taskqp.Solver` first solves, it learns every task's row count
+and lays the stack out once:
+
+- ``A`` (M x nv) and ``b`` (M): every level's equality rows ``A v ≈ b``, level
+  after level, and ``weights`` (M): their costs ``c`` (the objective is
+  ``½‖diag(c)(A v − b)‖²``); ``eq_offsets[k] : eq_offsets[k + 1]`` are level k's rows;
+- ``Ai``, ``lower``, ``upper``, ``cost``: every level's inequality rows
+  ``lower ≤ Ai v ≤ upper`` and the costs of their slacks, by ``in_offsets``;
+- the hard part: constraint tasks' equality rows ``E v = d`` and inequality
+  rows ``l ≤ C v ≤ u``, and the velocity box of the limits.
+
+Each step :meth:`ProblemLayout.fill` asks every task for its rows and writes
+them into their block; the compiled kernel reads the buffers as they are (no
+stacking, no copies). An error-feedback task (one that keeps
+:class:`~taskqp.Task`'s ``compute_rows``, as every built-in frame, CoM,
+posture and damping task does, and any custom task written against
+``compute_error`` / ``compute_jacobian``) has its error and Jacobian written
+straight into its block (``b = −(gain/dt) e + b_ff``); other tasks go through
+their ``compute_rows``. Rows of cost zero have no block (they add nothing to
+any objective). A task whose row count or zero-cost pattern changes makes the
+layout compile itself again. :meth:`ProblemLayout.level` shows one level's
+blocks, e.g. to inspect ``A`` and ``b`` at a configuration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .configuration import AnyConfiguration
+from .exceptions import StackError
+from .formulations.hard import HardSet
+from .formulations.rows import _rows_of, _weighted_rows
+from .limits.box import Box, velocity_box
+from .stack import Stack
+from .tasks.task import BaseTask, InequalityRows, Task, check_finite_rows
+
+
+def _same_rows(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a.shape == b.shape and bool((a == b).all())
+
+
+class _LayoutChangedError(Exception):
+    """A task's rows no longer fit its block: compile the layout again."""
+
+
+@dataclass
+class _Block:
+    """Where one task's rows go: ``start:stop`` of its buffer, and which rows count."""
+
+    task: BaseTask
+    start: int
+    stop: int
+    rows: int  # rows the task produces
+    kept: np.ndarray | None  # rows with a nonzero cost (None: all)
+    cost: Any = None  # the cost vector the selection was made for
+    feedback: bool = False  # an error-feedback task: error and Jacobian written directly
+    feedforward: bool = False  # ... that defines a feed-forward term
+
+
+@dataclass
+class LevelView:
+    """One level's blocks of a filled layout (views into the layout's buffers)."""
+
+    label: str
+    A: np.ndarray
+    b: np.ndarray
+    weights: np.ndarray
+    Ai: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    cost: np.ndarray
+
+    @property
+    def weighted(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(diag(c) A, c ∘ b)``: the level's rows as one least-squares block."""
+        return self.A * self.weights[:, None], self.b * self.weights
+
+
+def _is_feedback(task: BaseTask) -> bool:
+    """True for a task whose rows are Task's: ``b = −(gain/dt) e + b_ff``, ``A = J``."""
+    kind = type(task)
+    return (
+        isinstance(task, Task)
+        and kind.compute_rows is Task.compute_rows
+        and kind.compute_rows_unchecked is Task.compute_rows_unchecked
+    )
+
+
+class ProblemLayout:
+    """A stack, its constraints and limits, laid out once for a configuration's shapes.
+
+    Args:
+        stack: The priority levels.
+        constraints: Tasks held as hard constraints.
+        limits: Hard limits (combined into one velocity box).
+        configuration: A configuration of the robot the stack runs on.
+        dt: Control period (s) used to learn the shapes.
+    """
+
+    def __init__(
+        self,
+        stack: Stack,
+        constraints: Sequence[BaseTask],
+        limits: Sequence[Any],
+        configuration: AnyConfiguration,
+        dt: float,
+    ) -> None:
+        for task in constraints:
+            if not isinstance(task, BaseTask):
+                raise StackError(f"constraint {task!r} is not a taskqp task")
+        self.stack = stack
+        self.constraints = list(constraints)
+        self.limits = list(limits)
+        self.nv = int(configuration.nv)
+        self.box: Box | None = None
+        self._compile(configuration, dt)
+
+    # ------------------------------------------------------------ compile
+    def _compile(self, configuration: AnyConfiguration, dt: float) -> None:
+        nv = self.nv
+        self._eq: list[list[_Block]] = []
+        self._in: list[list[_Block]] = []
+        eq_offsets, in_offsets = [0], [0]
+        m = mi = 0
+        for level in self.stack:
+            eq_blocks, in_blocks = [], []
+            for task in level.tasks:
+                if task.is_inequality:
+                    k = task.compute_bounds(configuration, dt).A.shape[0]
+                    in_blocks.append(_Block(task, mi, mi + k, k, None))
+                    mi += k
+                else:
+                    rows = _rows_of(task, configuration, dt)
+                    kept = _weighted_rows(task, rows.cost)
+                    k = rows.b.size if kept is None else kept.size
+                    blk = _Block(task, m, m + k, rows.b.size, kept, rows.cost)
+                    blk.feedback = _is_feedback(task)
+                    blk.feedforward = blk.feedback and (
+                        type(task).compute_feedforward is not Task.compute_feedforward
+                    )
+                    eq_blocks.append(blk)
+                    m += k
+            self._eq.append(eq_blocks)
+            self._in.append(in_blocks)
+            eq_offsets.append(m)
+            in_offsets.append(mi)
+        self.eq_offsets = np.array(eq_offsets, dtype=np.int64)
+        self.in_offsets = np.array(in_offsets, dtype=np.int64)
+        self.A = np.zeros((m, nv))
+        self.b = np.zeros(m)
+        self.weights = np.zeros(m)
+        for blocks in self._eq:
+            for blk in blocks:
+                self._set_weights(blk)
+        self.Ai = np.zeros((mi, nv))
+        self.lower = np.zeros(mi)
+        self.upper = np.zeros(mi)
+        self.cost = np.zeros(mi)
+        self.inequality_names = [
+            blk.task.name for blocks in self._in for blk in blocks for _ in range(blk.rows)
+        ]
+        # The hard part: constraint tasks' rows (a positive cost marks a row that holds).
+        self._hard_eq: list[_Block] = []
+        self._hard_in: list[_Block] = []
+        me = mc = 0
+        for task in self.constraints:
+            if task.is_inequality:
+                k = task.compute_bounds(configuration, dt).A.shape[0]
+                self._hard_in.append(_Block(task, mc, mc + k, k, None))
+                mc += k
+            else:
+                rows = task.compute_rows(configuration, dt)
+                kept = np.flatnonzero(rows.cost > 0)
+                self._hard_eq.append(
+                    _Block(task, me, me + kept.size, rows.b.size, kept, rows.cost.copy())
+                )
+                me += kept.size
+        self.E = np.zeros((me, nv))
+        self.d = np.zeros(me)
+        self.C = np.zeros((mc, nv))
+        self.l = np.zeros(mc)
+        self.u = np.zeros(mc)
+        self.eq_names = [
+            blk.task.name for blk in self._hard_eq for _ in range(blk.stop - blk.start)
+        ]
+        self.ineq_names = [blk.task.name for blk in self._hard_in for _ in range(blk.rows)]
+        self.lb = np.full(nv, -np.inf)
+        self.ub = np.full(nv, np.inf)
+
+    # --------------------------------------------------------------- fill
+    def fill(self, configuration: AnyConfiguration, dt: float) -> None:
+        """Every task's rows at ``configuration`` into their blocks, and the velocity box.
+
+        Raises:
+            NonFiniteError: a task produced NaN or inf rows (named).
+            ShapeError, TaskDefinitionError, LimitError: as the tasks and limits raise them.
+        """
+        try:
+            self._fill(configuration, dt)
+        except _LayoutChangedError:
+            self._compile(configuration, dt)
+            self._fill(configuration, dt)
+
+    def _set_weights(self, blk: _Block) -> None:
+        cost = blk.cost
+        self.weights[blk.start : blk.stop] = cost if blk.kept is None else cost[blk.kept]
+
+    def _fill(self, configuration: AnyConfiguration, dt: float) -> None:
+        A, b, nv = self.A, self.b, self.nv
+        for blocks in self._eq:
+            for blk in blocks:
+                task, start, stop = blk.task, blk.start, blk.stop
+                if blk.feedback:
+                    e, J = task.compute_error_and_jacobian(configuration)  # type: ignore[attr-defined]
+                    if getattr(J, "shape", None) != (blk.rows, nv) or len(e) != blk.rows:
+                        _rows_of(task, configuration, dt)  # raises the task's ShapeError
+                        raise _LayoutChangedError
+                    cost = task.row_costs(blk.rows)
+                    gain = -task.gain / dt  # type: ignore[attr-defined]
+                    if blk.kept is None:
+                        A[start:stop] = J
+                        np.multiply(e, gain, out=b[start:stop])
+                    else:
+                        A[start:stop] = J[blk.kept]
+                        np.multiply(np.asarray(e)[blk.kept], gain, out=b[start:stop])
+                    if blk.feedforward:
+                        ff = task.compute_feedforward(configuration)  # type: ignore[attr-defined]
+                        if ff is not None:
+                            b[start:stop] += ff if blk.kept is None else np.asarray(ff)[blk.kept]
+                else:
+                    rows = _rows_of(task, configuration, dt)
+                    if rows.b.size != blk.rows:
+                        raise _LayoutChangedError
+                    cost = rows.cost
+                    A[start:stop] = rows.A if blk.kept is None else rows.A[blk.kept]
+                    b[start:stop] = rows.b if blk.kept is None else rows.b[blk.kept]
+                if cost is not blk.cost:  # a new cost: do the same rows still count?
+                    if not _same_rows(_weighted_rows(task, cost), blk.kept):
+                        raise _LayoutChangedError
+                    blk.cost = cost
+                    self._set_weights(blk)
+        if not (np.isfinite(A).all() and np.isfinite(b).all()):
+            for blocks in self._eq:
+                for blk in blocks:
+                    check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
+        for blocks in self._in:
+            for blk in blocks:
+                rows = self._write_inequality(
+                    blk, configuration, dt, self.Ai, self.lower, self.upper
+                )
+                self.cost[blk.start : blk.stop] = rows.cost
+        for blk in self._hard_eq:
+            rows = blk.task.compute_rows(configuration, dt)
+            if rows.b.size != blk.rows or not np.array_equal(rows.cost > 0, blk.cost > 0):
+                raise _LayoutChangedError
+            self.E[blk.start : blk.stop] = rows.A[blk.kept]
+            self.d[blk.start : blk.stop] = rows.b[blk.kept]
+        for blk in self._hard_in:
+            self._write_inequality(blk, configuration, dt, self.C, self.l, self.u)
+        if self.limits:
+            self.box = velocity_box(self.limits, configuration, dt)
+            self.lb, self.ub = self.box.lower, self.box.upper
+
+    @staticmethod
+    def _write_inequality(
+        blk: _Block,
+        configuration: AnyConfiguration,
+        dt: float,
+        A: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> InequalityRows:
+        rows = blk.task.compute_bounds(configuration, dt)  # type: ignore[attr-defined]
+        if rows.A.shape[0] != blk.rows:
+            raise _LayoutChangedError
+        A[blk.start : blk.stop] = rows.A
+        lower[blk.start : blk.stop] = rows.lower
+        upper[blk.start : blk.stop] = rows.upper
+        return rows
+
+    # ------------------------------------------------------------- views
+    @property
+    def levels(self) -> int:
+        """Number of priority levels."""
+        return len(self._eq)
+
+    def level(self, k: int) -> LevelView:
+        """Level ``k``'s blocks (0 = the stack's first level), as views of the buffers."""
+        e0, e1 = int(self.eq_offsets[k]), int(self.eq_offsets[k + 1])
+        i0, i1 = int(self.in_offsets[k]), int(self.in_offsets[k + 1])
+        return LevelView(
+            self.stack[k].label,
+            self.A[e0:e1],
+            self.b[e0:e1],
+            self.weights[e0:e1],
+            self.Ai[i0:i1],
+            self.lower[i0:i1],
+            self.upper[i0:i1],
+            self.cost[i0:i1],
+        )
+
+    def hard_set(self, model: Any = None) -> HardSet:
+        """The hard part as a :class:`~taskqp.formulations.hard.HardSet`.
+
+        Copies: the result outlives the step whose buffers the next fill overwrites.
+        """
+        hard = HardSet(
+            self.lb.copy(),
+            self.ub.copy(),
+            np.array(self.E),
+            self.d.copy(),
+            np.array(self.C),
+            self.l.copy(),
+            self.u.copy(),
+            list(self.eq_names),
+            list(self.ineq_names),
+            self.box,
+        )
+        hard.model = model
+        return hard
+
+    def __repr__(self) -> str:
+        return (
+            f"ProblemLayout(nv={self.nv}, levels={self.levels}, equality rows="
+            f"{self.A.shape[0]}, inequality rows={self.Ai.shape[0]}, hard rows="
+            f"{self.E.shape[0]}+{self.C.shape[0]})"
+        )
