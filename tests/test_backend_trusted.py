@@ -20,7 +20,7 @@ from taskqp.backends import QP, available_solvers, get_backend
 from taskqp.backends._problem import constraint_violation, prepare
 from taskqp.exceptions import InfeasibleError, SolverError
 
-NAMES = [n for n in ("daqp", "proxqp", "osqp", "quadprog") if n in available_solvers()]
+NAMES = [n for n in ("kernel", "daqp", "proxqp", "osqp", "quadprog") if n in available_solvers()]
 
 
 @pytest.mark.parametrize("name", NAMES)

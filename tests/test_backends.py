@@ -31,7 +31,7 @@ from taskqp.exceptions import (
     UnknownSolverError,
 )
 
-NATIVE = ["daqp", "proxqp", "osqp"]
+NATIVE = ["kernel", "daqp", "proxqp", "osqp"]
 WRAPPED = [f"qpsolvers:{s}" for s in tq.backends.qpsolvers.installed()]
 ALL = [*NATIVE, "quadprog", *WRAPPED]
 
@@ -152,7 +152,7 @@ def test_slot_is_rebuilt_when_dimensions_change(name: str) -> None:
 def test_semidefinite_hessian_against_closed_form(name: str) -> None:
     """Separable: curved coordinates go to clip(−g/h), flat ones to the bound −sign(g) points to."""
     backend = _backend(name)
-    if name.endswith("quadprog"):
+    if name.endswith("quadprog") or name == "kernel":  # Goldfarb–Idnani needs H ≻ 0
         with pytest.raises(SolverError, match="positive definite"):
             backend.solve(QP(np.diag([1.0, 0.0]), np.ones(2), lb=-np.ones(2), ub=np.ones(2)))
         return

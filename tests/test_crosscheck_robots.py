@@ -9,7 +9,7 @@ import pytest
 import taskqp as tq
 from taskqp.testing import assert_closed_form_agrees, compare
 
-SOLVERS = ["daqp", "quadprog", "proxqp", "osqp"]
+SOLVERS = ["kernel", "daqp", "quadprog", "proxqp", "osqp"]
 
 
 def _moved(cfg, frame, dp, rot=0.0):

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import taskqp as tq
 from taskqp.exceptions import InfeasibleError
 
-EXACT = ["daqp", "quadprog"]
+EXACT = ["kernel", "daqp", "quadprog"]
 FIRST_ORDER = ["proxqp", "osqp"]
 ALL = EXACT + FIRST_ORDER
 

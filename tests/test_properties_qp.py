@@ -47,12 +47,12 @@ from taskqp.limits import ConfigurationLimit, VelocityLimit, velocity_box
 
 DT = 0.01
 EPS = 1e-9  # below every σ a draw keeps (filtered), so truncation is not in play
-EXACT = ["daqp", "quadprog"]
+EXACT = ["kernel", "daqp", "quadprog"]
 FIRST_ORDER = ["proxqp", "osqp"]
 #: Same draws on every CI run (the dev profile explores fresh ones).
 _settings = settings(derandomize=os.environ.get("HYPOTHESIS_PROFILE", "ci") == "ci")
 #: Backends that must solve every draw; the others may refuse with a SolverError.
-MUST_SOLVE = ("daqp",)
+MUST_SOLVE = ("kernel", "daqp")
 
 
 @dataclass

@@ -28,7 +28,7 @@ import pytest
 import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
 
-BACKENDS = ["daqp", "quadprog", "proxqp", "osqp"]
+BACKENDS = ["kernel", "daqp", "quadprog", "proxqp", "osqp"]
 METHODS = ["lexicographic", "weighted"]
 DT = 0.01
 STEPS = 5

@@ -33,7 +33,7 @@ import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
 
 DT = 0.01
-BACKENDS = ["daqp", "quadprog", "proxqp", "osqp"]
+BACKENDS = ["kernel", "daqp", "quadprog", "proxqp", "osqp"]
 UR5_REGULAR = np.array([0.3, -1.2, 1.5, -1.0, 1.2, 0.3])
 
 

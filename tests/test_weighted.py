@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import taskqp as tq
 
-EXACT = ["daqp", "quadprog"]
+EXACT = ["kernel", "daqp", "quadprog"]
 ALL = [*EXACT, "proxqp", "osqp"]
 
 

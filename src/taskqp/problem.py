@@ -26,6 +26,7 @@ blocks, e.g. to inspect ``A`` and ``b`` at a configuration.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +40,12 @@ from .formulations.rows import _rows_of, _weighted_rows
 from .limits.box import Box, velocity_box
 from .stack import Stack
 from .tasks.task import BaseTask, InequalityRows, Task, check_finite_rows
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    # One sum instead of an elementwise mask: finite iff every entry is, barring
+    # an overflow, which the exact test then settles.
+    return math.isfinite(float(np.add.reduce(a, axis=None))) or bool(np.isfinite(a).all())
 
 
 def _same_rows(a: np.ndarray | None, b: np.ndarray | None) -> bool:
@@ -63,6 +70,9 @@ class _Block:
     cost: Any = None  # the cost vector the selection was made for
     feedback: bool = False  # an error-feedback task: error and Jacobian written directly
     feedforward: bool = False  # ... that defines a feed-forward term
+    source: Any = None  # the task's own ``cost`` attribute the weights were made from
+    A: np.ndarray | None = None  # views of the block in the layout's buffers
+    b: np.ndarray | None = None
 
 
 @dataclass
@@ -157,9 +167,11 @@ class ProblemLayout:
         self.A = np.zeros((m, nv))
         self.b = np.zeros(m)
         self.weights = np.zeros(m)
-        for blocks in self._eq:
-            for blk in blocks:
-                self._set_weights(blk)
+        self._blocks = [blk for blocks in self._eq for blk in blocks]
+        for blk in self._blocks:
+            blk.A, blk.b = self.A[blk.start : blk.stop], self.b[blk.start : blk.stop]
+            blk.source = blk.task.cost
+            self._set_weights(blk)
         self.Ai = np.zeros((mi, nv))
         self.lower = np.zeros(mi)
         self.upper = np.zeros(mi)
@@ -209,48 +221,52 @@ class ProblemLayout:
             self._compile(configuration, dt)
             self._fill(configuration, dt)
 
+    def _recost(self, blk: _Block, cost: np.ndarray) -> None:
+        """A task's cost changed: new weights, or a new layout if other rows now count."""
+        if not _same_rows(_weighted_rows(blk.task, cost), blk.kept):
+            raise _LayoutChangedError
+        blk.cost, blk.source = cost, blk.task.cost
+        self._set_weights(blk)
+
     def _set_weights(self, blk: _Block) -> None:
         cost = blk.cost
         self.weights[blk.start : blk.stop] = cost if blk.kept is None else cost[blk.kept]
 
     def _fill(self, configuration: AnyConfiguration, dt: float) -> None:
-        A, b, nv = self.A, self.b, self.nv
-        for blocks in self._eq:
-            for blk in blocks:
-                task, start, stop = blk.task, blk.start, blk.stop
-                if blk.feedback:
-                    e, J = task.compute_error_and_jacobian(configuration)  # type: ignore[attr-defined]
-                    if getattr(J, "shape", None) != (blk.rows, nv) or len(e) != blk.rows:
-                        _rows_of(task, configuration, dt)  # raises the task's ShapeError
-                        raise _LayoutChangedError
-                    cost = task.row_costs(blk.rows)
-                    gain = -task.gain / dt  # type: ignore[attr-defined]
-                    if blk.kept is None:
-                        A[start:stop] = J
-                        np.multiply(e, gain, out=b[start:stop])
-                    else:
-                        A[start:stop] = J[blk.kept]
-                        np.multiply(np.asarray(e)[blk.kept], gain, out=b[start:stop])
-                    if blk.feedforward:
-                        ff = task.compute_feedforward(configuration)  # type: ignore[attr-defined]
-                        if ff is not None:
-                            b[start:stop] += ff if blk.kept is None else np.asarray(ff)[blk.kept]
+        copyto, multiply = np.copyto, np.multiply
+        for blk in self._blocks:
+            task = blk.task
+            k = blk.kept
+            if blk.feedback:  # the hot path: error and Jacobian straight into the block
+                e, J = task.compute_error_and_jacobian(configuration)  # type: ignore[attr-defined]
+                if getattr(J, "shape", None) != (blk.rows, self.nv) or len(e) != blk.rows:
+                    _rows_of(task, configuration, dt)  # raises the task's ShapeError
+                    raise _LayoutChangedError
+                gain = -task.gain / dt  # type: ignore[attr-defined]
+                if k is None:
+                    copyto(blk.A, J)  # type: ignore[arg-type]
+                    multiply(e, gain, out=blk.b)
                 else:
-                    rows = _rows_of(task, configuration, dt)
-                    if rows.b.size != blk.rows:
-                        raise _LayoutChangedError
-                    cost = rows.cost
-                    A[start:stop] = rows.A if blk.kept is None else rows.A[blk.kept]
-                    b[start:stop] = rows.b if blk.kept is None else rows.b[blk.kept]
-                if cost is not blk.cost:  # a new cost: do the same rows still count?
-                    if not _same_rows(_weighted_rows(task, cost), blk.kept):
-                        raise _LayoutChangedError
-                    blk.cost = cost
-                    self._set_weights(blk)
-        if not (np.isfinite(A).all() and np.isfinite(b).all()):
-            for blocks in self._eq:
-                for blk in blocks:
-                    check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
+                    copyto(blk.A, J[k])  # type: ignore[arg-type]
+                    multiply(np.asarray(e)[k], gain, out=blk.b)
+                if blk.feedforward:
+                    ff = task.compute_feedforward(configuration)  # type: ignore[attr-defined]
+                    if ff is not None:
+                        blk.b += ff if k is None else np.asarray(ff)[k]  # type: ignore[operator]
+                if task.cost is not blk.source:
+                    self._recost(blk, task.row_costs(blk.rows))
+                continue
+            rows = _rows_of(task, configuration, dt)
+            if rows.b.size != blk.rows:
+                raise _LayoutChangedError
+            blk.A[...] = rows.A if k is None else rows.A[k]  # type: ignore[index]
+            blk.b[...] = rows.b if k is None else rows.b[k]  # type: ignore[index]
+            if rows.cost is not blk.cost:
+                self._recost(blk, rows.cost)
+        A, b = self.A, self.b
+        if not (_all_finite(A) and _all_finite(b)):
+            for blk in self._blocks:
+                check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
         for blocks in self._in:
             for blk in blocks:
                 rows = self._write_inequality(

@@ -2,8 +2,12 @@
 
 Names:
 
-- ``"daqp"``: native DAQP (dense dual active set, exact). **The default**:
-  measured fastest and exact on small dense problems (``benchmarks/backends_micro.py``).
+- ``"kernel"``: the compiled kernel's dense dual active-set QP (exact); with
+  ``method="lexicographic"`` or ``"weighted"``, ``solver=None`` and
+  ``solver="kernel"`` run the whole formulation in the kernel instead.
+- ``"daqp"``: native DAQP (dense dual active set, exact). **The default** of
+  :func:`get_backend` and of the Python formulations (measured fastest among
+  the Python backends on small dense problems, ``benchmarks/backends_micro.py``).
 - ``"proxqp"`` (alias ``"proxsuite"``): native ProxQP, dense, warm started.
 - ``"osqp"``: native OSQP, sparse, updated in place, warm started.
 - ``"qpsolvers:<solver>"``: any solver qpsolvers finds installed.
@@ -55,6 +59,12 @@ def _proxqp(**options: Any) -> Backend:
     return ProxqpBackend(**options)
 
 
+def _kernel(**options: Any) -> Backend:
+    from .kernel import KernelBackend
+
+    return KernelBackend(**options)
+
+
 def _osqp(**options: Any) -> Backend:
     from .osqp import OsqpBackend
 
@@ -62,6 +72,7 @@ def _osqp(**options: Any) -> Backend:
 
 
 _NATIVE: dict[str, tuple[str, Callable[..., Backend]]] = {
+    "kernel": ("taskqp._kernel", _kernel),
     "daqp": ("daqp", _daqp),
     "proxqp": ("proxsuite", _proxqp),
     "osqp": ("osqp", _osqp),
@@ -71,6 +82,11 @@ _ALIASES = {"proxsuite": "proxqp"}
 
 def _module_installed(module: str) -> bool:
     from importlib.util import find_spec
+
+    if module == "taskqp._kernel":  # built with taskqp, or not: importing it tells
+        from .. import kernel
+
+        return kernel.available()
 
     return find_spec(module) is not None
 

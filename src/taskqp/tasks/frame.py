@@ -118,9 +118,18 @@ class FrameTask(Task):
     def compute_error_and_jacobian(
         self, configuration: AnyConfiguration
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One error transform for both (the per-step cache is for separate calls)."""
-        err = self._compute_error_transform(configuration)
-        return pin.log6(err).vector, self._jacobian_at(err, configuration)
+        """One error transform for both (the per-step cache is for separate calls).
+
+        Reads the frame's placement in place (no copy): this runs once per task
+        and control step.
+        """
+        if self.target is None:
+            self._compute_error_transform(configuration)  # raises the "no target" error
+        model, data = configuration.model, configuration.data
+        fid = configuration.frame_id(self.frame)
+        err = self.target.actInv(data.oMf[fid])
+        jacobian = pin.Jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        return pin.log6(err).vector, jacobian
 
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
         return self.feedforward_twist
