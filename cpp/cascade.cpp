@@ -158,6 +158,10 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
     p = split_.p;
     if (!split_.rotate) {
       B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+    } else if (split_.reflectors != nullptr) {
+      // B = Z Q with Q's m reflectors applied to Z from the right (4 n r m flops).
+      B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+      B_.applyOnTheRight(split_.reflectors->householderQ());
     } else if (z_identity_) {
       B_ = split_.Q;
     } else {

@@ -8,10 +8,20 @@ namespace taskqp {
 
 namespace {
 
-// ‖R⁻¹‖_F for the leading k x k triangle of a packed QR (inf if singular), and R⁻¹.
+// R⁻¹ of the leading k x k upper triangle of a packed QR, by back substitution
+// column by column (k is a level's row count: a plain loop beats a general
+// triangular solve there), and ‖R⁻¹‖_F (inf if R is singular).
 double inverse_norm(const MatrixXd& packed, Index k, MatrixXd& Rinv) {
-  Rinv.setIdentity(k, k);
-  packed.topLeftCorner(k, k).triangularView<Eigen::Upper>().solveInPlace(Rinv);
+  Rinv.setZero(k, k);
+  for (Index j = 0; j < k; ++j) {
+    if (packed(j, j) == 0.0) return std::numeric_limits<double>::infinity();
+    Rinv(j, j) = 1.0 / packed(j, j);
+    for (Index i = j - 1; i >= 0; --i) {
+      double sum = 0.0;
+      for (Index l = i + 1; l <= j; ++l) sum += packed(i, l) * Rinv(l, j);
+      Rinv(i, j) = -sum / packed(i, i);
+    }
+  }
   const double norm = Rinv.norm();
   return std::isfinite(norm) ? norm : std::numeric_limits<double>::infinity();
 }
@@ -47,7 +57,7 @@ bool LevelSplitter::wide_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
   split.used_svd = false;
   split.rotate = true;
   split.scale = packed(0, 0) * packed(0, 0);  // the largest row norm² of M ≤ σ₀²
-  split.Q = pivoted_.householderQ();
+  split.reflectors = &pivoted_;
   if (k == m) {
     split.F = Rinv_.transpose();
     split.t.noalias() = split.F * pc;
@@ -72,6 +82,7 @@ bool LevelSplitter::tall_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
   split.p = r;
   split.used_svd = false;
   split.rotate = false;
+  split.reflectors = nullptr;
   split.scale = M.rowwise().squaredNorm().maxCoeff();
   split.F = Rinv_;
   const VectorXd qc = qr_.householderQ().transpose() * c;
@@ -89,6 +100,7 @@ void LevelSplitter::by_svd(const MatrixXd& M, const VectorXd& c, double eps, dou
   split.p = p;
   split.used_svd = true;
   split.rotate = true;
+  split.reflectors = nullptr;
   split.Q = svd.matrixV();
   const VectorXd rhs = svd.matrixU().leftCols(p).transpose() * c;  // U_pᵀ c
   const VectorXd s = sigma.head(p);

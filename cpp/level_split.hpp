@@ -26,7 +26,9 @@ namespace taskqp {
 
 struct LevelSplit {
   bool rotate = true;  // false: Q is the identity (a tall level that takes every direction)
-  MatrixXd Q;          // r x r when rotate
+  MatrixXd Q;          // r x r when rotate, unless given by `reflectors`
+  // A wide level's Q as the Householder reflectors of its QR (applied, never formed).
+  const Eigen::ColPivHouseholderQR<MatrixXd>* reflectors = nullptr;
   Index p = 0;
   MatrixXd F;          // p x p, F Fᵀ = H₁₁⁻¹
   VectorXd t;          // p
