@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _backends import KERNEL
 from test_backends import kkt_residual, random_qp
 
 import taskqp as tq
@@ -20,7 +21,7 @@ from taskqp.backends import QP, available_solvers, get_backend
 from taskqp.backends._problem import constraint_violation, prepare
 from taskqp.exceptions import InfeasibleError, SolverError
 
-NAMES = [n for n in ("kernel", "daqp", "proxqp", "osqp", "quadprog") if n in available_solvers()]
+NAMES = [n for n in (*KERNEL, "daqp", "proxqp", "osqp", "quadprog") if n in available_solvers()]
 
 
 @pytest.mark.parametrize("name", NAMES)

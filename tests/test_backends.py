@@ -12,6 +12,7 @@ from __future__ import annotations
 import _qp_fixtures as fx
 import numpy as np
 import pytest
+from _backends import KERNEL
 from scipy.optimize import lsq_linear
 
 import taskqp as tq
@@ -31,7 +32,7 @@ from taskqp.exceptions import (
     UnknownSolverError,
 )
 
-NATIVE = ["kernel", "daqp", "proxqp", "osqp"]
+NATIVE = [*KERNEL, "daqp", "proxqp", "osqp"]
 WRAPPED = [f"qpsolvers:{s}" for s in tq.backends.qpsolvers.installed()]
 ALL = [*NATIVE, "quadprog", *WRAPPED]
 

@@ -60,7 +60,7 @@ def test_frame_jacobian_derivatives_match_finite_differences(robot, rng, referen
     q = random_configuration(robot, rng)
     cfg = tq.Configuration(robot, q)
     fid = cfg.frame_id(_frame(robot))
-    dJ = frame_jacobian_derivatives(robot.model, cfg.data, fid, reference)
+    dJ = frame_jacobian_derivatives(robot.model, cfg.data, fid, reference, cfg.q)
 
     def jacobian(qq):
         return tq.Configuration(robot, qq).get_frame_jacobian(_frame(robot), reference)
@@ -182,7 +182,7 @@ def test_manipulability_gradient_matches_textbook_formula(panda, rng):
     cfg = tq.Configuration(panda, random_configuration(panda, rng))
     fid = cfg.frame_id("panda_hand")
     J = cfg.get_frame_jacobian("panda_hand", pin.LOCAL_WORLD_ALIGNED)
-    dJ = frame_jacobian_derivatives(panda.model, cfg.data, fid, pin.LOCAL_WORLD_ALIGNED)
+    dJ = frame_jacobian_derivatives(panda.model, cfg.data, fid, pin.LOCAL_WORLD_ALIGNED, cfg.q)
     w = np.sqrt(np.linalg.det(J @ J.T))
     inv = np.linalg.inv(J @ J.T)
     textbook = np.array([w * np.trace(inv @ J @ dJ[k].T) for k in range(panda.nv)])

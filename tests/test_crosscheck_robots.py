@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from _backends import KERNEL
 
 import taskqp as tq
 from taskqp.testing import assert_closed_form_agrees, compare
 
-SOLVERS = ["kernel", "daqp", "quadprog", "proxqp", "osqp"]
+SOLVERS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
 
 
 def _moved(cfg, frame, dp, rot=0.0):

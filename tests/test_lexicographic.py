@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _backends import KERNEL
 from _reference import lexicographic_reference
 from hypothesis import given
 from hypothesis import strategies as st
@@ -13,7 +14,7 @@ from hypothesis import strategies as st
 import taskqp as tq
 from taskqp.exceptions import InfeasibleError
 
-EXACT = ["kernel", "daqp", "quadprog"]
+EXACT = [*KERNEL, "daqp", "quadprog"]
 FIRST_ORDER = ["proxqp", "osqp"]
 ALL = EXACT + FIRST_ORDER
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from _backends import KERNEL
 from _reference import lexicographic_reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -47,12 +48,12 @@ from taskqp.limits import ConfigurationLimit, VelocityLimit, velocity_box
 
 DT = 0.01
 EPS = 1e-9  # below every σ a draw keeps (filtered), so truncation is not in play
-EXACT = ["kernel", "daqp", "quadprog"]
+EXACT = [*KERNEL, "daqp", "quadprog"]
 FIRST_ORDER = ["proxqp", "osqp"]
 #: Same draws on every CI run (the dev profile explores fresh ones).
 _settings = settings(derandomize=os.environ.get("HYPOTHESIS_PROFILE", "ci") == "ci")
 #: Backends that must solve every draw; the others may refuse with a SolverError.
-MUST_SOLVE = ("kernel", "daqp")
+MUST_SOLVE = (*KERNEL, "daqp")
 
 
 @dataclass

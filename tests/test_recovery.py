@@ -24,11 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from _backends import KERNEL
 
 import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
 
-BACKENDS = ["kernel", "daqp", "quadprog", "proxqp", "osqp"]
+BACKENDS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
 METHODS = ["lexicographic", "weighted"]
 DT = 0.01
 STEPS = 5

@@ -28,12 +28,13 @@ import itertools
 import numpy as np
 import pinocchio as pin
 import pytest
+from _backends import KERNEL
 
 import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
 
 DT = 0.01
-BACKENDS = ["kernel", "daqp", "quadprog", "proxqp", "osqp"]
+BACKENDS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
 UR5_REGULAR = np.array([0.3, -1.2, 1.5, -1.0, 1.2, 0.3])
 
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _backends import KERNEL
 from hypothesis import given
 from hypothesis import strategies as st
 
 import taskqp as tq
 
-EXACT = ["kernel", "daqp", "quadprog"]
+EXACT = [*KERNEL, "daqp", "quadprog"]
 ALL = [*EXACT, "proxqp", "osqp"]
 
 

@@ -17,17 +17,28 @@ JacobianFn = Callable[[np.ndarray], np.ndarray]
 _METHODS = ("analytic", "finite_difference")
 
 
+#: Pinocchio's Python bindings have kinematic Hessians from 3.9 on (placo pins 3.8).
+HAS_KINEMATIC_HESSIANS = hasattr(pin, "computeJointKinematicHessians") and hasattr(
+    pin, "getFrameKinematicHessian"
+)
+
+
 def frame_jacobian_derivatives(
     model: pin.Model,
     data: pin.Data,
     frame_id: int,
     reference: pin.ReferenceFrame = pin.LOCAL_WORLD_ALIGNED,
+    q: np.ndarray | None = None,
 ) -> np.ndarray:
     """``dJ[k] = ∂J/∂δ_k`` (nv x 6 x nv) of a frame Jacobian, from Pinocchio's kinematic Hessian.
 
     ``δ`` is the tangent increment of ``q ⊕ δ`` (``pin.integrate``), so the
     result is also right on free-flyers. ``data`` must hold the joint Jacobians
     of the current ``q`` (``pin.computeJointJacobians``).
+
+    A Pinocchio without kinematic Hessians in its Python bindings (3.8) gets
+    central differences of the Jacobian along each tangent direction instead
+    (step 1e-6, error ~1e-10 relative); that needs ``q``.
 
     Layout: Pinocchio stores the Hessian as a column-major tensor of dimensions
     (6, nv, nv) holding ``∂J[:, col]/∂δ_k`` at ``(row, col, k)``; its Python
@@ -36,11 +47,39 @@ def frame_jacobian_derivatives(
     and reshaped in Fortran order. Checked against finite differences of the
     Jacobian on Panda, Talos and the planar chain in ``tests/test_costs.py``.
     """
+    if not HAS_KINEMATIC_HESSIANS:
+        if q is None:
+            raise UnsupportedError(
+                f"pin {pin.__version__} has no kinematic Hessians: pass q to "
+                "frame_jacobian_derivatives for its finite-difference fallback"
+            )
+        return _central_jacobian_derivatives(model, frame_id, reference, q)
     pin.computeJointKinematicHessians(model, data)
     raw = np.asarray(pin.getFrameKinematicHessian(model, data, frame_id, reference))
     nv = int(model.nv)
     tensor = raw.ravel(order="K").reshape((6, nv, nv), order="F")
     return np.ascontiguousarray(tensor.transpose(2, 0, 1))
+
+
+def _central_jacobian_derivatives(
+    model: pin.Model, frame_id: int, reference: pin.ReferenceFrame, q: np.ndarray, step: float = 1e-6
+) -> np.ndarray:
+    """``(J(q ⊕ h e_k) − J(q ⊖ h e_k)) / 2h`` for each tangent direction k (nv x 6 x nv)."""
+    nv = int(model.nv)
+    scratch = model.createData()
+    out = np.empty((nv, 6, nv))
+    for k in range(nv):
+        e = np.zeros(nv)
+        e[k] = step
+        plus, minus = pin.integrate(model, q, e), pin.integrate(model, q, -e)
+        pin.computeJointJacobians(model, scratch, plus)
+        pin.updateFramePlacements(model, scratch)
+        Jp = pin.getFrameJacobian(model, scratch, frame_id, reference)
+        pin.computeJointJacobians(model, scratch, minus)
+        pin.updateFramePlacements(model, scratch)
+        Jm = pin.getFrameJacobian(model, scratch, frame_id, reference)
+        out[k] = (Jp - Jm) / (2.0 * step)
+    return out
 
 
 def manipulability_gradient_from_derivatives(J: np.ndarray, dJ: np.ndarray) -> np.ndarray:
@@ -195,6 +234,7 @@ class ManipulabilityCost(Cost):
                 configuration.data,
                 configuration.frame_id(self.frame),
                 self.reference,
+                configuration._q,
             )
         else:
             dJ = np.asarray(self.jacobian_derivative(configuration.q), dtype=float)
