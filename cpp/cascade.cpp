@@ -60,7 +60,7 @@ double Cascade::violation_at(const VectorXd& v, const RowMatrixRef* Ai, const Ve
 }
 
 // Every hard row in the coordinates x of v = v* + B x, then the level's rows
-// li ≤ Ai v − s ≤ ui with slack columns (eq. L-4). Overshoot of v* that is only
+// li ≤ Ai v − s ≤ ui with slack columns (eq-l-4). Overshoot of v* that is only
 // rounding of the levels above is forgiven, so x = 0 stays feasible; rows the
 // level cannot move are dropped unless x = 0 breaks them (a real conflict).
 void Cascade::constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
@@ -114,7 +114,7 @@ void Cascade::constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const Ve
   }
 }
 
-// The level QP from its factor J0_ and minimiser x0_ (eq. L-4); one retry with
+// The level QP from its factor J0_ and minimiser x0_ (eq-l-4); one retry with
 // every side widened by 1e-12 (relative) when x = 0 is feasible, which lifts an
 // exactly degenerate vertex far below any tolerance.
 bool Cascade::solve_level_qp() {
@@ -182,7 +182,7 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
   } else if (r == 0) {
     if (mi) slack = signed_violation(Ai * v_, li, ui);
   } else {
-    // Eq. L-4 in (y, s): H = blockdiag(H₁₁, μ I, diag(max(c², μ))), minimiser (t, 0, 0).
+    // eq-l-4 in (y, s): H = blockdiag(H₁₁, μ I, diag(max(c², μ))), minimiser (t, 0, 0).
     const Index n = r + mi;
     const double mu = settings_.mu * std::max(split_.scale, 1.0);
     J0_.setZero(n, n);
@@ -223,7 +223,7 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
   return true;
 }
 
-// Leftover freedom to the smallest velocity (eq. L-5), as the closed form does.
+// Leftover freedom to the smallest velocity (eq-l-5), as the closed form does.
 bool Cascade::minimum_norm() {
   const Index r = z_identity_ ? nv_ : Z_.cols();
   if (r == 0) return true;

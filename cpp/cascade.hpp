@@ -1,12 +1,12 @@
 // The lexicographic cascade (docs/theory, "Strict priorities as a cascade").
 //
 // Level by level v = v* + Z w, Z an orthonormal basis of the freedom the
-// levels above leave. Each level is split by LevelSplitter (eqs. L-1 to L-3);
+// levels above leave. Each level is split by LevelSplitter (eq-l-1a to eq-l-3);
 // its closed-form step is kept when it breaks no hard bound, else one QP in
 // the level's coordinates (and slacks of its inequality rows) is solved with
-// the dual active-set method (eq. L-4). Inequality rows of a level then keep
+// the dual active-set method (eq-l-4). Inequality rows of a level then keep
 // their optimal slacks as hard rows for the levels below (Kanoun et al. 2011).
-// Freedom left after the last level goes to the minimum-norm velocity (eq. L-5),
+// Freedom left after the last level goes to the minimum-norm velocity (eq-l-5),
 // so with nothing active the result is the closed-form recursion.
 //
 // This is the compiled twin of taskqp/formulations/lexicographic.py, which

@@ -28,7 +28,7 @@ double inverse_norm(const MatrixXd& packed, Index k, MatrixXd& Rinv) {
 
 }  // namespace
 
-// Eq. L-1a, wide level (m ≤ r): Mᵀ P = Q R. With R₂₂ dropped, Pᵀ M = T Q₁ᵀ with
+// eq-l-1a, wide level (m ≤ r): Mᵀ P = Q R. With R₂₂ dropped, Pᵀ M = T Q₁ᵀ with
 // T = [R₁₁ R₁₂]ᵀ (m x k), so in y = Qᵀx the objective is ½‖T y₁ − Pᵀc‖²:
 // T = Q_T R_T gives F = R_T⁻¹ and t = R_T⁻¹ Q_Tᵀ Pᵀ c (when k = m, T = Rᵀ and
 // F = R⁻ᵀ directly).
@@ -72,7 +72,7 @@ bool LevelSplitter::wide_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
   return true;
 }
 
-// Eq. L-1a, tall level (m > r) of full column rank: M = Q R takes every
+// eq-l-1a, tall level (m > r) of full column rank: M = Q R takes every
 // direction: H = RᵀR, F = R⁻¹, t = R⁻¹ Q₁ᵀ c (least squares).
 bool LevelSplitter::tall_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
                                LevelSplit& split) {
@@ -90,7 +90,7 @@ bool LevelSplitter::tall_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
   return true;
 }
 
-// Eq. L-1b: M = U S Vᵀ keeping σ > eps; h = σ² + λ², t = σ ∘ Uᵀc / h (eqs. L-2, L-3).
+// eq-l-1b: M = U S Vᵀ keeping σ > eps; h = σ² + λ², t = σ ∘ Uᵀc / h (eq-l-2, eq-l-3).
 void LevelSplitter::by_svd(const MatrixXd& M, const VectorXd& c, double eps, double lam2,
                            LevelSplit& split) {
   Eigen::JacobiSVD<MatrixXd> svd(M, Eigen::ComputeThinU | Eigen::ComputeFullV);

@@ -1,4 +1,4 @@
-// One level's split of the remaining freedom (docs/theory, eqs. L-1 to L-3).
+// One level's split of the remaining freedom (docs/theory, eq-l-1a to eq-l-3).
 //
 // With M = A Z (the level's weighted rows in the coordinates of the freedom Z,
 // m x r) and c = b − A v*, find an orthonormal change of coordinates Q (r x r)
@@ -8,13 +8,13 @@
 // level QP needs (it starts from t with J = F).
 //
 // Truncation is the closed form's: singular values σ ≤ eps are dropped. A
-// column-pivoted Householder QR decides it when it can (eq. L-1a): the singular
+// column-pivoted Householder QR decides it when it can (eq-l-1a): the singular
 // values of its R are those of M; if R = [R₁₁ R₁₂; 0 R₂₂] with ‖R₂₂‖_F at
 // rounding level and σ_min(R₁₁) ≥ 1/‖R₁₁⁻¹‖_F > eps, then exactly k = dim R₁₁
 // singular values exceed eps, and the level keeps the span of its k pivot
 // rows (equal to the truncated SVD's up to rounding, since the dropped σ are).
 // Otherwise (σ near eps), and whenever damping asks for σ/(σ² + λ²), the SVD
-// M = U S Vᵀ decides (eq. L-1b).
+// M = U S Vᵀ decides (eq-l-1b).
 #pragma once
 
 #include <Eigen/QR>

@@ -1,9 +1,9 @@
 // Goldfarb–Idnani dual active set (see qp.hpp). Notation of docs/theory, "The kernel's QP":
 // constraints are one-sided, nᵀx ≥ β; J Jᵀ = H⁻¹ with Jᵀ N_A = [R; 0] for the active
 // normals N_A; the primal step direction is z = J₂ J₂ᵀ n and the change of the
-// active multipliers r = R⁻¹ J₁ᵀ n (eq. GI-1); a full step t₂ = −s(x)/(zᵀn) makes the
+// active multipliers r = R⁻¹ J₁ᵀ n (eq-gi-1); a full step t₂ = −s(x)/(zᵀn) makes the
 // chosen side hold, a partial step t₁ = min uⱼ/rⱼ (rⱼ > 0) stops where a multiplier
-// would turn negative (eq. GI-2).
+// would turn negative (eq-gi-2).
 #include "qp.hpp"
 
 #include <algorithm>
@@ -119,7 +119,7 @@ double DualActiveSetQp::side_value(const QpData& qp, const Side& s) const {
   }
 }
 
-// d = Jᵀn, then z = J₂ d₂ and r = R⁻¹ d₁ (eq. GI-1).
+// d = Jᵀn, then z = J₂ d₂ and r = R⁻¹ d₁ (eq-gi-1).
 void DualActiveSetQp::project_normal(const QpData& qp, const Side& s) {
   switch (s.kind) {
     case 0:
@@ -257,7 +257,7 @@ bool DualActiveSetQp::most_violated(const QpData& qp, const QpSettings& settings
   return found;
 }
 
-// Steps of eq. GI-2 until the side p holds and joins the active set.
+// Steps of eq-gi-2 until the side p holds and joins the active set.
 QpStatus DualActiveSetQp::enforce(const QpData& qp, const QpSettings& settings, const Side& p,
                                   int& budget) {
   double u_p = 0.0;  // multiplier p gathers on its way in

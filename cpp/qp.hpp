@@ -1,7 +1,7 @@
 // Dense strictly convex QP by the dual active-set method of Goldfarb and Idnani (1983).
 //
 //     minimise    ½ xᵀ H x + gᵀ x
-//     subject to  A_eq x = b_eq,   l ≤ C x ≤ u,   lb ≤ x ≤ ub        (docs/theory, eq. QP)
+//     subject to  A_eq x = b_eq,   l ≤ C x ≤ u,   lb ≤ x ≤ ub        (docs/theory, eq-kernel-qp)
 //
 // The method starts from the unconstrained minimiser −H⁻¹g and adds violated
 // constraints one at a time, dropping those whose multiplier would turn

@@ -25,7 +25,7 @@ double margin(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
 
 }  // namespace
 
-// Eq. W-2: Cholesky of H, or the KKT system [H Eᵀ; E 0] with hard equalities.
+// eq-weighted-closed-form: Cholesky of H, or the KKT system [H Eᵀ; E 0] with hard equalities.
 bool Weighted::closed_form(const HardRows& hard) {
   const Index nv = g_.size();
   if (hard.E.rows() == 0) {

@@ -1,10 +1,10 @@
-// Every task in one QP, combined by its costs (docs/theory, eq. W-1):
+// Every task in one QP, combined by its costs (docs/theory, eq-weighted-qp):
 //
 //     minimise  ½ ‖A v − b‖² + ½ λ ‖v‖² + ½ ‖diag(c) s‖²
 //     subject to lb ≤ v ≤ ub,  E v = d,  l ≤ C v ≤ u,  li ≤ Ai v − s ≤ ui
 //
 // With nothing active the minimiser is the weighted least squares
-// v = −H⁻¹g, H = AᵀA + λI, g = −Aᵀb (eq. W-2; with E, its KKT system), which
+// v = −H⁻¹g, H = AᵀA + λI, g = −Aᵀb (eq-weighted-closed-form; with E, its KKT system), which
 // is returned when it keeps every bound; otherwise the dual active-set QP.
 // The compiled twin of taskqp/formulations/weighted.py.
 #pragma once
