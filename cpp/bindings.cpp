@@ -6,6 +6,7 @@
 
 #include <nanobind/ndarray.h>
 
+#include <memory>
 #include <vector>
 
 #include "cascade.hpp"
@@ -38,57 +39,117 @@ nb::tuple solve_qp(const CMat& H, const CVec& g, const CMat& A_eq, const CVec& b
                         result.z, result.z_box, result.iterations);
 }
 
-using IndexVec = Eigen::Ref<const Eigen::Matrix<int64_t, Eigen::Dynamic, 1>>;
+// ---------------------------------------------------------------- bound problems
+// The layout's buffers are fixed between compilations, so a formulation binds them
+// once and each control step calls solve() with nothing to convert (each array
+// argument costs ~0.4 µs to check and map).
+using In1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using InIdx = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Out1 = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Out2 = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
-// Rows k of a stacked block, by offsets (offsets[k] to offsets[k + 1]).
-std::vector<taskqp::LevelRows> split_levels(const RMat& A, const CVec& b, const CVec& w,
-                                            const IndexVec& eq, const RMat& Ai, const CVec& li,
-                                            const CVec& ui, const CVec& ci, const IndexVec& in) {
+Eigen::Map<const VectorXd> as_vector(const In1& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0))};
+}
+Eigen::Map<const taskqp::RowMatrixXd> as_rows(const In2& a) {
+  return {a.data(), static_cast<Eigen::Index>(a.shape(0)), static_cast<Eigen::Index>(a.shape(1))};
+}
+
+struct BoundArrays {
+  In1 lb, ub, d, l, u, b, w, li, ui, ci;
+  In2 E, C, A, Ai;
+  std::unique_ptr<taskqp::HardRows> hard;
   std::vector<taskqp::LevelRows> levels;
-  const Eigen::Index count = eq.size() - 1;
-  levels.reserve(static_cast<size_t>(count));
-  for (Eigen::Index k = 0; k < count; ++k) {
-    const Eigen::Index s = eq(k), m = eq(k + 1) - eq(k);
-    const Eigen::Index si = in(k), mi = in(k + 1) - in(k);
-    levels.push_back(taskqp::LevelRows{A.middleRows(s, m), b.segment(s, m), w.segment(s, m),
-                                       Ai.middleRows(si, mi),
-                                       li.segment(si, mi), ui.segment(si, mi),
-                                       ci.segment(si, mi)});
-  }
-  return levels;
-}
 
-// (status, failed level, v, stats: rank / freedom / used_qp / residual / slack per level,
-//  slacks per inequality row, QP calls, violation of the box and hard rows at v)
-nb::tuple solve_cascade(taskqp::Cascade& cascade, const CVec& lb, const CVec& ub, const RMat& E,
-                        const CVec& d, const RMat& C, const CVec& l, const CVec& u,
-                        const RMat& A, const CVec& b, const CVec& w, const IndexVec& eq,
-                        const RMat& Ai, const CVec& li, const CVec& ui, const CVec& ci,
-                        const IndexVec& in) {
-  const taskqp::HardRows hard{lb, ub, E, d, C, l, u};
-  const std::vector<taskqp::LevelRows> levels = split_levels(A, b, w, eq, Ai, li, ui, ci, in);
-  const taskqp::CascadeOutcome& out = cascade.solve(hard, levels);
-  MatrixXd stats(static_cast<Eigen::Index>(out.levels.size()), 5);
-  for (size_t k = 0; k < out.levels.size(); ++k) {
-    const taskqp::LevelOutcome& o = out.levels[k];
-    stats.row(static_cast<Eigen::Index>(k)) << o.rank, o.freedom, o.used_qp ? 1.0 : 0.0,
-        o.residual, o.slack;
+  void bind(In1 lb_, In1 ub_, In2 E_, In1 d_, In2 C_, In1 l_, In1 u_, In2 A_, In1 b_, In1 w_,
+            InIdx eq, In2 Ai_, In1 li_, In1 ui_, In1 ci_, InIdx in) {
+    lb = lb_, ub = ub_, E = E_, d = d_, C = C_, l = l_, u = u_, A = A_, b = b_, w = w_;
+    Ai = Ai_, li = li_, ui = ui_, ci = ci_;
+    const Eigen::Index n = static_cast<Eigen::Index>(lb.shape(0));
+    if (static_cast<Eigen::Index>(ub.shape(0)) != n || E.shape(1) != lb.shape(0) ||
+        C.shape(1) != lb.shape(0) || A.shape(1) != lb.shape(0) || Ai.shape(1) != lb.shape(0) ||
+        d.shape(0) != E.shape(0) || l.shape(0) != C.shape(0) || u.shape(0) != C.shape(0) ||
+        b.shape(0) != A.shape(0) || w.shape(0) != A.shape(0) || li.shape(0) != Ai.shape(0) ||
+        ui.shape(0) != Ai.shape(0) || ci.shape(0) != Ai.shape(0) || eq.shape(0) != in.shape(0) ||
+        eq.shape(0) < 1) {
+      throw nb::value_error("taskqp kernel: the layout's buffers have inconsistent shapes");
+    }
+    hard = std::make_unique<taskqp::HardRows>(taskqp::HardRows{
+        as_vector(lb), as_vector(ub), as_rows(E), as_vector(d), as_rows(C), as_vector(l),
+        as_vector(u)});
+    levels.clear();
+    const int64_t* e = eq.data();
+    const int64_t* i = in.data();
+    const auto rows = as_rows(A);
+    const auto irows = as_rows(Ai);
+    for (size_t k = 0; k + 1 < eq.shape(0); ++k) {
+      const Eigen::Index s = e[k], m = e[k + 1] - e[k], si = i[k], mi = i[k + 1] - i[k];
+      if (s < 0 || m < 0 || s + m > rows.rows() || si < 0 || mi < 0 || si + mi > irows.rows()) {
+        throw nb::value_error("taskqp kernel: level offsets outside the layout's rows");
+      }
+      levels.push_back(taskqp::LevelRows{rows.middleRows(s, m), as_vector(b).segment(s, m),
+                                         as_vector(w).segment(s, m), irows.middleRows(si, mi),
+                                         as_vector(li).segment(si, mi),
+                                         as_vector(ui).segment(si, mi),
+                                         as_vector(ci).segment(si, mi)});
+    }
   }
-  return nb::make_tuple(static_cast<int>(out.status), out.failed_level, out.v, stats,
-                        out.slacks, out.qp_calls, out.violation);
-}
+};
 
-// (status, v, used_qp, violation, equality violation, touches)
-nb::tuple solve_weighted(taskqp::Weighted& weighted, const CVec& lb, const CVec& ub,
-                         const RMat& E, const CVec& d, const RMat& C, const CVec& l,
-                         const CVec& u, const RMat& A, const CVec& b, const CVec& w,
-                         const RMat& Ai, const CVec& li, const CVec& ui, const CVec& ci) {
-  const taskqp::HardRows hard{lb, ub, E, d, C, l, u};
-  const taskqp::LevelRows rows{A, b, w, Ai, li, ui, ci};
-  const taskqp::WeightedOutcome& out = weighted.solve(hard, rows);
-  return nb::make_tuple(static_cast<int>(out.status), out.v, out.used_qp, out.violation,
-                        out.eq_violation, out.touches);
-}
+struct BoundCascade {
+  explicit BoundCascade(const taskqp::CascadeSettings& s) : cascade(s) {}
+  taskqp::Cascade cascade;
+  BoundArrays in;
+  Out1 v, slacks;
+  Out2 stats;
+
+  // (status, failed level, QP calls, violation); v, stats and slacks are written in place.
+  nb::tuple solve() {
+    if (!in.hard) throw nb::value_error("taskqp kernel: solve() before bind()");
+    const taskqp::CascadeOutcome& out = cascade.solve(*in.hard, in.levels);
+    const size_t rows = std::min<size_t>(out.levels.size(), stats.shape(0));
+    double* st = stats.data();
+    for (size_t k = 0; k < rows; ++k) {
+      const taskqp::LevelOutcome& o = out.levels[k];
+      st[5 * k + 0] = o.rank;
+      st[5 * k + 1] = o.freedom;
+      st[5 * k + 2] = o.used_qp ? 1.0 : 0.0;
+      st[5 * k + 3] = o.residual;
+      st[5 * k + 4] = o.slack;
+    }
+    if (static_cast<Eigen::Index>(v.shape(0)) == out.v.size()) {
+      Eigen::Map<VectorXd>(v.data(), out.v.size()) = out.v;
+    }
+    if (static_cast<Eigen::Index>(slacks.shape(0)) == out.slacks.size()) {
+      Eigen::Map<VectorXd>(slacks.data(), out.slacks.size()) = out.slacks;
+    }
+    return nb::make_tuple(static_cast<int>(out.status), out.failed_level, out.qp_calls,
+                          out.violation);
+  }
+};
+
+struct BoundWeighted {
+  BoundWeighted(double damping, double tolerance, bool fast_path)
+      : weighted(damping, tolerance, fast_path) {}
+  taskqp::Weighted weighted;
+  BoundArrays in;
+  Out1 v;
+
+  // (status, used_qp, violation, equality violation); v is written in place.
+  nb::tuple solve() {
+    if (!in.hard || in.levels.empty()) throw nb::value_error("taskqp kernel: solve() before bind()");
+    const taskqp::LevelRows all{as_rows(in.A), as_vector(in.b), as_vector(in.w), as_rows(in.Ai),
+                                as_vector(in.li), as_vector(in.ui), as_vector(in.ci)};
+    const taskqp::WeightedOutcome& out = weighted.solve(*in.hard, all);
+    if (out.status == taskqp::QpStatus::kOptimal &&
+        static_cast<Eigen::Index>(v.shape(0)) == out.v.size()) {
+      Eigen::Map<VectorXd>(v.data(), out.v.size()) = out.v;
+    }
+    return nb::make_tuple(static_cast<int>(out.status), out.used_qp, out.violation,
+                          out.eq_violation);
+  }
+};
 
 }  // namespace
 
@@ -102,9 +163,9 @@ NB_MODULE(_kernel, m) {
     return std::string(taskqp::status_name(static_cast<taskqp::QpStatus>(status)));
   });
 
-  nb::class_<taskqp::Cascade>(m, "Cascade")
+  nb::class_<BoundCascade>(m, "Cascade")
       .def("__init__",
-           [](taskqp::Cascade* self, double eps, double lam2, double mu,
+           [](BoundCascade* self, double eps, double lam2, double mu,
               double feasibility_tolerance, double tolerance, bool fast_path) {
              taskqp::CascadeSettings s;
              s.eps = eps;
@@ -113,14 +174,47 @@ NB_MODULE(_kernel, m) {
              s.feasibility_tolerance = feasibility_tolerance;
              s.tolerance = tolerance;
              s.fast_path = fast_path;
-             new (self) taskqp::Cascade(s);
+             new (self) BoundCascade(s);
            },
            "eps"_a, "lam2"_a, "mu"_a, "feasibility_tolerance"_a, "tolerance"_a, "fast_path"_a)
-      .def("solve", &solve_cascade, "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a,
-           "b"_a, "w"_a, "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a, "in_offsets"_a);
+      .def(
+          "bind",
+          [](BoundCascade& self, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b,
+             In1 w, InIdx eq, In2 Ai, In1 li, In1 ui, In1 ci, InIdx in, Out1 v, Out2 stats,
+             Out1 slacks) {
+            self.in.bind(lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
+            if (v.shape(0) != lb.shape(0) || stats.shape(1) != 5 ||
+                slacks.shape(0) != C.shape(0) + Ai.shape(0)) {
+              throw nb::value_error("taskqp kernel: output buffers of the wrong size");
+            }
+            self.v = v, self.stats = stats, self.slacks = slacks;
+          },
+          "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a, "b"_a, "w"_a,
+          "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a, "in_offsets"_a, "v"_a, "stats"_a,
+          "slacks"_a,
+          "Bind the layout's buffers (kept alive) and the outputs solve() writes into.")
+      .def("solve", &BoundCascade::solve,
+           "Run the cascade on the bound buffers: (status, failed level, QP calls, violation).");
 
-  nb::class_<taskqp::Weighted>(m, "Weighted")
+  nb::class_<BoundWeighted>(m, "Weighted")
       .def(nb::init<double, double, bool>(), "damping"_a, "tolerance"_a, "fast_path"_a)
-      .def("solve", &solve_weighted, "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a,
-           "b"_a, "w"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a);
+      .def(
+          "bind",
+          [](BoundWeighted& self, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b,
+             In1 w, In2 Ai, In1 li, In1 ui, In1 ci, Out1 v) {
+            const int64_t whole_a[2] = {0, static_cast<int64_t>(A.shape(0))};
+            const int64_t whole_i[2] = {0, static_cast<int64_t>(Ai.shape(0))};
+            const size_t two[1] = {2};
+            self.in.bind(lb, ub, E, d, C, l, u, A, b, w, InIdx(whole_a, 1, two), Ai, li, ui, ci,
+                         InIdx(whole_i, 1, two));
+            if (v.shape(0) != lb.shape(0)) {
+              throw nb::value_error("taskqp kernel: output buffer of the wrong size");
+            }
+            self.v = v;
+          },
+          "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a, "b"_a, "w"_a, "Ai"_a,
+          "li"_a, "ui"_a, "ci"_a, "v"_a,
+          "Bind the layout's buffers (kept alive) and the velocity solve() writes into.")
+      .def("solve", &BoundWeighted::solve,
+           "Solve on the bound buffers: (status, used_qp, violation, equality violation).");
 }

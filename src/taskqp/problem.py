@@ -206,6 +206,9 @@ class ProblemLayout:
         self.ineq_names = [blk.task.name for blk in self._hard_in for _ in range(blk.rows)]
         self.lb = np.full(nv, -np.inf)
         self.ub = np.full(nv, np.inf)
+        self.labels = (["constraints"] if me + mc else []) + [lv.label for lv in self.stack]
+        #: Counts compilations: buffers bound elsewhere (the kernel) are stale when it moves.
+        self.generation = getattr(self, "generation", 0) + 1
 
     # --------------------------------------------------------------- fill
     def fill(self, configuration: AnyConfiguration, dt: float) -> None:
@@ -283,7 +286,8 @@ class ProblemLayout:
             self._write_inequality(blk, configuration, dt, self.C, self.l, self.u)
         if self.limits:
             self.box = velocity_box(self.limits, configuration, dt)
-            self.lb, self.ub = self.box.lower, self.box.upper
+            np.copyto(self.lb, self.box.lower)  # the buffers stay: the kernel has them
+            np.copyto(self.ub, self.box.upper)
 
     @staticmethod
     def _write_inequality(
@@ -322,6 +326,11 @@ class ProblemLayout:
             self.upper[i0:i1],
             self.cost[i0:i1],
         )
+
+    @property
+    def has_hard_rows(self) -> bool:
+        """True if constraint tasks gave rows (they are then a level of their own, first)."""
+        return bool(self.E.shape[0] or self.C.shape[0])
 
     def hard_set(self, model: Any = None) -> HardSet:
         """The hard part as a :class:`~taskqp.formulations.hard.HardSet`.

@@ -62,7 +62,11 @@ def frame_jacobian_derivatives(
 
 
 def _central_jacobian_derivatives(
-    model: pin.Model, frame_id: int, reference: pin.ReferenceFrame, q: np.ndarray, step: float = 1e-6
+    model: pin.Model,
+    frame_id: int,
+    reference: pin.ReferenceFrame,
+    q: np.ndarray,
+    step: float = 1e-6,
 ) -> np.ndarray:
     """``(J(q ⊕ h e_k) − J(q ⊖ h e_k)) / 2h`` for each tangent direction k (nv x 6 x nv)."""
     nv = int(model.nv)

@@ -58,6 +58,8 @@ class _Compiled:
         self.layout: ProblemLayout | None = None
         self.last_result: SolveResult | None = None
         self._reference: Any = None
+        self._bound = 0  # layout generation the kernel's buffers belong to
+        self._v = np.zeros(0)
         #: Steps the Python reference had to solve (see the module docstring).
         self.fallback_steps = 0
 
@@ -68,7 +70,14 @@ class _Compiled:
                 self.owner.stack, self.owner.constraints, self.owner.limits, configuration, dt
             )
         layout.fill(configuration, dt)
+        if layout.generation != self._bound:
+            self._v = np.zeros(layout.nv)
+            self._bind(layout)
+            self._bound = layout.generation
         return layout
+
+    def _bind(self, layout: ProblemLayout) -> None:
+        raise NotImplementedError
 
     def _fall_back(self, configuration: AnyConfiguration, dt: float, why: str) -> np.ndarray:
         """Solve this step with the Python reference on an exact backend (see the docstring)."""
@@ -150,9 +159,10 @@ class CompiledLexicographic(_Compiled):
 
         return LexicographicQP(_ReferenceOwner(self.owner), **self._options)
 
-    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        layout = self._fill(configuration, dt)
-        status, failed, v, stats, _slacks, qp_calls, violation = self._cascade.solve(
+    def _bind(self, layout: ProblemLayout) -> None:
+        self._stats = np.zeros((len(layout.labels), 5))
+        self._slacks = np.zeros(layout.C.shape[0] + layout.Ai.shape[0])
+        self._cascade.bind(
             layout.lb,
             layout.ub,
             layout.E,
@@ -169,31 +179,33 @@ class CompiledLexicographic(_Compiled):
             layout.upper,
             layout.cost,
             layout.in_offsets,
+            self._v,
+            self._stats,
+            self._slacks,
         )
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        layout = self._fill(configuration, dt)
+        status, failed, qp_calls, violation = self._cascade.solve()
         if failed >= 0:
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel level QP: {name}")
-        has_hard = bool(layout.E.shape[0] or layout.C.shape[0])
-        held = not has_hard or max(stats[0, 3], stats[0, 4]) <= HARD_TOLERANCE
+        stats = self._stats
+        held = not layout.has_hard_rows or max(stats[0, 3], stats[0, 4]) <= HARD_TOLERANCE
         if not held and self.on_infeasible == "raise":
             # The reference names the conflicting constraints in its error.
             return self._fall_back(configuration, dt, "hard constraints")
+        v = self._v.copy()
         if qp_calls or self.feas_tol > 0.0:
             scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
             if violation > 10 * KERNEL_TOLERANCE * scale:
                 return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
         result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=int(qp_calls))
-        labels = (["constraints"] if has_hard else []) + [lv.label for lv in self.owner.stack]
-        for label, row in zip(labels, stats, strict=True):
+        for label, (rank, freedom, used_qp, residual, slack) in zip(
+            layout.labels, stats.tolist(), strict=True
+        ):
             result.levels.append(
-                LevelReport(
-                    label,
-                    residual=float(row[3]),
-                    slack=float(row[4]),
-                    rank=int(row[0]),
-                    freedom=int(row[1]),
-                    used_qp=bool(row[2]),
-                )
+                LevelReport(label, residual, slack, int(rank), int(freedom), used_qp > 0.0)
             )
         self._finish(result, layout, configuration)
         return v
@@ -218,9 +230,8 @@ class CompiledWeighted(_Compiled):
 
         return WeightedQP(_ReferenceOwner(self.owner), fast_path=self.fast_path)
 
-    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        layout = self._fill(configuration, dt)
-        status, v, used_qp, violation, eq_violation, _touches = self._weighted.solve(
+    def _bind(self, layout: ProblemLayout) -> None:
+        self._weighted.bind(
             layout.lb,
             layout.ub,
             layout.E,
@@ -235,7 +246,13 @@ class CompiledWeighted(_Compiled):
             layout.lower,
             layout.upper,
             layout.cost,
+            self._v,
         )
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        layout = self._fill(configuration, dt)
+        status, used_qp, violation, eq_violation = self._weighted.solve()
+        v = self._v.copy()
         if status != 0:
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel QP: {name}")
