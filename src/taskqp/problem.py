@@ -37,7 +37,7 @@ from .configuration import AnyConfiguration
 from .exceptions import StackError
 from .formulations.hard import HardSet
 from .formulations.rows import _rows_of, _weighted_rows
-from .limits.box import Box, velocity_box
+from .limits.box import Box, combine_limits, precedence_order
 from .stack import Stack
 from .tasks.task import BaseTask, InequalityRows, Task, check_finite_rows
 
@@ -129,6 +129,7 @@ class ProblemLayout:
         self.stack = stack
         self.constraints = list(constraints)
         self.limits = list(limits)
+        self._order = precedence_order(self.limits)
         self.nv = int(configuration.nv)
         self.box: Box | None = None
         self._compile(configuration, dt)
@@ -285,7 +286,7 @@ class ProblemLayout:
         for blk in self._hard_in:
             self._write_inequality(blk, configuration, dt, self.C, self.l, self.u)
         if self.limits:
-            self.box = velocity_box(self.limits, configuration, dt)
+            self.box = combine_limits(self._order, self.limits, configuration, dt)
             np.copyto(self.lb, self.box.lower)  # the buffers stay: the kernel has them
             np.copyto(self.ub, self.box.upper)
 

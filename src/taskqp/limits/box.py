@@ -131,20 +131,39 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
     Raises:
         LimitError: a limit returned bounds of the wrong size, NaN, or lower > upper.
     """
-    nv = configuration.nv
     limits = list(limits)
-    ordered = sorted(
-        enumerate(limits),
-        key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
-    )
-    lower = upper = None
-    parts: list[tuple[int, np.ndarray, np.ndarray]] = []
-    for index, limit in ordered:
+    return combine_limits(precedence_order(limits), limits, configuration, dt)
+
+
+def precedence_order(limits: Sequence[Limit]) -> list[tuple[int, Limit]]:
+    """``(position, limit)`` in the order the module rule applies them (checked to be limits).
+
+    A control loop with a fixed list of limits works this out once
+    (:class:`~taskqp.problem.ProblemLayout` does) and calls :func:`combine_limits`.
+    """
+    for index, limit in enumerate(limits):
         if not callable(getattr(limit, "compute_bounds", None)):
             raise LimitError(
                 f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
                 "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
             )
+    return sorted(
+        enumerate(limits),
+        key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
+    )
+
+
+def combine_limits(
+    ordered: Sequence[tuple[int, Limit]],
+    limits: Sequence[Limit],
+    configuration: AnyConfiguration,
+    dt: float,
+) -> Box:
+    """:func:`velocity_box` for limits already put in order by :func:`precedence_order`."""
+    nv = configuration.nv
+    lower = upper = None
+    parts: list[tuple[int, np.ndarray, np.ndarray]] = []
+    for index, limit in ordered:
         lo, hi = limit.compute_bounds(configuration, dt)
         # Copies: the sources are worked out later, from bounds a limit may reuse as buffers.
         lo = np.array(lo, dtype=float).reshape(-1)

@@ -112,7 +112,7 @@ class ConfigurationLimit(Limit):
         iq, iv, q_min, q_max = self._limits(configuration)
         lower = np.full(configuration.nv, -np.inf)
         upper = np.full(configuration.nv, np.inf)
-        q = configuration.q[iq]
+        q = configuration._q[iq]  # an index copy; no need for the defensive copy of .q
         scale = self.gain / dt
         lower[iv] = scale * (q_min - q)
         upper[iv] = scale * (q_max - q)
