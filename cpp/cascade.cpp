@@ -35,6 +35,8 @@ void Cascade::reset(const HardRows& hard) {
   nv_ = hard.lb.size();
   v_.setZero(nv_);
   z_identity_ = true;
+  Z_ = nullptr;
+  level_ = 0;
   lb_ = hard.lb;
   ub_ = hard.ub;
   bounded_.clear();
@@ -69,110 +71,116 @@ void Cascade::constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const Ve
   const Index mi = Ai ? Ai->rows() : 0;
   const Index nb = static_cast<Index>(bounded_.size());
   const Index m = nb + nh_ + mi;
-  Cq_.resize(m, r + mi);
-  lq_.resize(m);
-  uq_.resize(m);
-  if (mi) Cq_.rightCols(mi).setZero();
+  w_->Cq.resize(m, r + mi);
+  w_->lq.resize(m);
+  w_->uq.resize(m);
+  if (mi) w_->Cq.rightCols(mi).setZero();
   for (Index k = 0; k < nb; ++k) {
     const Index j = bounded_[k];
-    Cq_.row(k).head(r) = B.row(j);
-    lq_(k) = lb_(j) - v_(j);
-    uq_(k) = ub_(j) - v_(j);
+    w_->Cq.row(k).head(r) = B.row(j);
+    w_->lq(k) = lb_(j) - v_(j);
+    w_->uq(k) = ub_(j) - v_(j);
   }
   if (nh_) {
-    Cq_.block(nb, 0, nh_, r).noalias() = Ch_.topRows(nh_) * B;
+    w_->Cq.block(nb, 0, nh_, r).noalias() = Ch_.topRows(nh_) * B;
     const VectorXd w = Ch_.topRows(nh_) * v_;
-    lq_.segment(nb, nh_) = lh_.head(nh_) - w;
-    uq_.segment(nb, nh_) = uh_.head(nh_) - w;
+    w_->lq.segment(nb, nh_) = lh_.head(nh_) - w;
+    w_->uq.segment(nb, nh_) = uh_.head(nh_) - w;
   }
   if (mi) {
     const Index s = nb + nh_;
-    Cq_.block(s, 0, mi, r).noalias() = (*Ai) * B;
-    Cq_.block(s, r, mi, mi).diagonal().setConstant(-1.0);
+    w_->Cq.block(s, 0, mi, r).noalias() = (*Ai) * B;
+    w_->Cq.block(s, r, mi, mi).diagonal().setConstant(-1.0);
     const VectorXd w = (*Ai) * v_;
-    lq_.segment(s, mi) = *li - w;
-    uq_.segment(s, mi) = *ui - w;
+    w_->lq.segment(s, mi) = *li - w;
+    w_->uq.segment(s, mi) = *ui - w;
   }
   const double slop = std::max(1e-9, settings_.tolerance) * (1.0 + abs_max(v_));
   for (Index i = 0; i < m; ++i) {
-    if (lq_(i) <= slop) lq_(i) = std::min(lq_(i), 0.0);
-    if (uq_(i) >= -slop) uq_(i) = std::max(uq_(i), 0.0);
+    if (w_->lq(i) <= slop) w_->lq(i) = std::min(w_->lq(i), 0.0);
+    if (w_->uq(i) >= -slop) w_->uq(i) = std::max(w_->uq(i), 0.0);
   }
-  const VectorXd norms2 = Cq_.rowwise().squaredNorm();
+  const VectorXd norms2 = w_->Cq.rowwise().squaredNorm();
   const double floor = m ? 1e-10 * (1.0 + std::sqrt(norms2.maxCoeff())) : 0.0;
-  mq_ = 0;
+  w_->mq = 0;
   for (Index i = 0; i < m; ++i) {
-    bool keep = norms2(i) > floor * floor || lq_(i) > 0.0 || uq_(i) < 0.0;
-    if (i >= nb) keep = keep && (lq_(i) > -kInf || uq_(i) < kInf);
+    bool keep = norms2(i) > floor * floor || w_->lq(i) > 0.0 || w_->uq(i) < 0.0;
+    if (i >= nb) keep = keep && (w_->lq(i) > -kInf || w_->uq(i) < kInf);
     if (!keep) continue;
-    if (mq_ != i) {
-      Cq_.row(mq_) = Cq_.row(i);
-      lq_(mq_) = lq_(i);
-      uq_(mq_) = uq_(i);
+    if (w_->mq != i) {
+      w_->Cq.row(w_->mq) = w_->Cq.row(i);
+      w_->lq(w_->mq) = w_->lq(i);
+      w_->uq(w_->mq) = w_->uq(i);
     }
-    ++mq_;
+    ++w_->mq;
   }
 }
 
-// The level QP from its factor J0_ and minimiser x0_ (eq-l-4); one retry with
+// The level QP from its factor w_->J0 and minimiser w_->x0 (eq-l-4); one retry with
 // every side widened by 1e-12 (relative) when x = 0 is feasible, which lifts an
 // exactly degenerate vertex far below any tolerance.
 bool Cascade::solve_level_qp() {
   const MatrixXd none(0, 0);
   const VectorXd empty(0);
-  const Index n = x0_.size();
+  const Index n = w_->x0.size();
   const MatrixXd no_rows(0, n);
   QpSettings qs;
   for (int attempt = 0; attempt < 2; ++attempt) {
-    QpData qp{none, empty, no_rows, empty, Cq_.topRows(mq_), lq_.head(mq_), uq_.head(mq_),
+    QpData qp{none, empty, no_rows, empty, w_->Cq.topRows(w_->mq), w_->lq.head(w_->mq), w_->uq.head(w_->mq),
               empty, empty, false};
-    qp.factor = &J0_;
-    qp.x0 = &x0_;
-    if (qp_.solve(qp, qs, qp_result_) == QpStatus::kOptimal) return true;
+    qp.factor = &w_->J0;
+    qp.x0 = &w_->x0;
+    if (w_->qp.solve(qp, qs, w_->result) == QpStatus::kOptimal) return true;
     const bool zero_feasible =
-        (lq_.head(mq_).array() <= 0.0).all() && (uq_.head(mq_).array() >= 0.0).all();
+        (w_->lq.head(w_->mq).array() <= 0.0).all() && (w_->uq.head(w_->mq).array() >= 0.0).all();
     if (attempt == 1 || !zero_feasible) break;
     const double widen = 1e-12 * (1.0 + abs_max(v_));
-    lq_.head(mq_).array() -= widen;
-    uq_.head(mq_).array() += widen;
+    w_->lq.head(w_->mq).array() -= widen;
+    w_->uq.head(w_->mq).array() += widen;
   }
-  out_.status = qp_result_.status;
+  out_.status = w_->result.status;
   return false;
+}
+
+Cascade::Workspace& Cascade::workspace(size_t k) {
+  if (workspaces_.size() <= k) workspaces_.resize(k + 1);
+  return workspaces_[k];
 }
 
 bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
                    const VectorRef& li, const VectorRef& ui, const VectorRef& ci,
                    LevelOutcome& out, Index slack_start) {
-  const Index r = z_identity_ ? nv_ : Z_.cols();
+  w_ = &workspace(level_++);
+  const Index r = z_identity_ ? nv_ : Z_->cols();
   const Index m = A.rows();
   const Index mi = Ai.rows();
   Index p = 0;
-  split_.scale = 1.0;
+  w_->split.scale = 1.0;
   if (m && r) {
     const VectorXd c = b - A * v_;
     if (z_identity_) {
-      splitter_.split(A, c, settings_.eps, settings_.lam2, split_);
+      w_->splitter.split(A, c, settings_.eps, settings_.lam2, w_->split);
     } else {
-      splitter_.split(A * Z_, c, settings_.eps, settings_.lam2, split_);
+      w_->splitter.split(A * *Z_, c, settings_.eps, settings_.lam2, w_->split);
     }
-    p = split_.p;
-    if (!split_.rotate) {
-      B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
-    } else if (split_.reflectors != nullptr) {
+    p = w_->split.p;
+    if (!w_->split.rotate) {
+      w_->B = z_identity_ ? MatrixXd::Identity(nv_, nv_) : *Z_;
+    } else if (w_->split.reflectors != nullptr) {
       // B = Z Q with Q's m reflectors applied to Z from the right (4 n r m flops).
-      B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
-      B_.applyOnTheRight(split_.reflectors->householderQ());
+      w_->B = z_identity_ ? MatrixXd::Identity(nv_, nv_) : *Z_;
+      w_->B.applyOnTheRight(w_->split.reflectors->householderQ());
     } else if (z_identity_) {
-      B_ = split_.Q;
+      w_->B = w_->split.Q;
     } else {
-      B_.noalias() = Z_ * split_.Q;
+      w_->B.noalias() = *Z_ * w_->split.Q;
     }
   } else {
-    B_ = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+    w_->B = z_identity_ ? MatrixXd::Identity(nv_, nv_) : *Z_;
   }
   out.rank = static_cast<int>(p);
   VectorXd v_try = v_;
-  if (p) v_try.noalias() += B_.leftCols(p) * split_.t;
+  if (p) v_try.noalias() += w_->B.leftCols(p) * w_->split.t;
   const bool accepted =
       settings_.fast_path &&
       violation_at(v_try, &Ai, &li, &ui) <= settings_.feasibility_tolerance;
@@ -184,17 +192,17 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
   } else {
     // eq-l-4 in (y, s): H = blockdiag(H₁₁, μ I, diag(max(c², μ))), minimiser (t, 0, 0).
     const Index n = r + mi;
-    const double mu = settings_.mu * std::max(split_.scale, 1.0);
-    J0_.setZero(n, n);
-    J0_.topLeftCorner(p, p) = split_.F;
-    for (Index i = p; i < r; ++i) J0_(i, i) = 1.0 / std::sqrt(mu);
-    for (Index i = 0; i < mi; ++i) J0_(r + i, r + i) = 1.0 / std::sqrt(std::max(ci(i) * ci(i), mu));
-    x0_.setZero(n);
-    x0_.head(p) = split_.t;
-    constraints_in(B_, &Ai, &li, &ui);
+    const double mu = settings_.mu * std::max(w_->split.scale, 1.0);
+    w_->J0.setZero(n, n);
+    w_->J0.topLeftCorner(p, p) = w_->split.F;
+    for (Index i = p; i < r; ++i) w_->J0(i, i) = 1.0 / std::sqrt(mu);
+    for (Index i = 0; i < mi; ++i) w_->J0(r + i, r + i) = 1.0 / std::sqrt(std::max(ci(i) * ci(i), mu));
+    w_->x0.setZero(n);
+    w_->x0.head(p) = w_->split.t;
+    constraints_in(w_->B, &Ai, &li, &ui);
     if (!solve_level_qp()) return false;
-    v_.noalias() += B_ * qp_result_.x.head(r);
-    slack = qp_result_.x.tail(mi);
+    v_.noalias() += w_->B * w_->result.x.head(r);
+    slack = w_->result.x.tail(mi);
     out.used_qp = true;
     ++out_.qp_calls;
   }
@@ -216,7 +224,8 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
     out_.slacks.segment(slack_start, mi) = slack;
   }
   if (!(z_identity_ && p == 0)) {
-    Z_ = B_.rightCols(r - p);
+    w_->Z = w_->B.rightCols(r - p);
+    Z_ = &w_->Z;
     z_identity_ = false;
   }
   out.freedom = static_cast<int>(r - p);
@@ -225,9 +234,10 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
 
 // Leftover freedom to the smallest velocity (eq-l-5), as the closed form does.
 bool Cascade::minimum_norm() {
-  const Index r = z_identity_ ? nv_ : Z_.cols();
+  const Index r = z_identity_ ? nv_ : Z_->cols();
   if (r == 0) return true;
-  const MatrixXd Zm = z_identity_ ? MatrixXd::Identity(nv_, nv_) : Z_;
+  w_ = &workspace(level_++);
+  const MatrixXd Zm = z_identity_ ? MatrixXd::Identity(nv_, nv_) : *Z_;
   const VectorXd w = Zm.transpose() * v_;
   const VectorXd v_try = v_ - Zm * w;
   if (settings_.fast_path && violation_at(v_try, nullptr, nullptr, nullptr) <=
@@ -236,10 +246,10 @@ bool Cascade::minimum_norm() {
     return true;
   }
   constraints_in(Zm, nullptr, nullptr, nullptr);
-  J0_.setIdentity(r, r);  // H = I, g = Zᵀv: minimiser −Zᵀv
-  x0_ = -w;
+  w_->J0.setIdentity(r, r);  // H = I, g = Zᵀv: minimiser −Zᵀv
+  w_->x0 = -w;
   if (!solve_level_qp()) return false;
-  v_.noalias() += Zm * qp_result_.x;
+  v_.noalias() += Zm * w_->result.x;
   ++out_.qp_calls;
   return true;
 }

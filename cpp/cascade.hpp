@@ -13,6 +13,7 @@
 // stays the readable reference; the tests assert that the two agree.
 #pragma once
 
+#include <deque>
 #include <vector>
 
 #include "level_split.hpp"
@@ -86,29 +87,38 @@ class Cascade {
   bool solve_level_qp();
   bool minimum_norm();
 
+  // What one level works in, kept per level so that the sizes (and the memory)
+  // stay the same from one control step to the next.
+  struct Workspace {
+    LevelSplit split;
+    LevelSplitter splitter;
+    MatrixXd B;   // Z Q: the level's directions first
+    MatrixXd Z;   // the freedom this level leaves (B's last r − p columns)
+    MatrixXd J0;  // the level QP's starting factor (F Fᵀ = H⁻¹) and point
+    VectorXd x0;
+    MatrixXd Cq;  // constraint rows in the level's coordinates, after pruning
+    VectorXd lq, uq;
+    Index mq = 0;
+    DualActiveSetQp qp;
+    QpResult result;
+  };
+  Workspace& workspace(size_t k);
+
   CascadeSettings settings_;
   CascadeOutcome out_;
   Index nv_ = 0;
   VectorXd v_;
-  MatrixXd Z_;
+  const MatrixXd* Z_ = nullptr;  // the freedom left so far (a workspace's Z), or identity
   bool z_identity_ = true;
+  std::deque<Workspace> workspaces_;  // a deque: growing it keeps Z_ valid
+  Workspace* w_ = nullptr;  // the level being solved
+  size_t level_ = 0;
   // The box, its bounded entries, and the hard inequality rows gathered so far.
   VectorXd lb_, ub_;
   std::vector<Index> bounded_;
   MatrixXd Ch_;
   VectorXd lh_, uh_;
   Index nh_ = 0;
-  // The level QP: constraint rows in the level's coordinates, after pruning.
-  MatrixXd Cq_;
-  VectorXd lq_, uq_;
-  Index mq_ = 0;
-  LevelSplit split_;
-  LevelSplitter splitter_;
-  MatrixXd B_;
-  MatrixXd J0_;  // the level QP's starting factor (F Fᵀ = H⁻¹) and point
-  VectorXd x0_;
-  DualActiveSetQp qp_;
-  QpResult qp_result_;
 };
 
 }  // namespace taskqp
