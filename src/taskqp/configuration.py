@@ -102,7 +102,11 @@ class Configuration:
 
     def update(self, q: Any) -> None:
         """Move to ``q`` and recompute joint Jacobians and frame placements once."""
-        self._q = self.check_q(q)
+        self._move_to(self.check_q(q))
+
+    def _move_to(self, q: np.ndarray) -> None:
+        """:meth:`update` for a ``q`` known valid (finite, unit quaternions): no checks."""
+        self._q = q
         # Tasks cache per-step quantities against this stamp, unique across configurations.
         self.version = next(_STAMPS)
         pin.computeJointJacobians(self.model, self.data, self._q)
@@ -118,7 +122,9 @@ class Configuration:
 
     def integrate_inplace(self, v: Any, dt: float) -> None:
         """Apply ``v`` for ``dt`` s and update the kinematics."""
-        self.update(self.integrate(v, dt))
+        # pin.integrate of a valid q by a finite v is valid (its quaternions come out of
+        # the exponential map with unit norm), so q is not checked a second time.
+        self._move_to(self.integrate(v, dt))
 
     # ---------------------------------------------------------------- frames
     def frame_id(self, name: str) -> int:

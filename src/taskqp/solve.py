@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -79,6 +80,10 @@ class Solver:
         self.method = _check_method(method)
         self.solver_name = solver
         self.limits = list(limits or [])
+        #: Limits that need the last velocity (AccelerationLimit), asked once.
+        self._remember = [
+            f for f in (getattr(lim, "set_previous_velocity", None) for lim in self.limits) if f
+        ]
         self.constraints = list(constraints or [])
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
         self.damping = None if damping is None else _check_nonnegative_scalar(damping, "damping")
@@ -165,16 +170,14 @@ class Solver:
         else:
             v = self._impl.solve(cfg, dt)
             self.last_result = getattr(self._impl, "last_result", None)
-        if not np.all(np.isfinite(v)):
+        if not (math.isfinite(float(np.add.reduce(v))) or np.isfinite(v).all()):
             raise NonFiniteError(
                 f"method {self.method!r} produced a non-finite velocity; this is a bug, "
                 "please report it with the stack and configuration"
             )
         self.last_velocity = v
-        for limit in self.limits:
-            remember = getattr(limit, "set_previous_velocity", None)
-            if remember is not None:
-                remember(v)
+        for remember in self._remember:
+            remember(v)
         return v
 
     def reset(self) -> None:
