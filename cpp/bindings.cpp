@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cascade.hpp"
+#include "frame_rows.hpp"
 #include "qp.hpp"
 #include "weighted.hpp"
 
@@ -151,6 +152,30 @@ struct BoundWeighted {
   }
 };
 
+// The frame tasks' rows, written into the layout's buffers (bound once).
+struct BoundFrameRows {
+  taskqp::FrameRows rows;
+  nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> A;
+  Out1 b;
+  nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> placements, targets;
+  In1 scale;
+  In2 ff;
+  bool bound = false;
+
+  void fill(const CMat& J_world) {
+    if (!bound) throw nb::value_error("taskqp kernel: FrameRows.fill() before bind()");
+    if (J_world.rows() != 6 || J_world.cols() != rows.nv()) {
+      throw nb::value_error("taskqp kernel: the joint Jacobian must be 6 x nv");
+    }
+    rows.fill(J_world, placements.data(), targets.data(), scale.data(), ff.data(), A.data(),
+              b.data());
+  }
+};
+
+taskqp::Vector6 log6_of(const Eigen::Matrix4d& M) {
+  return taskqp::log6(M.topLeftCorner<3, 3>(), M.topRightCorner<3, 1>());
+}
+
 }  // namespace
 
 NB_MODULE(_kernel, m) {
@@ -195,6 +220,62 @@ NB_MODULE(_kernel, m) {
           "Bind the layout's buffers (kept alive) and the outputs solve() writes into.")
       .def("solve", &BoundCascade::solve,
            "Run the cascade on the bound buffers: (status, failed level, QP calls, violation).");
+
+  m.def("log6", &log6_of, "M"_a, "SE(3) log of a 4 x 4 pose: (v, ω), linear part first.");
+  m.def(
+      "jlog6",
+      [](const Eigen::Matrix4d& M) {
+        const taskqp::Vector6 e = log6_of(M);
+        return taskqp::Matrix6(taskqp::jlog6(e, M.topRightCorner<3, 1>()));
+      },
+      "M"_a, "d log6(M exp6(δ))/dδ at δ = 0 (6 x 6).");
+
+  nb::class_<BoundFrameRows>(m, "FrameRows")
+      .def(
+          "__init__",
+          [](BoundFrameRows* self, InIdx starts, nb::ndarray<const uint8_t, nb::ndim<2>,
+                                                           nb::c_contig, nb::device::cpu> kept,
+             InIdx support, InIdx support_offsets, int64_t nv) {
+            const size_t k = starts.shape(0);
+            if (kept.shape(0) != k || kept.shape(1) != 6 || support_offsets.shape(0) != k + 1) {
+              throw nb::value_error("taskqp kernel: FrameRows block arrays of the wrong size");
+            }
+            std::vector<taskqp::FrameBlock> blocks(k);
+            for (size_t i = 0; i < k; ++i) {
+              blocks[i].start = starts.data()[i];
+              for (int r = 0; r < 6; ++r) {
+                if (kept.data()[6 * i + r]) blocks[i].rows.push_back(r);
+              }
+              for (int64_t s = support_offsets.data()[i]; s < support_offsets.data()[i + 1]; ++s) {
+                const int64_t col = support.data()[s];
+                if (col < 0 || col >= nv) throw nb::value_error("taskqp kernel: support column");
+                blocks[i].support.push_back(col);
+              }
+            }
+            new (self) BoundFrameRows{taskqp::FrameRows(std::move(blocks), nv), {}, {}, {}, {},
+                                      {}, {}, false};
+          },
+          "starts"_a, "kept"_a, "support"_a, "support_offsets"_a, "nv"_a)
+      .def(
+          "bind",
+          [](BoundFrameRows& self,
+             nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> A, Out1 b,
+             nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> placements,
+             nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> targets,
+             In1 scale, In2 ff) {
+            const size_t k = self.rows.size();
+            if (static_cast<int64_t>(A.shape(1)) != self.rows.nv() || b.shape(0) != A.shape(0) ||
+                placements.shape(0) != k || targets.shape(0) != k || placements.shape(1) != 4 ||
+                placements.shape(2) != 4 || targets.shape(1) != 4 || targets.shape(2) != 4 ||
+                scale.shape(0) != k || ff.shape(0) != k || ff.shape(1) != 6) {
+              throw nb::value_error("taskqp kernel: FrameRows buffers of the wrong size");
+            }
+            self.A = A, self.b = b, self.placements = placements, self.targets = targets;
+            self.scale = scale, self.ff = ff, self.bound = true;
+          },
+          "A"_a, "b"_a, "placements"_a, "targets"_a, "scale"_a, "ff"_a)
+      .def("fill", &BoundFrameRows::fill, "J_world"_a,
+           "Write every frame block's rows from the joint Jacobian (6 x nv, data.J).");
 
   nb::class_<BoundWeighted>(m, "Weighted")
       .def(nb::init<double, double, bool>(), "damping"_a, "tolerance"_a, "fast_path"_a)

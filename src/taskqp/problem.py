@@ -37,6 +37,7 @@ from .configuration import AnyConfiguration
 from .exceptions import StackError
 from .formulations.hard import HardSet
 from .formulations.rows import _rows_of, _weighted_rows
+from .frame_rows import FrameBatch, batchable
 from .limits.box import Box, combine_limits, precedence_order
 from .stack import Stack
 from .tasks.task import BaseTask, InequalityRows, Task, check_finite_rows
@@ -173,6 +174,18 @@ class ProblemLayout:
             blk.A, blk.b = self.A[blk.start : blk.stop], self.b[blk.start : blk.stop]
             blk.source = blk.task.cost
             self._set_weights(blk)
+        # Plain frame tasks: their rows come from the kernel in one call (frame_rows.py).
+        framed = [blk for blk in self._blocks if batchable(blk.task, configuration)]
+        self._frames = (
+            FrameBatch(
+                [(blk.task, blk.start, blk.kept) for blk in framed], configuration, self.A, self.b
+            )
+            if framed
+            else None
+        )
+        self._framed = framed
+        self._blocks = [blk for blk in self._blocks if not any(blk is f for f in framed)]
+        self.model = getattr(configuration, "model", None)
         self.Ai = np.zeros((mi, nv))
         self.lower = np.zeros(mi)
         self.upper = np.zeros(mi)
@@ -238,6 +251,12 @@ class ProblemLayout:
 
     def _fill(self, configuration: AnyConfiguration, dt: float) -> None:
         copyto, multiply = np.copyto, np.multiply
+        if self._frames is not None:
+            self._frames.fill(configuration, dt)
+            for blk in self._framed:
+                task = blk.task
+                if task.cost is not blk.source:
+                    self._recost(blk, task.row_costs(blk.rows))
         for blk in self._blocks:
             task = blk.task
             k = blk.kept
@@ -269,7 +288,7 @@ class ProblemLayout:
                 self._recost(blk, rows.cost)
         A, b = self.A, self.b
         if not (_all_finite(A) and _all_finite(b)):
-            for blk in self._blocks:
+            for blk in self._framed + self._blocks:
                 check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
         for blocks in self._in:
             for blk in blocks:

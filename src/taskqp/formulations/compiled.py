@@ -65,7 +65,11 @@ class _Compiled:
 
     def _fill(self, configuration: AnyConfiguration, dt: float) -> ProblemLayout:
         layout = self.layout
-        if layout is None or layout.nv != configuration.nv:
+        if (
+            layout is None
+            or layout.nv != configuration.nv
+            or layout.model is not getattr(configuration, "model", None)
+        ):
             layout = self.layout = ProblemLayout(
                 self.owner.stack, self.owner.constraints, self.owner.limits, configuration, dt
             )

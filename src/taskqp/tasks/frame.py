@@ -5,10 +5,30 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .. import kernel
 from .._validation import as_finite_vector, check_nonnegative
 from ..configuration import AnyConfiguration
 from ..exceptions import InvalidInputError, TaskDefinitionError
 from .task import Task
+
+
+def _log6(err: pin.SE3) -> np.ndarray:
+    """``log6`` of a pose (6; m, rad), by the kernel when built (as its frame rows do)."""
+    if kernel.available():
+        return kernel.module().log6(err.homogeneous)
+    return pin.log6(err).vector
+
+
+def _jlog6(err: pin.SE3) -> np.ndarray:
+    """``Jlog6`` of a pose (6 x 6), by the kernel when built.
+
+    The kernel's is accurate to ~1e-11 at every angle; Pinocchio's (4.1, 3.8)
+    loses digits for rotation errors around 1e-4 rad (~3e-6 relative against
+    central differences), which would make the Python and compiled paths differ.
+    """
+    if kernel.available():
+        return kernel.module().jlog6(err.homogeneous)
+    return pin.Jlog6(err)
 
 
 class FrameTask(Task):
@@ -16,7 +36,9 @@ class FrameTask(Task):
 
     The error is ``e = log6(T_target⁻¹ · T_frame)`` (6-vector, linear part first,
     in the frame's local axes; m and rad). Its Jacobian is
-    ``Jlog6(T_target⁻¹ T_frame) · J_frame^LOCAL`` (6 x nv).
+    ``Jlog6(T_target⁻¹ T_frame) · J_frame^LOCAL`` (6 x nv). In a compiled
+    solver's layout the kernel computes both for every frame task at once
+    (:mod:`taskqp.frame_rows`).
 
     Args:
         frame: Frame name in the model.
@@ -106,14 +128,14 @@ class FrameTask(Task):
 
     def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
         """``log6(T_target⁻¹ T_frame)`` (6; m, rad)."""
-        return pin.log6(self._error_transform(configuration)).vector
+        return _log6(self._error_transform(configuration))
 
     def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
         """``Jlog6(T_target⁻¹ T_frame) J_frame^LOCAL`` (6 x nv)."""
         return self._jacobian_at(self._error_transform(configuration), configuration)
 
     def _jacobian_at(self, err: pin.SE3, configuration: AnyConfiguration) -> np.ndarray:
-        return pin.Jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
+        return _jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
 
     def compute_error_and_jacobian(
         self, configuration: AnyConfiguration
@@ -128,8 +150,8 @@ class FrameTask(Task):
         model, data = configuration.model, configuration.data
         fid = configuration.frame_id(self.frame)
         err = self.target.actInv(data.oMf[fid])
-        jacobian = pin.Jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-        return pin.log6(err).vector, jacobian
+        jacobian = _jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        return _log6(err), jacobian
 
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
         return self.feedforward_twist

@@ -1,0 +1,108 @@
+"""The frame tasks of a layout, their rows written by the compiled kernel in one call.
+
+A :class:`~taskqp.FrameTask`'s rows need the frame's placement, its Jacobian
+in its own axes and the SE(3) log of the pose error with that log's Jacobian.
+Through Pinocchio's Python API that is five calls and a product per task and
+step; here Python only copies each frame's placement (and a target when it
+changes) into fixed buffers, and the kernel computes every block from
+Pinocchio's joint Jacobian ``data.J`` (computed once per step with the
+kinematics): ``A = Jlog6(e) · Ad(T_frame⁻¹) J_world[:, support]``, ``e =
+log6(T_target⁻¹ T_frame)``, ``b = −(gain/dt) e + b_ff`` (docs/theory,
+eq-frame-rows). Only plain ``FrameTask`` instances take this path; subclasses
+(which may change the error) go through their own methods.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from . import kernel
+from .tasks.frame import FrameTask
+
+
+def batchable(task: object, configuration: Any) -> bool:
+    """True if ``task``'s rows can come from the kernel's frame batch."""
+    return (
+        type(task) is FrameTask
+        and kernel.available()
+        and getattr(configuration, "has_model", False)
+    )
+
+
+def _support_columns(model: Any, frame_id: int) -> np.ndarray:
+    """Velocity columns of the joints that move frame ``frame_id``."""
+    frame = model.frames[frame_id]
+    parent = getattr(frame, "parentJoint", None)
+    if parent is None:  # older Pinocchio
+        parent = frame.parent
+    cols: list[int] = []
+    for joint_id in model.supports[parent]:
+        if joint_id == 0:
+            continue
+        joint = model.joints[joint_id]
+        cols.extend(range(joint.idx_v, joint.idx_v + joint.nv))
+    return np.array(cols, dtype=np.int64)
+
+
+class FrameBatch:
+    """Rows of several frame tasks, each into its block of a layout's ``A`` and ``b``.
+
+    Args:
+        blocks: ``(task, start, kept)`` per frame task: its first row in ``A`` and
+            which of its six rows have a block (None: all).
+        configuration: A configuration of the robot (frame ids, supports).
+        A, b: The layout's row buffers (row-major, nv columns).
+    """
+
+    def __init__(
+        self,
+        blocks: Sequence[tuple[FrameTask, int, np.ndarray | None]],
+        configuration: Any,
+        A: np.ndarray,
+        b: np.ndarray,
+    ) -> None:
+        model = configuration.model
+        self.model = model
+        k = len(blocks)
+        self.tasks = [task for task, _, _ in blocks]
+        self.frame_ids = [configuration.frame_id(task.frame) for task in self.tasks]
+        kept = np.zeros((k, 6), dtype=np.uint8)
+        for i, (_, _, rows) in enumerate(blocks):
+            kept[i, :] = 1 if rows is None else 0
+            if rows is not None:
+                kept[i, rows] = 1
+        supports = [_support_columns(model, fid) for fid in self.frame_ids]
+        offsets = np.cumsum([0, *[s.size for s in supports]]).astype(np.int64)
+        flat = np.concatenate(supports) if supports else np.zeros(0, dtype=np.int64)
+        starts = np.array([start for _, start, _ in blocks], dtype=np.int64)
+        self._rows = kernel.module().FrameRows(starts, kept, flat, offsets, int(model.nv))
+        self.placements = np.zeros((k, 4, 4))
+        self.targets = np.zeros((k, 4, 4))
+        self.scale = np.zeros(k)
+        self.feedforward = np.zeros((k, 6))
+        self._target_of: list[Any] = [None] * k
+        self._ff_of: list[Any] = [None] * k
+        self._rows.bind(A, b, self.placements, self.targets, self.scale, self.feedforward)
+
+    def fill(self, configuration: Any, dt: float) -> None:
+        """Every frame block's rows at ``configuration`` (kinematics already updated)."""
+        data = configuration.data
+        oMf = data.oMf
+        placements, scale = self.placements, self.scale
+        for i, task in enumerate(self.tasks):
+            target = task.target
+            if target is not self._target_of[i]:
+                if target is None:
+                    task._compute_error_transform(configuration)  # raises "no target"
+                self.targets[i] = target.homogeneous
+                self._target_of[i] = target
+            ff = task.feedforward_twist
+            if ff is not self._ff_of[i]:
+                self.feedforward[i] = 0.0 if ff is None else ff
+                self._ff_of[i] = ff
+            placements[i] = oMf[self.frame_ids[i]].homogeneous
+            scale[i] = -task.gain / dt
+        self._rows.fill(data.J)
