@@ -135,7 +135,8 @@ struct BoundWeighted {
       : weighted(damping, tolerance, fast_path) {}
   taskqp::Weighted weighted;
   BoundArrays in;
-  Out1 v;
+  std::vector<int64_t> offsets;  // the stack's levels, for their residuals
+  Out1 v, residuals;
 
   // (status, used_qp, violation, equality violation); v is written in place.
   nb::tuple solve() {
@@ -146,6 +147,11 @@ struct BoundWeighted {
     if (out.status == taskqp::QpStatus::kOptimal &&
         static_cast<Eigen::Index>(v.shape(0)) == out.v.size()) {
       Eigen::Map<VectorXd>(v.data(), out.v.size()) = out.v;
+      // ‖diag(w)(A v − b)‖ of each level of the stack (the weighted QP sums them all).
+      const VectorXd r = all.w.cwiseProduct(all.A * out.v - all.b);
+      for (size_t k = 0; k + 1 < offsets.size(); ++k) {
+        residuals.data()[k] = r.segment(offsets[k], offsets[k + 1] - offsets[k]).norm();
+      }
     }
     return nb::make_tuple(static_cast<int>(out.status), out.used_qp, out.violation,
                           out.eq_violation);
@@ -282,19 +288,27 @@ NB_MODULE(_kernel, m) {
       .def(
           "bind",
           [](BoundWeighted& self, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b,
-             In1 w, In2 Ai, In1 li, In1 ui, In1 ci, Out1 v) {
+             In1 w, InIdx eq, In2 Ai, In1 li, In1 ui, In1 ci, Out1 v, Out1 residuals) {
             const int64_t whole_a[2] = {0, static_cast<int64_t>(A.shape(0))};
             const int64_t whole_i[2] = {0, static_cast<int64_t>(Ai.shape(0))};
             const size_t two[1] = {2};
             self.in.bind(lb, ub, E, d, C, l, u, A, b, w, InIdx(whole_a, 1, two), Ai, li, ui, ci,
                          InIdx(whole_i, 1, two));
-            if (v.shape(0) != lb.shape(0)) {
-              throw nb::value_error("taskqp kernel: output buffer of the wrong size");
+            const size_t levels = eq.shape(0);
+            if (v.shape(0) != lb.shape(0) || levels < 1 || residuals.shape(0) + 1 != levels ||
+                eq.data()[0] != 0 || eq.data()[levels - 1] != static_cast<int64_t>(A.shape(0))) {
+              throw nb::value_error("taskqp kernel: output buffers or offsets of the wrong size");
             }
-            self.v = v;
+            self.offsets.assign(eq.data(), eq.data() + levels);
+            for (size_t k = 0; k + 1 < levels; ++k) {
+              if (self.offsets[k] > self.offsets[k + 1]) {
+                throw nb::value_error("taskqp kernel: level offsets must not decrease");
+              }
+            }
+            self.v = v, self.residuals = residuals;
           },
-          "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a, "b"_a, "w"_a, "Ai"_a,
-          "li"_a, "ui"_a, "ci"_a, "v"_a,
+          "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a, "b"_a, "w"_a,
+          "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a, "v"_a, "residuals"_a,
           "Bind the layout's buffers (kept alive) and the velocity solve() writes into.")
       .def("solve", &BoundWeighted::solve,
            "Solve on the bound buffers: (status, used_qp, violation, equality violation).");

@@ -17,6 +17,7 @@ the conflicting constraints named, is what the caller gets, and
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -204,15 +205,27 @@ class CompiledLexicographic(_Compiled):
             scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
             if violation > 10 * KERNEL_TOLERANCE * scale:
                 return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
-        result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=int(qp_calls))
-        for label, (rank, freedom, used_qp, residual, slack) in zip(
-            layout.labels, stats.tolist(), strict=True
-        ):
-            result.levels.append(
-                LevelReport(label, residual, slack, int(rank), int(freedom), used_qp > 0.0)
-            )
+        result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=qp_calls)
+        result.defer_levels(partial(_reports, layout.labels, stats.copy()))
         self._finish(result, layout, configuration)
         return v
+
+
+def _reports(labels: list[str], stats: np.ndarray) -> list[LevelReport]:
+    """Level reports from the kernel's per-level figures (rank, freedom, QP, residual, slack)."""
+    return [
+        LevelReport(label, residual, slack, int(rank), int(freedom), used_qp > 0.0)
+        for label, (rank, freedom, used_qp, residual, slack) in zip(
+            labels, stats.tolist(), strict=True
+        )
+    ]
+
+
+def _residual_reports(labels: list[str], residuals: np.ndarray, used_qp: bool) -> list[LevelReport]:
+    return [
+        LevelReport(label, residual, used_qp=used_qp)
+        for label, residual in zip(labels, residuals.tolist(), strict=True)
+    ]
 
 
 class CompiledWeighted(_Compiled):
@@ -235,6 +248,7 @@ class CompiledWeighted(_Compiled):
         return WeightedQP(_ReferenceOwner(self.owner), fast_path=self.fast_path)
 
     def _bind(self, layout: ProblemLayout) -> None:
+        self._residuals = np.zeros(layout.levels)
         self._weighted.bind(
             layout.lb,
             layout.ub,
@@ -246,11 +260,13 @@ class CompiledWeighted(_Compiled):
             layout.A,
             layout.b,
             layout.weights,
+            layout.eq_offsets,
             layout.Ai,
             layout.lower,
             layout.upper,
             layout.cost,
             self._v,
+            self._residuals,
         )
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
@@ -266,12 +282,7 @@ class CompiledWeighted(_Compiled):
             if violation > tol * scale or eq_violation > max(tol, 1e-7) * scale:
                 return self._fall_back(configuration, dt, "bound broken")
         result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=int(used_qp))
-        r = (layout.A @ result.v - layout.b) * layout.weights
-        ends = layout.eq_offsets
-        for k, level in enumerate(self.owner.stack):
-            part = r[ends[k] : ends[k + 1]]
-            result.levels.append(
-                LevelReport(level.label, residual=float(np.sqrt(part @ part)), used_qp=used_qp)
-            )
+        labels = layout.labels[-layout.levels :]  # the stack's (no hard level here)
+        result.defer_levels(partial(_residual_reports, labels, self._residuals.copy(), used_qp))
         self._finish(result, layout, configuration)
         return v

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -72,26 +72,62 @@ class LevelReport:
         return all(getattr(self, f) == getattr(other, f) for f in fields)
 
 
-@dataclass
 class SolveResult:
     """Velocity and diagnostics of one solve.
 
     ``active`` (the limits and hard inequality rows that hold with equality at
     ``v``) is worked out on first access, so a control loop that never reads it
-    does not pay for the names.
+    does not pay for the names. So are ``levels`` when a formulation hands over a
+    function that makes them (the compiled kernel's per-level figures).
+
+    Attributes:
+        v: The velocity (nv).
+        method: ``"lexicographic"``, ``"weighted"``...
+        backend: Name of what solved the QPs (``"kernel"``, ``"daqp"``...).
+        levels: One :class:`LevelReport` per priority level (the hard level first
+            when constraints gave rows, in the lexicographic formulation).
+        qp_calls: QPs solved (0: every level took its closed-form step).
+        hard: The hard limits and rows (for ``active``).
+        active_tolerance: Distance to a side under which it counts as active.
+        fallback: Set when the compiled kernel could not finish the step and an
+            exact Python backend solved it instead: ``"daqp (why)"``.
     """
 
-    v: np.ndarray
-    method: str
-    backend: str
-    levels: list[LevelReport] = field(default_factory=list)
-    qp_calls: int = 0
-    hard: Any = None
-    active_tolerance: float = 1e-9
-    #: Set when the compiled kernel could not finish the step and an exact Python
-    #: backend solved it instead: ``"daqp (why)"``.
-    fallback: str | None = None
-    _active: list[str] | None = None
+    def __init__(
+        self,
+        v: np.ndarray,
+        method: str,
+        backend: str,
+        levels: list[LevelReport] | None = None,
+        qp_calls: int = 0,
+        hard: Any = None,
+        active_tolerance: float = 1e-9,
+        fallback: str | None = None,
+    ) -> None:
+        self.v = v
+        self.method = method
+        self.backend = backend
+        self._levels = [] if levels is None else levels
+        self._make_levels: Callable[[], list[LevelReport]] | None = None
+        self.qp_calls = qp_calls
+        self.hard = hard
+        self.active_tolerance = active_tolerance
+        self.fallback = fallback
+        self._active: list[str] | None = None
+
+    @property
+    def levels(self) -> list[LevelReport]:
+        if self._make_levels is not None:
+            self._levels, self._make_levels = self._make_levels(), None
+        return self._levels
+
+    @levels.setter
+    def levels(self, reports: list[LevelReport]) -> None:
+        self._levels, self._make_levels = list(reports), None
+
+    def defer_levels(self, make: Callable[[], list[LevelReport]]) -> None:
+        """Make the level reports with ``make()`` when first read."""
+        self._make_levels = make
 
     @property
     def active(self) -> list[str]:
@@ -110,3 +146,9 @@ class SolveResult:
     def anything_active(self) -> bool:
         """True if a limit or hard inequality held with equality at ``v``."""
         return bool(self.active)
+
+    def __repr__(self) -> str:
+        return (
+            f"SolveResult(method={self.method!r}, backend={self.backend!r}, "
+            f"levels={len(self.levels)}, qp_calls={self.qp_calls}, fallback={self.fallback!r})"
+        )
