@@ -31,6 +31,8 @@ class AccelerationLimit(Limit):
 
     name = "acceleration"
     precedence = 1
+    #: compute_bounds returns new float64 arrays every call (the box keeps them).
+    fresh_bounds = True
 
     def __init__(self, a_max: Any) -> None:
         self.a_max = positive_limits(a_max, "AccelerationLimit", "a_max", "pass a_max > 0")

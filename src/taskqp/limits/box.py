@@ -165,9 +165,11 @@ def combine_limits(
     parts: list[tuple[int, np.ndarray, np.ndarray]] = []
     for index, limit in ordered:
         lo, hi = limit.compute_bounds(configuration, dt)
-        # Copies: the sources are worked out later, from bounds a limit may reuse as buffers.
-        lo = np.array(lo, dtype=float).reshape(-1)
-        hi = np.array(hi, dtype=float).reshape(-1)
+        if not (getattr(limit, "fresh_bounds", False) and type(lo) is np.ndarray):
+            # Copies: the sources are worked out later, from bounds a limit may reuse as
+            # buffers (the built-in limits return new float arrays: fresh_bounds).
+            lo = np.array(lo, dtype=float).reshape(-1)
+            hi = np.array(hi, dtype=float).reshape(-1)
         if lo.size != nv or hi.size != nv:
             raise LimitError(
                 f"limit {_name(limit, index)!r} returned bounds of size {lo.size}/{hi.size}, "

@@ -44,6 +44,8 @@ class ConfigurationLimit(Limit):
 
     name = "configuration"
     precedence = 2
+    #: compute_bounds returns new float64 arrays every call (the box keeps them).
+    fresh_bounds = True
 
     def __init__(self, gain: float = 0.5, q_min: Any = None, q_max: Any = None) -> None:
         gain = float(gain)
@@ -103,6 +105,7 @@ class ConfigurationLimit(Limit):
         bounded = np.isfinite(lo) | np.isfinite(hi)
         entry = (iq[bounded], iv[bounded], lo[bounded], hi[bounded])
         self._cache = (key, *entry)
+        self._free = np.full(configuration.nv, -np.inf)
         return entry
 
     def compute_bounds(
@@ -110,8 +113,7 @@ class ConfigurationLimit(Limit):
     ) -> tuple[np.ndarray, np.ndarray]:
         dt = check_dt(dt)
         iq, iv, q_min, q_max = self._limits(configuration)
-        lower = np.full(configuration.nv, -np.inf)
-        upper = np.full(configuration.nv, np.inf)
+        lower, upper = self._free.copy(), -self._free  # ±inf where a joint has no limit
         q = configuration._q[iq]  # an index copy; no need for the defensive copy of .q
         scale = self.gain / dt
         lower[iv] = scale * (q_min - q)

@@ -49,6 +49,8 @@ class VelocityLimit(Limit):
 
     name = "velocity"
     precedence = 0
+    #: compute_bounds returns new float64 arrays every call (the box keeps them).
+    fresh_bounds = True
 
     def __init__(self, v_max: Any = None) -> None:
         self.v_max = (
