@@ -124,16 +124,22 @@ bool Cascade::solve_level_qp() {
   const VectorXd empty(0);
   const Index n = w_->x0.size();
   const MatrixXd no_rows(0, n);
+  // Sides broken by less than this count as held. Steps along directions weighted
+  // only by μ carry rounding of order 1/√μ times the data's, so where the first try
+  // met a degenerate vertex the last one accepts 1e-9 (what the result is checked to).
+  constexpr double kTolerance[3] = {1e-11, 1e-11, 1e-9};
   QpSettings qs;
-  for (int attempt = 0; attempt < 2; ++attempt) {
+  for (int attempt = 0; attempt < 3; ++attempt) {
+    qs.feasibility_tolerance = kTolerance[attempt];
     QpData qp{none, empty, no_rows, empty, w_->Cq.topRows(w_->mq), w_->lq.head(w_->mq), w_->uq.head(w_->mq),
               empty, empty, false};
     qp.factor = &w_->J0;
     qp.x0 = &w_->x0;
     if (w_->qp.solve(qp, qs, w_->result) == QpStatus::kOptimal) return true;
+    if (attempt > 0) continue;  // the sides are widened once, on the first failure
     const bool zero_feasible =
         (w_->lq.head(w_->mq).array() <= 0.0).all() && (w_->uq.head(w_->mq).array() >= 0.0).all();
-    if (attempt == 1 || !zero_feasible) break;
+    if (!zero_feasible) break;  // a real conflict: no retry hides it
     const double widen = 1e-12 * (1.0 + abs_max(v_));
     w_->lq.head(w_->mq).array() -= widen;
     w_->uq.head(w_->mq).array() += widen;

@@ -255,7 +255,7 @@ class ProblemLayout:
             self._frames.fill(configuration, dt)
             for blk in self._framed:
                 task = blk.task
-                if task.cost is not blk.source:
+                if task.cost is not blk.source or blk.cost.flags.writeable:
                     self._recost(blk, task.row_costs(blk.rows))
         for blk in self._blocks:
             task = blk.task
@@ -276,7 +276,9 @@ class ProblemLayout:
                     ff = task.compute_feedforward(configuration)  # type: ignore[attr-defined]
                     if ff is not None:
                         blk.b += ff if k is None else np.asarray(ff)[k]  # type: ignore[operator]
-                if task.cost is not blk.source:
+                # A new cost object, or one its owner may refill in place (writable):
+                # its values are read again, as the Python formulations read them.
+                if task.cost is not blk.source or blk.cost.flags.writeable:
                     self._recost(blk, task.row_costs(blk.rows))
                 continue
             rows = _rows_of(task, configuration, dt)
@@ -284,7 +286,7 @@ class ProblemLayout:
                 raise _LayoutChangedError
             blk.A[...] = rows.A if k is None else rows.A[k]  # type: ignore[index]
             blk.b[...] = rows.b if k is None else rows.b[k]  # type: ignore[index]
-            if rows.cost is not blk.cost:
+            if rows.cost is not blk.cost or rows.cost.flags.writeable:
                 self._recost(blk, rows.cost)
         A, b = self.A, self.b
         if not (_all_finite(A) and _all_finite(b)):
