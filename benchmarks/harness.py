@@ -871,7 +871,8 @@ def pink_solvers() -> list[str]:
 
 
 #: taskqp backends benchmarked, in this order (native ones, then quadprog through qpsolvers).
-TASKQP_SOLVERS_PREFERRED = ("daqp", "quadprog", "proxqp", "osqp")
+#: taskqp backends timed; "kernel" is the default (solver=None): the compiled kernel.
+TASKQP_SOLVERS_PREFERRED = ("kernel", "daqp", "quadprog", "proxqp", "osqp")
 
 
 def taskqp_solvers() -> list[str]:
