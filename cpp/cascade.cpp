@@ -172,9 +172,12 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
     p = w_->split.p;
     if (!w_->split.rotate) {
       w_->B = z_identity_ ? MatrixXd::Identity(nv_, nv_) : *Z_;
+    } else if (w_->split.reflectors != nullptr && z_identity_) {
+      // B = Q, formed from its reflectors (which skips the identity's zeros).
+      w_->B = w_->split.reflectors->householderQ();
     } else if (w_->split.reflectors != nullptr) {
       // B = Z Q with Q's m reflectors applied to Z from the right (4 n r m flops).
-      w_->B = z_identity_ ? MatrixXd::Identity(nv_, nv_) : *Z_;
+      w_->B = *Z_;
       w_->B.applyOnTheRight(w_->split.reflectors->householderQ());
     } else if (z_identity_) {
       w_->B = w_->split.Q;
