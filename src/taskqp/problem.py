@@ -72,6 +72,7 @@ class _Block:
     feedback: bool = False  # an error-feedback task: error and Jacobian written directly
     feedforward: bool = False  # ... that defines a feed-forward term
     source: Any = None  # the task's own ``cost`` attribute the weights were made from
+    refill: bool = False  # that cost vector is writable: its owner may refill it in place
     A: np.ndarray | None = None  # views of the block in the layout's buffers
     b: np.ndarray | None = None
 
@@ -173,6 +174,7 @@ class ProblemLayout:
         for blk in self._blocks:
             blk.A, blk.b = self.A[blk.start : blk.stop], self.b[blk.start : blk.stop]
             blk.source = blk.task.cost
+            blk.refill = bool(blk.cost.flags.writeable)
             self._set_weights(blk)
         # Plain frame tasks: their rows come from the kernel in one call (frame_rows.py).
         framed = [blk for blk in self._blocks if batchable(blk.task, configuration)]
@@ -190,6 +192,7 @@ class ProblemLayout:
         self.lower = np.zeros(mi)
         self.upper = np.zeros(mi)
         self.cost = np.zeros(mi)
+        self._in_blocks = [blk for blocks in self._in for blk in blocks]
         self.inequality_names = [
             blk.task.name for blocks in self._in for blk in blocks for _ in range(blk.rows)
         ]
@@ -243,6 +246,7 @@ class ProblemLayout:
         if not _same_rows(_weighted_rows(blk.task, cost), blk.kept):
             raise _LayoutChangedError
         blk.cost, blk.source = cost, blk.task.cost
+        blk.refill = bool(cost.flags.writeable)
         self._set_weights(blk)
 
     def _set_weights(self, blk: _Block) -> None:
@@ -255,7 +259,7 @@ class ProblemLayout:
             self._frames.fill(configuration, dt)
             for blk in self._framed:
                 task = blk.task
-                if task.cost is not blk.source or blk.cost.flags.writeable:
+                if task.cost is not blk.source or blk.refill:
                     self._recost(blk, task.row_costs(blk.rows))
         for blk in self._blocks:
             task = blk.task
@@ -278,7 +282,7 @@ class ProblemLayout:
                         blk.b += ff if k is None else np.asarray(ff)[k]  # type: ignore[operator]
                 # A new cost object, or one its owner may refill in place (writable):
                 # its values are read again, as the Python formulations read them.
-                if task.cost is not blk.source or blk.cost.flags.writeable:
+                if task.cost is not blk.source or blk.refill:
                     self._recost(blk, task.row_costs(blk.rows))
                 continue
             rows = _rows_of(task, configuration, dt)
@@ -292,12 +296,9 @@ class ProblemLayout:
         if not (_all_finite(A) and _all_finite(b)):
             for blk in self._framed + self._blocks:
                 check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
-        for blocks in self._in:
-            for blk in blocks:
-                rows = self._write_inequality(
-                    blk, configuration, dt, self.Ai, self.lower, self.upper
-                )
-                self.cost[blk.start : blk.stop] = rows.cost
+        for blk in self._in_blocks:
+            rows = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
+            self.cost[blk.start : blk.stop] = rows.cost
         for blk in self._hard_eq:
             rows = blk.task.compute_rows(configuration, dt)
             if rows.b.size != blk.rows or not np.array_equal(rows.cost > 0, blk.cost > 0):
