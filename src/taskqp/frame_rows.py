@@ -94,9 +94,9 @@ class FrameBatch:
         placements, scale = self.placements, self.scale
         for i, task in enumerate(self.tasks):
             target = task.target
-            if target is not self._target_of[i]:
-                if target is None:
-                    task._compute_error_transform(configuration)  # raises "no target"
+            if target is None:
+                task._compute_error_transform(configuration)  # raises "no target"
+            elif target is not self._target_of[i]:
                 self.targets[i] = target.homogeneous
                 self._target_of[i] = target
             ff = task.feedforward_twist

@@ -15,7 +15,7 @@ from types import ModuleType
 from .exceptions import UnsupportedError
 
 try:
-    from . import _kernel as _extension
+    from . import _kernel as _extension  # type: ignore[attr-defined]  # compiled, no stub
 except ImportError as _exc:  # pragma: no cover - depends on how taskqp was installed
     _extension = None
     _REASON = str(_exc)

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -40,7 +40,15 @@ from .formulations.rows import _rows_of, _weighted_rows
 from .frame_rows import FrameBatch, batchable
 from .limits.box import Box, combine_limits, precedence_order
 from .stack import Stack
-from .tasks.task import BaseTask, InequalityRows, Task, check_finite_rows
+from .tasks.frame import FrameTask
+from .tasks.task import (
+    BaseTask,
+    InequalityRows,
+    InequalityTask,
+    Task,
+    TaskRows,
+    check_finite_rows,
+)
 
 
 def _all_finite(a: np.ndarray) -> bool:
@@ -98,12 +106,23 @@ class LevelView:
 
 def _is_feedback(task: BaseTask) -> bool:
     """True for a task whose rows are Task's: ``b = −(gain/dt) e + b_ff``, ``A = J``."""
+    if not isinstance(task, Task):
+        return False
     kind = type(task)
     return (
-        isinstance(task, Task)
-        and kind.compute_rows is Task.compute_rows
+        kind.compute_rows is Task.compute_rows
         and kind.compute_rows_unchecked is Task.compute_rows_unchecked
     )
+
+
+def _bounds_of(task: BaseTask, configuration: AnyConfiguration, dt: float) -> InequalityRows:
+    """An inequality task's rows (``is_inequality`` tasks are :class:`InequalityTask`)."""
+    return cast(InequalityTask, task).compute_bounds(configuration, dt)
+
+
+def _constraint_rows(task: BaseTask, configuration: AnyConfiguration, dt: float) -> TaskRows:
+    """An equality constraint's checked rows."""
+    return cast(Task, task).compute_rows(configuration, dt)
 
 
 class ProblemLayout:
@@ -147,7 +166,7 @@ class ProblemLayout:
             eq_blocks, in_blocks = [], []
             for task in level.tasks:
                 if task.is_inequality:
-                    k = task.compute_bounds(configuration, dt).A.shape[0]
+                    k = _bounds_of(task, configuration, dt).A.shape[0]
                     in_blocks.append(_Block(task, mi, mi + k, k, None))
                     mi += k
                 else:
@@ -157,7 +176,7 @@ class ProblemLayout:
                     blk = _Block(task, m, m + k, rows.b.size, kept, rows.cost)
                     blk.feedback = _is_feedback(task)
                     blk.feedforward = blk.feedback and (
-                        type(task).compute_feedforward is not Task.compute_feedforward
+                        type(cast(Task, task)).compute_feedforward is not Task.compute_feedforward
                     )
                     eq_blocks.append(blk)
                     m += k
@@ -180,7 +199,10 @@ class ProblemLayout:
         framed = [blk for blk in self._blocks if batchable(blk.task, configuration)]
         self._frames = (
             FrameBatch(
-                [(blk.task, blk.start, blk.kept) for blk in framed], configuration, self.A, self.b
+                [(cast(FrameTask, blk.task), blk.start, blk.kept) for blk in framed],
+                configuration,
+                self.A,
+                self.b,
             )
             if framed
             else None
@@ -202,11 +224,11 @@ class ProblemLayout:
         me = mc = 0
         for task in self.constraints:
             if task.is_inequality:
-                k = task.compute_bounds(configuration, dt).A.shape[0]
+                k = _bounds_of(task, configuration, dt).A.shape[0]
                 self._hard_in.append(_Block(task, mc, mc + k, k, None))
                 mc += k
             else:
-                rows = task.compute_rows(configuration, dt)
+                rows = _constraint_rows(task, configuration, dt)
                 kept = np.flatnonzero(rows.cost > 0)
                 self._hard_eq.append(
                     _Block(task, me, me + kept.size, rows.b.size, kept, rows.cost.copy())
@@ -297,10 +319,10 @@ class ProblemLayout:
             for blk in self._framed + self._blocks:
                 check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
         for blk in self._in_blocks:
-            rows = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
-            self.cost[blk.start : blk.stop] = rows.cost
+            bounds = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
+            self.cost[blk.start : blk.stop] = bounds.cost
         for blk in self._hard_eq:
-            rows = blk.task.compute_rows(configuration, dt)
+            rows = _constraint_rows(blk.task, configuration, dt)
             if rows.b.size != blk.rows or not np.array_equal(rows.cost > 0, blk.cost > 0):
                 raise _LayoutChangedError
             self.E[blk.start : blk.stop] = rows.A[blk.kept]
@@ -321,7 +343,7 @@ class ProblemLayout:
         lower: np.ndarray,
         upper: np.ndarray,
     ) -> InequalityRows:
-        rows = blk.task.compute_bounds(configuration, dt)  # type: ignore[attr-defined]
+        rows = _bounds_of(blk.task, configuration, dt)
         if rows.A.shape[0] != blk.rows:
             raise _LayoutChangedError
         A[blk.start : blk.stop] = rows.A

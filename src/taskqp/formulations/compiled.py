@@ -141,7 +141,7 @@ class CompiledLexicographic(_Compiled):
                 f"on_infeasible must be 'raise' or 'soften', got {on_infeasible!r}"
             )
         self.on_infeasible = on_infeasible
-        self._options = {
+        self._options: dict[str, Any] = {
             "fast_path": bool(fast_path),
             "regularization": regularization,
             "on_infeasible": on_infeasible,
