@@ -20,7 +20,6 @@ mink is optional: :func:`available` says whether it imports.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import xml.etree.ElementTree as ET
 from functools import cache
@@ -221,41 +220,8 @@ def runners(problem: Problem) -> list[Runner]:
 
 def main(argv: list[str] | None = None) -> None:
     import compare_pink
-    import harness
-    import problems as pb
-    from report import comparison_markdown
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--warmup", type=int, default=200)
-    parser.add_argument("--rounds", type=int, default=2)
-    parser.add_argument("--check-every", type=int, default=10)
-    parser.add_argument("--problems", nargs="*", default=None)
-    args = parser.parse_args(argv)
-    ok, why = available()
-    if not ok:
-        print(f"mink is not importable ({why}): nothing to compare")
-        return
-    chosen = pb.comparison_problems()
-    if args.problems:
-        chosen = [p for p in chosen if p.name in args.problems]
-    results = []
-    for p in chosen:
-        backend = (harness.taskqp_solvers() or [None])[0]
-        contenders = [*runners(p), harness.TaskqpRunner(p, "weighted", backend)]
-        results.append(
-            compare_pink.compare(
-                p,
-                args.steps,
-                args.warmup,
-                args.rounds,
-                split_steps=200,
-                check_every=args.check_every,
-                check_steps=args.steps,
-                runners=contenders,
-            )
-        )
-    print(comparison_markdown(results))
+    compare_pink.against_taskqp("mink", __doc__, available, runners, argv)
 
 
 if __name__ == "__main__":

@@ -184,6 +184,45 @@ def compare(
     }
 
 
+def against_taskqp(
+    library: str, doc: str, available, runners, argv: list[str] | None = None
+) -> None:
+    """One other library against taskqp weighted on each problem (compare_placo/_mink's CLI)."""
+    from report import comparison_markdown
+
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--warmup", type=int, default=200)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--check-every", type=int, default=10)
+    parser.add_argument("--problems", nargs="*", default=None)
+    args = parser.parse_args(argv)
+    ok, why = available()
+    if not ok:
+        print(f"{library} is not importable ({why}): nothing to compare")
+        return
+    chosen = pb.comparison_problems()
+    if args.problems:
+        chosen = [p for p in chosen if p.name in args.problems]
+    results = []
+    for p in chosen:
+        backend = (harness.taskqp_solvers() or [None])[0]
+        others = [*runners(p), harness.TaskqpRunner(p, "weighted", backend)]
+        results.append(
+            compare(
+                p,
+                args.steps,
+                args.warmup,
+                args.rounds,
+                split_steps=200,
+                check_every=args.check_every,
+                check_steps=args.steps,
+                runners=others,
+            )
+        )
+    print(comparison_markdown(results))
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)

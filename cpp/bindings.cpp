@@ -288,7 +288,9 @@ NB_MODULE(_kernel, m) {
       .def(
           "bind",
           [](BoundWeighted& self, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b,
-             In1 w, InIdx eq, In2 Ai, In1 li, In1 ui, In1 ci, Out1 v, Out1 residuals) {
+             In1 w, InIdx eq, In2 Ai, In1 li, In1 ui, In1 ci, InIdx in, Out1 v, Out1 residuals) {
+            // One QP sums every level: eq only splits the residuals, in is not needed.
+            (void)in;
             const int64_t whole_a[2] = {0, static_cast<int64_t>(A.shape(0))};
             const int64_t whole_i[2] = {0, static_cast<int64_t>(Ai.shape(0))};
             const size_t two[1] = {2};
@@ -308,7 +310,7 @@ NB_MODULE(_kernel, m) {
             self.v = v, self.residuals = residuals;
           },
           "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a, "b"_a, "w"_a,
-          "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a, "v"_a, "residuals"_a,
+          "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a, "in_offsets"_a, "v"_a, "residuals"_a,
           "Bind the layout's buffers (kept alive) and the velocity solve() writes into.")
       .def("solve", &BoundWeighted::solve,
            "Solve on the bound buffers: (status, used_qp, violation, equality violation).");

@@ -4,18 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include "bounds.hpp"
+
 namespace taskqp {
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// Largest amount by which lo ≤ w ≤ hi fails (0 if it holds).
-double excess(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
-  double worst = 0.0;
-  for (Index i = 0; i < w.size(); ++i) worst = std::max({worst, lo(i) - w(i), w(i) - hi(i)});
-  return worst;
-}
 
 // Signed slack s of least magnitude with lo ≤ w − s ≤ hi.
 VectorXd signed_violation(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {

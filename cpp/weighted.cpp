@@ -4,24 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include "bounds.hpp"
+
 namespace taskqp {
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-double excess(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
-  double worst = 0.0;
-  for (Index i = 0; i < w.size(); ++i) worst = std::max({worst, lo(i) - w(i), w(i) - hi(i)});
-  return worst;
-}
-
-// Smallest distance of w to a finite side of lo ≤ w ≤ hi (inf if none).
-double margin(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
-  double m = kInf;
-  for (Index i = 0; i < w.size(); ++i) m = std::min({m, w(i) - lo(i), hi(i) - w(i)});
-  return m;
-}
 
 }  // namespace
 

@@ -372,6 +372,31 @@ class ProblemLayout:
             self.cost[i0:i1],
         )
 
+    def kernel_buffers(self) -> tuple[np.ndarray, ...]:
+        """The buffers the compiled kernel is bound to, in its order.
+
+        ``(lb, ub, E, d, C, l, u, A, b, weights, eq_offsets, Ai, lower, upper, cost,
+        in_offsets)``: fixed until the layout compiles again (``generation``).
+        """
+        return (
+            self.lb,
+            self.ub,
+            self.E,
+            self.d,
+            self.C,
+            self.l,
+            self.u,
+            self.A,
+            self.b,
+            self.weights,
+            self.eq_offsets,
+            self.Ai,
+            self.lower,
+            self.upper,
+            self.cost,
+            self.in_offsets,
+        )
+
     @property
     def has_hard_rows(self) -> bool:
         """True if constraint tasks gave rows (they are then a level of their own, first)."""

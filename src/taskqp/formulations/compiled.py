@@ -26,7 +26,7 @@ from .. import kernel
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
 from ..problem import ProblemLayout
-from .lexicographic import HARD_TOLERANCE
+from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
 from .weighted import DEFAULT_DAMPING
 
@@ -136,11 +136,7 @@ class CompiledLexicographic(_Compiled):
             raise UnsupportedError(
                 "native_hierarchy=True is DAQP's own hierarchy: pass solver='daqp' with it"
             )
-        if on_infeasible not in ("raise", "soften"):
-            raise UnsupportedError(
-                f"on_infeasible must be 'raise' or 'soften', got {on_infeasible!r}"
-            )
-        self.on_infeasible = on_infeasible
+        self.on_infeasible = check_on_infeasible(on_infeasible)
         self._options: dict[str, Any] = {
             "fast_path": bool(fast_path),
             "regularization": regularization,
@@ -167,27 +163,7 @@ class CompiledLexicographic(_Compiled):
     def _bind(self, layout: ProblemLayout) -> None:
         self._stats = np.zeros((len(layout.labels), 5))
         self._slacks = np.zeros(layout.C.shape[0] + layout.Ai.shape[0])
-        self._cascade.bind(
-            layout.lb,
-            layout.ub,
-            layout.E,
-            layout.d,
-            layout.C,
-            layout.l,
-            layout.u,
-            layout.A,
-            layout.b,
-            layout.weights,
-            layout.eq_offsets,
-            layout.Ai,
-            layout.lower,
-            layout.upper,
-            layout.cost,
-            layout.in_offsets,
-            self._v,
-            self._stats,
-            self._slacks,
-        )
+        self._cascade.bind(*layout.kernel_buffers(), self._v, self._stats, self._slacks)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         layout = self._fill(configuration, dt)
@@ -249,25 +225,7 @@ class CompiledWeighted(_Compiled):
 
     def _bind(self, layout: ProblemLayout) -> None:
         self._residuals = np.zeros(layout.levels)
-        self._weighted.bind(
-            layout.lb,
-            layout.ub,
-            layout.E,
-            layout.d,
-            layout.C,
-            layout.l,
-            layout.u,
-            layout.A,
-            layout.b,
-            layout.weights,
-            layout.eq_offsets,
-            layout.Ai,
-            layout.lower,
-            layout.upper,
-            layout.cost,
-            self._v,
-            self._residuals,
-        )
+        self._weighted.bind(*layout.kernel_buffers(), self._v, self._residuals)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         layout = self._fill(configuration, dt)

@@ -48,6 +48,13 @@ from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 HARD_TOLERANCE = 1e-7
 
 
+def check_on_infeasible(value: str) -> str:
+    """``on_infeasible`` is ``"raise"`` or ``"soften"`` (else :class:`UnsupportedError`)."""
+    if value not in ("raise", "soften"):
+        raise UnsupportedError(f"on_infeasible must be 'raise' or 'soften', got {value!r}")
+    return value
+
+
 class _Cascade:
     """State of one solve: ``v*``, the freedom ``Z`` and the growing hard set."""
 
@@ -105,10 +112,7 @@ class LexicographicQP:
 
             self._native = DaqpHierarchy(owner)
 
-        if on_infeasible not in ("raise", "soften"):
-            raise UnsupportedError(
-                f"on_infeasible must be 'raise' or 'soften', got {on_infeasible!r}"
-            )
+        check_on_infeasible(on_infeasible)
         self.owner = owner
         self.backend = get_backend(owner.solver_name, **owner.backend_options)
         self.fast_path = bool(fast_path)
