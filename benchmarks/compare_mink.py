@@ -186,7 +186,7 @@ class MinkRunner(Runner):
 
     def instrument(self, buckets):
         """Wrap mink's kinematics, task rows, limits and QP call (like Pink's split)."""
-        import qpsolvers
+        import harness
 
         cfg = self.configuration
         cfg.update = buckets.wrap("kinematics", cfg.update)
@@ -196,19 +196,7 @@ class MinkRunner(Runner):
                 setattr(task, name, buckets.wrap("task rows", getattr(task, name)))
         for lim in self.limits:
             lim.compute_qp_inequalities = buckets.wrap("limits", lim.compute_qp_inequalities)
-        module = sys.modules["mink.solve_ik"]
-        original = module.qpsolvers
-
-        class _Shim:
-            Problem = qpsolvers.Problem
-            solve_problem = staticmethod(buckets.wrap("solver", qpsolvers.solve_problem))
-
-        module.qpsolvers = _Shim
-
-        def undo() -> None:
-            module.qpsolvers = original
-
-        return undo
+        return harness.shim_qpsolvers("mink.solve_ik", buckets)
 
 
 def runners(problem: Problem) -> list[Runner]:

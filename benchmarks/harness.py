@@ -492,9 +492,17 @@ def _instrument_pink(runner: PinkRunner, buckets: _Buckets) -> Callable[[], None
         task.compute_qp_objective = buckets.wrap("task rows", task.compute_qp_objective)
     for lim in runner.built.limits:
         lim.compute_qp_inequalities = buckets.wrap("limits", lim.compute_qp_inequalities)
+    return shim_qpsolvers("pink.solve_ik", buckets)
+
+
+def shim_qpsolvers(module_name: str, buckets: _Buckets) -> Callable[[], None]:
+    """Time ``qpsolvers.solve_problem`` as seen by ``module_name`` (Pink's, mink's solve_ik).
+
+    Returns the function that puts the module's own ``qpsolvers`` back.
+    """
     import qpsolvers
 
-    module = sys.modules["pink.solve_ik"]
+    module = sys.modules[module_name]
     original = module.qpsolvers
 
     class _Shim:
