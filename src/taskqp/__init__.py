@@ -4,7 +4,7 @@ Declare a stack of tasks, pick a formulation (closed-form null space, weighted
 QP, lexicographic QP) and a backend, and get the joint velocity.
 """
 
-from . import exceptions, linalg, testing
+from . import exceptions, linalg, problem, testing
 from .backends import available_solvers, get_backend
 from .configuration import Configuration, JointSpaceConfiguration
 from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
@@ -82,6 +82,7 @@ __all__ = [
     "nullspace_basis",
     "nullspace_projector",
     "nullspace_projector_svd",
+    "problem",
     "run_scenario",
     "solve",
     "testing",

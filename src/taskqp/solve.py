@@ -150,6 +150,15 @@ class Solver:
             return False
         return True
 
+    @property
+    def layout(self) -> Any:
+        """The compiled :class:`~taskqp.problem.ProblemLayout` (None before the first solve,
+        and for the Python formulations, which gather their rows afresh each step).
+
+        ``solver.layout.level(k)`` shows level k's rows at the last configuration solved.
+        """
+        return getattr(self._impl, "layout", None)
+
     def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
         """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``.
 
