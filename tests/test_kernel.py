@@ -1010,3 +1010,24 @@ def test_violation_helper():
     lo = np.array([0.0, -np.inf, 1.0])
     hi = np.array([1.0, 2.0, np.inf])
     np.testing.assert_array_equal(violation(np.array([0.5, 3.0, -1.0]), lo, hi), [0.0, 1.0, 2.0])
+
+
+def test_a_new_robot_gets_a_new_layout_and_the_kernel_reads_it():
+    """One solver, two robots with the same nv: each model gets its own layout, the kernel
+    is bound again to the new buffers, and every answer equals the reference's."""
+    robot_a = tq.Robot.planar(n_links=4, link_length=0.4)
+    robot_b = tq.Robot.planar(n_links=4, link_length=0.7)
+    task = tq.FrameTask("end_effector", position_cost=1.0, orientation_cost=0.0)
+    stack = tq.Stack([[task], [tq.PostureTask(cost=0.1)]])
+    solver = tq.Solver(stack, limits=[tq.VelocityLimit()])
+    generations = []
+    for robot in (robot_a, robot_b, robot_a):
+        cfg = tq.Configuration(robot, np.full(4, 0.3))
+        target = cfg.get_transform_frame_to_world("end_effector")
+        target.translation += np.array([0.05, -0.05, 0.0])
+        task.set_target(target)
+        v = solver.solve(cfg, DT)
+        reference = tq.Solver(stack, solver="daqp", limits=[tq.VelocityLimit()]).solve(cfg, DT)
+        np.testing.assert_allclose(v, reference, atol=1e-9)
+        generations.append(solver.layout.generation)
+    assert len(set(generations)) == 3  # a new layout each time the model changes

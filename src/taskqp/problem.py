@@ -26,6 +26,7 @@ blocks, e.g. to inspect ``A`` and ``b`` at a configuration.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -61,6 +62,9 @@ def _same_rows(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     if a is None or b is None:
         return a is b
     return a.shape == b.shape and bool((a == b).all())
+
+
+_GENERATIONS = itertools.count(1)
 
 
 class _LayoutChangedError(Exception):
@@ -246,8 +250,9 @@ class ProblemLayout:
         self.lb = np.full(nv, -np.inf)
         self.ub = np.full(nv, np.inf)
         self.labels = (["constraints"] if me + mc else []) + [lv.label for lv in self.stack]
-        #: Counts compilations: buffers bound elsewhere (the kernel) are stale when it moves.
-        self.generation = getattr(self, "generation", 0) + 1
+        #: Unique per compilation (of any layout): buffers bound elsewhere (the kernel)
+        #: belong to the layout compiled under this number, and are stale when it moves.
+        self.generation = next(_GENERATIONS)
 
     # --------------------------------------------------------------- fill
     def fill(self, configuration: AnyConfiguration, dt: float) -> None:
