@@ -120,3 +120,18 @@ def test_batched_frame_rows_equal_frame_task_rows(robot_name, rng, request):
             A, b = layout.level(k).weighted
             np.testing.assert_allclose(A, A_ref, atol=1e-12 * (1 + np.abs(A_ref).max()))
             np.testing.assert_allclose(b, b_ref, atol=1e-12 * (1 + np.abs(b_ref).max()))
+
+
+def test_a_target_changed_in_place_is_read(panda):
+    """The batch reads the target each step, as FrameTask does: in-place edits count."""
+    cfg = tq.Configuration(panda)
+    task = tq.FrameTask("panda_hand")
+    task.set_target_from_configuration(cfg)
+    stack = tq.Stack([[task], [tq.PostureTask(cost=0.1)]])
+    solver = tq.Solver(stack, limits=[tq.VelocityLimit()])
+    solver.solve(cfg, 0.01)
+    task.target.translation = task.target.translation + np.array([0.02, 0.0, 0.01])
+    v = solver.solve(cfg, 0.01)
+    reference = tq.Solver(stack, solver="daqp", limits=[tq.VelocityLimit()]).solve(cfg, 0.01)
+    np.testing.assert_allclose(v, reference, atol=1e-10)
+    assert np.abs(v).max() > 1e-3  # the edit moved the hand's target: the arm moves

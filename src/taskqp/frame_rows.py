@@ -83,8 +83,6 @@ class FrameBatch:
         self.targets = np.zeros((k, 4, 4))
         self.scale = np.zeros(k)
         self.feedforward = np.zeros((k, 6))
-        self._target_of: list[Any] = [None] * k
-        self._ff_of: list[Any] = [None] * k
         self._rows.bind(A, b, self.placements, self.targets, self.scale, self.feedforward)
 
     def fill(self, configuration: Any, dt: float) -> None:
@@ -93,16 +91,10 @@ class FrameBatch:
         oMf = data.oMf
         placements, scale = self.placements, self.scale
         for i, task in enumerate(self.tasks):
-            target = task.target
-            if target is None:
-                task._compute_error_transform(configuration)  # raises "no target"
-            elif target is not self._target_of[i]:
-                self.targets[i] = target.homogeneous
-                self._target_of[i] = target
+            # Read every step: a pose or twist may be changed in place, not only replaced.
+            self.targets[i] = task.target_or_raise().homogeneous
             ff = task.feedforward_twist
-            if ff is not self._ff_of[i]:
-                self.feedforward[i] = 0.0 if ff is None else ff
-                self._ff_of[i] = ff
+            self.feedforward[i] = 0.0 if ff is None else ff
             placements[i] = oMf[self.frame_ids[i]].homogeneous
             scale[i] = -task.gain / dt
         self._rows.fill(data.J)

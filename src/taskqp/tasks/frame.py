@@ -118,13 +118,18 @@ class FrameTask(Task):
         self._cache_key = key
         return self._cache
 
-    def _compute_error_transform(self, configuration: AnyConfiguration) -> pin.SE3:
+    def target_or_raise(self) -> pin.SE3:
+        """The target pose; :class:`TaskDefinitionError` if none was set."""
         if self.target is None:
             raise TaskDefinitionError(
                 f"frame task {self.frame!r} has no target; call set_target(pose) or "
                 "set_target_from_configuration(cfg)"
             )
-        return self.target.actInv(configuration.get_transform_frame_to_world(self.frame))
+        return self.target
+
+    def _compute_error_transform(self, configuration: AnyConfiguration) -> pin.SE3:
+        target = self.target_or_raise()
+        return target.actInv(configuration.get_transform_frame_to_world(self.frame))
 
     def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
         """``log6(T_target⁻¹ T_frame)`` (6; m, rad)."""
@@ -145,11 +150,10 @@ class FrameTask(Task):
         Reads the frame's placement in place (no copy): this runs once per task
         and control step.
         """
-        if self.target is None:
-            self._compute_error_transform(configuration)  # raises the "no target" error
+        target = self.target_or_raise()
         model, data = configuration.model, configuration.data
         fid = configuration.frame_id(self.frame)
-        err = self.target.actInv(data.oMf[fid])
+        err = target.actInv(data.oMf[fid])
         jacobian = _jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
         return _log6(err), jacobian
 
