@@ -26,6 +26,7 @@ checked, and against what (see ``tests/_kernel_cases.py`` for the checks):
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import numpy as np
@@ -50,7 +51,7 @@ from _kernel_cases import (
     violation,
     well_separated,
 )
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import taskqp as tq
@@ -58,6 +59,9 @@ import taskqp.kernel
 from taskqp.exceptions import InfeasibleError, SolverError, UnsupportedError
 from taskqp.formulations.rows import level_equality_rows
 from taskqp.tasks.task import InequalityRows, InequalityTask, TaskRows
+
+#: Same draws on every CI run, as the other property suites (the dev profile explores).
+_ci = settings(derandomize=os.environ.get("HYPOTHESIS_PROFILE", "ci") == "ci")
 
 pytestmark = pytest.mark.skipif(
     not taskqp.kernel.available(), reason="taskqp was installed without its compiled kernel"
@@ -74,6 +78,7 @@ EPS = 1e-4
 
 
 # =============================================================== 1. the QP
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(1, 10),
@@ -99,6 +104,7 @@ def test_qp_matches_quadprog_and_daqp(seed, n, me, mc, diagonal, p_inf, box):
     assert kkt["complementarity"] <= 1e-8 * g_scale * scale, kkt
 
 
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(2, 8),
@@ -146,6 +152,7 @@ def _infeasible_qp(seed: int, n: int, kind: str) -> dict:
     return qp
 
 
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(1, 8),
@@ -293,6 +300,7 @@ LEVEL_KINDS = st.lists(
 )
 
 
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     nv=st.integers(2, 10),
@@ -312,6 +320,7 @@ def _solve_or_error(solver, cfg, dt):
         return None, exc
 
 
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     nv=st.integers(2, 8),
@@ -376,6 +385,7 @@ def test_level_optimality_check_can_fail():
     assert opt.worst_gap()[1] > 1e-3
 
 
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     n=st.integers(2, 9),
@@ -443,6 +453,7 @@ def test_cascade_panda_slow_and_jumping_target(panda):
     assert jump.binding >= 6 and jump.fallbacks == 0, vars(jump)
 
 
+@_ci
 @given(seed=st.integers(0, 2**32 - 1), scale=st.sampled_from([0.005, 0.05, 0.3]))
 def test_cascade_panda_random_targets(panda, seed, scale):
     rng = np.random.default_rng(seed)
@@ -455,6 +466,7 @@ def test_cascade_panda_random_targets(panda, seed, scale):
     run_pair(stack, cfg, limits, [], 3, what=f"panda seed={seed} scale={scale}")
 
 
+@_ci
 @given(seed=st.integers(0, 2**32 - 1), scale=st.sampled_from([0.002, 0.05]),
        soles_hard=st.booleans())  # fmt: skip
 def test_cascade_talos_random_targets(talos, seed, scale, soles_hard):
@@ -539,6 +551,7 @@ def _strictly_inside(g, v, margin=1e-7):
     return all(np.all(x > lo + margin) and np.all(x < hi - margin) for x, lo, hi in checks)
 
 
+@_ci
 @given(
     seed=st.integers(0, 2**32 - 1),
     nv=st.integers(2, 10),
@@ -1031,3 +1044,15 @@ def test_a_new_robot_gets_a_new_layout_and_the_kernel_reads_it():
         np.testing.assert_allclose(v, reference, atol=1e-9)
         generations.append(solver.layout.generation)
     assert len(set(generations)) == 3  # a new layout each time the model changes
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="found by the dev profile: on this draw the null-space cascade (kernel, and the "
+    "Python cascade on daqp and quadprog alike) leaves level 3 at 13.12298 where the "
+    "full-space reference reaches 13.11777 with the levels above held; the level-optimality "
+    "work of the hierarchy issue has to explain and fix it",
+)
+def test_known_draw_where_the_cascade_is_not_level_optimal():
+    p = joint_problem(1307, 10, ("eq", "eq", "eq2"), "both", 0.3, True)
+    run_pair(p.stack, p.q, p.limits, p.constraints, 1, what=f"joint_problem{p.params}")
