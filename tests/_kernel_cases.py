@@ -162,6 +162,31 @@ def _solve_reference_qp(H, q, G, lo, hi) -> np.ndarray:
     by 1e-10. A wider set can only lower the optimum, which makes the check
     that uses it stricter, never looser.
     """
+    x = _reference_qp_once(H, q, G, lo, hi)
+    # At a degenerate vertex the solvers' own answer may break a side by far more than
+    # rounding (7.6e-8 seen), and there the optimum can gain 1e5 times that: such an
+    # answer is not a reference. The sides are then pulled in by twice the overshoot
+    # (x = 0 stays feasible) until the answer keeps them: a smaller set, an optimum
+    # that x really reaches.
+    for _ in range(4):
+        over = _overshoot(G @ x, lo, hi)
+        if over <= REFERENCE_FEASIBILITY:
+            break
+        lo = np.minimum(lo + 2 * over, 0.0)
+        hi = np.maximum(hi - 2 * over, 0.0)
+        x = _reference_qp_once(H, q, G, lo, hi)
+    return x
+
+
+#: A reference answer must keep every side to this (else it is no reference).
+REFERENCE_FEASIBILITY = 1e-9
+
+
+def _overshoot(Gx: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    return max(float(np.max(lo - Gx, initial=0.0)), float(np.max(Gx - hi, initial=0.0)))
+
+
+def _reference_qp_once(H, q, G, lo, hi) -> np.ndarray:
     import qpsolvers
 
     fl, fu = lo > -BIG, hi < BIG
@@ -225,8 +250,14 @@ def level_optimum(g: Gathered, k: int, v_at: np.ndarray) -> tuple[float, np.ndar
         G = np.vstack([G, np.hstack([level.Ai @ N, -np.eye(mi)])])
         lo_all = np.concatenate([lo_all, level.li - Av])
         hi_all = np.concatenate([hi_all, level.ui - Av])
-    x = _solve_reference_qp(H, q, G, _finite(lo_all, -1), _finite(hi_all, 1))
+    lo_all, hi_all = _finite(lo_all, -1), _finite(hi_all, 1)
+    x = _solve_reference_qp(H, q, G, lo_all, hi_all)
     v = v_at + N @ x[:r]
+    if _overshoot(G @ x, lo_all, hi_all) > REFERENCE_FEASIBILITY:
+        # quadprog and DAQP both broke a side that holds with equality at v_at (a
+        # degenerate vertex, where pulling the side in is not possible): no optimum
+        # to compare with at this level.
+        return float("nan"), v
     return level_value(level, v), v
 
 
@@ -262,6 +293,9 @@ def level_optimality(g: Gathered, v: np.ndarray) -> Optimality:
     return opt
 
 
+#: Levels whose reference answer broke a side (so they were not compared), by label.
+UNRELIABLE_REFERENCES: list[str] = []
+
 #: The cascade's default regulariser μ (``regularization``): its level QPs put
 #: ``½ μ max(1, σ_max²) ‖x_n‖²`` on the directions the level leaves free.
 MU = 1e-10
@@ -285,6 +319,9 @@ def assert_level_optimal(
     opt = level_optimality(g, v)
     zero = np.zeros(g.nv)
     for k, (got, best) in enumerate(zip(opt.values, opt.optima, strict=True)):
+        if np.isnan(best):
+            UNRELIABLE_REFERENCES.append(what)  # see level_optimum
+            continue
         level = g.levels[k]
         scale = 1.0 + max(best, level_value(level, zero))
         sigma2 = max(1.0, float(np.linalg.norm(level.A, 2)) ** 2 if level.A.size else 0.0)

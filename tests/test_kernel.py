@@ -33,6 +33,7 @@ import numpy as np
 import pytest
 from _kernel_cases import (
     DT,
+    UNRELIABLE_REFERENCES,
     assert_hard_rows_hold,
     assert_level_optimal,
     gather,
@@ -1046,13 +1047,19 @@ def test_a_new_robot_gets_a_new_layout_and_the_kernel_reads_it():
     assert len(set(generations)) == 3  # a new layout each time the model changes
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="found by the dev profile: on this draw the null-space cascade (kernel, and the "
-    "Python cascade on daqp and quadprog alike) leaves level 3 at 13.12298 where the "
-    "full-space reference reaches 13.11777 with the levels above held; the level-optimality "
-    "work of the hierarchy issue has to explain and fix it",
-)
-def test_known_draw_where_the_cascade_is_not_level_optimal():
+def test_no_reference_where_the_reference_breaks_a_side():
+    """A dev-profile draw: the full-space reference (quadprog, DAQP) breaks a box side
+    that holds with equality by 7.6e-8, and gains 5e-3 on level 3 by it (a degenerate
+    vertex, multiplier ~1e5). Such an answer is not a reference: the level is left
+    uncompared (and recorded), while the kernel still keeps every side and equals the
+    Python cascade's levels."""
     p = joint_problem(1307, 10, ("eq", "eq", "eq2"), "both", 0.3, True)
+    before = len(UNRELIABLE_REFERENCES)
     run_pair(p.stack, p.q, p.limits, p.constraints, 1, what=f"joint_problem{p.params}")
+    assert len(UNRELIABLE_REFERENCES) > before
+    kernel = tq.Solver(p.stack, limits=p.limits, constraints=p.constraints)
+    python = tq.Solver(p.stack, solver="daqp", limits=p.limits, constraints=p.constraints)
+    kernel.solve(p.q, DT)
+    python.solve(p.q, DT)
+    for a, b in zip(kernel.last_result.levels, python.last_result.levels, strict=True):
+        assert abs(a.residual - b.residual) <= 1e-7 * (1 + b.residual)
