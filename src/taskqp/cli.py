@@ -168,8 +168,12 @@ def _solvers() -> int:
     table.add_column("name")
     table.add_column("note")
     for name in _solver_names():
-        note = "default" if name == DEFAULT_BACKEND else ""
-        if name.startswith("qpsolvers:"):
+        note = ""
+        if name == "kernel":
+            note = "default: the whole step in the compiled kernel"
+        elif name == DEFAULT_BACKEND:
+            note = "default when the kernel is not built"
+        elif name.startswith("qpsolvers:"):
             note = "through qpsolvers"
         table.add_row(name, note)
     _console().print(table)
