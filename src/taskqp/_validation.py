@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -9,6 +10,16 @@ import numpy as np
 from .exceptions import InvalidInputError, NonFiniteError, ShapeError
 
 _FLOAT = np.dtype(float)
+
+
+def all_finite(arr: np.ndarray) -> bool:
+    """True if every entry is finite (one sum instead of an elementwise mask on the hot path).
+
+    A sum is finite iff every entry is, barring overflow, which the exact (slower)
+    test then settles.
+    """
+    total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
+    return math.isfinite(total) or bool(np.isfinite(arr).all())
 
 
 def as_float_array(x: Any) -> np.ndarray:

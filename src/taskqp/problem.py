@@ -27,13 +27,13 @@ blocks, e.g. to inspect ``A`` and ``b`` at a configuration.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
 
+from ._validation import all_finite
 from .configuration import AnyConfiguration
 from .exceptions import StackError
 from .formulations.hard import HardSet
@@ -50,12 +50,6 @@ from .tasks.task import (
     TaskRows,
     check_finite_rows,
 )
-
-
-def _all_finite(a: np.ndarray) -> bool:
-    # One sum instead of an elementwise mask: finite iff every entry is, barring
-    # an overflow, which the exact test then settles.
-    return math.isfinite(float(np.add.reduce(a, axis=None))) or bool(np.isfinite(a).all())
 
 
 def _same_rows(a: np.ndarray | None, b: np.ndarray | None) -> bool:
@@ -201,6 +195,7 @@ class ProblemLayout:
             self._set_weights(blk)
         # Plain frame tasks: their rows come from the kernel in one call (frame_rows.py).
         framed = [blk for blk in self._blocks if batchable(blk.task, configuration)]
+        others = [blk for blk in self._blocks if not batchable(blk.task, configuration)]
         self._frames = (
             FrameBatch(
                 [(cast(FrameTask, blk.task), blk.start, blk.kept) for blk in framed],
@@ -212,16 +207,14 @@ class ProblemLayout:
             else None
         )
         self._framed = framed
-        self._blocks = [blk for blk in self._blocks if not any(blk is f for f in framed)]
+        self._blocks = others  # the rest write their own rows
         self.model = getattr(configuration, "model", None)
         self.Ai = np.zeros((mi, nv))
         self.lower = np.zeros(mi)
         self.upper = np.zeros(mi)
         self.cost = np.zeros(mi)
         self._in_blocks = [blk for blocks in self._in for blk in blocks]
-        self.inequality_names = [
-            blk.task.name for blocks in self._in for blk in blocks for _ in range(blk.rows)
-        ]
+        self.inequality_names = [blk.task.name for blk in self._in_blocks for _ in range(blk.rows)]
         # The hard part: constraint tasks' rows (a positive cost marks a row that holds).
         self._hard_eq: list[_Block] = []
         self._hard_in: list[_Block] = []
@@ -317,10 +310,10 @@ class ProblemLayout:
                 raise _LayoutChangedError
             blk.A[...] = rows.A if k is None else rows.A[k]  # type: ignore[index]
             blk.b[...] = rows.b if k is None else rows.b[k]  # type: ignore[index]
-            if rows.cost is not blk.cost or rows.cost.flags.writeable:
+            if rows.cost is not blk.cost or blk.refill:
                 self._recost(blk, rows.cost)
         A, b = self.A, self.b
-        if not (_all_finite(A) and _all_finite(b)):
+        if not (all_finite(A) and all_finite(b)):
             for blk in self._framed + self._blocks:
                 check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
         for blk in self._in_blocks:

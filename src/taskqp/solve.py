@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from . import kernel
-from ._validation import check_dt
+from ._validation import all_finite, check_dt
 from .configuration import AnyConfiguration, as_configuration
 from .exceptions import InvalidInputError, NonFiniteError, UnknownMethodError, UnsupportedError
 from .linalg import DEFAULT_EPS
@@ -179,7 +178,7 @@ class Solver:
         else:
             v = self._impl.solve(cfg, dt)
             self.last_result = getattr(self._impl, "last_result", None)
-        if not (math.isfinite(float(np.add.reduce(v))) or np.isfinite(v).all()):
+        if not all_finite(v):
             raise NonFiniteError(
                 f"method {self.method!r} produced a non-finite velocity; this is a bug, "
                 "please report it with the stack and configuration"

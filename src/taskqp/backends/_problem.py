@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._validation import all_finite
 from ..exceptions import (
     InfeasibleError,
     InvalidInputError,
@@ -68,13 +69,6 @@ def _where(level: int | None) -> str:
     return "" if level is None else f" at priority level {level}"
 
 
-def _all_finite(arr: np.ndarray) -> bool:
-    # One reduction instead of an elementwise mask: a sum is finite iff every entry
-    # is, barring overflow, which the exact (slower) test then settles.
-    total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
-    return math.isfinite(total) or bool(np.isfinite(arr).all())
-
-
 def _has_nan(arr: np.ndarray) -> bool:
     total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
     return math.isnan(total) and bool(np.isnan(arr).any())
@@ -89,7 +83,7 @@ def _matrix(a: object, rows: int | None, n: int, what: str) -> np.ndarray:
     if arr.ndim != 2 or arr.shape[1] != n or (rows is not None and arr.shape[0] != rows):
         want = f"({rows if rows is not None else 'm'}, {n})"
         raise ShapeError(f"QP block {what} has shape {arr.shape}, expected {want}")
-    if not _all_finite(arr):
+    if not all_finite(arr):
         raise NonFiniteError(f"QP block {what} holds NaN or infinity")
     return arr
 
@@ -102,7 +96,7 @@ def _vector(a: object, size: int, what: str, fill: float, allow_inf: bool) -> np
         arr = arr.reshape(-1)
     if arr.size != size:
         raise ShapeError(f"QP vector {what} has {arr.size} entries, expected {size}")
-    if _has_nan(arr) if allow_inf else not _all_finite(arr):
+    if _has_nan(arr) if allow_inf else not all_finite(arr):
         bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
         kind = "NaN" if allow_inf else "NaN or infinity"
         raise NonFiniteError(f"QP vector {what} holds {kind} at index {int(np.argmax(bad))}")
@@ -180,7 +174,7 @@ def prepare(qp: QP, backend: str, level: int | None = None, trusted: bool = Fals
         return prepare_trusted(qp, backend, level)
     g = np.asarray(qp.g, dtype=float).reshape(-1)
     n = g.size
-    if not _all_finite(g):
+    if not all_finite(g):
         raise NonFiniteError("QP vector g holds NaN or infinity")
     H = _matrix(qp.H, n, n, "H")
     if n > 1:
