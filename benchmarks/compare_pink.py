@@ -131,10 +131,6 @@ def compare(
                 check_every,
                 reference,
             )
-            if status == "ok":
-                checks += [c.as_dict() for c in value]
-            else:
-                log(f"    cross-check of {runner.label} stopped at step {done}: {status} {value}")
         elif hasattr(runner, "reference_problem"):
             # placo / mink against taskqp weighted at their own states.
             reference = next((b for b in ("daqp", "quadprog") if b in backends), None)
@@ -146,10 +142,12 @@ def compare(
                 check_every,
                 reference,
             )
-            if status == "ok":
-                checks += [c.as_dict() for c in value]
-            else:
-                log(f"    cross-check of {runner.label} stopped at step {done}: {status} {value}")
+        else:
+            continue
+        if status == "ok":
+            checks += [c.as_dict() for c in value]
+        else:
+            log(f"    cross-check of {runner.label} stopped at step {done}: {status} {value}")
     pink_best = best(summaries, "pink")
     ratios = {}
     for s in summaries:

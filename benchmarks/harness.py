@@ -718,13 +718,6 @@ def cross_check(
     }
     dt = problem.dt
 
-    def record(check: CrossCheck, diff: float, inactive: bool) -> None:
-        check.checked_steps += 1
-        check.max_diff_all = max(check.max_diff_all, diff)
-        if inactive:
-            check.inactive_steps += 1
-            check.max_diff_inactive = max(check.max_diff_inactive, diff)
-
     for k in range(steps):
         if progress is not None:
             progress.value = k
@@ -739,25 +732,25 @@ def cross_check(
             qp = pink_qp.qp(q, _targets_of(runner.built))
             if runner.method == "weighted":
                 ref = pink_qp.closed_form(qp)
-                record(
+                _record(
                     checks["closed form"], float(np.max(np.abs(v - ref))), pink_qp.inactive(qp, ref)
                 )
                 ref_qp = pink_qp.solve(qp, "quadprog")
                 if ref_qp is not None:
-                    record(
+                    _record(
                         checks["pink quadprog"],
                         float(np.max(np.abs(v - ref_qp))),
                         pink_qp.inactive(qp, ref_qp),
                     )
             else:
                 ref = closed.solve(cfg, dt)
-                record(
+                _record(
                     checks["closed form"], float(np.max(np.abs(v - ref))), pink_qp.inactive(qp, ref)
                 )
             if other is not None:
                 try:
                     ref_b = other.solve(cfg, dt)
-                    record(
+                    _record(
                         checks["backend"],
                         float(np.max(np.abs(v - ref_b))),
                         pink_qp.inactive(qp, ref_b),
