@@ -43,8 +43,7 @@ void Cascade::reset(const HardRows& hard) {
 
 double Cascade::violation_at(const VectorXd& v, const RowMatrixRef* Ai, const VectorRef* li,
                              const VectorRef* ui) const {
-  double worst = 0.0;
-  for (Index j : bounded_) worst = std::max({worst, lb_(j) - v(j), v(j) - ub_(j)});
+  double worst = excess(v, lb_, ub_);
   if (nh_) {
     const VectorXd w = Ch_.topRows(nh_) * v;
     worst = std::max(worst, excess(w, lh_.head(nh_), uh_.head(nh_)));
@@ -304,8 +303,7 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
     out_.levels[first + k].residual = level.w.cwiseProduct(level.A * v_ - level.b).norm();
   }
   // The final check of the original hard rows (not the slack-shifted ones).
-  double worst = 0.0;
-  for (Index j : bounded_) worst = std::max({worst, lb_(j) - v_(j), v_(j) - ub_(j)});
+  double worst = excess(v_, lb_, ub_);
   if (hard.C.rows()) worst = std::max(worst, excess(hard.C * v_, hard.l, hard.u));
   out_.violation = worst;
   out_.v = v_;
