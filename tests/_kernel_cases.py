@@ -170,7 +170,7 @@ def _solve_reference_qp(H, q, G, lo, hi) -> np.ndarray:
     # that x really reaches.
     for _ in range(4):
         over = _overshoot(G @ x, lo, hi)
-        if over <= REFERENCE_FEASIBILITY:
+        if over <= REFERENCE_EXACT:
             break
         lo = np.minimum(lo + 2 * over, 0.0)
         hi = np.maximum(hi - 2 * over, 0.0)
@@ -180,6 +180,10 @@ def _solve_reference_qp(H, q, G, lo, hi) -> np.ndarray:
 
 #: A reference answer must keep every side to this (else it is no reference).
 REFERENCE_FEASIBILITY = 1e-9
+#: A reference answer breaking a side by more than this is solved again with the sides
+#: pulled in: where the levels above leave a thin sliver, even 2e-10 past a side was seen
+#: to buy a level 8e-5 (the sliver's width over its length is ~1e-5).
+REFERENCE_EXACT = 1e-12
 
 
 def _overshoot(Gx: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
@@ -204,7 +208,7 @@ def _reference_qp_once(H, q, G, lo, hi) -> np.ndarray:
     raise RuntimeError("reference QP failed on quadprog and daqp")
 
 
-def level_optimum(g: Gathered, k: int, v_at: np.ndarray) -> tuple[float, np.ndarray]:
+def level_optimum(g: Gathered, k: int, v_at: np.ndarray) -> tuple[float, np.ndarray, float]:
     """Best value of level ``k`` over all of R^nv, the levels above held at ``v_at``'s values.
 
     Held means: the hard equalities and every higher level's ``A v`` equal
@@ -217,14 +221,16 @@ def level_optimum(g: Gathered, k: int, v_at: np.ndarray) -> tuple[float, np.ndar
     ``v_at`` itself is feasible and the optimum is at most its value: a level
     of ``v_at`` that is worse than this optimum is not level-optimal.
 
-    Returns the optimum and the velocity that reaches it.
+    Returns the optimum, the velocity that reaches it and what keeping a side
+    only as loosely as ``v_at`` does was worth (0 when that velocity keeps every
+    side as written; :func:`leeway_gain`).
     """
     nv = g.nv
     level = g.levels[k]
     N = _null_basis(np.vstack([g.E] + [lv.A for lv in g.levels[:k]]), nv)
     r = N.shape[1]
     if r == 0:
-        return level_value(level, v_at), v_at
+        return level_value(level, v_at), v_at, 0.0
     mi = level.Ai.shape[0]
     n = r + mi
     # Variables (w, s): v = v_at + N w; the level's inequality rows li ≤ Ai v − s ≤ ui.
@@ -237,12 +243,15 @@ def level_optimum(g: Gathered, k: int, v_at: np.ndarray) -> tuple[float, np.ndar
     q = np.zeros(n)
     q[:r] = AN.T @ res
     rows, lo, hi = [N], [np.minimum(g.lb, v_at) - v_at], [np.maximum(g.ub, v_at) - v_at]
+    exact_lo, exact_hi = [g.lb - v_at], [g.ub - v_at]
     for Ai, li, ui in [(g.C, g.l, g.u)] + [(lv.Ai, lv.li, lv.ui) for lv in g.levels[:k]]:
         if Ai.shape[0]:
             Av = Ai @ v_at
             rows.append(Ai @ N)
             lo.append(np.minimum(li, Av) - Av)
             hi.append(np.maximum(ui, Av) - Av)
+            exact_lo.append(li - Av)
+            exact_hi.append(ui - Av)
     G = np.hstack([np.vstack(rows), np.zeros((sum(x.shape[0] for x in rows), mi))])
     lo_all, hi_all = _cat(lo), _cat(hi)
     if mi:
@@ -257,8 +266,67 @@ def level_optimum(g: Gathered, k: int, v_at: np.ndarray) -> tuple[float, np.ndar
         # quadprog and DAQP both broke a side that holds with equality at v_at (a
         # degenerate vertex, where pulling the side in is not possible): no optimum
         # to compare with at this level.
-        return float("nan"), v
-    return level_value(level, v), v
+        return float("nan"), v, 0.0
+    held = np.vstack(rows)
+    w = _project(x[:r], held, _finite(_cat(exact_lo), -1), _finite(_cat(exact_hi), 1))
+    gain = 0.0
+    if w is None:
+        # No point keeps the sides as written (v_at breaks some by rounding, and the
+        # levels above pin it there): keep them as loosely as v_at does, and say how
+        # much that leeway can be worth (see leeway_gain).
+        w = _project(x[:r], held, _finite(_cat(lo), -1), _finite(_cat(hi), 1))
+        m = held.shape[0]
+        exact_lo_all = np.concatenate([_cat(exact_lo), lo_all[m:]])
+        exact_hi_all = np.concatenate([_cat(exact_hi), hi_all[m:]])
+        exact_lo_all, exact_hi_all = _finite(exact_lo_all, -1), _finite(exact_hi_all, 1)
+        gain = leeway_gain(H, q, G, lo_all, hi_all, exact_lo_all, exact_hi_all)
+    v = v_at + N @ (x[:r] if w is None else w)
+    return level_value(level, v), v, gain
+
+
+def leeway_gain(H, q, G, lo, hi, exact_lo, exact_hi) -> float:
+    """An upper bound on what widening ``[exact_lo, exact_hi]`` to ``[lo, hi]`` lowers the optimum.
+
+    The optimal value of a convex QP is a convex function of its sides, so it
+    falls by at most ``Σ |λᵢ| δᵢ`` (multipliers at the wider sides, δ the
+    widening). In a level's variables the objective is half the level's squared
+    value (up to a constant), so the level's value² may lie up to twice this
+    above the reference's.
+    """
+    import qpsolvers
+
+    fl, fu = lo > -BIG, hi < BIG
+    A = np.vstack([G[fu], -G[fl]])
+    b = np.concatenate([hi[fu], -lo[fl]])
+    b_exact = np.concatenate([exact_hi[fu], -exact_lo[fl]])
+    sol = qpsolvers.solve_problem(qpsolvers.Problem(H, q, A, b), solver="quadprog")
+    if sol.z is None:
+        return float("inf")
+    return float(np.abs(sol.z) @ np.maximum(b - b_exact, 0.0))
+
+
+def _project(w: np.ndarray, G: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+    """The point nearest ``w`` with ``lo ≤ G w ≤ hi`` held exactly (quadprog, H = I), or None.
+
+    The reference QP's answer may break a side by 1e-10 where its Hessian is
+    badly conditioned, and ``v_at`` may break one by as much through the
+    rounding of the levels below the one checked. Where the levels above leave
+    a thin sliver (multipliers of 3e6 were seen on the mixed family), that much
+    is worth 1e-4 of a level's value: a level-optimal velocity would look
+    sub-optimal. The reference is therefore moved onto the sides as written
+    (``v_at``'s own overshoot not granted), so a better value there is proof.
+    """
+    import qpsolvers
+
+    if _overshoot(G @ w, lo, hi) == 0.0:
+        return w
+    fl, fu = lo > -BIG, hi < BIG
+    A = np.vstack([G[fu], -G[fl]])
+    b = np.concatenate([hi[fu], -lo[fl]])
+    x = qpsolvers.solve_qp(np.eye(w.size), -w, A, b, solver="quadprog")
+    if x is None or _overshoot(G @ x, lo, hi) > 1e-13 * (1.0 + float(np.max(np.abs(b)))):
+        return None
+    return x
 
 
 def minimum_norm_optimum(g: Gathered, v_at: np.ndarray) -> float:
@@ -271,11 +339,16 @@ def minimum_norm_optimum(g: Gathered, v_at: np.ndarray) -> float:
 
 @dataclass
 class Optimality:
-    """Per level: the value at ``v``, the independent optimum and the velocity reaching it."""
+    """Per level: the value at ``v``, the independent optimum and the velocity reaching it.
+
+    ``leeway``: what the reference gained from keeping a side only as loosely as
+    ``v`` does (0 when its point keeps every side as written; :func:`leeway_gain`).
+    """
 
     values: list[float]
     optima: list[float]
     best: list[np.ndarray] = field(default_factory=list)
+    leeway: list[float] = field(default_factory=list)
 
     def worst_gap(self) -> tuple[int, float]:
         gaps = [(a - b) / (1.0 + b) for a, b in zip(self.values, self.optima, strict=True)]
@@ -286,10 +359,11 @@ class Optimality:
 def level_optimality(g: Gathered, v: np.ndarray) -> Optimality:
     opt = Optimality([], [])
     for k, level in enumerate(g.levels):
-        best, v_best = level_optimum(g, k, v)
+        best, v_best, leeway = level_optimum(g, k, v)
         opt.values.append(level_value(level, v))
         opt.optima.append(best)
         opt.best.append(v_best)
+        opt.leeway.append(leeway)
     return opt
 
 
@@ -302,9 +376,14 @@ MU = 1e-10
 
 
 def assert_level_optimal(
-    g: Gathered, v: np.ndarray, rtol: float = 1e-7, what: str = "", mu: float = MU
+    g: Gathered,
+    v: np.ndarray,
+    rtol: float = 1e-7,
+    what: str = "",
+    mu: float = MU,
+    hard_tol: float = 1e-8,
 ) -> None:
-    """``v`` keeps the hard rows and box (1e-8) and is optimal level by level.
+    """``v`` keeps the hard rows and box (``hard_tol``) and is optimal level by level.
 
     A level passes when ``value² ≤ best² + 2 μ max(1, σ_max²) (‖v‖ + ‖v_best‖)²`` up to
     ``rtol`` of the level's scale (``1 +`` the larger of its optimum and its value at
@@ -315,7 +394,7 @@ def assert_level_optimal(
     cascade does the same); it matters only for residuals near
     ``sqrt(μ) σ_max ‖v‖`` (≈ 1e-5 for ‖v‖ ≈ 1).
     """
-    assert_hard_rows_hold(g, v, what)
+    assert_hard_rows_hold(g, v, what, hard_tol)
     opt = level_optimality(g, v)
     zero = np.zeros(g.nv)
     for k, (got, best) in enumerate(zip(opt.values, opt.optima, strict=True)):
@@ -326,7 +405,8 @@ def assert_level_optimal(
         scale = 1.0 + max(best, level_value(level, zero))
         sigma2 = max(1.0, float(np.linalg.norm(level.A, 2)) ** 2 if level.A.size else 0.0)
         reach = float(np.linalg.norm(v) + np.linalg.norm(opt.best[k]))
-        allowed = np.sqrt(best**2 + 2.0 * mu * sigma2 * reach**2) + rtol * scale
+        allowed = np.sqrt(best**2 + 2.0 * mu * sigma2 * reach**2 + 2.0 * opt.leeway[k])
+        allowed += rtol * scale
         assert got <= allowed, (
             f"{what} level {k} ({g.names[k] if g.names else ''}): value {got:.12g} but "
             f"{best:.12g} is reachable with the levels above held (allowed {allowed:.12g})"

@@ -46,6 +46,11 @@ from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.
 HARD_TOLERANCE = 1e-7
+#: μ of exact backends: weight of the directions a level leaves free, relative to σ_max².
+DEFAULT_REGULARIZATION = 1e-10
+#: Exact backends that take over a level QP the chosen backend failed (see _solve_qp),
+#: in the order tried: the compiled kernel has its own degenerate-vertex retries.
+FALLBACK_BACKENDS = ("kernel", "daqp", "quadprog")
 
 
 def check_on_infeasible(value: str) -> str:
@@ -62,6 +67,14 @@ class _Cascade:
         self.v = np.zeros(nv)
         self.Z: np.ndarray | None = None  # None: identity (all of R^nv is free)
         self.hard = hard
+        #: Largest overshoot of a hard row or bound that an accepted level QP left in
+        #: ``v`` (rows' units): within the backend's tolerance, so the levels below forgive it.
+        self.rounding = 0.0
+
+    @property
+    def scale(self) -> float:
+        """``1 + max |v*|``: the size rounding of the levels above is measured against."""
+        return 1.0 + _abs_max(self.v)
 
     @property
     def freedom(self) -> int:
@@ -118,15 +131,16 @@ class LexicographicQP:
         self.fast_path = bool(fast_path)
         # First-order backends lose accuracy on very ill-conditioned Hessians, so they
         # get a larger (still negligible) weight on the directions a level leaves free.
-        default = 1e-10 if self.backend.exact else 0.0
+        default = DEFAULT_REGULARIZATION if self.backend.exact else 0.0
         self.mu = default if regularization is None else float(regularization)
         # Damped least squares per level (σ/(σ² + λ²)), as the closed form's damping.
         self._lam2 = float(owner.damping or 0.0) ** 2
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
-        self._last_v = np.zeros(0)
         self._fallback: Any = None
+        #: What the fallback backends solved during the current step (see _solve_qp).
+        self._fallbacks: list[str] = []
         #: Level QPs a second exact backend solved after this one failed (see _solve_qp).
         self.fallback_solves = 0
 
@@ -140,6 +154,7 @@ class LexicographicQP:
         eps = owner.eps
         hard = gather_hard(configuration, dt, owner.limits, owner.constraints)
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
+        self._fallbacks = []
         state, report = self._hard_level(hard, 0, result)
         if report is not None:
             if not self._held(report) and self.on_infeasible == "raise":
@@ -159,6 +174,8 @@ class LexicographicQP:
         for report in result.levels:  # the caller owns `v` and may change it in place
             report.evaluate_at(result.v)
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
+        if self._fallbacks:
+            result.fallback = "; ".join(self._fallbacks)
         self.last_result = result
         return v
 
@@ -227,6 +244,7 @@ class LexicographicQP:
             x, slack = self._level_qp(state, split, Ai, li, ui, ci, slot, report)
             result.qp_calls += 1
             state.v = state.v + B @ x
+            state.rounding = max(state.rounding, state.hard.inequality_violation(state.v))
         if mi:
             finite_lo, finite_hi = np.isfinite(li), np.isfinite(ui)
             pad = 1e-10 * (1.0 + np.abs(slack))
@@ -267,7 +285,11 @@ class LexicographicQP:
         qp = QP(H, g)
         qp.C, qp.l, qp.u = self._constraints_in(state, B, Ai, li, ui)
         level = slot if isinstance(slot, int) else None
-        x = self._solve_qp(qp, ("lex", slot), level)
+        # x = 0 with the slacks the level's rows need at v* keeps every side.
+        known = np.zeros(n)
+        if mi:
+            known[r:] = _violation(Ai @ state.v, li, ui)
+        x = self._solve_qp(qp, ("lex", slot), level, known, state)
         return x[:r], x[r:]
 
     def _constraints_in(
@@ -313,8 +335,9 @@ class LexicographicQP:
             C[start:, r:].flat[:: mi + 1] = -1.0
             np.subtract(li, Av, out=lo[start:])
             np.subtract(ui, Av, out=hi[start:])
-        _keep_zero_feasible(lo, hi, self._slop(v))
-        return _prune(C, lo, hi, nb)
+        norms = _row_norms(C)
+        _keep_zero_feasible(lo, hi, self._row_slop(state, norms))
+        return _prune(C, lo, hi, norms, nb)
 
     # ------------------------------------------------------------ the rest
     def _minimum_norm(self, state: _Cascade, result: SolveResult) -> None:
@@ -330,32 +353,39 @@ class LexicographicQP:
             return
         qp = QP(np.eye(r), Z.T @ state.v)
         qp.C, qp.l, qp.u = self._constraints_in(state, Z)
-        state.v = state.v + Z @ self._solve_qp(qp, ("lex", "final"), None)
+        x = self._solve_qp(qp, ("lex", "final"), None, np.zeros(r), state)
+        state.v = state.v + Z @ x
         result.qp_calls += 1
 
-    def _solve_qp(self, qp: Any, slot: Hashable, level: int | None) -> np.ndarray:
-        """Backend solve, with two retries for a QP that ``x = 0`` is known to satisfy.
+    def _solve_qp(
+        self, qp: Any, slot: Hashable, level: int | None, known: np.ndarray, state: _Cascade
+    ) -> np.ndarray:
+        """Backend solve, retried when the QP is known to be feasible.
 
-        The levels above leave ``v*`` feasible, so ``x = 0`` satisfies every level
-        QP up to rounding; a backend that still fails has met a degenerate
-        vertex: bounds made active above meet at ``x = 0`` in more rows than
-        there are variables, some nearly parallel. Dual active-set solvers
-        (quadprog, DAQP) may then call the feasible QP infeasible. Retries:
+        ``known`` keeps every side of ``qp`` up to rounding (``x = 0``, plus the
+        slacks of the level's rows at ``v*`` on an inequality level): the levels
+        above leave ``v*`` feasible. A backend that still fails has met a
+        degenerate vertex (bounds made active above meet at ``v*`` in more rows
+        than there are variables, some nearly parallel), where dual active-set
+        solvers may call a feasible QP infeasible, or has run out of iterations
+        or accuracy (first-order solvers). Retries:
 
-        1. the same backend with every side widened by 1e-12 (relative), which
-           removes exact degeneracy at an overshoot far below any tolerance;
-        2. the other exact active-set backends (quadprog, DAQP) in turn, on the
-           widened QP. Their answer passes the same final checks.
+        1. the same backend with every side widened by 1e-12 of
+           ``1 + max |v*|``, which removes exact degeneracy far below any
+           tolerance;
+        2. the exact active-set backends (the compiled kernel, DAQP, quadprog)
+           in turn, on the widened QP. Their answer passes the same final
+           checks, and ``last_result.fallback`` names the level and backend.
 
-        A QP that ``x = 0`` does not satisfy (a bound the robot already breaks,
+        A QP that ``known`` does not satisfy (a bound the robot already breaks,
         or a real conflict) is not retried: its error goes to the caller.
         """
         try:
             return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
         except SolverError as first:
-            if qp.C is None or np.any(qp.l > 0.0) or np.any(qp.u < 0.0):
+            if qp.C is None or not _keeps(qp, known, self._row_slop(state, _row_norms(qp.C))):
                 raise
-            widen = 1e-12 * (1.0 + float(np.max(np.abs(self._last_v), initial=0.0)))
+            widen = 1e-12 * state.scale
             qp.l, qp.u = qp.l - widen, qp.u + widen
             try:
                 return self.backend.solve(
@@ -363,12 +393,16 @@ class LexicographicQP:
                 )
             except SolverError:
                 pass
+            if self.mu == 0.0:  # exact backends want a definite Hessian (see regularization)
+                qp.H = _regularized(qp.H)
             for other in self._fallback_backends():
                 try:
                     x = other.solve(qp, slot=(slot, "fallback"), level=level, **_trusted(other))
                 except SolverError:
                     continue
                 self.fallback_solves += 1
+                where = "the minimum-norm step" if level is None else f"level {level}"
+                self._fallbacks.append(f"{where}: {other.name} ({first.status or first})")
                 return x
             raise first from None
 
@@ -379,7 +413,7 @@ class LexicographicQP:
             installed = available_solvers()
             self._fallback = [
                 get_backend(name)
-                for name in ("quadprog", "daqp")
+                for name in FALLBACK_BACKENDS
                 if name != self.backend.name and name in installed
             ]
         return self._fallback
@@ -390,10 +424,14 @@ class LexicographicQP:
             return HARD_TOLERANCE
         return max(HARD_TOLERANCE, 1e3 * self.backend.tolerance)
 
-    def _slop(self, v: np.ndarray) -> float:
-        """Overshoot of a bound that counts as rounding of the levels above (see below)."""
-        self._last_v = v
-        return max(1e-9, self.backend.tolerance) * (1.0 + _abs_max(v))
+    def _row_slop(self, state: _Cascade, norms: np.ndarray) -> np.ndarray:
+        """Overshoot of each row that counts as rounding of the levels above.
+
+        The backend's tolerance per unit row norm (what ``backends._problem.verify``
+        accepts), and at least what the accepted QPs above actually left.
+        """
+        base = max(1e-9, self.backend.tolerance) * state.scale
+        return np.maximum(base * np.maximum(norms, 1.0), 1.01 * state.rounding)
 
     def _raise_infeasible(
         self, configuration: AnyConfiguration, dt: float, hard: HardSet, report: LevelReport
@@ -414,14 +452,14 @@ class LexicographicQP:
         )
 
 
-def _keep_zero_feasible(lo: np.ndarray, hi: np.ndarray, slop: float) -> None:
+def _keep_zero_feasible(lo: np.ndarray, hi: np.ndarray, slop: np.ndarray) -> None:
     """Widen ``lo ≤ C x ≤ hi`` in place: ``x = 0`` stays feasible when ``v*`` is past by rounding.
 
     A higher level's QP may leave ``v*`` past a bound it made active by the
     backend's rounding (1e-16 for daqp, 1e-12 for quadprog); with little
     freedom left, two such rows can then exclude every ``x`` and an exact
     solver reports the next level infeasible. Only overshoots up to ``slop``
-    are forgiven: a bound ``v*`` really breaks (a joint outside its range
+    (per row) are forgiven: a bound ``v*`` really breaks (a joint outside its range
     before the first QP) is kept, and the final check still bounds the result.
     """
     # lo in (0, slop] becomes 0; lo <= 0 is unchanged by the minimum; lo > slop is kept.
@@ -430,7 +468,7 @@ def _keep_zero_feasible(lo: np.ndarray, hi: np.ndarray, slop: float) -> None:
 
 
 def _prune(
-    C: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_bounded: int = 0
+    C: np.ndarray, lo: np.ndarray, hi: np.ndarray, norms: np.ndarray, n_bounded: int = 0
 ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
     """Drop rows this level cannot move (``‖Cᵢ‖ ≈ 0``) and rows with no finite side.
 
@@ -439,11 +477,10 @@ def _prune(
     can fail on such degenerate rows. Such a row is kept only if ``x = 0``
     breaks it, so a real inconsistency still reaches the solver.
     """
-    norms2 = np.add.reduce(C * C, axis=1)
-    if not norms2.size:
+    if not norms.size:
         return None, None, None
-    floor = 1e-10 * (1.0 + float(np.sqrt(_largest(norms2))))
-    keep = norms2 > floor * floor  # movable
+    floor = 1e-10 * (1.0 + float(_largest(norms)))
+    keep = norms > floor  # movable
     keep |= lo > 0.0  # broken: kept whether movable or not
     keep |= hi < 0.0
     if n_bounded < lo.size:  # the first n_bounded rows have a finite side by construction
@@ -460,6 +497,30 @@ _largest = np.maximum.reduce  # np.max's Python wrapper costs more than the redu
 
 def _abs_max(v: np.ndarray) -> float:
     return float(_largest(np.abs(v))) if v.size else 0.0
+
+
+def _regularized(H: np.ndarray) -> np.ndarray:
+    """``H`` with its diagonal raised to the exact backends' default μ (relative to its largest).
+
+    The cascade's level QPs have a diagonal Hessian; with ``regularization=0``
+    (first-order backends) the free directions have zero curvature, which an
+    exact dual active-set backend cannot factor.
+    """
+    H = H.copy()
+    diag = H.diagonal()
+    floor = DEFAULT_REGULARIZATION * max(1.0, float(np.max(diag, initial=0.0)))
+    H.flat[:: H.shape[0] + 1] = np.maximum(diag, floor)
+    return H
+
+
+def _row_norms(C: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.add.reduce(C * C, axis=1))
+
+
+def _keeps(qp: QP, x: np.ndarray, slop: np.ndarray) -> bool:
+    """Whether ``x`` keeps every side of ``qp``'s rows up to ``slop`` (per row)."""
+    Cx = qp.C @ x
+    return not (np.any(Cx < qp.l - slop) or np.any(Cx > qp.u + slop))
 
 
 def _violation(Av: np.ndarray, l: np.ndarray, u: np.ndarray) -> np.ndarray:

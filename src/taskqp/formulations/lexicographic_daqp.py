@@ -9,6 +9,13 @@ level's equality rows are therefore first rewritten by
 same least-squares objective. DAQP regularises each level's slack problem
 (about 1e-8 relative), so results agree with the cascade to ~1e-7, not to
 rounding; no singular-value truncation is applied (``eps`` is ignored).
+
+Inequality rows cannot be rewritten that way: DAQP minimises
+``Σ (sᵢ/‖aᵢ‖)²`` over a level's violations ``sᵢ``, the cascade ``Σ (cᵢ sᵢ)²``, and
+scaling a row changes neither. The two have the same minimiser only when every
+``cᵢ‖aᵢ‖`` of the level is the same and the level has no equality rows (or a
+single row); any other level is refused (:func:`_check_weighting`) rather than
+solved to a different optimum than the one asked for.
 """
 
 from __future__ import annotations
@@ -67,9 +74,11 @@ class DaqpHierarchy:
             A, b, _ = level_equality_rows(level, configuration, dt)
             eq_blocks.append((A, b))
             parts = []
+            inequalities = level_inequality_rows(level, configuration, dt)
+            _check_weighting(level.label, A, inequalities)
             if A.shape[0]:
                 parts.append(equalize_rows(A, b))
-            for ineq in level_inequality_rows(level, configuration, dt):
+            for ineq in inequalities:
                 parts.append(HierarchyLevel(ineq.A, ineq.lower, ineq.upper, ineq.name))
             if not parts:
                 continue
@@ -99,3 +108,39 @@ class DaqpHierarchy:
         result.hard, result.active_tolerance = hard, NATIVE_TOLERANCE
         self.last_result = result
         return v
+
+
+#: Relative spread of ``cᵢ‖aᵢ‖`` within a level that still counts as one weight.
+WEIGHT_RTOL = 1e-9
+
+
+def _check_weighting(label: str, A_eq: np.ndarray, inequalities: list[Any]) -> None:
+    """Refuse a level whose inequality rows DAQP would weight otherwise than the cascade.
+
+    Raises:
+        UnsupportedError: the level mixes equality and inequality rows, or its
+            inequality rows have different ``cᵢ‖aᵢ‖`` (names the level and the fix).
+    """
+    if not inequalities:
+        return
+    A = np.vstack([r.A for r in inequalities])
+    cost = np.concatenate([np.broadcast_to(r.cost, (r.A.shape[0],)) for r in inequalities])
+    weight = cost * np.linalg.norm(A, axis=1)
+    weight = weight[weight > 0.0]  # a zero row or a zero cost: constant, no weight to match
+    fix = (
+        "Drop native_hierarchy=True (the cascade on solver='daqp' solves this stack exactly), "
+        "or give that level only inequality rows, each with the cost k/‖aᵢ‖ for one k"
+    )
+    if A_eq.shape[0] and weight.size:
+        raise UnsupportedError(
+            f"native_hierarchy=True cannot solve {label} as asked: it mixes equality and "
+            "inequality rows, and DAQP's hierarchical mode weights each inequality row by "
+            f"1/‖aᵢ‖² against the equality rows, which would move the level's optimum. {fix}"
+        )
+    if weight.size > 1 and np.ptp(weight) > WEIGHT_RTOL * np.max(weight):
+        raise UnsupportedError(
+            f"native_hierarchy=True cannot solve {label} as asked: DAQP's hierarchical mode "
+            "weights each inequality row's violation by 1/‖aᵢ‖², not by its cost cᵢ, and here "
+            f"cᵢ‖aᵢ‖ ranges from {float(np.min(weight)):.3g} to {float(np.max(weight)):.3g}, so "
+            f"the level would come out at a different optimum than the cascade's. {fix}"
+        )

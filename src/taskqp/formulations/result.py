@@ -89,8 +89,11 @@ class SolveResult:
         qp_calls: QPs solved (0: every level took its closed-form step).
         hard: The hard limits and rows (for ``active``).
         active_tolerance: Distance to a side under which it counts as active.
-        fallback: Set when the compiled kernel could not finish the step and an
-            exact Python backend solved it instead: ``"daqp (why)"``.
+        fallback: None when the chosen backend solved every QP of the step. Else
+            what took over: for the compiled kernel ``"daqp (why)"`` (the Python
+            reference on DAQP solved the step); for a cascade on a named backend
+            the levels an exact backend re-solved after it failed, e.g.
+            ``"level 3: kernel (no solution found)"``.
     """
 
     def __init__(
