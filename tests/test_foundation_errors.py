@@ -163,11 +163,11 @@ def test_linear_task_shapes():
 def test_nan_in_targets(planar):
     nan3 = np.array([0.0, np.nan, 0.0])
     with _raises(ex.NonFiniteError, "target"):
-        tq.ComTask(nan3)
+        tq.ComTask(target=nan3)
     q = planar.q0.copy()
     q[0] = np.nan
     with _raises(ex.NonFiniteError, "target"):
-        tq.PostureTask(q)
+        tq.PostureTask(target=q)
     pose = pin.SE3.Identity()
     pose.translation = nan3
     with _raises(ex.InvalidInputError, "end_effector", "NaN"):
@@ -189,7 +189,7 @@ def test_task_without_target(planar):
 
 def test_posture_target_of_wrong_size(planar):
     with _raises(ex.ConfigurationError, "nq=5"):
-        tq.PostureTask(np.zeros(3)).compute_rows(tq.Configuration(planar), 0.01)
+        tq.PostureTask(target=np.zeros(3)).compute_rows(tq.Configuration(planar), 0.01)
 
 
 # ----------------------------------------------- closed-form restrictions

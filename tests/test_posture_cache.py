@@ -41,7 +41,7 @@ def test_cached_posture_jacobian_cannot_be_written() -> None:
 
 def test_bad_target_is_caught_after_a_good_one_and_on_another_robot() -> None:
     talos, panda = tq.Robot.from_example("talos"), tq.Robot.from_example("panda")
-    task = tq.PostureTask(talos.q0.copy())
+    task = tq.PostureTask(target=talos.q0.copy())
     task.compute_rows(tq.Configuration(talos), 0.01)  # validated and cached for Talos
     with pytest.raises(ConfigurationError, match="nq=7"):
         task.compute_rows(tq.Configuration(panda), 0.01)  # Talos's target on a Panda

@@ -76,7 +76,7 @@ def test_frame_task_error_is_log_of_pose_error(panda, rng):
 def test_com_task_jacobian(robot, rng):
     q = random_configuration(robot, rng)
     cfg = tq.Configuration(robot, q)
-    task = tq.ComTask(cfg.get_com_in_world() + rng.standard_normal(3) * 0.1, gain=0.8)
+    task = tq.ComTask(target=cfg.get_com_in_world() + rng.standard_normal(3) * 0.1, gain=0.8)
     check_task_jacobian(task, robot, q)
 
 
@@ -100,7 +100,7 @@ def test_com_position_against_mass_weighted_sum(robot, rng):
 def test_posture_task_jacobian(robot, rng, include_floating_base):
     q = random_configuration(robot, rng)
     target = random_configuration(robot, rng)
-    task = tq.PostureTask(target, gain=0.3, include_floating_base=include_floating_base)
+    task = tq.PostureTask(target=target, gain=0.3, include_floating_base=include_floating_base)
     check_task_jacobian(task, robot, q)
     n_rows = task.compute_jacobian(tq.Configuration(robot, q)).shape[0]
     floating = robot.has_floating_base and not include_floating_base

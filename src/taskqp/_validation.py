@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import math
-from typing import Any
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
-from .exceptions import InvalidInputError, NonFiniteError, ShapeError
+from .exceptions import InvalidInputError, NonFiniteError, ShapeError, WrongTypeError
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 _FLOAT = np.dtype(float)
 
@@ -20,6 +24,44 @@ def all_finite(arr: np.ndarray) -> bool:
     """
     total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
     return math.isfinite(total) or bool(np.isfinite(arr).all())
+
+
+def plain(value: Any) -> str:
+    """``value`` for a message: numbers as ``-1`` or ``0.25``, not ``np.float64(-1.0)``."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return f"{float(value):.6g}" if isinstance(value, (float, np.floating)) else str(value)
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
+        return np.array2string(value, precision=6, separator=", ", threshold=12)
+    return repr(value)
+
+
+def keyword_only(positional: int, pink: str, spelling: str) -> Callable[[_F], _F]:
+    """Refuse positional arguments past the first ``positional`` of an ``__init__``, saying why.
+
+    For constructors whose argument order differs from Pink's (``pink``), so that
+    a Pink habit such as ``PostureTask(1e-3)`` fails at once with the keyword
+    ``spelling`` instead of silently meaning something else.
+    """
+
+    def decorate(init: _F) -> _F:
+        @functools.wraps(init)
+        def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
+            if len(args) > positional:
+                cls = type(self).__name__
+                given = ", ".join(plain(a) for a in args[positional:])
+                raise WrongTypeError(
+                    f"{cls} got positional argument(s) {given}; its arguments "
+                    f"{f'after the first {positional} ' if positional else ''}are keyword-only "
+                    "because "
+                    f"their order differs from Pink's {pink}. Write {spelling}"
+                )
+            return init(self, *args, **kwargs)
+
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
 
 
 def as_float_array(x: Any) -> np.ndarray:
@@ -43,7 +85,9 @@ def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarr
     try:
         arr = np.array(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
     except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"{name} must be a vector of numbers, got {value!r}") from exc
+        raise InvalidInputError(
+            f"{name} must be a vector of numbers, got {_describe(value)}"
+        ) from exc
     if arr is None:
         raise ShapeError(f"{name} must be a 1-D vector, got an array of shape {np.shape(value)}")
     if size is not None and arr.size != size:
@@ -52,6 +96,18 @@ def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarr
         bad = np.flatnonzero(~np.isfinite(arr))
         raise NonFiniteError(f"{name} holds NaN or inf at index {bad.tolist()}; pass finite values")
     return arr
+
+
+def _describe(value: Any) -> str:
+    """A short description of a value that is not a vector, with the way out for known ones."""
+    kind = type(value)
+    if kind.__module__.split(".")[0] == "pink" and kind.__name__ == "Configuration":
+        return (
+            "a pink.Configuration; build a taskqp one from its model and q: "
+            "tq.Configuration(pink_configuration.model, pink_configuration.q)"
+        )
+    text = repr(value)
+    return text if len(text) <= 80 else f"a {kind.__name__}"
 
 
 def as_finite_matrix(
@@ -89,6 +145,23 @@ def check_dt(dt: Any) -> float:
     return value
 
 
+def check_gain(value: Any, owner: str, what: str = "of the error removed per step") -> float:
+    """A feedback gain: a finite number in [0, 1], the fraction ``what`` (1 = all of it)."""
+    try:
+        gain = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"gain of {owner!r} must be a number, got {value!r}") from exc
+    if not (math.isfinite(gain) and 0.0 <= gain <= 1.0):
+        from .exceptions import TaskDefinitionError
+
+        raise TaskDefinitionError(
+            f"gain of {owner!r} must be in [0, 1] (the fraction {what}; 1 removes it in "
+            f"one step, more overshoots), got {plain(value)}; for a faster response use "
+            "gain=1 or a shorter dt"
+        )
+    return gain
+
+
 def check_nonnegative(value: Any, name: str, owner: str = "") -> float | np.ndarray:
     """Check a scalar or vector of costs/gains: finite and >= 0. Returns float or array."""
     where = f" of {owner}" if owner else ""
@@ -96,12 +169,12 @@ def check_nonnegative(value: Any, name: str, owner: str = "") -> float | np.ndar
     if not np.all(np.isfinite(arr)):
         from .exceptions import TaskDefinitionError
 
-        raise TaskDefinitionError(f"{name}{where} must be finite, got {value!r}")
+        raise TaskDefinitionError(f"{name}{where} must be finite, got {plain(value)}")
     if np.any(arr < 0.0):
         from .exceptions import TaskDefinitionError
 
         raise TaskDefinitionError(
-            f"{name}{where} must be >= 0, got {value!r}; use 0 to switch a term off"
+            f"{name}{where} must be >= 0, got {plain(value)}; use 0 to switch a term off"
         )
     if arr.ndim == 0:
         return float(arr)

@@ -4,6 +4,13 @@
 first. Within a level, tasks combine by their costs; between levels, the
 lexicographic and null-space formulations keep strict priority, and the
 weighted formulation sums every task by its cost.
+
+A flat list of two or more tasks, ``Stack([hand, posture])``, is refused: a
+Pink user means one level where the tasks trade off by cost, a reader of
+``Stack([[feet], [hands]])`` one level per task. Say which:
+``Stack([[hand, posture]])`` (or :meth:`Stack.single`) for one level,
+``Stack([[hand], [posture]])`` (or :meth:`Stack.one_per_level`) for strict
+priorities.
 """
 
 from __future__ import annotations
@@ -42,11 +49,15 @@ class Stack:
     """Ordered priority levels, the first the most important.
 
     Args:
-        levels: A sequence whose items are a task or a sequence of tasks.
+        levels: A sequence of levels, each a sequence of tasks (a level of one
+            task may be the bare task, e.g. ``Stack([[feet], com, [posture]])``),
+            or a single task.
         names: Optional label per level.
 
     Raises:
-        StackError: no level, an empty level, or an item that is not a task.
+        StackError: no level, an empty level, an item that is not a task, the
+            same task object twice, or a flat list of two or more bare tasks
+            (ambiguous: the message shows both nested spellings).
     """
 
     def __init__(
@@ -56,9 +67,16 @@ class Stack:
     ) -> None:
         if isinstance(levels, BaseTask):
             levels = [levels]
+        if isinstance(levels, str) or not isinstance(levels, Iterable):
+            raise StackError(
+                f"a stack is a list of levels, each a list of tasks; got {levels!r}. "
+                "Write e.g. Stack([[hand], [posture]])"
+            )
         levels = list(levels)
         if not levels:
             raise StackError("the stack is empty; give at least one level, e.g. Stack([[task]])")
+        if len(levels) > 1 and all(isinstance(item, BaseTask) for item in levels):
+            raise StackError(_flat_list_message(levels))
         if names is not None and len(names) != len(levels):
             raise StackError(f"{len(names)} level names for {len(levels)} levels")
         self.levels: list[Level] = []
@@ -73,11 +91,17 @@ class Stack:
                         "(FrameTask, PostureTask, LinearTask...)"
                     )
             self.levels.append(Level(tasks, names[i - 1] if names else "", i))
+        _check_no_repeats(self.levels)
 
     @classmethod
     def single(cls, tasks: Iterable[BaseTask]) -> Stack:
-        """One level holding every task (what the weighted formulation sums)."""
+        """One level holding every task, traded off by their costs (Pink's meaning of a list)."""
         return cls([list(tasks)])
+
+    @classmethod
+    def one_per_level(cls, tasks: Iterable[BaseTask]) -> Stack:
+        """One level per task, the first the most important: ``[[t1], [t2], ...]``."""
+        return cls([[t] for t in tasks])
 
     @property
     def tasks(self) -> list[BaseTask]:
@@ -98,6 +122,38 @@ class Stack:
         return f"Stack([{inner}])"
 
 
+def _flat_list_message(tasks: Sequence[BaseTask]) -> str:
+    names = [t.name for t in tasks]
+    one = "[[" + ", ".join(names) + "]]"
+    each = "[" + ", ".join(f"[{n}]" for n in names) + "]"
+    return (
+        f"a flat list of tasks ({', '.join(repr(n) for n in names)}) is ambiguous: nest it. "
+        f"One level where the tasks trade off by cost (what Pink's task list means): "
+        f"Stack({one}) or Stack.single(tasks); one level per task, strict priorities in "
+        f"list order: Stack({each}) or Stack.one_per_level(tasks)"
+    )
+
+
+def _check_no_repeats(levels: Sequence[Level]) -> None:
+    """The same task object twice would count its rows twice (or fight itself across levels)."""
+    seen: dict[int, Level] = {}
+    for level in levels:
+        for task in level.tasks:
+            first = seen.get(id(task))
+            if first is not None:
+                where = (
+                    f"twice in level {level.index}"
+                    if first is level
+                    else f"in level {first.index} and in level {level.index}"
+                )
+                raise StackError(
+                    f"task {task.name!r} appears {where}; a task object may stand once in a "
+                    "stack. Remove the repeat, or make a second task (e.g. with another cost) "
+                    "if you mean two different objectives"
+                )
+            seen[id(task)] = level
+
+
 def as_stack(stack: Stack | BaseTask | Sequence) -> Stack:
-    """Accept a :class:`Stack`, a task, or a nested list of tasks."""
+    """Accept a :class:`Stack`, a task, or a nested list of tasks (see :class:`Stack`)."""
     return stack if isinstance(stack, Stack) else Stack(stack)

@@ -6,11 +6,11 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_dt
+from .._validation import check_dt, plain
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ._joints import finite_or_inf, one_dof_indices
-from .limit import Limit
+from .limit import Limit, reject_model
 
 
 def _limit_array(value: Any, what: str) -> np.ndarray:
@@ -38,6 +38,10 @@ class ConfigurationLimit(Limit):
         q_min, q_max: Position limits (size nq; ±inf where free). Default: the
             model's. Required when the configuration is a plain joint vector.
 
+    There is no model argument (Pink's ``ConfigurationLimit(model,
+    config_limit_gain)``): the model comes from the configuration, and a model
+    passed first is refused with the spelling to use.
+
     Raises:
         LimitError: gain outside (0, 1], NaN in a limit, or q_min > q_max.
     """
@@ -48,10 +52,15 @@ class ConfigurationLimit(Limit):
     fresh_bounds = True
 
     def __init__(self, gain: float = 0.5, q_min: Any = None, q_max: Any = None) -> None:
-        gain = float(gain)
+        reject_model(gain, "ConfigurationLimit", "ConfigurationLimit(gain=0.5)")
+        try:
+            value = float(gain)
+        except (TypeError, ValueError) as exc:
+            raise LimitError(f"ConfigurationLimit gain must be a number, got {gain!r}") from exc
+        gain = value
         if not np.isfinite(gain) or not 0.0 < gain <= 1.0:
             raise LimitError(
-                f"ConfigurationLimit gain must be in (0, 1], got {gain!r}; 0.5 halves the "
+                f"ConfigurationLimit gain must be in (0, 1], got {plain(gain)}; 0.5 halves the "
                 "distance to a limit per step at most"
             )
         if (q_min is None) != (q_max is None):

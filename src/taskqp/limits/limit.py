@@ -3,10 +3,23 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..configuration import AnyConfiguration
+from ..exceptions import LimitError
+from ..robot import Robot
+
+
+def reject_model(value: Any, owner: str, spelling: str) -> None:
+    """Refuse a model where a number is expected: Pink's limits take the model first."""
+    if isinstance(value, (pin.Model, pin.Data, Robot)):
+        raise LimitError(
+            f"{owner} takes no model (Pink's {owner}(model, ...) does): taskqp's limits read "
+            f"the model from the configuration at each solve. Write {spelling}"
+        )
 
 
 class Limit(ABC):

@@ -6,10 +6,11 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import plain
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ._joints import finite_or_inf, one_dof_indices
-from .limit import Limit
+from .limit import Limit, reject_model
 
 
 def check_positive_limits(values: np.ndarray, names: list[str], owner: str, hint: str) -> None:
@@ -18,7 +19,7 @@ def check_positive_limits(values: np.ndarray, names: list[str], owner: str, hint
     if bad.size:
         i = int(bad[0])
         raise LimitError(
-            f"{owner}: the limit of {names[i]!r} is {values[i]!r}, it must be > 0 "
+            f"{owner}: the limit of {names[i]!r} is {plain(values[i])}, it must be > 0 "
             f"(inf for no limit); {hint}"
         )
 
@@ -43,6 +44,10 @@ class VelocityLimit(Limit):
             this also works on a plain joint vector. A scalar: that limit on
             every one-DoF joint (every entry of a plain joint vector).
 
+    There is no model argument (Pink's ``VelocityLimit(model, velocity_limit)``):
+    the model comes from the configuration, and a model passed first is
+    refused with the spelling to use.
+
     Raises:
         LimitError: a limit ≤ 0 or NaN, or no limits available.
     """
@@ -52,7 +57,14 @@ class VelocityLimit(Limit):
     #: compute_bounds returns new float64 arrays every call (the box keeps them).
     fresh_bounds = True
 
-    def __init__(self, v_max: Any = None) -> None:
+    def __init__(self, v_max: Any = None, *pink_arguments: Any) -> None:
+        reject_model(v_max, "VelocityLimit", "VelocityLimit() or VelocityLimit(v_max=...)")
+        if pink_arguments:
+            raise LimitError(
+                "VelocityLimit takes one argument, v_max (rad/s; size nv, a scalar, or None "
+                "for the model's limits); Pink's VelocityLimit(model, velocity_limit) is "
+                "VelocityLimit(v_max=velocity_limit) here"
+            )
         self.v_max = (
             None
             if v_max is None
@@ -98,4 +110,6 @@ class VelocityLimit(Limit):
         return -v_max, v_max.copy()
 
     def __repr__(self) -> str:
-        return "VelocityLimit(model)" if self.v_max is None else f"VelocityLimit({self.v_max})"
+        if self.v_max is None:
+            return "VelocityLimit(model)"
+        return f"VelocityLimit(v_max={plain(self.v_max)})"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_finite_vector
+from .._validation import as_finite_vector, keyword_only
 from ..configuration import AnyConfiguration
 from ..exceptions import TaskDefinitionError
 from .task import Task
@@ -18,11 +18,21 @@ class ComTask(Task):
     Args:
         target: Target CoM position in the world (3, m), or None until :meth:`set_target`.
         cost: Cost per axis (scalar or 3), per m.
-        gain: Fraction of the error removed per step.
+        gain: Fraction of the error removed per step, in [0, 1].
+
+    Every argument is keyword-only: Pink's ``ComTask(cost)`` takes the cost
+    first, which here would be read as the target.
     """
 
+    @keyword_only(
+        0,
+        "ComTask(cost, lm_damping, gain)",
+        "ComTask(target=[x, y, z]) for a target (m, world), ComTask(cost=...) for a cost "
+        "(Pink's first argument)",
+    )
     def __init__(
         self,
+        *,
         target: np.ndarray | None = None,
         cost: float | np.ndarray = 1.0,
         gain: float = 1.0,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_nonnegative
+from .._validation import check_gain
 from ..configuration import AnyConfiguration
 from ..exceptions import NonFiniteError, ShapeError, TaskDefinitionError
 from .task import InequalityRows, InequalityTask
@@ -23,7 +23,7 @@ class ComBoxTask(InequalityTask):
     Args:
         lower: Lower corner (3, m; -inf for an open side, e.g. the z axis).
         upper: Upper corner (3, m; +inf for an open side).
-        gain: Fraction of the distance to a face allowed per step, in (0, 1].
+        gain: Fraction of the distance to a face allowed per step, in [0, 1].
         cost: Slack cost per axis when used as a soft priority level.
     """
 
@@ -36,7 +36,7 @@ class ComBoxTask(InequalityTask):
         name: str | None = None,
     ) -> None:
         super().__init__(cost, name or "com_box")
-        self.gain = float(check_nonnegative(gain, "gain", self.name))
+        self.gain = check_gain(gain, self.name, "of the distance to a face allowed per step")
         self.set_box(lower, upper)
 
     def set_box(self, lower: np.ndarray, upper: np.ndarray) -> None:

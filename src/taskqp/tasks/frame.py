@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 
 from .. import kernel
-from .._validation import as_finite_vector, check_nonnegative
+from .._validation import as_finite_vector, check_nonnegative, keyword_only
 from ..configuration import AnyConfiguration
-from ..exceptions import InvalidInputError, TaskDefinitionError
+from ..exceptions import InvalidInputError, TaskDefinitionError, WrongTypeError
 from .task import Task
 
 
@@ -46,13 +46,23 @@ class FrameTask(Task):
             until :meth:`set_target` / :meth:`set_target_from_configuration`.
         position_cost: Cost of the three linear rows (scalar or per local axis), per m.
         orientation_cost: Cost of the three angular rows (scalar or per local axis), per rad.
-        gain: Fraction of the error removed per step.
+        gain: Fraction of the error removed per step, in [0, 1].
+
+    ``frame`` and ``target`` may be positional, the rest is keyword-only: Pink's
+    ``FrameTask(frame, position_cost, orientation_cost)`` puts the costs where
+    this class has the target (a number there is refused with the spelling).
     """
 
+    @keyword_only(
+        2,
+        "FrameTask(frame, position_cost, orientation_cost, lm_damping, gain)",
+        "FrameTask(frame, target=pose, position_cost=1.0, orientation_cost=1.0, gain=1.0)",
+    )
     def __init__(
         self,
         frame: str,
         target: pin.SE3 | None = None,
+        *,
         position_cost: float | np.ndarray = 1.0,
         orientation_cost: float | np.ndarray = 1.0,
         gain: float = 1.0,
@@ -94,9 +104,16 @@ class FrameTask(Task):
         if isinstance(target, np.ndarray) and target.shape == (4, 4):
             target = pin.SE3(target)
         if not isinstance(target, pin.SE3):
-            raise InvalidInputError(
+            pink = (
+                "; a number here is Pink's order FrameTask(frame, position_cost, "
+                "orientation_cost): write FrameTask(frame, position_cost=..., "
+                "orientation_cost=...)"
+                if np.ndim(target) == 0 and isinstance(target, (int, float, np.number))
+                else ""
+            )
+            raise WrongTypeError(
                 f"target of frame task {self.frame!r} must be a pin.SE3 (or a 4x4 matrix), "
-                f"got {type(target).__name__}"
+                f"got {type(target).__name__}{pink}"
             )
         if not (np.all(np.isfinite(target.translation)) and np.all(np.isfinite(target.rotation))):
             raise InvalidInputError(f"target of frame task {self.frame!r} holds NaN or inf")

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._validation import check_nonnegative
-from ..configuration import AnyConfiguration
+from ..configuration import AnyConfiguration, as_configuration
 from ..costs.cost import Cost
 from ..exceptions import ShapeError, TaskDefinitionError
 from .task import Task, TaskRows
@@ -56,6 +56,7 @@ class GradientTask(Task):
 
     def combined_gradient(self, configuration: AnyConfiguration) -> np.ndarray:
         """``Σ wᵢ ∇Hᵢ(q)`` in the tangent space (nv)."""
+        configuration = as_configuration(configuration)
         total = np.zeros(configuration.nv)
         for w, fn in self.terms:
             g = np.asarray(fn.gradient(configuration), dtype=float)
@@ -74,6 +75,7 @@ class GradientTask(Task):
         return np.eye(configuration.nv)
 
     def compute_rows(self, configuration: AnyConfiguration, dt: float) -> TaskRows:
+        configuration = as_configuration(configuration)
         b = -self.alpha * self.combined_gradient(configuration)
         if not np.all(np.isfinite(b)):
             raise TaskDefinitionError(f"{self.name!r}: a cost gradient is NaN or inf")

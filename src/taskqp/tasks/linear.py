@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import as_finite_matrix, as_finite_vector
-from ..configuration import AnyConfiguration
+from ..configuration import AnyConfiguration, as_configuration
 from ..exceptions import ShapeError
 from .task import Task, TaskRows
 
@@ -45,6 +45,7 @@ class LinearTask(Task):
         return self.A
 
     def compute_rows(self, configuration: AnyConfiguration, dt: float) -> TaskRows:
+        configuration = as_configuration(configuration)
         if self.A.shape[1] != configuration.nv:
             raise ShapeError(
                 f"task {self.name!r} has {self.A.shape[1]} columns but the configuration has "

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .._validation import as_finite_vector
+from .._validation import as_finite_vector, keyword_only
 from ..configuration import AnyConfiguration, Configuration
+from ..exceptions import ConfigurationError
 from .task import Task
 
 
@@ -17,15 +18,25 @@ class PostureTask(Task):
     when the robot floats (the free-flyer's six rows are left out unless
     ``include_floating_base=True``).
 
+    Every argument is keyword-only: Pink's ``PostureTask(cost)`` takes the
+    cost first, which here would be read as the target.
+
     Args:
         target: Target configuration (nq), default the robot's reference ``q0``.
         cost: Cost per row, a scalar or one per actuated velocity index.
-        gain: Fraction of the error removed per step.
+        gain: Fraction of the error removed per step, in [0, 1].
         include_floating_base: Also pull the free-flyer toward the target.
     """
 
+    @keyword_only(
+        0,
+        "PostureTask(cost, lm_damping, gain)",
+        "PostureTask(target=q) for a target configuration, PostureTask(cost=...) for a cost "
+        "(Pink's first argument)",
+    )
     def __init__(
         self,
+        *,
         target: np.ndarray | None = None,
         cost: float | np.ndarray = 1.0,
         gain: float = 1.0,
@@ -75,7 +86,13 @@ class PostureTask(Task):
             return target
         checked = self._checked
         if checked is None or checked[0] is not configuration.model or checked[1] is not target:
-            configuration.check_q(target)  # raises ConfigurationError naming the robot and nq
+            try:
+                configuration.check_q(target)
+            except ConfigurationError as exc:
+                raise ConfigurationError(
+                    f"PostureTask {self.name!r}: its target does not fit the robot: {exc}; "
+                    "set it with PostureTask(target=q) or set_target(q), q of size nq"
+                ) from exc
             self._checked = (configuration.model, target)
         return target
 

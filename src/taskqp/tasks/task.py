@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_float_array, check_nonnegative
-from ..configuration import AnyConfiguration
+from .._validation import as_float_array, check_gain, check_nonnegative
+from ..configuration import AnyConfiguration, as_configuration
 from ..exceptions import NonFiniteError, ShapeError, TaskDefinitionError
 
 
@@ -121,20 +121,32 @@ class Task(BaseTask):
     Args:
         cost: Row cost, a scalar or one per row (>= 0). Unitless weight; its
             square multiplies the row's squared residual.
-        gain: Fraction of the error removed per step, in [0, 1] for a stable
-            discrete loop (1 = dead-beat).
+        gain: Fraction of the error removed per step, in [0, 1] (1 = dead-beat;
+            more would overshoot, so it is refused with a TaskDefinitionError).
         name: Label used in messages and reports.
+
+    ``compute_rows`` and ``compute_error_and_jacobian`` accept a configuration
+    or, for tasks that need no robot, a plain joint vector ``q``.
     """
 
     def __init__(
         self, cost: float | np.ndarray = 1.0, gain: float = 1.0, name: str | None = None
     ) -> None:
         super().__init__(cost, name)
-        self.gain = float(check_nonnegative(gain, "gain", self.name))
+        self.gain = gain
+
+    @property
+    def gain(self) -> float:
+        """Fraction of the error removed per step, in [0, 1] (checked when set)."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        self._gain = check_gain(value, getattr(self, "name", type(self).__name__))
 
     def set_gain(self, gain: float) -> None:
-        """Change the feedback gain (>= 0)."""
-        self.gain = float(check_nonnegative(gain, "gain", self.name))
+        """Change the feedback gain (in [0, 1])."""
+        self.gain = gain
 
     @abstractmethod
     def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
@@ -148,6 +160,7 @@ class Task(BaseTask):
         self, configuration: AnyConfiguration
     ) -> tuple[np.ndarray, np.ndarray]:
         """Both at once (what the rows need); a task whose two share work overrides this."""
+        configuration = as_configuration(configuration)
         return self.compute_error(configuration), self.compute_jacobian(configuration)
 
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
@@ -156,7 +169,7 @@ class Task(BaseTask):
 
     def compute_rows(self, configuration: AnyConfiguration, dt: float) -> TaskRows:
         """Rows ``A v ≈ b`` with ``b = b_ff − (gain/dt) e``."""
-        rows = self.compute_rows_unchecked(configuration, dt)
+        rows = self.compute_rows_unchecked(as_configuration(configuration), dt)
         check_finite_rows(self, rows)
         return rows
 
@@ -167,6 +180,7 @@ class Task(BaseTask):
         the culprit with :func:`check_finite_rows` when that fails
         (:func:`~taskqp.formulations.rows.level_equality_rows`).
         """
+        configuration = as_configuration(configuration)
         e, A = self.compute_error_and_jacobian(configuration)
         e, A = as_float_array(e), as_float_array(A)
         b = e * (-self.gain / dt)
@@ -190,7 +204,8 @@ class InequalityTask(BaseTask):
         """Rows and bounds at the configuration."""
 
     def compute_bounds(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
-        """Validated :meth:`compute_inequality`."""
+        """Validated :meth:`compute_inequality` (a plain ``q`` is accepted as a configuration)."""
+        configuration = as_configuration(configuration)
         rows = self.compute_inequality(configuration, dt)
         if rows.A.ndim != 2 or rows.A.shape[1] != configuration.nv:
             raise ShapeError(
