@@ -26,14 +26,16 @@ def all_finite(arr: np.ndarray) -> bool:
     return math.isfinite(total) or bool(np.isfinite(arr).all())
 
 
-def plain(value: Any) -> str:
+def plain(value: Any, digits: int = 6) -> str:
     """``value`` for a message: numbers as ``-1`` or ``0.25``, not ``np.float64(-1.0)``."""
     if isinstance(value, (bool, np.bool_)):
         return str(bool(value))
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return f"{float(value):.6g}" if isinstance(value, (float, np.floating)) else str(value)
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.{digits}g}"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
     if isinstance(value, np.ndarray) and value.dtype.kind in "biuf":
-        return np.array2string(value, precision=6, separator=", ", threshold=12)
+        return np.array2string(value, precision=digits, separator=", ", threshold=12)
     return repr(value)
 
 
@@ -99,13 +101,8 @@ def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarr
 
 
 def _describe(value: Any) -> str:
-    """A short description of a value that is not a vector, with the way out for known ones."""
+    """A short description of a value that is not a vector (its repr, or its type if long)."""
     kind = type(value)
-    if kind.__module__.split(".")[0] == "pink" and kind.__name__ == "Configuration":
-        return (
-            "a pink.Configuration; build a taskqp one from its model and q: "
-            "tq.Configuration(pink_configuration.model, pink_configuration.q)"
-        )
     text = repr(value)
     return text if len(text) <= 80 else f"a {kind.__name__}"
 

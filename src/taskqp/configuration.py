@@ -27,6 +27,23 @@ _QUAT_TOL = 1e-6
 _STAMPS = itertools.count(1)
 
 
+def _read_only_copy(q: np.ndarray) -> np.ndarray:
+    out = q.copy()
+    out.setflags(write=False)
+    return out
+
+
+def _foreign(value: Any) -> str | None:
+    """How to build a taskqp configuration from another library's, or None."""
+    kind = type(value)
+    if kind.__module__.split(".")[0] == "pink" and kind.__name__ == "Configuration":
+        return (
+            "got a pink.Configuration; build a taskqp one from its model and q: "
+            "tq.Configuration(pink_configuration.model, pink_configuration.q)"
+        )
+    return None
+
+
 class Configuration:
     """Robot model plus configuration ``q`` (size nq) and cached kinematics.
 
@@ -42,6 +59,9 @@ class Configuration:
     def __init__(self, robot: Robot | pin.Model, q: Any = None) -> None:
         if isinstance(robot, pin.Model):
             robot = Robot(robot)
+        foreign = _foreign(robot)
+        if foreign is not None:
+            raise WrongTypeError(f"Configuration expects a taskqp.Robot or a pin.Model; {foreign}")
         if not isinstance(robot, Robot):
             raise WrongTypeError(
                 f"Configuration expects a taskqp.Robot (or a pin.Model), got "
@@ -62,8 +82,13 @@ class Configuration:
     # ----------------------------------------------------------------- state
     @property
     def q(self) -> np.ndarray:
-        """Copy of the current configuration (size nq)."""
-        return self._q.copy()
+        """Read-only copy of the current configuration (size nq).
+
+        Writing to it raises (numpy's "assignment destination is read-only"):
+        the configuration changes only through :meth:`update` and
+        :meth:`integrate_inplace`. Take ``cfg.q.copy()`` for a vector to edit.
+        """
+        return _read_only_copy(self._q)
 
     @property
     def has_model(self) -> bool:
@@ -204,8 +229,8 @@ class JointSpaceConfiguration:
 
     @property
     def q(self) -> np.ndarray:
-        """Copy of the joint vector."""
-        return self._q.copy()
+        """Read-only copy of the joint vector (``cfg.q.copy()`` for one to edit)."""
+        return _read_only_copy(self._q)
 
     @property
     def has_model(self) -> bool:
@@ -267,4 +292,7 @@ def as_configuration(cfg: Any) -> AnyConfiguration:
         return cfg
     if isinstance(cfg, Robot):
         return Configuration(cfg)
+    foreign = _foreign(cfg)
+    if foreign is not None:
+        raise WrongTypeError(f"expected a taskqp Configuration or a joint vector q; {foreign}")
     return JointSpaceConfiguration(cfg)

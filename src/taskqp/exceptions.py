@@ -78,6 +78,15 @@ class UnknownSolverError(UnsupportedError):
     """The backend name is unknown or the solver is not installed."""
 
 
+class BackendSettingError(UnknownSolverError):
+    """A backend was given a setting it does not take, or a value of the wrong kind.
+
+    Raised when the backend is made (``get_backend``, ``tq.Solver(...,
+    backend_options=...)``), not at its first solve; the message names the
+    backend, the setting and the settings it takes.
+    """
+
+
 class SolverError(TaskqpError, RuntimeError):
     """A QP backend failed or did not converge; no velocity is returned.
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -10,7 +13,14 @@ import numpy as np
 from . import kernel
 from ._validation import all_finite, check_dt
 from .configuration import AnyConfiguration, as_configuration
-from .exceptions import InvalidInputError, NonFiniteError, UnknownMethodError, UnsupportedError
+from .exceptions import (
+    InvalidInputError,
+    NonFiniteError,
+    UnknownMethodError,
+    UnsupportedError,
+)
+from .limits.box import check_limits
+from .limits.configuration import OutsideLimitsWarning
 from .linalg import DEFAULT_EPS
 from .stack import Stack, as_stack
 
@@ -18,12 +28,40 @@ from .stack import Stack, as_stack
 METHODS = ("lexicographic", "weighted", "nullspace", "nullspace_successive")
 
 
+#: Options only the null-space cascade reads; DAQP's hierarchical mode has its own
+#: solve, so given with ``native_hierarchy=True`` they would be ignored.
+_CASCADE_ONLY = ("fast_path", "on_infeasible", "regularization", "feasibility_tolerance")
+
+
+def _is_backend_name(name: str) -> bool:
+    from .backends import _ALIASES, _NATIVE, available_solvers
+
+    key = name.lower()
+    return key in _NATIVE or key in _ALIASES or key.startswith("qpsolvers:") or (
+        key in available_solvers()
+    )
+
+
 def _check_method(method: str) -> str:
     if method not in METHODS:
-        raise UnknownMethodError(
-            f"unknown method {method!r}; choose one of {', '.join(repr(m) for m in METHODS)}"
-        )
+        choices = ", ".join(repr(m) for m in METHODS)
+        if isinstance(method, str) and _is_backend_name(method):
+            raise UnknownMethodError(
+                f"unknown method {method!r}: {method!r} is a QP backend; did you mean "
+                f"solver={method!r}? (the fourth positional argument of tq.solve is the "
+                f"method: {choices}; pass the backend by keyword, solver={method!r})"
+            )
+        raise UnknownMethodError(f"unknown method {method!r}; choose one of {choices}")
     return method
+
+
+def _caller_level() -> int:
+    """``stacklevel`` that points a warning at the first frame outside taskqp."""
+    package = os.path.dirname(os.path.abspath(__file__))
+    frame, level = sys._getframe(1), 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 def _check_nonnegative_scalar(value: Any, name: str) -> float:
@@ -84,17 +122,28 @@ class Solver:
             f for f in (getattr(lim, "set_previous_velocity", None) for lim in self.limits) if f
         ]
         self.constraints = list(constraints or [])
+        check_limits(self.limits)
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
         self.damping = None if damping is None else _check_nonnegative_scalar(damping, "damping")
         self.options = options
         self._impl: Any = None
         self.last_velocity: np.ndarray | None = None
         self.last_result: Any = None
+        #: Limits that report a start outside the joint range (ConfigurationLimit).
+        self._ranges = [lim for lim in self.limits if hasattr(lim, "outside_range")]
+        self._warned_outside = False
         if self.method.startswith("nullspace"):
             if self.limits or self.constraints:
                 raise UnsupportedError(
                     f"method={self.method!r} (closed form) cannot honour limits or hard "
                     "constraints; use method='lexicographic' or 'weighted', or drop them"
+                )
+            if self.options or self.backend_options:
+                given = sorted(self.options) + (["backend_options"] if backend_options else [])
+                raise UnsupportedError(
+                    f"method={self.method!r} (closed form) takes no option(s) "
+                    f"{', '.join(given)}: it solves no QP. Its settings are eps= and damping=; "
+                    "drop the others, or use method='lexicographic' for QP options"
                 )
         else:
             self._impl = self._make_qp()
@@ -120,9 +169,26 @@ class Solver:
             raise UnsupportedError(
                 f"method {self.method!r} does not take option(s) {', '.join(unknown)}; "
                 f"it takes: {', '.join(accepted)}. For backend settings pass "
-                "backend_options={'max_iter': ...}"
+                "backend_options={...} in the backend's own names, e.g. "
+                "{'iter_limit': 200} for daqp, {'max_iter': 200} for osqp or proxqp"
             )
+        if self.options.get("native_hierarchy"):
+            self._check_native_options()
         return Formulation(self, **self.options)
+
+    def _check_native_options(self) -> None:
+        """DAQP's hierarchical mode reads none of the cascade's options: refuse them."""
+        ignored = [k for k in _CASCADE_ONLY if k in self.options]
+        if self.options.get("on_infeasible") == "raise":
+            ignored.remove("on_infeasible")  # what the native mode does anyway
+        if self.backend_options:
+            ignored.append("backend_options")
+        if ignored:
+            raise UnsupportedError(
+                f"native_hierarchy=True (one DAQP hierarchical call) does not use "
+                f"{', '.join(ignored)}: those set the null-space cascade. Drop them, or drop "
+                "native_hierarchy=True to run the cascade (with solver='daqp' if you want DAQP)"
+            )
 
     def _uses_kernel(self) -> bool:
         """``solver=None`` (the default) and ``solver="kernel"`` run the compiled kernel.
@@ -186,7 +252,27 @@ class Solver:
         self.last_velocity = v
         for remember in self._remember:
             remember(v)
+        if self._ranges:
+            self._report_range(cfg)
         return v
+
+    def _report_range(self, cfg: AnyConfiguration) -> None:
+        """Joints outside their position range into ``last_result``; a warning the first time."""
+        outside = [
+            entry for lim in self._ranges if lim.outside for entry in lim.outside_range(cfg)
+        ]
+        if self.last_result is not None:
+            self.last_result.outside_limits = outside
+        if outside and not self._warned_outside:
+            self._warned_outside = True
+            warnings.warn(
+                f"the configuration is outside its joint limits ({'; '.join(outside)}); "
+                "the ConfigurationLimit bounds steer it back at the speed the velocity "
+                "limits allow. Solver.last_result.outside_limits lists such joints at every "
+                "step (this warning is given once per solver)",
+                OutsideLimitsWarning,
+                stacklevel=_caller_level(),
+            )
 
     def reset(self) -> None:
         """Forget warm starts and remembered velocities (e.g. after a pause)."""

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..exceptions import InfeasibleError, ShapeError, SolverError, UnknownSolverError
 from ._problem import DenseQP, failure, prepare, verify
+from ._settings import DAQP_RENAMED, check_settings, daqp_settings
 from .backend import QP, Backend
 
 try:
@@ -169,6 +170,10 @@ class DaqpBackend(Backend):
             inactive constraints be violated by that much; we run tighter).
         iter_limit: Iteration limit per solve.
         **settings: Other DAQP settings (``dual_tol``, ``eps_prox``, ...).
+
+    Raises:
+        BackendSettingError: a setting DAQP does not have (``max_iter`` is
+            ``iter_limit`` here), or a value of the wrong kind.
     """
 
     name = "daqp"
@@ -181,6 +186,7 @@ class DaqpBackend(Backend):
             "iter_limit": iter_limit,
             **settings,
         }
+        check_settings(self.name, self.settings, daqp_settings(), DAQP_RENAMED)
         # Feasibility after the solve is checked at this level, relative to 1 + |rhs|.
         self.tolerance = max(1e-9, 10 * primal_tol)
         # slot -> (dimensions, daqp.Model, the arrays the model reads)

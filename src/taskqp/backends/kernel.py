@@ -19,6 +19,7 @@ import numpy as np
 from .. import kernel
 from ..exceptions import UnsupportedError
 from ._problem import DenseQP, failure, verify
+from ._settings import INTEGER, REAL, check_settings
 from .backend import QP, Backend
 
 _INFEASIBLE = 1
@@ -32,13 +33,25 @@ class KernelBackend(Backend):
         feasibility_tolerance: A side counts as broken past this distance (per
             unit row norm, relative to ``1 + |side|``); default 1e-11.
         max_iterations: Active-set changes allowed (0: ``50 + 5 (n + rows)``).
+
+    Raises:
+        BackendSettingError: any other setting, or a value of the wrong kind.
+        UnsupportedError: a value out of range.
     """
 
     name = kernel.NAME
     exact = True
     tolerance = 1e-9
 
-    def __init__(self, feasibility_tolerance: float = 1e-11, max_iterations: int = 0) -> None:
+    def __init__(
+        self, feasibility_tolerance: float = 1e-11, max_iterations: int = 0, **unknown: Any
+    ) -> None:
+        check_settings(
+            self.name,
+            {"feasibility_tolerance": feasibility_tolerance, "max_iterations": max_iterations}
+            | unknown,
+            {"feasibility_tolerance": REAL, "max_iterations": INTEGER},
+        )
         self._module = kernel.module()
         tol = float(feasibility_tolerance)
         if not np.isfinite(tol) or not 0.0 < tol < 1e-3:

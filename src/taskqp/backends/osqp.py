@@ -26,6 +26,7 @@ import numpy as np
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
 from ._quiet import c_stdout_silenced
+from ._settings import REAL, check_settings, osqp_settings
 from .backend import QP, Backend
 
 try:
@@ -80,6 +81,10 @@ class OsqpBackend(Backend):
         tolerance: Constraint violation accepted on return, relative to
             ``1 + max |rhs|`` (default 1e-6: what OSQP reaches without polishing).
         **settings: Other OSQP settings.
+
+    Raises:
+        BackendSettingError: a setting OSQP does not have, or a value of the
+            wrong kind (checked here, not at the first solve).
     """
 
     name = "osqp"
@@ -103,6 +108,8 @@ class OsqpBackend(Backend):
             "verbose": False,
             **settings,
         }
+        check_settings(self.name, self.settings, osqp_settings())
+        check_settings(self.name, {"tolerance": tolerance}, {"tolerance": REAL})
         self.tolerance = tolerance
         self._slots: dict[Hashable, _Slot] = {}
 

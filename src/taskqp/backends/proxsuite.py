@@ -17,6 +17,7 @@ import numpy as np
 
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
+from ._settings import REAL, check_settings, proxqp_settings
 from .backend import QP, Backend
 
 try:
@@ -49,6 +50,10 @@ class ProxqpBackend(Backend):
         tolerance: Constraint violation accepted on return, relative to
             ``1 + max |rhs|``. Defaults to ``100 · eps_abs`` (at least 1e-8).
         **settings: Other ``proxqp`` settings, by attribute name.
+
+    Raises:
+        BackendSettingError: a setting ProxQP does not have, or a value of the
+            wrong kind.
     """
 
     name = "proxqp"
@@ -63,6 +68,13 @@ class ProxqpBackend(Backend):
         **settings: Any,
     ) -> None:
         _require()
+        check_settings(
+            self.name,
+            {"eps_abs": eps_abs, "max_iter": max_iter, "max_iter_in": max_iter_in, **settings},
+            proxqp_settings(),
+        )
+        if tolerance is not None:
+            check_settings(self.name, {"tolerance": tolerance}, {"tolerance": REAL})
         self.eps_abs = eps_abs
         self.max_iter = max_iter
         self.max_iter_in = max_iter_in

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
+from ._settings import REAL, check_settings, qpsolvers_settings
 from .backend import QP, Backend
 
 try:
@@ -74,10 +75,13 @@ class QpsolversBackend(Backend):
     Args:
         solver: qpsolvers name (``"quadprog"``, ``"clarabel"``, ...).
         tolerance: Accepted constraint violation; default from :data:`TOLERANCES`.
-        **settings: Passed to the solver, over :data:`TIGHT_SETTINGS`.
+        **settings: Passed to the solver, over :data:`TIGHT_SETTINGS`. Checked
+            by name and kind for daqp, osqp, proxqp and quadprog (which takes
+            none); other solvers' settings are passed on unchecked.
 
     Raises:
         UnknownSolverError: the solver is not installed (lists those that are).
+        BackendSettingError: a setting the solver does not take.
     """
 
     def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
@@ -92,6 +96,11 @@ class QpsolversBackend(Backend):
         self.tolerance = (
             TOLERANCES.get(solver, _DEFAULT_TOLERANCE) if tolerance is None else tolerance
         )
+        accepted = qpsolvers_settings(solver)
+        if accepted is not None:
+            check_settings(self.name, settings, accepted)
+        if tolerance is not None:
+            check_settings(self.name, {"tolerance": tolerance}, {"tolerance": REAL})
         self.settings = {**TIGHT_SETTINGS.get(solver, {}), **settings}
         self._sparse = (
             solver in _qpsolvers.sparse_solvers and solver not in _qpsolvers.dense_solvers

@@ -91,6 +91,10 @@ class SolveResult:
         active_tolerance: Distance to a side under which it counts as active.
         fallback: Set when the compiled kernel could not finish the step and an
             exact Python backend solved it instead: ``"daqp (why)"``.
+        outside_limits: Joints that were outside their position range at the
+            configuration solved (``"joint: q = 3.2 outside [-2.9, 2.9]"``), as a
+            :class:`~taskqp.Solver` with a ``ConfigurationLimit`` finds them;
+            empty when all are inside.
     """
 
     def __init__(
@@ -113,6 +117,7 @@ class SolveResult:
         self.hard = hard
         self.active_tolerance = active_tolerance
         self.fallback = fallback
+        self.outside_limits: list[str] = []
         self._active: list[str] | None = None
 
     @property
@@ -147,8 +152,43 @@ class SolveResult:
         """True if a limit or hard inequality held with equality at ``v``."""
         return bool(self.active)
 
-    def __repr__(self) -> str:
-        return (
-            f"SolveResult(method={self.method!r}, backend={self.backend!r}, "
-            f"levels={len(self.levels)}, qp_calls={self.qp_calls}, fallback={self.fallback!r})"
+    def _headline(self) -> str:
+        speed = float(np.sqrt(self.v @ self.v)) if self.v.size else 0.0
+        text = (
+            f"{self.method} on {self.backend}: {len(self.levels)} level(s), "
+            f"{self.qp_calls} QP(s), |v| = {speed:.4g}"
         )
+        if self.fallback:
+            text += f", fallback {self.fallback}"
+        if self.outside_limits:
+            text += f", {len(self.outside_limits)} joint(s) outside their limits"
+        return text
+
+    def __repr__(self) -> str:
+        """One line: method, backend, level and QP counts, ‖v‖ (no arrays, no model)."""
+        return f"SolveResult({self._headline()})"
+
+    def summary(self) -> str:
+        """A small text table: one row per level, then the active bounds and any warnings.
+
+        Residual and slack are in the units of the level's rows (m/s, rad/s...),
+        ``rank`` the directions the level fixed and ``free`` those left below it.
+        """
+        lines = [self._headline()]
+        reports = self.levels
+        if reports:
+            width = max(len("level"), *(len(r.label) for r in reports))
+            lines.append(
+                f"  {'level':<{width}}  {'residual':>10}  {'slack':>10}  {'rank':>4}  "
+                f"{'free':>4}  qp"
+            )
+            for r in reports:
+                lines.append(
+                    f"  {r.label:<{width}}  {r.residual:>10.3g}  {r.slack:>10.3g}  "
+                    f"{r.rank:>4}  {r.freedom:>4}  {'yes' if r.used_qp else 'no'}"
+                )
+        active = self.active
+        lines.append(f"  active: {', '.join(active) if active else 'none'}")
+        for entry in self.outside_limits:
+            lines.append(f"  outside its limits: {entry}")
+        return "\n".join(lines)

@@ -7,7 +7,7 @@ configuration (see :mod:`taskqp.limits.box`).
 
 from .acceleration import AccelerationLimit
 from .box import Box, velocity_box
-from .configuration import ConfigurationLimit
+from .configuration import ConfigurationLimit, OutsideLimitsWarning
 from .limit import Limit
 from .velocity import VelocityLimit
 
@@ -16,6 +16,7 @@ __all__ = [
     "Box",
     "ConfigurationLimit",
     "Limit",
+    "OutsideLimitsWarning",
     "VelocityLimit",
     "velocity_box",
 ]

@@ -135,18 +135,37 @@ def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: f
     return combine_limits(precedence_order(limits), limits, configuration, dt)
 
 
+def check_limits(limits: Sequence[Limit]) -> None:
+    """Raise :class:`LimitError` for an entry of ``limits=`` that is not a limit.
+
+    A task there (mink passes its collision avoidance as a limit) gets its own
+    message: tasks are constraints or levels, and their ``compute_bounds`` is
+    not a velocity box.
+    """
+    from ..tasks.task import BaseTask  # tasks import limits' siblings: import late
+
+    for index, limit in enumerate(limits):
+        if isinstance(limit, BaseTask):
+            kind = "an inequality task" if limit.is_inequality else "a task"
+            raise LimitError(
+                f"limits[{index}] is {kind} ({limit.name!r}); limits= takes velocity limits "
+                "(ConfigurationLimit, VelocityLimit, AccelerationLimit). Hold a task as a hard "
+                f"constraint with constraints=[{limit.name}] or put it in a level of the stack"
+            )
+        if not callable(getattr(limit, "compute_bounds", None)):
+            raise LimitError(
+                f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
+                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
+            )
+
+
 def precedence_order(limits: Sequence[Limit]) -> list[tuple[int, Limit]]:
     """``(position, limit)`` in the order the module rule applies them (checked to be limits).
 
     A control loop with a fixed list of limits works this out once
     (:class:`~taskqp.problem.ProblemLayout` does) and calls :func:`combine_limits`.
     """
-    for index, limit in enumerate(limits):
-        if not callable(getattr(limit, "compute_bounds", None)):
-            raise LimitError(
-                f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
-                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
-            )
+    check_limits(limits)
     return sorted(
         enumerate(limits),
         key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),

@@ -12,6 +12,18 @@ from ..exceptions import LimitError
 from ._joints import finite_or_inf, one_dof_indices
 from .limit import Limit, reject_model
 
+_largest, _smallest = np.maximum.reduce, np.minimum.reduce  # cheaper than np.max / np.min
+
+#: How far past a limit (rad or m) a joint must be to count as outside: integration
+#: lands a joint on its limit to rounding, which is not worth a report.
+OUTSIDE_TOLERANCE = 1e-9
+
+
+class OutsideLimitsWarning(UserWarning):
+    """A :class:`~taskqp.Solver` was asked to solve at a configuration outside its
+    joint position limits (warned once per solver; ``last_result.outside_limits``
+    names the joints at every step)."""
+
 
 def _limit_array(value: Any, what: str) -> np.ndarray:
     arr = np.array(value, dtype=float).reshape(-1)
@@ -76,6 +88,8 @@ class ConfigurationLimit(Limit):
                 )
             self._check_order(self.q_min, self.q_max, [f"q[{i}]" for i in range(self.q_min.size)])
         self._cache: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
+        #: True when the configuration of the last compute_bounds was outside the range.
+        self.outside = False
 
     @staticmethod
     def _check_order(lo: np.ndarray, hi: np.ndarray, names: list[str]) -> None:
@@ -127,7 +141,30 @@ class ConfigurationLimit(Limit):
         scale = self.gain / dt
         lower[iv] = scale * (q_min - q)
         upper[iv] = scale * (q_max - q)
+        # Below q_min makes a lower bound positive, above q_max an upper one negative.
+        margin = scale * OUTSIDE_TOLERANCE
+        self.outside = bool(_largest(lower) > margin) or bool(_smallest(upper) < -margin)
         return lower, upper
+
+    def outside_range(self, configuration: AnyConfiguration) -> list[str]:
+        """Joints of ``configuration`` outside ``[q_min, q_max]``, as readable entries.
+
+        Each entry reads ``"panda_joint4: q = -3.2 outside [-3.07, -0.0698]"`` (rad
+        or m). Empty when every limited joint is within its range.
+        """
+        iq, _, q_min, q_max = self._limits(configuration)
+        q = configuration._q[iq]
+        tol = OUTSIDE_TOLERANCE
+        bad = np.flatnonzero((q < q_min - tol) | (q > q_max + tol))
+        if not bad.size:
+            return []
+        all_q, _, names = one_dof_indices(configuration)
+        by_index = dict(zip(all_q.tolist(), names, strict=True))
+        return [
+            f"{by_index.get(int(iq[i]), f'q[{int(iq[i])}]')}: q = {plain(q[i], 10)} outside "
+            f"[{plain(q_min[i], 10)}, {plain(q_max[i], 10)}]"
+            for i in bad
+        ]
 
     def __repr__(self) -> str:
         return f"ConfigurationLimit(gain={self.gain})"
