@@ -76,9 +76,16 @@ class Comparison:
 
 
 def weighted_least_squares(
-    stack: Stack, configuration: AnyConfiguration, dt: float, damping: float = DEFAULT_DAMPING
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    damping: float = DEFAULT_DAMPING,
 ) -> np.ndarray:
-    """``(Σ AᵢᵀWᵢAᵢ + λI)⁻¹ Σ AᵢᵀWᵢbᵢ`` over every equality task of the stack."""
+    """``(Σ AᵢᵀWᵢAᵢ + λI)⁻¹ Σ AᵢᵀWᵢbᵢ`` over every equality task of the stack.
+
+    ``configuration`` may be a plain joint vector ``q`` for a stack that needs no robot.
+    """
+    stack, configuration = as_stack(stack), as_configuration(configuration)
     blocks = [level_equality_rows(level, configuration, dt)[:2] for level in stack]
     A = np.vstack([a for a, _ in blocks])
     b = np.concatenate([y for _, y in blocks])

@@ -10,7 +10,7 @@ import pinocchio as pin
 from .._validation import as_finite_matrix
 from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import ShapeError, TaskDefinitionError, UnsupportedError
-from .cost import Cost
+from .cost import Cost, accepts_plain_q
 
 JacobianFn = Callable[[np.ndarray], np.ndarray]
 
@@ -210,6 +210,7 @@ class ManipulabilityCost(Cost):
             )
         return J[self.rows]
 
+    @accepts_plain_q
     def jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
         """The Jacobian whose manipulability is measured (selected rows x nv)."""
         if self.frame is not None:
@@ -254,6 +255,7 @@ class ManipulabilityCost(Cost):
         return dJ
 
     # --------------------------------------------------------------- values
+    @accepts_plain_q
     def manipulability(self, configuration: AnyConfiguration) -> float:
         """``w = √det(J Jᵀ)`` (>= 0; units of J's rows multiplied)."""
         J = self.jacobian(configuration)
@@ -262,6 +264,7 @@ class ManipulabilityCost(Cost):
     def value(self, configuration: AnyConfiguration) -> float:
         return -self.manipulability(configuration)
 
+    @accepts_plain_q
     def analytic_gradient(self, configuration: AnyConfiguration) -> np.ndarray:
         """``∇H = −∇w`` from the Jacobian's derivatives (see the class docstring)."""
         if self.frame is None and self.jacobian_derivative is None:
@@ -273,6 +276,7 @@ class ManipulabilityCost(Cost):
             J, self._jacobian_derivatives(configuration)
         )
 
+    @accepts_plain_q
     def forward_difference_gradient(self, configuration: AnyConfiguration) -> np.ndarray:
         """``∇H`` by the seed's forward differences with step ``delta``."""
         return self.finite_difference_gradient(configuration, self.delta, central=False)
