@@ -159,6 +159,62 @@ def _crossed_band(r: SimpleNamespace):
     )
 
 
+# ------------------------------------------- traps a new user (often from Pink) falls into
+def _hand_and_posture():
+    hand = tq.FrameTask("panda_hand", position_cost=1.0, orientation_cost=0.0, name="hand")
+    return hand, tq.PostureTask(cost=1e-3, name="posture")
+
+
+def _flat_stack(r: SimpleNamespace):
+    return tq.Stack(list(_hand_and_posture()))
+
+
+def _flat_solve(r: SimpleNamespace):
+    hand, posture = _hand_and_posture()
+    cfg = _panda_cfg(r)
+    hand.set_target_from_configuration(cfg)
+    return tq.solve([hand, posture], cfg, DT)
+
+
+def _repeated_across_levels(r: SimpleNamespace):
+    posture = _posture()
+    return tq.Stack([[posture], [tq.DampingTask()], [posture]])
+
+
+def _repeated_in_level(r: SimpleNamespace):
+    posture = _posture()
+    return tq.solve([[posture, posture]], _panda_cfg(r), DT)
+
+
+def _gain_set_by_attribute(r: SimpleNamespace):
+    task = _posture()
+    task.gain = 1e6
+    return task
+
+
+def _inequality_task_as_limit(r: SimpleNamespace):
+    band = tq.LinearInequalityTask(np.eye(7), -1.0, 1.0, name="band")
+    return tq.Solver([[_posture()]], limits=[VelocityLimit(), band])
+
+
+def _equality_task_as_limit(r: SimpleNamespace):
+    return tq.Solver([[_posture()]], limits=[tq.DampingTask(name="still")])
+
+
+def _pink_configuration(r: SimpleNamespace):
+    import pink
+
+    return pink.Configuration(r.panda.model, r.panda.model.createData(), r.panda.q0)
+
+
+def _solve_at_pink_configuration(r: SimpleNamespace):
+    return tq.solve([[_posture()]], _pink_configuration(r), DT)
+
+
+def _daqp_with(**settings):
+    return lambda r: tq.Solver([[_posture()]], solver="daqp", backend_options=settings)
+
+
 # (id, callable(robots), exception class, substrings of the message)
 CASES = [
     # configuration through the front door
@@ -427,6 +483,231 @@ CASES = [
         ex.SolverError,
         ["daqp", "iteration limit"],
     ),
+    # traps a new user falls into: each gets the meaning asked for, or this error
+    (
+        "flat_list_stack",
+        _flat_stack,
+        ex.StackError,
+        ["'hand'", "'posture'", "Stack([[hand, posture]])", "Stack([[hand], [posture]])"],
+    ),
+    (
+        "flat_list_solve",
+        _flat_solve,
+        ex.StackError,
+        ["ambiguous", "Stack.single", "Stack.one_per_level"],
+    ),
+    (
+        "same_task_in_two_levels",
+        _repeated_across_levels,
+        ex.StackError,
+        ["'posture'", "in level 1 and in level 3", "Remove the repeat"],
+    ),
+    (
+        "same_task_twice_in_a_level",
+        _repeated_in_level,
+        ex.StackError,
+        ["'posture'", "twice in level 1"],
+    ),
+    (
+        "gain_above_one",
+        lambda r: tq.PostureTask(gain=2.0, name="rest"),
+        ex.TaskDefinitionError,
+        ["gain of 'rest'", "[0, 1]", "got 2"],
+    ),
+    (
+        "gain_huge_by_set_gain",
+        lambda r: tq.FrameTask("panda_hand").set_gain(1e6),
+        ex.TaskDefinitionError,
+        ["gain of 'frame:panda_hand'", "[0, 1]", "1e+06"],
+    ),
+    (
+        "gain_huge_by_attribute",
+        _gain_set_by_attribute,
+        ex.TaskDefinitionError,
+        ["gain of 'posture'", "[0, 1]"],
+    ),
+    (
+        "com_box_gain_above_one",
+        lambda r: tq.ComBoxTask(-np.ones(3), np.ones(3), gain=1.5),
+        ex.TaskDefinitionError,
+        ["gain of 'com_box'", "[0, 1]", "1.5"],
+    ),
+    (
+        "posture_cost_passed_positionally",
+        lambda r: tq.PostureTask(1e-3),
+        ex.WrongTypeError,
+        ["PostureTask", "0.001", "keyword-only", "cost=", "target="],
+    ),
+    (
+        "com_cost_passed_positionally",
+        lambda r: tq.ComTask(1.0),
+        ex.WrongTypeError,
+        ["ComTask", "keyword-only", "cost=", "target="],
+    ),
+    (
+        "frame_costs_in_pink_order",
+        lambda r: tq.FrameTask("panda_hand", 1.0, 0.5),
+        ex.WrongTypeError,
+        ["FrameTask", "keyword-only", "position_cost=", "orientation_cost="],
+    ),
+    (
+        "frame_cost_where_the_target_goes",
+        lambda r: tq.FrameTask("panda_hand", 1.0),
+        ex.WrongTypeError,
+        ["'panda_hand'", "pin.SE3", "position_cost=", "orientation_cost="],
+    ),
+    (
+        "posture_target_of_wrong_size_at_solve",
+        lambda r: tq.solve([[tq.PostureTask(target=[1e-3], name="rest")]], _panda_cfg(r), DT),
+        ex.ConfigurationError,
+        ["PostureTask 'rest'", "target", "nq=7", "PostureTask(target=q)"],
+    ),
+    (
+        "method_is_a_solver_name",
+        lambda r: tq.solve([[_posture()]], _panda_cfg(r), DT, "daqp"),
+        ex.UnknownMethodError,
+        ["'daqp'", "did you mean solver='daqp'?"],
+    ),
+    (
+        "method_is_a_qpsolvers_name",
+        lambda r: tq.Solver([[_posture()]], "quadprog"),
+        ex.UnknownMethodError,
+        ["did you mean solver='quadprog'?"],
+    ),
+    (
+        "inequality_task_in_limits",
+        _inequality_task_as_limit,
+        ex.LimitError,
+        ["limits[1]", "inequality task", "'band'", "constraints=[band]", "level"],
+    ),
+    (
+        "equality_task_in_limits",
+        _equality_task_as_limit,
+        ex.LimitError,
+        ["limits[0]", "'still'", "constraints="],
+    ),
+    (
+        "configuration_limit_given_a_model",
+        lambda r: ConfigurationLimit(r.panda.model),
+        ex.LimitError,
+        ["ConfigurationLimit", "model", "ConfigurationLimit(gain=0.5)"],
+    ),
+    (
+        "velocity_limit_in_pink_order",
+        lambda r: VelocityLimit(r.panda.model, np.ones(7)),
+        ex.LimitError,
+        ["VelocityLimit", "model", "v_max"],
+    ),
+    (
+        "limit_message_prints_plain_numbers",
+        lambda r: VelocityLimit(v_max=np.array([1.0, -1.0])),
+        ex.LimitError,
+        ["'v[1]' is -1,", "> 0"],
+    ),
+    (
+        "pink_configuration_to_solve",
+        _solve_at_pink_configuration,
+        ex.WrongTypeError,
+        ["pink.Configuration", "tq.Configuration(pink_configuration.model, pink_configuration.q)"],
+    ),
+    (
+        "pink_configuration_as_robot",
+        lambda r: tq.Configuration(_pink_configuration(r)),
+        ex.WrongTypeError,
+        ["pink.Configuration", "tq.Configuration(pink_configuration.model"],
+    ),
+    # backend settings: checked by name and kind when the solver is made, not at a solve
+    (
+        "daqp_max_iter",
+        _daqp_with(max_iter=200),
+        ex.BackendSettingError,
+        ["'daqp'", "'max_iter'", "iter_limit", "primal_tol"],
+    ),
+    (
+        "daqp_unknown_setting",
+        _daqp_with(primal_tolerance=1e-9),
+        ex.BackendSettingError,
+        ["'daqp'", "'primal_tolerance'", "did you mean 'primal_tol'?"],
+    ),
+    (
+        "daqp_setting_of_wrong_kind",
+        _daqp_with(iter_limit=1e4),
+        ex.BackendSettingError,
+        ["'daqp'", "'iter_limit'", "an integer", "10000.0"],
+    ),
+    (
+        "osqp_unknown_setting_at_construction",
+        lambda r: tq.Solver([[_posture()]], solver="osqp", backend_options={"max_itr": 5}),
+        ex.BackendSettingError,
+        ["'osqp'", "'max_itr'", "did you mean 'max_iter'", "eps_abs"],
+    ),
+    (
+        "osqp_setting_of_wrong_kind",
+        lambda r: get_backend("osqp", eps_abs="tight"),
+        ex.BackendSettingError,
+        ["'osqp'", "'eps_abs'", "a real number", "'tight'"],
+    ),
+    (
+        "proxqp_setting_of_wrong_kind",
+        lambda r: get_backend("proxqp", max_iter=2.5),
+        ex.BackendSettingError,
+        ["'proxqp'", "'max_iter'", "an integer"],
+    ),
+    (
+        "kernel_unknown_setting",
+        lambda r: get_backend("kernel", max_iter=3),
+        ex.BackendSettingError,
+        ["'kernel'", "'max_iter'", "max_iterations"],
+    ),
+    (
+        "quadprog_takes_no_settings",
+        lambda r: get_backend("quadprog", max_iter=3),
+        ex.BackendSettingError,
+        ["'qpsolvers:quadprog'", "'max_iter'"],
+    ),
+    (
+        "qpsolvers_daqp_unknown_setting",
+        lambda r: get_backend("qpsolvers:daqp", max_iter=3),
+        ex.BackendSettingError,
+        ["'qpsolvers:daqp'", "'max_iter'", "iter_limit"],
+    ),
+    (
+        "nullspace_with_an_option",
+        lambda r: tq.Solver([[_posture()]], method="nullspace", fast_path=False),
+        ex.UnsupportedError,
+        ["'nullspace'", "fast_path", "eps=", "damping="],
+    ),
+    (
+        "nullspace_with_backend_options",
+        lambda r: tq.Solver([[_posture()]], method="nullspace", backend_options={"x": 1}),
+        ex.UnsupportedError,
+        ["'nullspace'", "backend_options"],
+    ),
+    (
+        "native_hierarchy_with_fast_path",
+        lambda r: tq.Solver([[_posture()]], solver="daqp", native_hierarchy=True, fast_path=False),
+        ex.UnsupportedError,
+        ["native_hierarchy=True", "fast_path", "drop native_hierarchy=True"],
+    ),
+    (
+        "native_hierarchy_with_soften",
+        lambda r: tq.Solver(
+            [[_posture()]], solver="daqp", native_hierarchy=True, on_infeasible="soften"
+        ),
+        ex.UnsupportedError,
+        ["native_hierarchy=True", "on_infeasible"],
+    ),
+    (
+        "native_hierarchy_with_backend_options",
+        lambda r: tq.Solver(
+            [[_posture()]],
+            solver="daqp",
+            native_hierarchy=True,
+            backend_options={"iter_limit": 100},
+        ),
+        ex.UnsupportedError,
+        ["native_hierarchy=True", "backend_options"],
+    ),
 ]
 
 
@@ -444,6 +725,7 @@ def test_bad_input_gives_specific_error(robots, case, expected, fragments):
     message = str(err)
     for fragment in fragments:
         assert fragment in message, f"{fragment!r} missing from: {message}"
+    assert "np.float64" not in message, f"numpy reprs in: {message}"
 
 
 def test_catalogue_is_large_enough():

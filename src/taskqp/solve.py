@@ -37,8 +37,11 @@ def _is_backend_name(name: str) -> bool:
     from .backends import _ALIASES, _NATIVE, available_solvers
 
     key = name.lower()
-    return key in _NATIVE or key in _ALIASES or key.startswith("qpsolvers:") or (
-        key in available_solvers()
+    return (
+        key in _NATIVE
+        or key in _ALIASES
+        or key.startswith("qpsolvers:")
+        or (key in available_solvers())
     )
 
 
@@ -258,9 +261,7 @@ class Solver:
 
     def _report_range(self, cfg: AnyConfiguration) -> None:
         """Joints outside their position range into ``last_result``; a warning the first time."""
-        outside = [
-            entry for lim in self._ranges if lim.outside for entry in lim.outside_range(cfg)
-        ]
+        outside = [entry for lim in self._ranges if lim.outside for entry in lim.outside_range(cfg)]
         if self.last_result is not None:
             self.last_result.outside_limits = outside
         if outside and not self._warned_outside:
