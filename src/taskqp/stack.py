@@ -48,6 +48,14 @@ class Level:
 class Stack:
     """Ordered priority levels, the first the most important.
 
+    Levels are nested lists: ``Stack([[hand, posture]])`` is one level where
+    the two trade off by cost (what a Pink task list means), ``Stack([[hand],
+    [posture]])`` two strict levels. A flat list of two or more tasks,
+    ``Stack([hand, posture])``, could mean either and is refused with a
+    :class:`~taskqp.exceptions.StackError` showing both; :meth:`single` and
+    :meth:`one_per_level` build the two from a flat list explicitly. A task
+    object may stand once in a stack.
+
     Args:
         levels: A sequence of levels, each a sequence of tasks (a level of one
             task may be the bare task, e.g. ``Stack([[feet], com, [posture]])``),

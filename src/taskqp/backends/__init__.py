@@ -16,6 +16,12 @@ Names:
 
 :func:`get_backend` also accepts a :class:`Backend` instance and returns it.
 
+Settings (``get_backend(name, **settings)``, ``Solver(...,
+backend_options=...)``) are checked by name and kind when the backend is
+made, against the solver's own list where it exposes one (DAQP's settings
+dict, OSQP's settings struct, ProxQP's settings object); anything else raises
+:class:`~taskqp.exceptions.BackendSettingError`.
+
 What ``Backend.tolerance`` promises: the returned x violates no constraint by
 more than ``tolerance · (1 + max |finite rhs|)`` (row violations measured per
 unit row norm), and for first-order backends the KKT conditions with the
