@@ -648,6 +648,12 @@ CASES = [
         ["'osqp'", "'eps_abs'", "a real number", "'tight'"],
     ),
     (
+        "osqp_value_out_of_range_at_construction",
+        lambda r: tq.Solver([[_posture()]], solver="osqp", backend_options={"alpha": 5.0}),
+        ex.BackendSettingError,
+        ["'osqp'", "alpha must be strictly between 0 and 2", "alpha=5.0"],
+    ),
+    (
         "proxqp_setting_of_wrong_kind",
         lambda r: get_backend("proxqp", max_iter=2.5),
         ex.BackendSettingError,
@@ -696,6 +702,24 @@ CASES = [
         ),
         ex.UnsupportedError,
         ["native_hierarchy=True", "on_infeasible"],
+    ),
+    (
+        "native_hierarchy_with_damping",
+        lambda r: tq.Solver([[_posture()]], solver="daqp", native_hierarchy=True, damping=1e-3),
+        ex.UnsupportedError,
+        ["native_hierarchy=True", "damping"],
+    ),
+    (
+        "frame_cost_of_wrong_size",
+        lambda r: tq.FrameTask("panda_hand", position_cost=[1.0, 2.0]),
+        ex.ShapeError,
+        ["position_cost", "'panda_hand'", "2 entries", "scalar or one per local axis (3)"],
+    ),
+    (
+        "com_cost_of_wrong_size",
+        lambda r: tq.ComTask(cost=[1.0, 2.0], name="balance"),
+        ex.TaskDefinitionError,
+        ["'balance'", "2 costs (its cost argument) for 3 rows"],
     ),
     (
         "native_hierarchy_with_backend_options",

@@ -186,6 +186,10 @@ class Solver:
             ignored.remove("on_infeasible")  # what the native mode does anyway
         if self.backend_options:
             ignored.append("backend_options")
+        if self.eps != DEFAULT_EPS:
+            ignored.append("eps")  # no singular-value truncation in DAQP's hierarchy
+        if self.damping is not None:
+            ignored.append("damping")
         if ignored:
             raise UnsupportedError(
                 f"native_hierarchy=True (one DAQP hierarchical call) does not use "

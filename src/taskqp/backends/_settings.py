@@ -117,6 +117,37 @@ def osqp_settings() -> dict[str, str]:
     return out
 
 
+def check_osqp_values(backend: str, settings: Mapping[str, Any]) -> None:
+    """Let OSQP's own validation judge the values, on a one-variable problem, at construction.
+
+    OSQP checks ranges (``eps_abs >= 0``, ``0 < alpha < 2``...) only in its
+    setup, with a bare exception and the reason printed from C; here the
+    reason is caught and raised as a :class:`BackendSettingError`.
+    """
+    import numpy as np
+    import osqp
+    from scipy import sparse
+
+    from ._quiet import c_stdout_captured
+
+    one = sparse.csc_matrix(np.eye(1))
+    printed: list[str] = []
+    try:
+        with c_stdout_captured(printed):
+            osqp.OSQP().setup(one, np.zeros(1), one, -np.ones(1), np.ones(1), **settings)
+    except Exception as exc:  # OSQPException, or an AssertionError on solver_type
+        reasons = [ln.split(":", 1)[1].strip() for ln in printed if "validate_settings" in ln]
+        if isinstance(exc, AssertionError):  # OSQP's Python layer asserts on these two
+            reasons.append(
+                "solver_type must be 'direct' or 'indirect', cg_preconditioner None or 'diagonal'"
+            )
+        why = "; ".join(reasons) or f"{type(exc).__name__} {exc}".strip()
+        raise BackendSettingError(
+            f"backend {backend!r} refuses its settings: {why} (settings given: "
+            f"{', '.join(f'{k}={v!r}' for k, v in settings.items())})"
+        ) from exc
+
+
 @functools.cache
 def proxqp_settings() -> dict[str, str]:
     """ProxQP's dense settings (attributes of a ``proxqp.dense.QP``'s settings) and kinds."""

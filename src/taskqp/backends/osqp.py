@@ -26,7 +26,7 @@ import numpy as np
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
 from ._quiet import c_stdout_silenced
-from ._settings import REAL, check_settings, osqp_settings
+from ._settings import REAL, check_osqp_values, check_settings, osqp_settings
 from .backend import QP, Backend
 
 try:
@@ -109,6 +109,7 @@ class OsqpBackend(Backend):
             **settings,
         }
         check_settings(self.name, self.settings, osqp_settings())
+        check_osqp_values(self.name, self.settings)
         check_settings(self.name, {"tolerance": tolerance}, {"tolerance": REAL})
         self.tolerance = tolerance
         self._slots: dict[Hashable, _Slot] = {}

@@ -39,6 +39,7 @@ class ComTask(Task):
         name: str | None = None,
     ) -> None:
         super().__init__(cost, gain, name or "com")
+        self.row_costs(3)  # one cost per axis or a scalar: refused here, not at the first solve
         self.target: np.ndarray | None = None
         if target is not None:
             self.set_target(target)

@@ -8,7 +8,7 @@ import pinocchio as pin
 from .. import kernel
 from .._validation import as_finite_vector, check_nonnegative, keyword_only
 from ..configuration import AnyConfiguration
-from ..exceptions import InvalidInputError, TaskDefinitionError, WrongTypeError
+from ..exceptions import InvalidInputError, ShapeError, TaskDefinitionError, WrongTypeError
 from .task import Task
 
 
@@ -29,6 +29,17 @@ def _jlog6(err: pin.SE3) -> np.ndarray:
     if kernel.available():
         return kernel.module().jlog6(err.homogeneous)
     return pin.Jlog6(err)
+
+
+def _axis_costs(cost: float | np.ndarray, what: str, frame: str) -> float | np.ndarray:
+    """A cost for three rows: a scalar or one per axis (>= 0)."""
+    checked = check_nonnegative(cost, what, frame)
+    if np.ndim(checked) and np.size(checked) != 3:
+        raise ShapeError(
+            f"{what} of frame task {frame!r} has {np.size(checked)} entries; give a scalar "
+            "or one per local axis (3)"
+        )
+    return checked
 
 
 class FrameTask(Task):
@@ -69,8 +80,8 @@ class FrameTask(Task):
         name: str | None = None,
     ) -> None:
         self.frame = frame
-        self.position_cost = check_nonnegative(position_cost, "position_cost", frame)
-        self.orientation_cost = check_nonnegative(orientation_cost, "orientation_cost", frame)
+        self.position_cost = _axis_costs(position_cost, "position_cost", frame)
+        self.orientation_cost = _axis_costs(orientation_cost, "orientation_cost", frame)
         super().__init__(self._costs(), gain, name or f"frame:{frame}")
         self.target: pin.SE3 | None = None
         self.feedforward_twist: np.ndarray | None = None
@@ -91,12 +102,12 @@ class FrameTask(Task):
 
     def set_position_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost of the linear rows."""
-        self.position_cost = check_nonnegative(cost, "position_cost", self.frame)
+        self.position_cost = _axis_costs(cost, "position_cost", self.frame)
         self.cost = self._costs()
 
     def set_orientation_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost of the angular rows."""
-        self.orientation_cost = check_nonnegative(cost, "orientation_cost", self.frame)
+        self.orientation_cost = _axis_costs(cost, "orientation_cost", self.frame)
         self.cost = self._costs()
 
     def set_target(self, target: pin.SE3) -> None:

@@ -95,7 +95,7 @@ class BaseTask:
             out.setflags(write=False)
         elif cost.size != m:
             raise TaskDefinitionError(
-                f"task {self.name!r} has {cost.size} costs for {m} rows; "
+                f"task {self.name!r} has {cost.size} costs (its cost argument) for {m} rows; "
                 "give one cost per row or a scalar"
             )
         else:
