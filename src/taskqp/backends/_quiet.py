@@ -37,13 +37,23 @@ def c_stdout_silenced() -> Iterator[None]:
 
 @contextlib.contextmanager
 def c_stdout_captured(lines: list[str]) -> Iterator[None]:
-    """Collect what C code prints to file descriptor 1 during the block into ``lines``."""
+    """Collect what a C extension prints during the block into ``lines``.
+
+    Both routes are caught: file descriptor 1 (C's ``printf``) and Python's
+    ``sys.stdout`` (extensions such as OSQP's print through ``PySys_WriteStdout``).
+    """
+    import io
     import tempfile
 
+    python_side = io.StringIO()
     try:
         fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else 1
     except (AttributeError, OSError, ValueError):
-        yield
+        fd = -1
+    if fd < 0:
+        with contextlib.redirect_stdout(python_side):
+            yield
+        lines.extend(python_side.getvalue().splitlines())
         return
     with contextlib.suppress(Exception):
         sys.stdout.flush()
@@ -51,9 +61,20 @@ def c_stdout_captured(lines: list[str]) -> Iterator[None]:
     with tempfile.TemporaryFile(mode="w+b") as sink:
         try:
             os.dup2(sink.fileno(), fd)
-            yield
+            with contextlib.redirect_stdout(python_side):
+                yield
         finally:
+            _flush_c_stdio()  # printf output still buffered would land after the restore
             os.dup2(saved, fd)
             os.close(saved)
             sink.seek(0)
             lines.extend(sink.read().decode(errors="replace").splitlines())
+            lines.extend(python_side.getvalue().splitlines())
+
+
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)`` in the C library: empty every C stdio buffer now."""
+    import ctypes
+
+    with contextlib.suppress(Exception):
+        ctypes.CDLL(None).fflush(None)
