@@ -107,6 +107,12 @@ def test_start_outside_the_limits_is_reported_and_warned_once(panda):
     q_min, q_max = panda.model.lowerPositionLimit[3], panda.model.upperPositionLimit[3]
     assert q_min <= cfg.q[3] <= q_max + 1e-9
     assert solver.last_result.outside_limits == []
+    # After reset() (a new episode) the next start is checked again, without a new warning.
+    solver.reset()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        solver.solve(_outside_start(panda), DT)
+    assert [e.split(":")[0] for e in solver.last_result.outside_limits] == ["panda_joint4"]
 
 
 def test_start_inside_the_limits_reports_nothing(panda):

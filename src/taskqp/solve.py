@@ -134,6 +134,8 @@ class Solver:
         self.last_result: Any = None
         #: Limits that report a start outside the joint range (ConfigurationLimit).
         self._ranges = [lim for lim in self.limits if hasattr(lim, "outside_range")]
+        #: Check the range at the next solve: the first one, then each while outside.
+        self._check_range = bool(self._ranges)
         self._warned_outside = False
         if self.method.startswith("nullspace"):
             if self.limits or self.constraints:
@@ -259,13 +261,19 @@ class Solver:
         self.last_velocity = v
         for remember in self._remember:
             remember(v)
-        if self._ranges:
+        if self._check_range:
             self._report_range(cfg)
         return v
 
     def _report_range(self, cfg: AnyConfiguration) -> None:
-        """Joints outside their position range into ``last_result``; a warning the first time."""
-        outside = [entry for lim in self._ranges if lim.outside for entry in lim.outside_range(cfg)]
+        """Joints outside their position range into ``last_result``; a warning the first time.
+
+        Checked at the first solve (and the first after :meth:`reset`), then at
+        every step while some joint is still outside, so that a control loop
+        inside its limits pays for the check once.
+        """
+        outside = [entry for lim in self._ranges for entry in lim.outside_range(cfg)]
+        self._check_range = bool(outside)
         if self.last_result is not None:
             self.last_result.outside_limits = outside
         if outside and not self._warned_outside:
@@ -280,8 +288,13 @@ class Solver:
             )
 
     def reset(self) -> None:
-        """Forget warm starts and remembered velocities (e.g. after a pause)."""
+        """Forget warm starts and remembered velocities (e.g. after a pause).
+
+        The next solve checks the configuration against the joint limits again
+        (``last_result.outside_limits``); the warning stays once per solver.
+        """
         self.last_velocity = None
+        self._check_range = bool(self._ranges)
         backend = getattr(self._impl, "backend", None)
         if backend is not None:
             backend.reset()

@@ -93,8 +93,9 @@ class SolveResult:
             exact Python backend solved it instead: ``"daqp (why)"``.
         outside_limits: Joints that were outside their position range at the
             configuration solved (``"joint: q = 3.2 outside [-2.9, 2.9]"``), as a
-            :class:`~taskqp.Solver` with a ``ConfigurationLimit`` finds them;
-            empty when all are inside.
+            :class:`~taskqp.Solver` with a ``ConfigurationLimit`` finds them at
+            its first solve (or the first after ``reset()``) and at every step
+            until they are back inside; empty otherwise.
     """
 
     def __init__(

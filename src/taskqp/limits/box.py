@@ -31,6 +31,7 @@ import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
+from ..tasks.task import BaseTask
 from .limit import Limit
 
 _DEFAULT_PRECEDENCE = 2
@@ -142,8 +143,6 @@ def check_limits(limits: Sequence[Limit]) -> None:
     message: tasks are constraints or levels, and their ``compute_bounds`` is
     not a velocity box.
     """
-    from ..tasks.task import BaseTask  # tasks import limits' siblings: import late
-
     for index, limit in enumerate(limits):
         if isinstance(limit, BaseTask):
             kind = "an inequality task" if limit.is_inequality else "a task"

@@ -12,8 +12,6 @@ from ..exceptions import LimitError
 from ._joints import finite_or_inf, one_dof_indices
 from .limit import Limit, reject_model
 
-_largest, _smallest = np.maximum.reduce, np.minimum.reduce  # cheaper than np.max / np.min
-
 #: How far past a limit (rad or m) a joint must be to count as outside: integration
 #: lands a joint on its limit to rounding, which is not worth a report.
 OUTSIDE_TOLERANCE = 1e-9
@@ -88,8 +86,6 @@ class ConfigurationLimit(Limit):
                 )
             self._check_order(self.q_min, self.q_max, [f"q[{i}]" for i in range(self.q_min.size)])
         self._cache: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
-        #: True when the configuration of the last compute_bounds was outside the range.
-        self.outside = False
 
     @staticmethod
     def _check_order(lo: np.ndarray, hi: np.ndarray, names: list[str]) -> None:
@@ -141,9 +137,6 @@ class ConfigurationLimit(Limit):
         scale = self.gain / dt
         lower[iv] = scale * (q_min - q)
         upper[iv] = scale * (q_max - q)
-        # Below q_min makes a lower bound positive, above q_max an upper one negative.
-        margin = scale * OUTSIDE_TOLERANCE
-        self.outside = bool(_largest(lower) > margin) or bool(_smallest(upper) < -margin)
         return lower, upper
 
     def outside_range(self, configuration: AnyConfiguration) -> list[str]:
