@@ -136,7 +136,7 @@ def check_dt(dt: Any) -> float:
         raise InvalidInputError(f"dt must be a number of seconds, got {dt!r}") from exc
     if not np.isfinite(value) or value <= 0.0:
         raise InvalidInputError(
-            f"dt must be a positive, finite number of seconds, got {dt!r}; "
+            f"dt must be a positive, finite number of seconds, got {plain(dt)}; "
             "pass the control period, e.g. dt=0.005"
         )
     return value

@@ -12,6 +12,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesvd as _dgesvd
 from scipy.linalg.lapack import dgesvd_lwork as _dgesvd_lwork
 
+from ._validation import plain
 from .exceptions import InvalidInputError
 
 DEFAULT_EPS = 1e-4
@@ -56,7 +57,7 @@ def _check_eps(eps: float) -> float:
     eps = float(eps)
     if not np.isfinite(eps) or eps < 0.0:
         raise InvalidInputError(
-            f"eps (singular-value threshold) must be finite and >= 0, got {eps!r}"
+            f"eps (singular-value threshold) must be finite and >= 0, got {plain(eps)}"
         )
     return eps
 
@@ -102,7 +103,7 @@ def damped_pinv(J: np.ndarray, damping: float) -> np.ndarray:
     J = _as_matrix(J)
     lam = float(damping)
     if not np.isfinite(lam) or lam < 0.0:
-        raise InvalidInputError(f"damping must be finite and >= 0, got {damping!r}")
+        raise InvalidInputError(f"damping must be finite and >= 0, got {plain(damping)}")
     if J.size == 0:
         return np.zeros((J.shape[1], J.shape[0]))
     U, S, V = svd(J)

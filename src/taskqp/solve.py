@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from . import kernel
-from ._validation import all_finite, check_dt
+from ._validation import all_finite, check_dt, plain
 from .configuration import AnyConfiguration, as_configuration
 from .exceptions import (
     InvalidInputError,
@@ -73,7 +73,7 @@ def _check_nonnegative_scalar(value: Any, name: str) -> float:
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name} must be a number, got {value!r}") from exc
     if not np.isfinite(x) or x < 0.0:
-        raise InvalidInputError(f"{name} must be finite and >= 0, got {value!r}")
+        raise InvalidInputError(f"{name} must be finite and >= 0, got {plain(value)}")
     return x
 
 

@@ -44,6 +44,12 @@ def _fits(value: Any, kind: str) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
+def _shown(value: Any) -> str:
+    """``repr`` of a value, numpy scalars as the Python number they hold (1e4 stays 10000.0)."""
+    item = getattr(value, "item", None)
+    return repr(item() if callable(item) and getattr(value, "ndim", None) == 0 else value)
+
+
 def check_settings(
     backend: str,
     given: Mapping[str, Any],
@@ -79,7 +85,7 @@ def check_settings(
         kind = accepted[name]
         if not _fits(value, kind):
             raise BackendSettingError(
-                f"backend {backend!r}: setting {name!r} must be {kind}, got {value!r}"
+                f"backend {backend!r}: setting {name!r} must be {kind}, got {_shown(value)}"
             )
 
 

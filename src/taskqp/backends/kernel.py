@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .. import kernel
+from .._validation import plain
 from ..exceptions import UnsupportedError
 from ._problem import DenseQP, failure, verify
 from ._settings import INTEGER, REAL, check_settings
@@ -56,11 +57,11 @@ class KernelBackend(Backend):
         tol = float(feasibility_tolerance)
         if not np.isfinite(tol) or not 0.0 < tol < 1e-3:
             raise UnsupportedError(
-                f"kernel backend: feasibility_tolerance must lie in (0, 1e-3), got {tol!r}"
+                f"kernel backend: feasibility_tolerance must lie in (0, 1e-3), got {plain(tol)}"
             )
         if int(max_iterations) < 0:
             raise UnsupportedError(
-                f"kernel backend: max_iterations must be >= 0, got {max_iterations!r}"
+                f"kernel backend: max_iterations must be >= 0, got {plain(max_iterations)}"
             )
         self.settings: dict[str, Any] = {
             "feasibility_tolerance": tol,

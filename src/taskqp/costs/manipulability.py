@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import pinocchio as pin
 
-from .._validation import as_finite_matrix
+from .._validation import as_finite_matrix, plain
 from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import ShapeError, TaskDefinitionError, UnsupportedError
 from .cost import Cost, accepts_plain_q
@@ -194,7 +194,7 @@ class ManipulabilityCost(Cost):
         self.method = method
         delta = float(delta)
         if not np.isfinite(delta) or delta <= 0.0:
-            raise TaskDefinitionError(f"{name}: delta must be a positive step, got {delta!r}")
+            raise TaskDefinitionError(f"{name}: delta must be a positive step, got {plain(delta)}")
         self.delta = delta
         self.reference = reference
         self.name = name
