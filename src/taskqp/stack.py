@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 from .exceptions import StackError
 from .tasks.task import BaseTask
@@ -84,7 +85,7 @@ class Stack:
         if not levels:
             raise StackError("the stack is empty; give at least one level, e.g. Stack([[task]])")
         if len(levels) > 1 and all(isinstance(item, BaseTask) for item in levels):
-            raise StackError(_flat_list_message(levels))
+            raise StackError(_flat_list_message(cast(list[BaseTask], levels)))
         if names is not None and len(names) != len(levels):
             raise StackError(f"{len(names)} level names for {len(levels)} levels")
         self.levels: list[Level] = []
