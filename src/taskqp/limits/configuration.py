@@ -6,11 +6,21 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_dt
+from .._validation import check_dt, plain
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ._joints import finite_or_inf, one_dof_indices
-from .limit import Limit
+from .limit import Limit, reject_model
+
+#: How far past a limit (rad or m) a joint must be to count as outside: integration
+#: lands a joint on its limit to rounding, which is not worth a report.
+OUTSIDE_TOLERANCE = 1e-9
+
+
+class OutsideLimitsWarning(UserWarning):
+    """A :class:`~taskqp.Solver` was asked to solve at a configuration outside its
+    joint position limits (warned once per solver; ``last_result.outside_limits``
+    names the joints at every step)."""
 
 
 def _limit_array(value: Any, what: str) -> np.ndarray:
@@ -38,6 +48,10 @@ class ConfigurationLimit(Limit):
         q_min, q_max: Position limits (size nq; ±inf where free). Default: the
             model's. Required when the configuration is a plain joint vector.
 
+    There is no model argument (Pink's ``ConfigurationLimit(model,
+    config_limit_gain)``): the model comes from the configuration, and a model
+    passed first is refused with the spelling to use.
+
     Raises:
         LimitError: gain outside (0, 1], NaN in a limit, or q_min > q_max.
     """
@@ -48,10 +62,15 @@ class ConfigurationLimit(Limit):
     fresh_bounds = True
 
     def __init__(self, gain: float = 0.5, q_min: Any = None, q_max: Any = None) -> None:
-        gain = float(gain)
+        reject_model(gain, "ConfigurationLimit", "ConfigurationLimit(gain=0.5)")
+        try:
+            value = float(gain)
+        except (TypeError, ValueError) as exc:
+            raise LimitError(f"ConfigurationLimit gain must be a number, got {gain!r}") from exc
+        gain = value
         if not np.isfinite(gain) or not 0.0 < gain <= 1.0:
             raise LimitError(
-                f"ConfigurationLimit gain must be in (0, 1], got {gain!r}; 0.5 halves the "
+                f"ConfigurationLimit gain must be in (0, 1], got {plain(gain)}; 0.5 halves the "
                 "distance to a limit per step at most"
             )
         if (q_min is None) != (q_max is None):
@@ -119,6 +138,26 @@ class ConfigurationLimit(Limit):
         lower[iv] = scale * (q_min - q)
         upper[iv] = scale * (q_max - q)
         return lower, upper
+
+    def outside_range(self, configuration: AnyConfiguration) -> list[str]:
+        """Joints of ``configuration`` outside ``[q_min, q_max]``, as readable entries.
+
+        Each entry reads ``"panda_joint4: q = -3.2 outside [-3.07, -0.0698]"`` (rad
+        or m). Empty when every limited joint is within its range.
+        """
+        iq, _, q_min, q_max = self._limits(configuration)
+        q = configuration._q[iq]
+        tol = OUTSIDE_TOLERANCE
+        bad = np.flatnonzero((q < q_min - tol) | (q > q_max + tol))
+        if not bad.size:
+            return []
+        all_q, _, names = one_dof_indices(configuration)
+        by_index = dict(zip(all_q.tolist(), names, strict=True))
+        return [
+            f"{by_index.get(int(iq[i]), f'q[{int(iq[i])}]')}: q = {plain(q[i], 10)} outside "
+            f"[{plain(q_min[i], 10)}, {plain(q_max[i], 10)}]"
+            for i in bad
+        ]
 
     def __repr__(self) -> str:
         return f"ConfigurationLimit(gain={self.gain})"

@@ -6,9 +6,9 @@ import numpy as np
 import pinocchio as pin
 
 from .. import kernel
-from .._validation import as_finite_vector, check_nonnegative
+from .._validation import as_finite_vector, check_nonnegative, keyword_only
 from ..configuration import AnyConfiguration
-from ..exceptions import InvalidInputError, TaskDefinitionError
+from ..exceptions import InvalidInputError, ShapeError, TaskDefinitionError, WrongTypeError
 from .task import Task
 
 
@@ -31,6 +31,17 @@ def _jlog6(err: pin.SE3) -> np.ndarray:
     return pin.Jlog6(err)
 
 
+def _axis_costs(cost: float | np.ndarray, what: str, frame: str) -> float | np.ndarray:
+    """A cost for three rows: a scalar or one per axis (>= 0)."""
+    checked = check_nonnegative(cost, what, frame)
+    if np.ndim(checked) and np.size(checked) != 3:
+        raise ShapeError(
+            f"{what} of frame task {frame!r} has {np.size(checked)} entries; give a scalar "
+            "or one per local axis (3)"
+        )
+    return checked
+
+
 class FrameTask(Task):
     """Bring a frame to a target pose.
 
@@ -46,21 +57,31 @@ class FrameTask(Task):
             until :meth:`set_target` / :meth:`set_target_from_configuration`.
         position_cost: Cost of the three linear rows (scalar or per local axis), per m.
         orientation_cost: Cost of the three angular rows (scalar or per local axis), per rad.
-        gain: Fraction of the error removed per step.
+        gain: Fraction of the error removed per step, in [0, 1].
+
+    ``frame`` and ``target`` may be positional, the rest is keyword-only: Pink's
+    ``FrameTask(frame, position_cost, orientation_cost)`` puts the costs where
+    this class has the target (a number there is refused with the spelling).
     """
 
+    @keyword_only(
+        2,
+        "FrameTask(frame, position_cost, orientation_cost, lm_damping, gain)",
+        "FrameTask(frame, target=pose, position_cost=1.0, orientation_cost=1.0, gain=1.0)",
+    )
     def __init__(
         self,
         frame: str,
         target: pin.SE3 | None = None,
+        *,
         position_cost: float | np.ndarray = 1.0,
         orientation_cost: float | np.ndarray = 1.0,
         gain: float = 1.0,
         name: str | None = None,
     ) -> None:
         self.frame = frame
-        self.position_cost = check_nonnegative(position_cost, "position_cost", frame)
-        self.orientation_cost = check_nonnegative(orientation_cost, "orientation_cost", frame)
+        self.position_cost = _axis_costs(position_cost, "position_cost", frame)
+        self.orientation_cost = _axis_costs(orientation_cost, "orientation_cost", frame)
         super().__init__(self._costs(), gain, name or f"frame:{frame}")
         self.target: pin.SE3 | None = None
         self.feedforward_twist: np.ndarray | None = None
@@ -81,12 +102,12 @@ class FrameTask(Task):
 
     def set_position_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost of the linear rows."""
-        self.position_cost = check_nonnegative(cost, "position_cost", self.frame)
+        self.position_cost = _axis_costs(cost, "position_cost", self.frame)
         self.cost = self._costs()
 
     def set_orientation_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost of the angular rows."""
-        self.orientation_cost = check_nonnegative(cost, "orientation_cost", self.frame)
+        self.orientation_cost = _axis_costs(cost, "orientation_cost", self.frame)
         self.cost = self._costs()
 
     def set_target(self, target: pin.SE3) -> None:
@@ -94,9 +115,16 @@ class FrameTask(Task):
         if isinstance(target, np.ndarray) and target.shape == (4, 4):
             target = pin.SE3(target)
         if not isinstance(target, pin.SE3):
-            raise InvalidInputError(
+            pink = (
+                "; a number here is Pink's order FrameTask(frame, position_cost, "
+                "orientation_cost): write FrameTask(frame, position_cost=..., "
+                "orientation_cost=...)"
+                if np.ndim(target) == 0 and isinstance(target, (int, float, np.number))
+                else ""
+            )
+            raise WrongTypeError(
                 f"target of frame task {self.frame!r} must be a pin.SE3 (or a 4x4 matrix), "
-                f"got {type(target).__name__}"
+                f"got {type(target).__name__}{pink}"
             )
         if not (np.all(np.isfinite(target.translation)) and np.all(np.isfinite(target.rotation))):
             raise InvalidInputError(f"target of frame task {self.frame!r} holds NaN or inf")
