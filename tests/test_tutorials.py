@@ -115,7 +115,7 @@ def check_panda_reach(ns: dict[str, Any], out: str) -> None:
     assert res["weighted"]["pose_error"] > 100 * res["lexicographic"]["pose_error"]
 
 
-def check_seed_examples(ns: dict[str, Any], out: str) -> None:
+def check_closed_form_checks(ns: dict[str, Any], out: str) -> None:
     assert ns["full_svd_failed"]
     # The thin-SVD inverse is a true pseudoinverse of the tall J (Penrose conditions).
     J, Jp = ns["J_tall"], ns["J_pinv"]
@@ -129,7 +129,7 @@ def check_seed_examples(ns: dict[str, Any], out: str) -> None:
 
 
 CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
-    "seed_examples": check_seed_examples,
+    "closed_form_checks": check_closed_form_checks,
     "panda_reach": check_panda_reach,
     "from_pink": check_from_pink,
     "first_stack": check_first_stack,

@@ -2,7 +2,7 @@
 
 Three things to see:
 
-1. The seed notes' section-7 formula (``nullspace_successive``) misses a
+1. The successive-projection formula (``nullspace_successive``) misses a
    feasible second task that the strict recursion (``nullspace``) and the
    lexicographic QP both realise.
 2. With nothing active, the lexicographic QP gives the closed-form velocity on

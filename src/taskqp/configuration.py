@@ -189,7 +189,7 @@ class Configuration:
 class JointSpaceConfiguration:
     """A plain joint vector with no kinematic model (nq = nv = len(q)).
 
-    Used for stacks whose tasks need no robot, such as the seed notes' random
+    Used for stacks whose tasks need no robot, such as random
     Jacobian examples (``LinearTask`` and ``GradientTask`` on joint-space costs).
     """
 

@@ -1,6 +1,6 @@
 """Truncated-SVD pseudoinverse, null-space projectors and bases.
 
-The seed notes compute ``V diag(1/σ) Uᵀ`` after a *full* SVD, which only has
+Writing ``V diag(1/σ) Uᵀ`` with the factors of a *full* SVD only gives
 matching shapes when J is square (it raises on a 6x3 or 3x7 J). Here the thin
 SVD is used, so any m x n matrix works: ``J⁺ = V_p Σ_p⁻¹ U_pᵀ`` over the p
 singular values above ``eps``.
@@ -88,7 +88,7 @@ def truncated_svd(
 
 
 def truncated_pinv(J: np.ndarray, eps: float = DEFAULT_EPS) -> np.ndarray:
-    """Pseudoinverse inverting only singular values above ``eps`` (seed's TSVD), n x m."""
+    """Pseudoinverse inverting only singular values above ``eps`` (truncated SVD), n x m."""
     U, S, V = truncated_svd(J, eps)
     return (V / S) @ U.T
 

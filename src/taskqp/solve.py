@@ -45,7 +45,7 @@ class Solver:
         stack: The task stack (levels first-to-last in priority).
         method: ``"lexicographic"`` (strict priorities, QP), ``"weighted"``
             (one QP), ``"nullspace"`` (closed form, reference) or
-            ``"nullspace_successive"`` (the seed's section-7 formula).
+            ``"nullspace_successive"`` (the successive-projection formula).
         solver: None (default) or ``"kernel"``: the compiled kernel runs the whole
             cascade / weighted QP. Any backend name (see
             :func:`taskqp.available_solvers`) runs the Python formulation with that

@@ -1,15 +1,27 @@
 """Replay a recorded run in the browser with Pinocchio's Meshcat visualizer (extra ``viewer``).
 
 Why Meshcat: Pinocchio ships the integration (``pinocchio.visualize.MeshcatVisualizer``)
-that places every geometry from the same model taskqp already uses, and the
-``meshcat`` package is small and pure Python. Viser has the nicer interface
-but pulls in a much larger dependency tree for the same replay.
+that places every geometry from the same model taskqp already uses, the
+``meshcat`` package is small and pure Python, and it is what users of
+Pinocchio, Pink and Crocoddyl already run. Viser has the nicer interface but
+pulls in a much larger dependency tree for the same replay.
+
+The whole recording is sent once as a Meshcat *animation*: the server keeps it,
+so a browser that connects late still gets it, and the page's "Animations"
+panel gives play / pause / reset, a time slider and a speed factor. The
+replay loops until the command is stopped (Ctrl-C).
 
 The robot is rebuilt from the recording's scenario (its file or built-in
 name), so no model is stored in the recording. Geometry: the URDF's visual
 meshes for example-robot-data models when they load, otherwise a stick figure
 made from the kinematic tree alone (a capsule per link), which works for any
 model, including the planar chains built in code.
+
+Targets are drawn beside the robot: a frame task's target as a small triad,
+a CoM target as a sphere, a CoM box as a translucent box, and the robot's CoM
+as a sphere when the scenario has a CoM task. They are recomputed by calling
+the scenario's ``update(t, cfg)`` at each recorded configuration, which sets
+targets as functions of time (as :mod:`taskqp.scenario` requires).
 
 ``meshcat`` is imported only when a browser replay is asked for: ``import
 taskqp`` and ``replay(..., dry_run=True)`` never need it.
@@ -18,19 +30,35 @@ taskqp`` and ``replay(..., dry_run=True)`` never need it.
 from __future__ import annotations
 
 import time
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
+from .configuration import Configuration
 from .exceptions import ScenarioError, UnsupportedError
 from .recording import load_recording
 from .robot import EXAMPLE_ROBOTS, Robot, example_robot_data_dir
-from .scenario import RunResult, load_scenario
+from .scenario import RunResult, Scenario, load_scenario
+from .tasks import ComBoxTask, ComTask, FrameTask
 
 #: Radius of the stick figure's links (m).
 STICK_RADIUS = 0.02
+#: The animation is sampled at most this often (frames per second of replay time).
+MAX_FPS = 50.0
+#: ... and holds at most this many frames (long runs are sampled more sparsely).
+MAX_FRAMES = 1500
+#: Length of a target triad's axes (m).
+TRIAD_SCALE = 0.08
+#: Radius of the CoM spheres (m).
+COM_RADIUS = 0.025
+#: Meshcat node under which the robot's geometry is loaded.
+ROOT_NODE = "taskqp"
+#: Meshcat node under which the targets are drawn.
+TARGETS_NODE = "targets"
 
 
 def stick_figure(model: pin.Model, radius: float = STICK_RADIUS) -> pin.GeometryModel:
@@ -78,19 +106,19 @@ def visual_geometry(robot: Robot) -> pin.GeometryModel:
     return stick_figure(robot.model)
 
 
-def _robot_of(result: RunResult) -> Robot:
+def _scenario_of(result: RunResult) -> Scenario:
     if not result.source:
         raise ScenarioError(
             f"the recording of {result.scenario!r} does not say which scenario it came from; "
             "record it with `taskqp run SCENARIO --record FILE.npz`"
         )
-    robot = load_scenario(result.source).robot
-    if robot.nq != result.q.shape[1]:
+    scenario = load_scenario(result.source)
+    if scenario.robot.nq != result.q.shape[1]:
         raise ScenarioError(
-            f"scenario {result.source!r} now builds a robot with nq={robot.nq}, but the "
-            f"recording has nq={result.q.shape[1]}; record the run again"
+            f"scenario {result.source!r} now builds a robot with nq={scenario.robot.nq}, but "
+            f"the recording has nq={result.q.shape[1]}; record the run again"
         )
-    return robot
+    return scenario
 
 
 def check_replay(result: RunResult, robot: Robot, geometry: pin.GeometryModel) -> int:
@@ -110,49 +138,271 @@ def check_replay(result: RunResult, robot: Robot, geometry: pin.GeometryModel) -
     return int(result.q.shape[0])
 
 
+def sample_frames(n_samples: int, dt: float) -> np.ndarray:
+    """Indices of the recorded configurations the animation shows (first and last included).
+
+    A recording at 200 Hz is shown at most :data:`MAX_FPS` frames per second
+    and :data:`MAX_FRAMES` frames in all; the browser interpolates in between.
+    """
+    stride = max(1, int(np.ceil(1.0 / (MAX_FPS * dt))), int(np.ceil(n_samples / MAX_FRAMES)))
+    idx = np.arange(0, n_samples, stride)
+    if idx[-1] != n_samples - 1:
+        idx = np.append(idx, n_samples - 1)
+    return idx
+
+
+@dataclass
+class TargetTracks:
+    """Where each target was at the sampled frames (world frame, m).
+
+    Attributes:
+        frames: Task name → target poses (K, 4, 4) of a frame task.
+        points: Task name → CoM targets (K, 3).
+        boxes: Task name → CoM boxes (K, 2, 3): lower then upper corner.
+        com: The robot's CoM (K, 3) when the scenario has a CoM task or box, else None.
+    """
+
+    frames: dict[str, np.ndarray] = field(default_factory=dict)
+    points: dict[str, np.ndarray] = field(default_factory=dict)
+    boxes: dict[str, np.ndarray] = field(default_factory=dict)
+    com: np.ndarray | None = None
+
+    @property
+    def names(self) -> list[str]:
+        """Every drawn target's name."""
+        return [*self.frames, *self.points, *self.boxes]
+
+
+def target_tracks(scenario: Scenario, result: RunResult, idx: np.ndarray) -> TargetTracks:
+    """Replay ``scenario.update`` at the recorded configurations ``result.q[idx]``.
+
+    Frame tasks without a target, and targets that are not finite, are left out.
+    """
+    tasks = [*scenario.constraints, *(t for level in scenario.stack for t in level.tasks)]
+    cfg = Configuration(scenario.robot, result.q[0])
+    tracks = TargetTracks()
+    has_com = any(isinstance(t, ComTask | ComBoxTask) for t in tasks)
+    com: list[np.ndarray] = []
+    raw: dict[tuple[str, str], list[np.ndarray]] = {}
+    for k in idx:
+        cfg.update(result.q[k])
+        if scenario.update is not None:
+            scenario.update(float(k) * result.dt, cfg)
+        for task in tasks:
+            if isinstance(task, FrameTask) and task.target is not None:
+                raw.setdefault(("frame", task.name), []).append(task.target.homogeneous.copy())
+            elif isinstance(task, ComTask) and task.target is not None:
+                raw.setdefault(("point", task.name), []).append(np.array(task.target, float))
+            elif isinstance(task, ComBoxTask):
+                box = np.array([task.lower, task.upper], dtype=float)
+                raw.setdefault(("box", task.name), []).append(box)
+        if has_com:
+            com.append(cfg.get_com_in_world().copy())
+    for (kind, name), values in raw.items():
+        array = np.array(values)
+        if len(values) != len(idx) or not np.all(np.isfinite(array)):
+            continue  # a target set only part of the time, or an unbounded box side
+        {"frame": tracks.frames, "point": tracks.points, "box": tracks.boxes}[kind][name] = array
+    tracks.com = np.array(com) if has_com else None
+    return tracks
+
+
+@dataclass
+class ReplayScene:
+    """What :func:`show` put in the viewer.
+
+    Attributes:
+        url: Address of the page (open it in a browser).
+        viewer: The ``meshcat.Visualizer`` the scene was drawn in.
+        frames: Number of recorded configurations.
+        shown: Number of animation frames sent (sampled from ``frames``).
+        duration: Length of one pass of the replay (s, at the chosen speed).
+        robot_nodes: Meshcat paths of the robot's geometries, e.g. ``"taskqp/visuals/link_2"``.
+        target_nodes: Meshcat paths of the drawn targets.
+    """
+
+    url: str
+    viewer: Any
+    frames: int
+    shown: int
+    duration: float
+    robot_nodes: list[str]
+    target_nodes: list[str]
+
+
+def _meshcat() -> tuple[Any, Any, Any]:
+    try:
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+        from pinocchio.visualize import MeshcatVisualizer
+    except ImportError as exc:
+        raise UnsupportedError(
+            "the viewer needs meshcat: `pip install 'taskqp[viewer]'` (or `pip install meshcat`)"
+        ) from exc
+    return meshcat, MeshcatVisualizer, meshcat.geometry
+
+
+def _draw_targets(vis: Any, g: Any, tracks: TargetTracks) -> list[str]:
+    """Create the target objects (their motion comes with the animation); return their paths."""
+    paths = []
+    for name in tracks.frames:
+        path = f"{TARGETS_NODE}/frame/{name}"
+        vis[path].set_object(g.triad(TRIAD_SCALE))
+        paths.append(path)
+    for name in tracks.points:
+        path = f"{TARGETS_NODE}/com_target/{name}"
+        material = g.MeshLambertMaterial(color=0xD62728, opacity=0.8)
+        vis[path].set_object(g.Sphere(COM_RADIUS), material)
+        paths.append(path)
+    for name in tracks.boxes:
+        path = f"{TARGETS_NODE}/box/{name}"
+        # a unit cube scaled to the box each frame (a box may be moved during a run)
+        material = g.MeshLambertMaterial(color=0x2CA02C, opacity=0.3)
+        vis[path].set_object(g.Box([1.0, 1.0, 1.0]), material)
+        paths.append(path)
+    if tracks.com is not None:
+        path = f"{TARGETS_NODE}/com"
+        vis[path].set_object(g.Sphere(COM_RADIUS), g.MeshLambertMaterial(color=0xFFB000))
+        paths.append(path)
+    return paths
+
+
+def show(
+    recording: str | Path | RunResult,
+    speed: float = 1.0,
+    viewer: Any = None,
+    sticks: bool = False,
+    targets: bool = True,
+) -> ReplayScene:
+    """Draw a recording in Meshcat as a looping animation and return at once.
+
+    The Meshcat server keeps serving the scene for as long as this process
+    runs (or ``viewer`` lives); :func:`replay` waits for Ctrl-C.
+
+    Args:
+        recording: A ``.npz`` written by ``--record`` / :func:`~taskqp.recording.save_recording`,
+            or a :class:`~taskqp.scenario.RunResult`.
+        speed: Playback speed (1 = real time); the page's "timeScale" changes it too.
+        viewer: An existing ``meshcat.Visualizer`` to draw in (default: start a server).
+        sticks: Draw the stick figure even when the URDF's meshes are available
+            (lighter; Collada meshes may render slowly or not at all in some browsers).
+        targets: Draw the tasks' targets (frames, CoM target and box, the CoM).
+
+    Raises:
+        UnsupportedError: meshcat is not installed, or ``speed`` is not positive.
+        ScenarioError: the recording's scenario cannot be rebuilt.
+    """
+    if not speed > 0:
+        raise UnsupportedError(f"speed must be > 0, got {speed}")
+    result = recording if isinstance(recording, RunResult) else load_recording(recording)
+    scenario = _scenario_of(result)
+    robot = scenario.robot
+    geometry = stick_figure(robot.model) if sticks else visual_geometry(robot)
+    _, MeshcatVisualizer, g = _meshcat()
+    import meshcat.animation
+
+    viz = MeshcatVisualizer(robot.model, geometry, geometry)
+    viz.initViewer(viewer=viewer, open=False)
+    viz.loadViewerModel(rootNodeName=ROOT_NODE)
+    viz.display(result.q[0])  # sets each mesh's scale, which the animation keeps
+
+    idx = sample_frames(result.q.shape[0], result.dt)
+    tracks = TargetTracks()
+    if targets:
+        try:
+            tracks = target_tracks(scenario, result, idx)
+        except Exception as exc:  # targets are a nicety; the robot still replays
+            warnings.warn(f"targets not drawn: {type(exc).__name__}: {exc}", stacklevel=2)
+    target_nodes = _draw_targets(viz.viewer, g, tracks)
+
+    seconds_per_frame = float(idx[1] - idx[0]) * result.dt if idx.size > 1 else result.dt
+    anim = meshcat.animation.Animation(default_framerate=speed / seconds_per_frame)
+    model, data = robot.model, robot.model.createData()
+    gdata = geometry.createData()
+    robot_nodes = [
+        viz.getViewerNodeName(o, pin.GeometryType.VISUAL) for o in geometry.geometryObjects
+    ]
+    stride = int(idx[1] - idx[0]) if idx.size > 1 else 1
+    for i, k in enumerate(idx):
+        # in units of the stride: the last sample may sit closer to the one before it
+        frame_no = float(k - idx[0]) / stride
+        pin.forwardKinematics(model, data, result.q[k])
+        pin.updateGeometryPlacements(model, data, geometry, gdata)
+        with anim.at_frame(viz.viewer, frame_no) as frame:
+            for node, placement in zip(robot_nodes, gdata.oMg, strict=True):
+                frame[node].set_transform(placement.homogeneous)
+            for name, poses in tracks.frames.items():
+                frame[f"{TARGETS_NODE}/frame/{name}"].set_transform(poses[i])
+            for name, points in tracks.points.items():
+                frame[f"{TARGETS_NODE}/com_target/{name}"].set_transform(_translation(points[i]))
+            for name, boxes in tracks.boxes.items():
+                node = frame[f"{TARGETS_NODE}/box/{name}"]
+                lower, upper = boxes[i]
+                node.set_transform(_translation(0.5 * (lower + upper)))
+                node.set_property("scale", "vector3", list(np.maximum(upper - lower, 1e-4)))
+            if tracks.com is not None:
+                frame[f"{TARGETS_NODE}/com"].set_transform(_translation(tracks.com[i]))
+    # an infinite repetition count: three.js loops the clip until paused
+    viz.viewer.set_animation(anim, play=True, repetitions=float("inf"))
+    duration = float(idx[-1] - idx[0]) * result.dt / speed
+    return ReplayScene(
+        url=viz.viewer.url(),
+        viewer=viz.viewer,
+        frames=int(result.q.shape[0]),
+        shown=int(idx.size),
+        duration=duration,
+        robot_nodes=robot_nodes,
+        target_nodes=target_nodes,
+    )
+
+
+def _translation(p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
 def replay(
     recording: str | Path | RunResult,
     dry_run: bool = False,
     speed: float = 1.0,
     viewer: Any = None,
     sticks: bool = False,
+    wait: bool = True,
 ) -> int:
-    """Replay a recording; return the number of frames shown (or checked).
+    """Replay a recording in the browser until Ctrl-C; return the number of frames.
 
     Args:
         recording: A ``.npz`` written by ``--record`` / :func:`~taskqp.recording.save_recording`,
             or a :class:`~taskqp.scenario.RunResult`.
-        dry_run: Rebuild the robot and its geometry and place it at every frame,
-            without meshcat or a browser.
+        dry_run: Rebuild the robot, its geometry and the targets and place them at
+            every frame, without meshcat or a browser.
         speed: Playback speed (1 = real time).
         viewer: An existing ``meshcat.Visualizer`` to draw in (default: start one).
-        sticks: Draw the stick figure even when the URDF's meshes are available
-            (lighter; Collada meshes may render slowly or not at all in some browsers).
+        sticks: Draw the stick figure even when the URDF's meshes are available.
+        wait: Block until Ctrl-C (the server stops with this process). False
+            returns once the scene is sent (see :func:`show` for the scene itself).
 
     Raises:
         UnsupportedError: meshcat is not installed (``pip install 'taskqp[viewer]'``).
     """
-    result = recording if isinstance(recording, RunResult) else load_recording(recording)
-    robot = _robot_of(result)
-    geometry = stick_figure(robot.model) if sticks else visual_geometry(robot)
     if dry_run:
-        return check_replay(result, robot, geometry)
-    if speed <= 0:
-        raise UnsupportedError(f"speed must be > 0, got {speed}")
-    try:
-        import meshcat  # noqa: F401
-        from pinocchio.visualize import MeshcatVisualizer
-    except ImportError as exc:
-        raise UnsupportedError(
-            "the viewer needs meshcat: `pip install 'taskqp[viewer]'` (or `pip install meshcat`)"
-        ) from exc
-    viz = MeshcatVisualizer(robot.model, geometry, geometry)
-    viz.initViewer(viewer=viewer, open=False)
-    viz.loadViewerModel(rootNodeName="taskqp")
-    print(f"meshcat is serving the replay at {viz.viewer.url()} (Ctrl-C to stop)")
-    period = result.dt / speed
-    for q in result.q:
-        start = time.perf_counter()
-        viz.display(q)
-        time.sleep(max(0.0, period - (time.perf_counter() - start)))
-    return int(result.q.shape[0])
+        result = recording if isinstance(recording, RunResult) else load_recording(recording)
+        scenario = _scenario_of(result)
+        geometry = stick_figure(scenario.robot.model) if sticks else visual_geometry(scenario.robot)
+        target_tracks(scenario, result, sample_frames(result.q.shape[0], result.dt))
+        return check_replay(result, scenario.robot, geometry)
+    scene = show(recording, speed=speed, viewer=viewer, sticks=sticks)
+    print(
+        f"meshcat is serving the replay at {scene.url}: {scene.duration:.1f} s, looping; "
+        "play/pause and the time slider are under 'Animations' (Ctrl-C to stop)",
+        flush=True,
+    )
+    if wait:
+        try:
+            while True:
+                time.sleep(3600.0)
+        except KeyboardInterrupt:
+            print("viewer stopped", flush=True)
+    return scene.frames

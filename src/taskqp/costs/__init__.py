@@ -1,4 +1,4 @@
-"""Scalar cost functions H(q) used as secondary objectives (seed eqs. 79, 82, 83)."""
+"""Scalar cost functions H(q) used as secondary objectives (joint limits, manipulability, posture)."""
 
 from .cost import Cost
 from .joint_limit import JointLimitCost

@@ -1,4 +1,4 @@
-"""Joint-limit avoidance cost (seed eq. 79)."""
+"""Joint-limit avoidance cost (Liégeois' joint-range criterion)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ class JointLimitCost(Cost):
     """``H(q) = Σᵢ ((qᵢ − q_c,ᵢ) / (q_max,ᵢ − q_min,ᵢ))²`` over joints with finite limits.
 
     Its gradient is ``2 cᵢ (qᵢ − q_c,ᵢ)`` with ``cᵢ = 1 / (q_max,ᵢ − q_min,ᵢ)²``
-    (seed eq. 79 and §4); minimised at the centre of each joint's range.
+    (Liégeois 1977); minimised at the centre of each joint's range.
 
     Args:
         q_min: Lower limits (size nq, rad or m), default the model's.

@@ -1,4 +1,4 @@
-"""Manipulability cost (seed eq. 82): ``H(q) = −w(q)`` with ``w = √det(J Jᵀ)``."""
+"""Manipulability cost (Yoshikawa 1985): ``H(q) = −w(q)`` with ``w = √det(J Jᵀ)``."""
 
 from __future__ import annotations
 
@@ -113,15 +113,15 @@ def manipulability_gradient_from_derivatives(J: np.ndarray, dJ: np.ndarray) -> n
 
 
 class ManipulabilityCost(Cost):
-    """``H(q) = −√det(J Jᵀ)``: minimising it raises Yoshikawa's manipulability (seed eq. 82).
+    """``H(q) = −√det(J Jᵀ)``: minimising it raises Yoshikawa's manipulability.
 
     ``J`` is either a frame's Jacobian (rows optionally selected) or what a
-    user function ``J(q)`` returns, as in the seed's 2R example. Descending H
-    (``GradientTask``: ``v ≈ −α∇H = +α∇w``) is the seed's ``z = α ∇w``.
+    user function ``J(q)`` returns (e.g. a 2R arm's closed form). Descending H
+    (``GradientTask``: ``v ≈ −α∇H = +α∇w``) is the textbook ``z = α ∇w``.
 
-    The value is computed as ``√max(det(J Jᵀ), 0)``, the seed's own formula
+    The value is computed as ``√max(det(J Jᵀ), 0)``, the textbook formula
     (the clamp only removes round-off below zero at a singularity), so the
-    forward-difference gradient is the seed's to the last bit. Near ``w = 0``
+    forward-difference gradient matches a direct transcription to the last bit. Near ``w = 0``
     the determinant's round-off δ (~1e-16 times its scale) becomes ``δ / (2w)``
     on w, at most ``√δ`` (~1e-8 times the scale's square root) at ``w = 0``;
     the analytic gradient does not suffer from it.
@@ -132,7 +132,7 @@ class ManipulabilityCost(Cost):
       ``∂J/∂q`` from Pinocchio's kinematic Hessians (frames) or from a
       user-supplied ``jacobian_derivative`` (functions). Finite and bounded
       near singularities.
-    * ``"finite_difference"``: the seed's forward differences
+    * ``"finite_difference"``: forward differences
       ``(w(q ⊕ δ eᵢ) − w(q)) / δ`` (``pin.integrate`` on a model).
 
     Args:
@@ -274,7 +274,7 @@ class ManipulabilityCost(Cost):
         )
 
     def forward_difference_gradient(self, configuration: AnyConfiguration) -> np.ndarray:
-        """``∇H`` by the seed's forward differences with step ``delta``."""
+        """``∇H`` by forward differences with step ``delta``."""
         return self.finite_difference_gradient(configuration, self.delta, central=False)
 
     def gradient(self, configuration: AnyConfiguration) -> np.ndarray:

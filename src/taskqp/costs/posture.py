@@ -1,4 +1,4 @@
-"""Preferred-posture cost (seed eqs. 83–84)."""
+"""Preferred-posture cost: a quadratic distance to a reference posture."""
 
 from __future__ import annotations
 
@@ -14,10 +14,10 @@ from .cost import Cost
 
 
 class PostureCost(Cost):
-    """``H(q) = ½ (q ⊖ q_ref)ᵀ W (q ⊖ q_ref)`` with gradient ``W (q ⊖ q_ref)`` (seed eq. 84).
+    """``H(q) = ½ (q ⊖ q_ref)ᵀ W (q ⊖ q_ref)`` with gradient ``W (q ⊖ q_ref)``.
 
-    On Euclidean joints ``q ⊖ q_ref = q − q_ref`` and the gradient is exactly
-    the seed's. On a free-flyer the gradient includes the Jacobian of
+    On Euclidean joints ``q ⊖ q_ref = q − q_ref`` and the gradient is the
+    textbook ``W (q − q_ref)``. On a free-flyer the gradient includes the Jacobian of
     ``pin.difference`` so it stays exact.
 
     Args:

@@ -1,7 +1,7 @@
 """Default scenario: a planar 4-link arm draws a circle with its tip.
 
-The seed notes' setting: the end-effector position is the primary task, and
-the joint-limit (eq. 79) and posture (eq. 83) gradients act in its null space.
+The textbook setting: the end-effector position is the primary task, and
+the joint-limit and posture gradients act in its null space (Liégeois 1977).
 The arm is built in code, so this scenario needs no files.
 """
 

@@ -14,7 +14,7 @@ from .task import Task, TaskRows
 
 
 class GradientTask(Task):
-    """Joint velocity along the descent direction of weighted costs (seed eqs. B, C, 80).
+    """Joint velocity along the descent direction of weighted costs (Liégeois' gradient projection).
 
     Rows ``I v ≈ −α Σ wᵢ ∇Hᵢ(q)`` over all nv joints. As the level below a
     primary task, the closed form gives ``v = J⁺ẋ − α (I − J⁺J) Σ wᵢ ∇Hᵢ``.

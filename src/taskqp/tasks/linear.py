@@ -13,7 +13,7 @@ from .task import Task, TaskRows
 class LinearTask(Task):
     """Rows ``A v ≈ b`` that do not depend on the configuration.
 
-    This is the seed notes' ``J θ̇ = ẋ`` with a given Jacobian and task velocity.
+    This is the textbook ``J θ̇ = ẋ`` with a given Jacobian and task velocity.
 
     Args:
         A: Matrix (m x nv).

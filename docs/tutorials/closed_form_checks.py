@@ -1,17 +1,17 @@
-"""The seed notes' examples, in taskqp.
+"""The textbook closed-form formulas, checked numerically in taskqp.
 
-Three observations about the notes' numerical examples:
+Three observations:
 
-1. Their pseudoinverse takes NumPy's default (full) SVD, whose factors only fit
-   together for a square J; on the notes' own 6x3 Jacobian it raises.
+1. A pseudoinverse written as ``Vt.T @ diag(1/S) @ U.T`` after NumPy's default
+   (full) SVD only fits together for a square J; on a 6x3 Jacobian it raises.
 2. A 6x3 Jacobian has more rows than joints: there is no null space at all,
-   so ``I − J⁺J = 0`` and the secondary objectives of those examples have no
-   effect. Redundancy needs more joints than task rows, e.g. 3x7.
+   so ``I − J⁺J = 0`` and secondary objectives have no effect. Redundancy
+   needs more joints than task rows, e.g. 3x7.
 3. On a redundant 3x7 J, the two-level stack "task, then weighted gradients"
-   gives exactly the notes' combined law (eq. C), by the closed form and by
-   the lexicographic QP.
+   gives exactly Liégeois' gradient-projection law with a weighted sum of
+   costs, by the closed form and by the lexicographic QP.
 
-Run it with ``python docs/tutorials/seed_examples.py``.
+Run it with ``python docs/tutorials/closed_form_checks.py``.
 """
 
 import numpy as np
@@ -54,13 +54,13 @@ dt = 0.01  # s (not used by these rows)
 v_closed = tq.solve(stack, q, dt, method="nullspace")
 v_qp = tq.solve(stack, q, dt, method="lexicographic")
 
-# The notes' eq. C, written out with NumPy only.
+# The gradient-projection law, written out with NumPy only.
 grad = w_limits * 2.0 * (q - (q_min + q_max) / 2) / (q_max - q_min) ** 2 + w_posture * (q - q_ref)
 Jp = np.linalg.pinv(J)
 v_formula = Jp @ x_dot - alpha * (np.eye(7) - Jp @ J) @ grad
 
 closed_vs_formula = float(np.max(np.abs(v_closed - v_formula)))
 qp_vs_formula = float(np.max(np.abs(v_qp - v_formula)))
-print(f"3x7: max |v_nullspace - eq. C| = {closed_vs_formula:.1e}")
-print(f"3x7: max |v_lexicographic - eq. C| = {qp_vs_formula:.1e}")
+print(f"3x7: max |v_nullspace - the law| = {closed_vs_formula:.1e}")
+print(f"3x7: max |v_lexicographic - the law| = {qp_vs_formula:.1e}")
 print(f"task still exact: max |J v - x_dot| = {np.max(np.abs(J @ v_closed - x_dot)):.1e}")
