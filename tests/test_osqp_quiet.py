@@ -1,7 +1,12 @@
-"""The OSQP backend keeps OSQP's C prints ("Polishing not needed ...") off standard output."""
+"""OSQP's C prints ("Polishing not needed ...") stay off standard output.
+
+Both ways of running OSQP: the native backend and qpsolvers' OSQP.
+"""
 
 import subprocess
 import sys
+
+import pytest
 
 SCRIPT = """
 import numpy as np, taskqp as tq
@@ -13,8 +18,10 @@ print("v0=%.6f" % v[0])
 """
 
 
-def test_osqp_prints_nothing_but_ours():
+@pytest.mark.parametrize("solver", ["osqp", "qpsolvers:osqp"])
+def test_osqp_prints_nothing_but_ours(solver):
+    script = SCRIPT.replace('solver="osqp"', f"solver={solver!r}")
     out = subprocess.run(
-        [sys.executable, "-c", SCRIPT], capture_output=True, text=True, check=True
+        [sys.executable, "-c", script], capture_output=True, text=True, check=True
     ).stdout
     assert out.strip().splitlines() == ["v0=0.100000"]

@@ -14,6 +14,7 @@ solvers that use it benefit; qpsolvers rebuilds the problem on every call).
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Hashable
 from typing import Any
@@ -22,6 +23,7 @@ import numpy as np
 
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
+from ._quiet import c_stdout_silenced
 from .backend import QP, Backend
 
 try:
@@ -31,6 +33,9 @@ except ImportError:  # pragma: no cover - qpsolvers is a dependency
 
 #: Active-set solvers: exact to rounding.
 EXACT_SOLVERS = frozenset({"quadprog", "daqp", "qpoases"})
+
+#: Solvers that print to standard output from C even when asked not to (silenced).
+C_PRINTING_SOLVERS = frozenset({"osqp"})
 
 #: Settings that make each solver as accurate as it can reasonably be.
 TIGHT_SETTINGS: dict[str, dict[str, Any]] = {
@@ -101,6 +106,12 @@ class QpsolversBackend(Backend):
     def reset(self) -> None:
         self._previous.clear()
 
+    def _quiet(self) -> contextlib.AbstractContextManager[None]:
+        # OSQP prints "Polishing not needed ..." from C whatever its verbosity
+        if self.solver in C_PRINTING_SOLVERS:
+            return c_stdout_silenced()
+        return contextlib.nullcontext()
+
     def _problem(self, qp: DenseQP) -> Any:
         # Two-sided rows with l = u (e.g. a joint far past its limit, whose velocity
         # box collapses to one value) become equalities: as the pair C x <= u,
@@ -149,9 +160,10 @@ class QpsolversBackend(Backend):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                solution = _qpsolvers.solve_problem(
-                    self._problem(dense), self.solver, initvals=previous, **self.settings
-                )
+                with self._quiet():
+                    solution = _qpsolvers.solve_problem(
+                        self._problem(dense), self.solver, initvals=previous, **self.settings
+                    )
             except Exception as exc:  # qpsolvers and solvers raise many types
                 self._previous.pop(slot, None)
                 raise failure(
