@@ -37,7 +37,7 @@ from .tasks import (
     TaskRows,
 )
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "EXAMPLE_ROBOTS",

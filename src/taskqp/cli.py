@@ -30,10 +30,16 @@ class _UsageError(Exception):
     """A mistake on the command line; printed without a traceback."""
 
 
-def _console(stderr: bool = False) -> Any:
-    from rich.console import Console
+def _version() -> str:
+    from . import __version__
 
-    return Console(stderr=stderr, highlight=False)
+    return __version__
+
+
+def _console(stderr: bool = False) -> Any:
+    from .reporting import make_console
+
+    return make_console(stderr=stderr)
 
 
 def _solver_names() -> list[str]:
@@ -54,9 +60,11 @@ def _check_solver(solver: str | None) -> None:
         return
     names = _solver_names()
     if solver.lower() not in names and solver.lower() not in ("proxsuite",):
+        from .backends import install_hint
+
         raise _UsageError(
             f"unknown or uninstalled solver {solver!r}; installed: {', '.join(names)} "
-            "(see `taskqp solvers`)"
+            f"(see `taskqp solvers`){install_hint(solver)}"
         )
 
 
@@ -217,6 +225,7 @@ def _parser() -> argparse.ArgumentParser:
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"taskqp {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     def run_options(p: argparse.ArgumentParser) -> None:
@@ -242,12 +251,40 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario file or a built-in scenario")
     run.add_argument("scenario", help="path to a scenario .py file, or a built-in name")
     run_options(run)
-    compare = sub.add_parser("compare", help="closed form vs QP formulations on one scenario")
-    compare.add_argument("scenario")
-    compare.add_argument("--solver", help="QP backend (see `taskqp solvers`)")
-    compare.add_argument("--steps", type=int, help="number of control steps")
-    compare.add_argument("--plot", metavar="FILE.png")
-    compare.add_argument("--param", action="append", metavar="NAME=VALUE")
+    compare = sub.add_parser(
+        "compare",
+        help="closed form vs QP formulations on one scenario",
+        description=(
+            "Run one scenario with each formulation it declares (closed form, "
+            "lexicographic, weighted), print their summaries side by side and say "
+            "where the strict hierarchy agrees with the closed form at the same states."
+        ),
+        epilog="example:\n  taskqp compare tasks/joint_limits_demo.py --plot limits.png",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    compare.add_argument(
+        "scenario",
+        help="path to a scenario .py file, a built-in name (`taskqp scenarios`) or tasks/NAME.py",
+    )
+    compare.add_argument(
+        "--solver",
+        help="QP backend of the lexicographic and weighted runs (see `taskqp solvers`; "
+        "default: the compiled kernel); the closed form needs none",
+    )
+    compare.add_argument(
+        "--steps", type=int, help="number of control steps of each run (default: the scenario's)"
+    )
+    compare.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="write one figure with every run overlaid (task errors, joint positions, time)",
+    )
+    compare.add_argument(
+        "--param",
+        action="append",
+        metavar="NAME=VALUE",
+        help="argument of the scenario's build(), e.g. --param radius=0.1 (repeatable)",
+    )
     sub.add_parser("solvers", help="list the installed QP backends")
     sub.add_parser("scenarios", help="list the built-in scenarios")
     view = sub.add_parser("view", help="replay a recording in the browser (extra: viewer)")

@@ -7,16 +7,48 @@ rows; :func:`print_summary` and :func:`print_comparison` lay them out as rich ta
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .scenario import RunResult
 
 _PREFIXES = ((1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"))
+#: Width of the tables when the output is neither a terminal nor sized by ``COLUMNS``
+#: (a pipe or a log file): wide enough that no row wraps.
+UNBOUNDED_WIDTH = 240
 #: Below this, a position margin counts as touching the limit (rad or m), not violating it.
 VIOLATION_TOLERANCE = 1e-9
+
+
+def _terminal_columns() -> int | None:
+    """Columns of the terminal the user sits at, even when stdout is piped (``| tee log``)."""
+    for stream in (sys.__stderr__, sys.__stdin__, sys.__stdout__):
+        try:
+            return os.get_terminal_size(stream.fileno()).columns if stream else None
+        except (AttributeError, OSError, ValueError):
+            continue
+    return None
+
+
+def make_console(stderr: bool = False) -> Any:
+    """A rich console whose tables take the terminal's width.
+
+    On a terminal rich measures it; ``COLUMNS`` sets it explicitly. Piped
+    output takes the width of the terminal still attached to stderr or stdin,
+    and output with no terminal at all (a log file) is not wrapped, instead of
+    rich's fallback of 80 columns.
+    """
+    from rich.console import Console
+
+    probe = Console(stderr=stderr, highlight=False)
+    if probe.is_terminal or os.environ.get("COLUMNS", "").isdigit():
+        return probe
+    return Console(stderr=stderr, highlight=False, width=_terminal_columns() or UNBOUNDED_WIDTH)
 
 
 def format_quantity(value: float, unit: str, digits: int = 3) -> str:
@@ -65,7 +97,8 @@ def task_rows(result: RunResult) -> list[Row]:
         rows.append(
             Row(
                 "task",
-                f"{_level_name(ch.level)} {ch.task}: {ch.quantity}"
+                f"{_level_name(ch.level)} {ch.task}"
+                + (f": {ch.quantity_after_task}" if ch.quantity_after_task else "")
                 + ("" if ch.unit else " (unitless)"),
                 (
                     format_quantity(float(np.median(e)), ch.unit),
@@ -76,13 +109,31 @@ def task_rows(result: RunResult) -> list[Row]:
     return rows
 
 
-def margin_text(margin: float, joint: str, unit: str) -> tuple[str, bool]:
-    """``"0.12 rad (joint3)"`` or ``"VIOLATED by 0.3 rad (joint3)"``, and whether it holds."""
+#: Said of a joint whose smallest margin is the one it started with: on its limit.
+STARTS_AT_LIMIT = "at its limit in the initial posture"
+
+
+def margin_text(
+    margin: float, joint: str, unit: str, starts_at_limit: bool = False
+) -> tuple[str, bool]:
+    """``"0.12 rad (joint3)"`` or ``"VIOLATED by 0.3 rad (joint3)"``, and whether it holds.
+
+    ``starts_at_limit``: the joint sat on its limit from the first sample (e.g. a
+    model's reference posture with a gripper closed), which the text says.
+    """
     if math.isinf(margin):
         return "no finite limit", True
     if margin < -VIOLATION_TOLERANCE:
         return f"VIOLATED by {format_quantity(-margin, unit)} ({joint})", False
-    return f"{format_quantity(max(margin, 0.0), unit)} ({joint})", True
+    where = f"{joint}, {STARTS_AT_LIMIT}" if starts_at_limit else joint
+    return f"{format_quantity(max(margin, 0.0), unit)} ({where})", True
+
+
+def _starts_at_limit(result: RunResult, joint: str) -> bool:
+    names = result.joint_limits.names
+    if joint not in names or result.position_margin.shape[0] == 0:
+        return False
+    return abs(float(result.position_margin[0, names.index(joint)])) <= VIOLATION_TOLERANCE
 
 
 def summary_rows(result: RunResult) -> list[Row]:
@@ -114,7 +165,7 @@ def summary_rows(result: RunResult) -> list[Row]:
         )
     pos, pos_joint = result.worst_position_margin
     vel, vel_joint = result.worst_velocity_margin
-    text, ok = margin_text(pos, pos_joint, "rad")
+    text, ok = margin_text(pos, pos_joint, "rad", _starts_at_limit(result, pos_joint))
     rows.append(Row("limits", "joint position margin (min)", ("", text), ok))
     text, ok = margin_text(vel, vel_joint, "rad/s")
     rows.append(Row("limits", "joint velocity margin (min)", ("", text), ok))
@@ -158,10 +209,9 @@ def run_title(result: RunResult) -> str:
 
 def print_summary(result: RunResult, console: object | None = None) -> None:
     """Print a run's summary table (rich)."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = console or Console()
+    console = console or make_console()
     table = Table(title=run_title(result), title_justify="left")
     table.add_column("what")
     table.add_column("median", justify="right")
@@ -181,10 +231,9 @@ def print_summary(result: RunResult, console: object | None = None) -> None:
 
 def print_comparison(results: Sequence[RunResult], console: object | None = None) -> None:
     """Print several runs of one scenario side by side: worst value of each row per run."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = console or Console()
+    console = console or make_console()
     table = Table(
         title=f"{results[0].scenario}: formulations side by side (worst over the run; time: median)"
     )

@@ -248,6 +248,35 @@ def _resolve(ref: str) -> tuple[Any, str]:
     )
 
 
+def build_parameters(build: Callable[..., Any]) -> dict[str, Any]:
+    """Keyword parameters of a scenario's ``build()`` and their defaults (``...`` if none)."""
+    import inspect
+
+    out: dict[str, Any] = {}
+    for name, p in inspect.signature(build).parameters.items():
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
+            out[name] = ... if p.default is p.empty else p.default
+    return out
+
+
+def _check_params(build: Callable[..., Any], params: dict[str, Any], source: str) -> None:
+    import inspect
+
+    kinds = [p.kind for p in inspect.signature(build).parameters.values()]
+    if inspect.Parameter.VAR_KEYWORD in kinds:
+        return  # build(**kwargs) takes any name
+    accepted = build_parameters(build)
+    unknown = [name for name in params if name not in accepted]
+    if unknown:
+        listing = ", ".join(
+            name if default is ... else f"{name}={default!r}" for name, default in accepted.items()
+        )
+        raise ScenarioError(
+            f"scenario {source!r} has no parameter {', '.join(map(repr, unknown))}; its build() "
+            + (f"accepts: {listing}" if listing else "takes no parameters")
+        )
+
+
 def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
     """Load and build a scenario.
 
@@ -259,7 +288,8 @@ def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
 
     Raises:
         ScenarioError: the file is missing, fails to import, has no ``build()``,
-            or ``build()`` does not return a :class:`Scenario`.
+            ``params`` names a parameter ``build()`` does not have (the message
+            lists those it has), or ``build()`` does not return a :class:`Scenario`.
     """
     ref = DEFAULT_SCENARIO if ref is None else str(ref)
     module, source = _resolve(ref)
@@ -269,6 +299,7 @@ def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
             f"scenario {source!r} does not define build(); add "
             "`def build() -> taskqp.Scenario:` that returns the robot, stack and limits"
         )
+    _check_params(build, params, source)
     try:
         scenario = build(**params)
     except TaskqpError:
@@ -299,6 +330,19 @@ class Channel:
     def label(self) -> str:
         """``"L2 frame:arm_left_7_link position"``."""
         return f"L{self.level} {self.task} {self.quantity}"
+
+    @property
+    def quantity_after_task(self) -> str:
+        """The quantity without the word that ends the task's name.
+
+        A gradient task named "joint-limit cost" measures a "cost value": read
+        together they say "joint-limit cost value", not "cost cost value"; a
+        posture task named "posture" measures its "posture": "" (nothing to add).
+        """
+        task_words, words = self.task.lower().split(), self.quantity.split()
+        if task_words and words and task_words[-1] == words[0].lower():
+            return " ".join(words[1:])
+        return self.quantity
 
 
 def _active(cost: Any, m: int) -> np.ndarray:

@@ -79,6 +79,35 @@ _NATIVE: dict[str, tuple[str, Callable[..., Backend]]] = {
 }
 _ALIASES = {"proxsuite": "proxqp"}
 
+#: pip package that brings each solver qpsolvers can drive (name as qpsolvers spells it).
+PIP_PACKAGES = {
+    "clarabel": "clarabel",
+    "piqp": "piqp",
+    "highs": "highspy",
+    "cvxopt": "cvxopt",
+    "ecos": "ecos",
+    "scs": "scs",
+    "qpalm": "qpalm",
+    "gurobi": "gurobipy",
+    "mosek": "mosek",
+    "daqp": "daqp",
+    "proxqp": "proxsuite",
+    "osqp": "osqp",
+    "quadprog": "quadprog",
+}
+#: Solvers that ``pip install "taskqp[all]"`` brings beyond the default dependencies.
+ALL_EXTRA_SOLVERS = frozenset({"clarabel", "piqp", "highs"})
+
+
+def install_hint(name: str) -> str:
+    """``"; install it with `pip install clarabel` (or `taskqp[all]`)"``, or ``""``."""
+    key = _ALIASES.get(name.lower(), name.lower()).removeprefix("qpsolvers:")
+    package = PIP_PACKAGES.get(key)
+    if package is None:
+        return ""
+    extra = " (or `pip install \"taskqp[all]\"`)" if key in ALL_EXTRA_SOLVERS else ""
+    return f"; install it with `pip install {package}`{extra}"
+
 
 def _module_installed(module: str) -> bool:
     from importlib.util import find_spec
@@ -132,6 +161,7 @@ def get_backend(name: str | Backend | None = None, **options: Any) -> Backend:
         return QpsolversBackend(key, **options)
     raise UnknownSolverError(
         f"unknown or uninstalled solver {name!r}; installed: {', '.join(available_solvers())}"
+        + install_hint(name)
     )
 
 
@@ -141,4 +171,5 @@ __all__ = [
     "Backend",
     "available_solvers",
     "get_backend",
+    "install_hint",
 ]

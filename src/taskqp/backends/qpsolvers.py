@@ -87,9 +87,12 @@ class QpsolversBackend(Backend):
 
     def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
         if solver not in installed():
+            from . import install_hint
+
             raise UnknownSolverError(
                 f"qpsolvers solver {solver!r} is not installed; installed: "
                 + (", ".join(installed()) or "none (pip install qpsolvers and a solver)")
+                + install_hint(solver)
             )
         self.solver = solver
         self.name = f"qpsolvers:{solver}"

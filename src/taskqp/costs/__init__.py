@@ -1,4 +1,7 @@
-"""Scalar cost functions H(q) used as secondary objectives (joint limits, manipulability, posture)."""
+"""Scalar cost functions H(q) used as secondary objectives.
+
+Joint-limit avoidance, manipulability and a preferred posture.
+"""
 
 from .cost import Cost
 from .joint_limit import JointLimitCost
