@@ -74,6 +74,38 @@ def check_talos_whole_body(ns: dict[str, Any], out: str) -> None:
     assert freedoms == sorted(freedoms, reverse=True) and freedoms[0] == 38 - 12
 
 
+def check_humanoid_from_urdf(ns: dict[str, Any], out: str) -> None:
+    """Recomputed with Pinocchio from the final q, not from the script's own figures."""
+    import pinocchio as pin
+
+    urdf, robot, q_start = ns["urdf"], ns["robot"], ns["q_start"]
+    assert urdf.is_file() and robot.name == urdf.stem  # loaded by path, not by example name
+    assert (robot.nq, robot.nv) == (36, 35)  # free-flyer + 29 joints
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    data = model.createData()
+
+    def placement(q: np.ndarray, frame: str) -> pin.SE3:
+        pin.framesForwardKinematics(model, data, q)
+        return data.oMf[model.getFrameId(frame)].copy()
+
+    q = ns["cfg"].q
+    for foot in ("left_ankle_roll_link", "right_ankle_roll_link"):
+        start, end = placement(q_start, foot), placement(q, foot)
+        assert np.linalg.norm(pin.log6(start.actInv(end)).vector) < 1e-8, foot
+    feet = [placement(q, f).translation for f in ("left_ankle_roll_link", "right_ankle_roll_link")]
+    com = pin.centerOfMass(model, data, q)
+    assert np.linalg.norm(com[:2] - 0.5 * (feet[0] + feet[1])[:2]) < 1e-6
+    # the base is the pelvis: it went 4 cm down, upright
+    assert q_start[2] - q[2] == pytest.approx(0.04, abs=1e-4)
+    assert np.linalg.norm(pin.log3(placement(q, "pelvis").rotation)) < 1e-6
+    hand_start = placement(q_start, "right_rubber_hand").translation
+    hand = placement(q, "right_rubber_hand").translation
+    np.testing.assert_allclose(hand - hand_start, [0.12, 0.0, 0.0], atol=1e-4)
+    lo, hi = model.lowerPositionLimit[7:], model.upperPositionLimit[7:]
+    assert np.all(q[7:] >= lo - 1e-9) and np.all(q[7:] <= hi + 1e-9)
+    assert "joint limits:      held" in out
+
+
 def check_from_pink(ns: dict[str, Any], out: str) -> None:
     """Replay the Pink original beside the port: same model, targets and solver."""
     import pink
@@ -137,6 +169,7 @@ CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
     "testing_your_stack": check_testing_your_stack,
     "custom_task_and_cost": check_custom_task_and_cost,
     "talos_whole_body": check_talos_whole_body,
+    "humanoid_from_urdf": check_humanoid_from_urdf,
 }
 
 
