@@ -1,0 +1,133 @@
+"""The README is for users: no word of the project's internals, and what it shows is true."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+#: Words of the development process that a user has no use for.
+INTERNAL_WORDS = (
+    "seed",
+    "session",
+    "issue",
+    "helper",
+    "the lead",
+    "the notes",
+    "notes'",
+    "ticket",
+    "todo",
+    "fixme",
+    "worktree",
+    "shared/",
+    "we took",
+    "this session",
+)
+
+
+@pytest.mark.parametrize("word", INTERNAL_WORDS)
+def test_readme_says_nothing_of_the_development_process(word):
+    hits = [line for line in README.splitlines() if word in line.lower()]
+    assert not hits, f"{word!r} in README: {hits}"
+
+
+def test_quickstart_commands_are_the_ones_ci_runs():
+    block = README[README.index("## Quickstart") :]
+    commands = re.findall(r"^python -m pip .*$", block.split("```")[1], re.M)
+    assert commands == [
+        "python -m pip install . && taskqp demo --plot demo.png",
+        'python -m pip install -e ".[test]" && python -m pytest',
+    ]
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert commands[1] in ci
+    assert "taskqp demo --plot demo.png" in ci
+
+
+def test_viewer_install_keeps_the_editable_install():
+    assert 'pip install -e ".[viewer]"' in README
+    assert 'pip install ".[viewer]"' not in README
+
+
+def test_images_exist():
+    for path in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", README, re.S):
+        image = ROOT / path
+        assert image.is_file() and image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", path
+
+
+def test_local_paths_exist():
+    for path in ("tasks/", "benchmarks/", "benchmarks/results/", "CHANGELOG.md", "docs/"):
+        assert path in README and (ROOT / path).exists(), path
+    for name in re.findall(r"`(tasks/[\w.]+\.py)", README):
+        assert (ROOT / name).is_file(), name
+
+
+def _benchmark_medians() -> dict[tuple[str, str], float]:
+    """Median µs per step from benchmarks/results/results.json, per (problem, contender)."""
+    data = json.loads((ROOT / "benchmarks" / "results" / "results.json").read_text())
+    out: dict[tuple[str, str], float] = {}
+    for problem in data["comparison"]:
+        best: dict[str, float] = {}
+        for s in problem["summaries"]:
+            if s["failures"] or s["q_violations"] or s["v_violations"]:
+                continue  # a contender's best is its fastest solver without failures
+            family = s["label"].split()[0]
+            key = {
+                "pink": "Pink",
+                "placo": "placo",
+                "mink": "mink",
+            }.get(family, f"taskqp {s['method']}" if family == "taskqp" else family)
+            if family == "taskqp" and s["solver"] != "kernel":
+                continue  # the README shows taskqp's default path
+            if s["label"] == "placo hard soles":
+                continue
+            best[key] = min(best.get(key, float("inf")), s["median_us"])
+        for key, value in best.items():
+            out[(problem["problem"], key)] = value
+    return out
+
+
+def test_benchmark_table_is_taken_from_the_results():
+    section = README[README.index("## Benchmarks") : README.index("## Links")]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    header = [c.strip() for c in rows[0].strip("|").split("|")]
+    names = {
+        "Talos whole body, circle": "talos/circle",
+        "Talos whole body, target jumps": "talos/jump",
+        "Panda reach, circle": "panda/circle",
+        "Panda reach, target jumps": "panda/jump",
+    }
+    columns = {
+        "placo": "placo",
+        "Pink (best solver)": "Pink",
+        "mink": "mink",
+        "taskqp weighted": "taskqp weighted",
+        "taskqp lexicographic": "taskqp lexicographic",
+    }
+    medians = _benchmark_medians()
+    checked = 0
+    for row in rows[1:]:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        problem = names[cells[0]]
+        for head, cell in zip(header[2:], cells[2:], strict=True):
+            expected = medians[(problem, columns[head])]
+            assert float(cell) == pytest.approx(expected, abs=0.5 + 1e-9), (problem, head)
+            checked += 1
+    assert checked == 4 * 5
+
+
+def test_docs_cite_the_textbooks_not_the_project_notes():
+    pages = [p for p in (ROOT / "docs").rglob("*") if p.suffix in (".rst", ".py")]
+    pages = [p for p in pages if "_static" not in p.parts and "_build" not in p.parts]
+    assert pages
+    for page in pages:
+        text = page.read_text().lower()
+        for phrase in ("seed notes", "seed's", "seed eq", "the notes'"):
+            assert phrase not in text, (page.name, phrase)
+    theory = (ROOT / "docs" / "theory.rst").read_text()
+    for author in ("Liégeois", "Siciliano", "Yoshikawa"):
+        assert author in theory
