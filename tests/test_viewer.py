@@ -78,3 +78,58 @@ def test_sticks_option_replays_the_stick_figure_of_an_example_robot(tmp_path):
     path = save_recording(result, tmp_path / "panda.npz")
     assert replay(path, dry_run=True, sticks=True) == 5
     assert main(["view", str(path), "--dry-run", "--sticks"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("n", "dt"), [(1, 0.01), (2, 0.01), (101, 0.01), (2001, 0.005), (30001, 0.01)]
+)
+def test_animation_samples_keep_the_ends_and_bound_the_rate(n, dt):
+    from taskqp.viewer import MAX_FPS, MAX_FRAMES, sample_frames
+
+    idx = sample_frames(n, dt)
+    assert idx[0] == 0 and idx[-1] == n - 1 and np.all(np.diff(idx) > 0)
+    assert idx.size <= MAX_FRAMES + 1
+    if idx.size > 2:
+        stride = idx[1] - idx[0]
+        assert np.all(np.diff(idx)[:-1] == stride)  # evenly spaced but for the last
+        assert 1.0 / (stride * dt) <= MAX_FPS + 1e-9
+
+
+def test_replayed_targets_are_the_ones_the_run_aimed_at():
+    """The viewer recomputes targets with update(t, cfg); compare with those of the run itself."""
+    from taskqp.viewer import sample_frames, target_tracks
+
+    scenario = load_scenario("joint_limits")
+    tip = scenario.stack[0].tasks[0]
+    update = scenario.update
+    seen: dict[int, np.ndarray] = {}
+
+    def spy(t: float, cfg) -> None:
+        update(t, cfg)
+        seen[round(t / scenario.dt)] = tip.target.homogeneous.copy()
+
+    scenario.update = spy
+    result = run_scenario(scenario, "lexicographic", steps=60)
+    idx = sample_frames(result.q.shape[0], result.dt)
+    tracks = target_tracks(load_scenario(result.source), result, idx)
+    assert list(tracks.frames) == ["tip"] and tracks.com is None and not tracks.boxes
+    for i, k in enumerate(idx):
+        np.testing.assert_allclose(tracks.frames["tip"][i], seen[int(k)], atol=1e-12)
+    # the target really moves over the run
+    assert np.linalg.norm(tracks.frames["tip"][-1][:3, 3] - tracks.frames["tip"][0][:3, 3]) > 0.05
+
+
+def test_talos_targets_hold_the_com_box_and_the_com():
+    from taskqp.viewer import target_tracks
+
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "tasks" / "talos_whole_body.py")
+    result = run_scenario(scenario, "lexicographic", steps=4)
+    idx = np.arange(result.q.shape[0])
+    tracks = target_tracks(load_scenario(result.source), result, idx)
+    assert len(tracks.boxes) == 1 and len(tracks.frames) >= 4  # soles, hands, torso
+    (box,) = tracks.boxes.values()
+    assert np.all(box[:, 0] < box[:, 1])  # lower corner below the upper one
+    model = scenario.robot.model
+    data = model.createData()
+    for i, q in enumerate(result.q):
+        np.testing.assert_allclose(tracks.com[i], pin.centerOfMass(model, data, q), atol=1e-12)
