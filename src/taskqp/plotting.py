@@ -135,9 +135,9 @@ def runs_figure(results: Sequence[RunResult], title: str | None = None) -> Any:
         t = np.concatenate([[0.0], r.t + r.dt])
         for n, (j, x) in enumerate(_joint_fractions(r)):
             # colour = joint, line style = formulation
-            label = lim.names[j] if ri == 0 and lim.names[j] in named else None
+            joint_label = lim.names[j] if ri == 0 and lim.names[j] in named else None
             color = JOINT_COLORS[n % len(JOINT_COLORS)]
-            ax.plot(t, x, styles[ri % 4], color=color, lw=1.0, label=label)
+            ax.plot(t, x, styles[ri % 4], color=color, lw=1.0, label=joint_label)
     ax.axhspan(1.0, max(1.05, ax.get_ylim()[1]), color=LIMIT_COLOR, alpha=0.08)
     ax.axhspan(min(-0.05, ax.get_ylim()[0]), 0.0, color=LIMIT_COLOR, alpha=0.08)
     ax.axhline(0.0, color=LIMIT_COLOR, lw=1.5)

@@ -207,7 +207,7 @@ def run_title(result: RunResult) -> str:
     )
 
 
-def print_summary(result: RunResult, console: object | None = None) -> None:
+def print_summary(result: RunResult, console: Any = None) -> None:
     """Print a run's summary table (rich)."""
     from rich.table import Table
 
@@ -229,7 +229,7 @@ def print_summary(result: RunResult, console: object | None = None) -> None:
         console.print(f"[red]first solver failure at step {step}:[/red] {message}")
 
 
-def print_comparison(results: Sequence[RunResult], console: object | None = None) -> None:
+def print_comparison(results: Sequence[RunResult], console: Any = None) -> None:
     """Print several runs of one scenario side by side: worst value of each row per run."""
     from rich.table import Table
 
