@@ -108,7 +108,7 @@ def test_scenarios_lists_the_builtins(capsys):
         (["demo", "--record", "/no/such/dir/run.npz"], "does not exist"),
         (["view", "missing.npz", "--dry-run"], "does not exist"),
         (["demo", "--steps", "0"], "at least 1"),
-        (["run", "joint_limits", "--param", "no_such_arg=1"], "unexpected keyword"),
+        (["run", "joint_limits", "--param", "no_such_arg=1"], "has no parameter 'no_such_arg'"),
         (["run", "joint_limits", "--param", "closest"], "NAME=VALUE"),
         (["compare", "planar_arm", "--steps", "-3"], "at least 1"),
     ],
