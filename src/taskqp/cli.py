@@ -255,9 +255,9 @@ def _parser() -> argparse.ArgumentParser:
         "compare",
         help="closed form vs QP formulations on one scenario",
         description=(
-            "Run one scenario with each formulation it declares (closed form, "
-            "lexicographic, weighted), print their summaries side by side and say "
-            "where the strict hierarchy agrees with the closed form at the same states."
+            "Run one scenario from the start with the closed form (nullspace), the "
+            "lexicographic and the weighted QP, print their summaries side by side and "
+            "say where the strict hierarchy agrees with the closed form at the same states."
         ),
         epilog="example:\n  taskqp compare tasks/joint_limits_demo.py --plot limits.png",
         formatter_class=argparse.RawDescriptionHelpFormatter,
