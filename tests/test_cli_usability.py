@@ -34,7 +34,9 @@ def test_the_version_is_written_once():
     source = project["tool"]["scikit-build"]["metadata"]["version"]
     assert source["input"] == "src/taskqp/__init__.py"
     # the installed metadata was read from that file
-    assert importlib.metadata.version("taskqp") == tq.__version__
+    assert importlib.metadata.version("taskqp") == tq.__version__, (
+        "the installed metadata is older than __version__: reinstall (pip install -e .)"
+    )
 
 
 def test_version_flag_prints_the_version(capsys):
