@@ -14,6 +14,7 @@ solvers that use it benefit; qpsolvers rebuilds the problem on every call).
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Hashable
 from typing import Any
@@ -23,6 +24,7 @@ import numpy as np
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
 from ._settings import REAL, check_settings, qpsolvers_settings
+from ._quiet import c_stdout_silenced
 from .backend import QP, Backend
 
 try:
@@ -32,6 +34,9 @@ except ImportError:  # pragma: no cover - qpsolvers is a dependency
 
 #: Active-set solvers: exact to rounding.
 EXACT_SOLVERS = frozenset({"quadprog", "daqp", "qpoases"})
+
+#: Solvers that print to standard output from C even when asked not to (silenced).
+C_PRINTING_SOLVERS = frozenset({"osqp"})
 
 #: Settings that make each solver as accurate as it can reasonably be.
 TIGHT_SETTINGS: dict[str, dict[str, Any]] = {
@@ -86,9 +91,12 @@ class QpsolversBackend(Backend):
 
     def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
         if solver not in installed():
+            from . import install_hint
+
             raise UnknownSolverError(
                 f"qpsolvers solver {solver!r} is not installed; installed: "
                 + (", ".join(installed()) or "none (pip install qpsolvers and a solver)")
+                + install_hint(solver)
             )
         self.solver = solver
         self.name = f"qpsolvers:{solver}"
@@ -109,6 +117,12 @@ class QpsolversBackend(Backend):
 
     def reset(self) -> None:
         self._previous.clear()
+
+    def _quiet(self) -> contextlib.AbstractContextManager[None]:
+        # OSQP prints "Polishing not needed ..." from C whatever its verbosity
+        if self.solver in C_PRINTING_SOLVERS:
+            return c_stdout_silenced()
+        return contextlib.nullcontext()
 
     def _problem(self, qp: DenseQP) -> Any:
         # Two-sided rows with l = u (e.g. a joint far past its limit, whose velocity
@@ -158,9 +172,10 @@ class QpsolversBackend(Backend):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                solution = _qpsolvers.solve_problem(
-                    self._problem(dense), self.solver, initvals=previous, **self.settings
-                )
+                with self._quiet():
+                    solution = _qpsolvers.solve_problem(
+                        self._problem(dense), self.solver, initvals=previous, **self.settings
+                    )
             except Exception as exc:  # qpsolvers and solvers raise many types
                 self._previous.pop(slot, None)
                 raise failure(
