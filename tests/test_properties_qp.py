@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from _backends import KERNEL
 from _reference import lexicographic_reference
 from hypothesis import given, settings
@@ -45,6 +46,9 @@ import taskqp.testing
 from taskqp.exceptions import InfeasibleError, SolverError
 from taskqp.formulations.rows import level_equality_rows, level_inequality_rows
 from taskqp.limits import ConfigurationLimit, VelocityLimit, velocity_box
+
+# These tests start outside the joint limits on purpose: the warning is expected there.
+pytestmark = pytest.mark.filterwarnings("ignore::taskqp.limits.configuration.OutsideLimitsWarning")
 
 DT = 0.01
 EPS = 1e-9  # below every σ a draw keeps (filtered), so truncation is not in play

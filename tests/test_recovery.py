@@ -29,6 +29,9 @@ from _backends import KERNEL
 import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
 
+# These tests start outside the joint limits on purpose: the warning is expected there.
+pytestmark = pytest.mark.filterwarnings("ignore::taskqp.limits.configuration.OutsideLimitsWarning")
+
 BACKENDS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
 METHODS = ["lexicographic", "weighted"]
 DT = 0.01

@@ -165,6 +165,10 @@ class QpsolversBackend(Backend):
     def solve_prepared(
         self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
     ) -> np.ndarray:
+        if not (dense.n_eq or dense.n_in or dense.has_bounds):
+            x = _unconstrained_minimiser(dense)
+            if x is not None:
+                return verify(dense, x, self.tolerance, self.name, level)
         previous = self._previous.get(slot)
         if previous is not None and previous.size != dense.n:
             previous = None
@@ -247,3 +251,18 @@ class QpsolversBackend(Backend):
             z_box = np.asarray(solution.z_box, dtype=float).reshape(-1).copy()
             z_box[fixed] = y_all[dense.n_eq + int(pinned.sum()) :]
         return optimality_error(dense, x, y, z_in, z_box)
+
+
+def _unconstrained_minimiser(qp: DenseQP) -> np.ndarray | None:
+    """``−H⁻¹g`` by Cholesky for a QP with no constraints (None if ``H`` is not definite).
+
+    qpsolvers answers such a QP itself, without the solver, by LSQR; on the
+    ill-conditioned Hessians of velocity IK (``JᵀJ`` plus a 1e-9 damping) LSQR
+    stops short and qpsolvers then calls the bounded problem unbounded.
+    """
+    try:
+        L = np.linalg.cholesky(qp.H)
+    except np.linalg.LinAlgError:
+        return None
+    y = np.linalg.solve(L, -qp.g)
+    return np.linalg.solve(L.T, y)

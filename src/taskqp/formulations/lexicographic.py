@@ -377,22 +377,24 @@ class LexicographicQP:
            in turn, on the widened QP. Their answer passes the same final
            checks, and ``last_result.fallback`` names the level and backend.
 
+        A QP with no rows at all is always feasible and goes straight to step 2.
         A QP that ``known`` does not satisfy (a bound the robot already breaks,
         or a real conflict) is not retried: its error goes to the caller.
         """
         try:
             return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
         except SolverError as first:
-            if qp.C is None or not _keeps(qp, known, self._row_slop(state, _row_norms(qp.C))):
-                raise
-            widen = 1e-12 * state.scale
-            qp.l, qp.u = qp.l - widen, qp.u + widen
-            try:
-                return self.backend.solve(
-                    qp, slot=(slot, "widened"), level=level, **_trusted(self.backend)
-                )
-            except SolverError:
-                pass
+            if qp.C is not None:
+                if not _keeps(qp, known, self._row_slop(state, _row_norms(qp.C))):
+                    raise
+                widen = 1e-12 * state.scale
+                qp.l, qp.u = qp.l - widen, qp.u + widen
+                try:
+                    return self.backend.solve(
+                        qp, slot=(slot, "widened"), level=level, **_trusted(self.backend)
+                    )
+                except SolverError:
+                    pass
             if self.mu == 0.0:  # exact backends want a definite Hessian (see regularization)
                 qp.H = _regularized(qp.H)
             for other in self._fallback_backends():
