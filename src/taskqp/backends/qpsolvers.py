@@ -23,8 +23,8 @@ import numpy as np
 
 from ..exceptions import UnknownSolverError
 from ._problem import DenseQP, failure, optimality_error, verify
-from ._settings import REAL, check_settings, qpsolvers_settings
 from ._quiet import c_stdout_silenced
+from ._settings import REAL, check_settings, qpsolvers_settings
 from .backend import QP, Backend
 
 try:
