@@ -40,11 +40,17 @@ BACKENDS = KERNEL + [name for name in available_solvers() if name != "kernel"]
 
 
 def _tolerances(name: str) -> tuple[float, float]:
-    """(hard-row tolerance, level rtol): exact backends to 1e-8 / 1e-6, others to their own."""
+    """(hard-row tolerance, level rtol) a backend's answers are held to.
+
+    Exact (active-set) backends: 1e-8 and 1e-6. First-order and interior-point
+    backends stop at a KKT tolerance; on this family's worst-conditioned levels
+    (multipliers up to 1e6) that leaves a level up to 1.5e-4 of its scale above
+    its optimum (piqp, benchmarks/hierarchy_family.py), so they are held to 1e-3.
+    """
     backend = get_backend(name)
     if backend.exact:
         return 1e-8, 1e-6
-    return max(1e-8, 10 * backend.tolerance), max(1e-6, 10 * backend.tolerance)
+    return max(1e-8, 10 * backend.tolerance), 1e-3
 
 
 def _checked(problem, eps: float = DEFAULT_EPS):
