@@ -4,7 +4,7 @@ Declare a stack of tasks, pick a formulation (closed-form null space, weighted
 QP, lexicographic QP) and a backend, and get the joint velocity.
 """
 
-from . import exceptions, linalg, problem, testing
+from . import exceptions, ik, linalg, problem, testing
 from .backends import available_solvers, get_backend
 from .configuration import Configuration, JointSpaceConfiguration
 from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
@@ -77,6 +77,7 @@ __all__ = [
     "damped_pinv",
     "exceptions",
     "get_backend",
+    "ik",
     "linalg",
     "load_scenario",
     "nullspace_basis",

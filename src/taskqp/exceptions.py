@@ -119,5 +119,20 @@ class InfeasibleError(SolverError):
         self.conflicting = list(conflicting or [])
 
 
+class ClusterError(TaskqpError, ConnectionError):
+    """A compute cluster (Ray) did not answer at the address given, or is not usable.
+
+    Attributes:
+        address: The address that was tried.
+    """
+
+    def __init__(self, message: str, address: str | None = None) -> None:
+        super().__init__(message)
+        self.address = address
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (type(self), (str(self), self.address))
+
+
 class ScenarioError(TaskqpError, ValueError):
     """A scenario file is missing or does not define what it must."""

@@ -6,6 +6,7 @@ solves many targets, or clips of targets warm-started frame to frame, across loc
 processes or on a Ray cluster, with results in input order whatever the worker count.
 """
 
+from .batch import solve_batch
 from .result import BatchResult, IKResult, StopReason, TaskError
 from .sampling import sample_configuration
 from .solve import solve
@@ -17,4 +18,5 @@ __all__ = [
     "TaskError",
     "sample_configuration",
     "solve",
+    "solve_batch",
 ]

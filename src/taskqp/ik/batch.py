@@ -1,0 +1,292 @@
+"""Many IK solves: targets one by one, or clips solved in order, warm-started frame to frame.
+
+The robot, the stack and the options are pickled once; every worker (the caller's
+process, a local process or a Ray worker) unpickles its own copy and solves its
+share of the work with the same function. Work unit ``i`` (a target or a clip) draws
+its random numbers from ``SeedSequence(seed).spawn``-style children keyed by ``i``, so
+the results depend on the seed and the input, not on how the work was split.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import pickle
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..configuration import Configuration
+from ..exceptions import InvalidInputError, ShapeError, UnsupportedError
+from ..robot import Robot
+from ..stack import Stack, as_stack
+from ..tasks import FrameTask
+from ..tasks.task import BaseTask
+from . import targets as _targets
+from .result import BatchResult, IKResult
+from .sampling import sample_configuration
+from .solve import as_robot
+from .solve import solve as solve_one
+
+#: Engines accepted by ``engine=``.
+ENGINES = ("process", "ray")
+
+
+@dataclass
+class Problem:
+    """What every worker needs, pickled once."""
+
+    robot: Robot
+    stack: Stack
+    constraints: list[BaseTask]
+    options: dict[str, Any]
+
+
+@dataclass
+class Unit:
+    """One work unit: a target (one item) or a clip (items in order), with its start."""
+
+    index: int
+    items: list[_targets.Item]
+    q_init: np.ndarray | str | None
+    seed: np.random.SeedSequence
+
+
+def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list[IKResult]]]:
+    """Solve each unit in order; a clip's frame k starts from frame k-1's solution."""
+    tasks = _targets.targetable(problem.stack, problem.constraints)
+    out = []
+    for unit in units:
+        seeds = unit.seed.spawn(1 + len(unit.items))
+        if isinstance(unit.q_init, str):  # "random": drawn from the unit's own stream
+            q = sample_configuration(problem.robot, np.random.default_rng(seeds[0]))
+        else:
+            q = unit.q_init
+        results = []
+        for item, seed in zip(unit.items, seeds[1:], strict=True):
+            _targets.apply(item, tasks)
+            res = solve_one(
+                problem.robot,
+                problem.stack,
+                q,
+                seed=seed,
+                constraints=problem.constraints,
+                **problem.options,
+            )
+            results.append(res)
+            q = res.q
+        out.append((unit.index, results))
+    return out
+
+
+# ------------------------------------------------------------- local processes
+_WORKER_PROBLEM: Problem | None = None
+
+
+def _init_worker(payload: bytes) -> None:
+    global _WORKER_PROBLEM
+    _WORKER_PROBLEM = pickle.loads(payload)
+
+
+def _worker_chunk(units: Sequence[Unit]) -> list[tuple[int, list[IKResult]]]:
+    assert _WORKER_PROBLEM is not None, "worker started without its problem"
+    return solve_units(_WORKER_PROBLEM, units)
+
+
+def _start_method() -> str:
+    # fork starts a worker in milliseconds with taskqp already imported; elsewhere spawn.
+    methods = multiprocessing.get_all_start_methods()
+    return "fork" if sys.platform.startswith("linux") and "fork" in methods else "spawn"
+
+
+def _run_processes(
+    payload: bytes, chunks: list[list[Unit]], workers: int, done: Callable[[int], None]
+) -> Iterator[tuple[int, list[IKResult]]]:
+    ctx = multiprocessing.get_context(_start_method())
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(payload,)
+    ) as pool:
+        futures = {pool.submit(_worker_chunk, chunk): len(chunk) for chunk in chunks}
+        for future in as_completed(futures):
+            for entry in future.result():
+                done(len(entry[1]))
+                yield entry
+
+
+# ---------------------------------------------------------------- the front door
+def _check_workers(workers: Any) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InvalidInputError(f"workers must be an integer >= 1, got {workers!r}")
+    return int(workers)
+
+
+def _starts(q_init: Any, n: int, robot: Robot, what: str) -> list[np.ndarray | str | None]:
+    """One start per unit: None (q0), "random", one q for all, or one row per unit."""
+    if q_init is None:
+        return [None] * n
+    if isinstance(q_init, str):
+        if q_init != "random":
+            raise InvalidInputError(f"q_init={q_init!r}: pass None, 'random', or configurations")
+        return ["random"] * n
+    arr = np.asarray(q_init, dtype=float)
+    if arr.ndim == 1:
+        Configuration(robot, arr)  # a clear error on a bad q, here rather than in a worker
+        return [arr] * n
+    if arr.ndim != 2 or arr.shape != (n, robot.nq):
+        raise ShapeError(
+            f"q_init has shape {arr.shape}; give one configuration (nq={robot.nq}) or one per "
+            f"{what} ({n}, {robot.nq})"
+        )
+    for row in arr:
+        Configuration(robot, row)
+    return list(arr)
+
+
+def _check_frames(problem: Problem) -> None:
+    cfg = Configuration(problem.robot)
+    for t in [*problem.constraints, *problem.stack.tasks]:
+        if isinstance(t, FrameTask):
+            cfg.frame_id(t.frame)  # FrameNotFoundError naming the frame and its neighbours
+
+
+@contextmanager
+def _progress_bar(enabled: bool, total: int, label: str) -> Iterator[Callable[[int], None]]:
+    if not enabled:
+        yield lambda n: None
+        return
+    from rich.progress import Progress
+
+    with Progress(transient=False) as bar:
+        task = bar.add_task(label, total=total)
+        yield lambda n: bar.advance(task, n)
+
+
+def solve_batch(
+    robot: Robot | Any,
+    stack: Stack | Sequence,
+    targets: Sequence[Any] | None = None,
+    *,
+    clips: Sequence[Sequence[Any]] | None = None,
+    task: str | None = None,
+    q_init: Any = None,
+    seed: int | None = 0,
+    workers: int = 1,
+    engine: str = "process",
+    address: str | None = None,
+    chunk_size: int | None = None,
+    progress: bool = False,
+    constraints: Sequence[BaseTask] | None = None,
+    **options: Any,
+) -> BatchResult:
+    """Solve many targets (or clips of targets) with :func:`taskqp.ik.solve`, in parallel.
+
+    Args:
+        robot: The robot (or a ``pin.Model``).
+        stack: The task stack; the tasks the targets go to are set per solve (the
+            caller's tasks are not modified: workers get copies).
+        targets: One item per solve: a bare target for the stack's one frame or CoM
+            task (a ``pin.SE3`` or a 4x4 pose; a 3-vector for a CoM task), or a mapping
+            ``{task name: target}``. An ``(N, 4, 4)`` array is N poses.
+        clips: Instead of ``targets``: sequences of items, each solved in order, frame
+            k starting from frame k-1's solution (retargeting a motion clip).
+        task: Name of the task bare items go to (default: the one frame or CoM task).
+        q_init: Start of each target (or of each clip's first frame): None (the robot's
+            ``q0``), ``"random"`` (drawn within the limits from the unit's seed), one
+            configuration (nq) for all, or one per unit (N x nq).
+        seed: Root seed. Unit ``i`` uses child ``i`` of ``SeedSequence(seed)``, so
+            results are the same for any ``workers``, ``chunk_size`` and ``engine``.
+        workers: Local processes (``engine="process"``; 1 solves in this process), or
+            CPUs of a Ray instance started here.
+        engine: ``"process"`` (this machine) or ``"ray"`` (needs ``taskqp[distributed]``).
+        address: With ``engine="ray"``: the cluster (``"ray://head:10001"``, ``"head:6379"``,
+            ``"auto"``); None starts Ray on this machine.
+        chunk_size: Units sent to a worker at a time (default: about four chunks per
+            worker); it changes the speed, never the results.
+        progress: Show a progress bar.
+        constraints: Hard constraints of every solve (as in :func:`taskqp.ik.solve`).
+        **options: Passed to :func:`taskqp.ik.solve` (``max_iterations``, ``tolerance``,
+            ``method``...). They are pickled: a ``sampler`` must be a module-level function.
+
+    Returns:
+        A :class:`BatchResult` in input order: one :class:`IKResult` per target, or one
+        list of results per clip.
+
+    Raises:
+        TaskqpError: bad input, found before any solve: no or empty targets (or both
+            targets and clips), a target of the wrong shape, an unknown frame or task,
+            a bad ``q_init``, an unknown engine; :class:`~taskqp.exceptions.ClusterError`
+            when a Ray address does not answer.
+    """
+    robot = as_robot(robot)
+    stack = as_stack(stack)
+    workers = _check_workers(workers)
+    if engine not in ENGINES:
+        raise UnsupportedError(f"engine={engine!r}: choose one of {', '.join(ENGINES)}")
+    if address is not None and engine != "ray":
+        raise InvalidInputError("address= is for engine='ray'; drop it or pass engine='ray'")
+    if (targets is None) == (clips is None):
+        raise InvalidInputError("pass either targets=[...] or clips=[[...], ...], not both")
+    if seed is None:
+        seed = int(np.random.SeedSequence().entropy % 2**63)  # fresh, and the same everywhere
+    problem = Problem(robot, stack, list(constraints or []), dict(options))
+    try:
+        payload = pickle.dumps(problem)
+    except (pickle.PicklingError, TypeError, AttributeError) as exc:
+        raise InvalidInputError(
+            f"the robot, stack or options cannot be sent to workers ({exc}); a sampler or "
+            "custom task must be defined at module level"
+        ) from exc
+    scratch: Problem = pickle.loads(payload)  # checked here; the caller's tasks stay as they are
+    _check_frames(scratch)
+    tasks = _targets.targetable(scratch.stack, scratch.constraints)
+    default = _targets.default_task(tasks, task)
+    if clips is not None:
+        if len(clips) == 0:
+            raise InvalidInputError("clips is empty; give at least one clip")
+        groups = [_targets.normalise(c, tasks, default, f"clips[{i}]") for i, c in enumerate(clips)]
+    else:
+        assert targets is not None
+        groups = [[item] for item in _targets.normalise(targets, tasks, default, "targets")]
+    starts = _starts(q_init, len(groups), robot, "clip" if clips is not None else "target")
+    root = np.random.SeedSequence(seed)
+    units = [
+        Unit(i, items, start, np.random.SeedSequence(root.entropy, spawn_key=(i,)))
+        for i, (items, start) in enumerate(zip(groups, starts, strict=True))
+    ]
+    if chunk_size is None:
+        chunk_size = max(1, math.ceil(len(units) / (4 * workers)))
+    elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise InvalidInputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+    chunks = [units[i : i + chunk_size] for i in range(0, len(units), chunk_size)]
+    total = sum(len(u.items) for u in units)
+
+    results: list[list[IKResult] | None] = [None] * len(units)
+    with _progress_bar(progress, total, "IK solves") as done:
+        if engine == "ray":
+            from .ray_engine import run_ray
+
+            stream = run_ray(payload, chunks, workers, address, done)
+        elif workers == 1:
+            stream = _serial(pickle.loads(payload), chunks, done)
+        else:
+            stream = _run_processes(payload, chunks, workers, done)
+        for index, res in stream:
+            results[index] = res
+    flat = [r if clips is not None else r[0] for r in results if r is not None]
+    return BatchResult(flat, engine="serial" if engine == "process" and workers == 1 else engine,
+                       workers=workers)  # fmt: skip
+
+
+def _serial(
+    problem: Problem, chunks: list[list[Unit]], done: Callable[[int], None]
+) -> Iterator[tuple[int, list[IKResult]]]:
+    # A fresh copy, unpickled as a worker's is: the same start, the same results.
+    for chunk in chunks:
+        for entry in solve_units(problem, chunk):
+            done(len(entry[1]))
+            yield entry
