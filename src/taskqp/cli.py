@@ -6,6 +6,8 @@
     taskqp solvers                                     installed QP backends
     taskqp scenarios                                   built-in scenarios
     taskqp view F.npz [--dry-run]                      replay a recording (extra: viewer)
+    taskqp reach ROBOT|SCENARIO --frame F --grid x=A:B:N z=A:B:N [--workers N] [--ray ADDR]
+                                                       reachability map (npz + plot)
 
 Errors that the user can fix (a missing file, an unknown method or solver)
 print one line saying what to do and exit with status 2.
@@ -204,6 +206,56 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reach(args: argparse.Namespace) -> int:
+    from .ik.reach import GridAxis, reach_setup, reachability_map
+
+    _check_output(args.out, ".npz")
+    _check_output(args.plot, ".png")
+    for name, value, least in (("--workers", args.workers, 1), ("--iterations", args.iterations, 1),
+                               ("--restarts", args.restarts, 0)):  # fmt: skip
+        if value is not None and value < least:
+            raise _UsageError(f"{name} must be at least {least}, got {value}")
+    grid = [GridAxis.parse(text) for text in args.grid]
+    at = None
+    if args.at is not None:
+        axis, sep, value = args.at.partition("=")
+        fixed = ({"x", "y", "z"} - {g.name for g in grid}).pop() if len(grid) == 2 else "?"
+        if not sep or axis != fixed:
+            raise _UsageError(f"--at {args.at!r}: write {fixed}=VALUE (m), the axis off the grid")
+        try:
+            at = float(value)
+        except ValueError as exc:
+            raise _UsageError(f"--at {args.at!r}: {value!r} is not a number") from exc
+    setup = reach_setup(args.target, args.frame, keep_orientation=args.orientation)
+    options = dict(setup.options)
+    if args.iterations is not None:
+        options["max_iterations"] = args.iterations
+    if args.restarts is not None:
+        options["max_restarts"] = args.restarts
+    if args.tolerance is not None:
+        from .ik.goals import DEFAULT_TOLERANCE
+
+        options["tolerance"] = (args.tolerance, DEFAULT_TOLERANCE[1])
+    out = _console()
+    engine = "ray" if args.ray else "process"
+    where = f"Ray at {args.ray}" if args.ray else f"{args.workers} process(es)"
+    out.print(f"reach: {setup.source}, frame {args.frame!r}, {grid[0].count * grid[1].count} "
+              f"points on {where}")  # fmt: skip
+    reach = reachability_map(
+        setup.robot, setup.stack, setup.task, grid, at,
+        constraints=setup.constraints, q_init=setup.q_init, seed=args.seed,
+        workers=args.workers, engine=engine,
+        address=None if args.ray in (None, "local") else args.ray,
+        progress=True, **options,
+    )  # fmt: skip
+    reach.save(args.out)
+    out.print(f"reached {100 * reach.success_rate:.1f} % of the grid; map written to {args.out}")
+    if args.plot:
+        reach.plot(args.plot)
+        out.print(f"plot written to {args.plot}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="taskqp",
@@ -255,6 +307,31 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("--dry-run", action="store_true", help="check the replay, open nothing")
     view.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
     view.add_argument("--sticks", action="store_true", help="stick figure instead of meshes")
+    reach = sub.add_parser(
+        "reach",
+        help="reachability map of a frame over a slice of the workspace (npz + plot)",
+        description="Solve IK to every point of a grid; write success, errors and "
+        "manipulability per point. Example: taskqp reach panda --frame panda_hand "
+        "--grid x=-0.9:0.9:37 z=-0.3:1.2:31 --at y=0 --workers 2",
+    )
+    reach.add_argument("target", help="robot name (example-robot-data, planar, planar:N), "
+                       "scenario file or built-in scenario")  # fmt: skip
+    reach.add_argument("--frame", required=True, help="the frame that reaches")
+    reach.add_argument("--grid", nargs=2, required=True, metavar="AXIS=LO:HI:N",
+                       help="two world axes of the slice (m), e.g. x=-0.8:0.8:41 z=0:1.2:31")
+    reach.add_argument("--at", metavar="AXIS=VALUE",
+                       help="the third axis' value (m); default the frame's at the start")
+    reach.add_argument("--orientation", action="store_true",
+                       help="keep the frame's start orientation (default: position only)")
+    reach.add_argument("--out", default="reach.npz", metavar="FILE.npz")
+    reach.add_argument("--plot", default="reach.png", metavar="FILE.png")
+    reach.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
+    reach.add_argument("--ray", metavar="ADDRESS",
+                       help="run on Ray: 'local' starts it here, else ray://HOST:PORT or auto")
+    reach.add_argument("--seed", type=int, default=0, help="seed of the random restarts")
+    reach.add_argument("--iterations", type=int, help="IK iteration budget per point")
+    reach.add_argument("--restarts", type=int, help="random restarts per point")
+    reach.add_argument("--tolerance", type=float, help="position tolerance (m)")
     return parser
 
 
@@ -284,6 +361,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _scenarios()
         if args.command == "view":
             return _view(args)
+        if args.command == "reach":
+            return _reach(args)
     except (_UsageError, TaskqpError) as exc:
         print(f"taskqp: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

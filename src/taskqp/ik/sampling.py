@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..exceptions import InvalidInputError
 from ..robot import Robot
 
 
@@ -24,15 +25,24 @@ def bounded_joints(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def sample_configuration(
-    robot: Robot, rng: np.random.Generator, q_ref: np.ndarray | None = None
+    robot: Robot,
+    rng: np.random.Generator,
+    q_ref: np.ndarray | None = None,
+    spread: float = 1.0,
 ) -> np.ndarray:
     """A configuration drawn uniformly within the limits (nq).
 
     One-DoF joints with two finite limits are drawn uniformly between them (rad or
     m); every other entry (a floating base, continuous joints, unlimited joints)
-    keeps its value in ``q_ref`` (default the robot's ``q0``).
+    keeps its value in ``q_ref`` (default the robot's ``q0``). With ``spread < 1``
+    the box of limits is first shrunk toward ``q_ref`` by that factor
+    (``q_ref + spread (u − q_ref)``, u uniform in the limits): draws stay near ``q_ref``,
+    e.g. for a humanoid whose feet must stay put.
     """
+    if not 0.0 < spread <= 1.0:
+        raise InvalidInputError(f"spread must be in (0, 1], got {spread!r}")
     q = np.array(robot.q0 if q_ref is None else q_ref, dtype=float)
     iq, lo, hi = bounded_joints(robot)
-    q[iq] = rng.uniform(lo, hi)
+    u = rng.uniform(lo, hi)
+    q[iq] = u if spread == 1.0 else q[iq] + spread * (u - q[iq])
     return q

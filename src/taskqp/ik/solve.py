@@ -152,6 +152,7 @@ def solve(
     limit_gain: float = 0.9,
     line_search: bool = True,
     sampler: Sampler | None = None,
+    restart_spread: float = 1.0,
     damping: float | None = None,
     **options: Any,
 ) -> IKResult:
@@ -189,6 +190,8 @@ def solve(
             takes every full step.
         sampler: ``sampler(rng) -> q`` draws restart configurations; default uniform
             within the joint limits (see :func:`sample_configuration`).
+        restart_spread: Default sampler only: draw within the limits' box shrunk toward
+            ``q_init`` by this factor in (0, 1] (1: anywhere within the limits).
         damping: Damping of the velocity solve (see :class:`taskqp.Solver`).
         **options: Passed to :class:`taskqp.Solver` (``eps``, ``backend_options``...).
 
@@ -217,7 +220,9 @@ def solve(
     rng = np.random.default_rng(seed)
     cfg = Configuration(robot, q_init)  # raises on a bad q_init
     q_ref = cfg.q
-    draw = sampler or (lambda g: sample_configuration(robot, g, q_ref))
+    if not 0.0 < float(restart_spread) <= 1.0:
+        raise InvalidInputError(f"restart_spread must be in (0, 1], got {restart_spread!r}")
+    draw = sampler or (lambda g: sample_configuration(robot, g, q_ref, float(restart_spread)))
     velocity = Solver(
         stack, method=method, solver=solver, limits=limits, constraints=constraints,
         damping=damping, **options,
