@@ -53,7 +53,8 @@ class TaskError:
     def __str__(self) -> str:
         unit = f" {self.unit}" if self.unit else ""
         mark = "<=" if self.within else ">"
-        return f"{self.task} {self.quantity} {self.value:.3g}{unit} {mark} {self.tolerance:.3g}{unit}"
+        value, tol = f"{self.value:.3g}{unit}", f"{self.tolerance:.3g}{unit}"
+        return f"{self.task} {self.quantity} {value} {mark} {tol}"
 
 
 @dataclass
