@@ -68,6 +68,8 @@ def probe(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
 def connect(address: str | None, workers: int) -> Any:
     """The ``ray`` module, initialised: reused if already so, else started or joined."""
     ray = _ray()
+    if address not in (None, "local"):
+        probe(address)  # also when Ray is up: an address that does not answer is a mistake
     if ray.is_initialized():
         return ray
     try:
@@ -77,7 +79,6 @@ def connect(address: str | None, workers: int) -> Any:
                 configure_logging=False,
             )  # fmt: skip
         else:
-            probe(address)
             ray.init(address=address, log_to_driver=False, configure_logging=False)
     except ClusterError:
         raise
