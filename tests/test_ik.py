@@ -67,7 +67,8 @@ def test_panda_6d_targets_reached_within_tolerance(panda):
         assert np.linalg.norm(reached.translation - target.translation) <= 1e-4
         assert rotation_angle(target.rotation.T @ reached.rotation) <= 1e-3
         assert within_limits(panda, res.q)
-        assert {(e.quantity, e.unit) for e in res.errors} == {("position", "m"), ("orientation", "rad")}
+        units = {(e.quantity, e.unit) for e in res.errors}
+        assert units == {("position", "m"), ("orientation", "rad")}
         assert res.reason is ik.StopReason.CONVERGED
         # The errors reported are the ones an independent FK measures.
         assert res.error(task.name, "position") == pytest.approx(

@@ -60,7 +60,7 @@ def test_unanswering_address_is_a_clear_error_not_a_hang(panda):
     address = f"ray://127.0.0.1:{_closed_port()}"
     target = pin.SE3.Identity()
     t0 = time.monotonic()
-    with pytest.raises(ClusterError, match="127.0.0.1") as info:
+    with pytest.raises(ClusterError, match=r"127\.0\.0\.1") as info:
         ik.solve_batch(panda, [[tq.FrameTask("panda_hand")]], [target], engine="ray",
                        address=address)  # fmt: skip
     assert info.value.address == address

@@ -115,6 +115,20 @@ def check_panda_reach(ns: dict[str, Any], out: str) -> None:
     assert res["weighted"]["pose_error"] > 100 * res["lexicographic"]["pose_error"]
 
 
+def check_ik_and_reachability(ns: dict[str, Any], out: str) -> None:
+    res = ns["result"]
+    assert res.success and ns["fk_position_error"] <= 1e-4
+    assert not ns["unreachable"].success and "not converged" in out
+    assert ns["same_results"] and ns["batch"].success_rate == 1.0
+    assert all(r.success for r in ns["frames"]) and ns["largest_joint_step"] < 0.1
+    reach = ns["reach"]
+    # A two-link arm of links l: |det J| = l² |sin q2| <= l², reached at q2 = ±π/2.
+    assert np.nanmax(reach.manipulability) == pytest.approx(0.25, abs=2e-3)
+    r = np.hypot(reach.points[..., 0], reach.points[..., 1])
+    assert not reach.success[r > 1.05].any()  # beyond the arm's length
+    assert not reach.success[r < 0.35].any()  # inside the hole its elbow limits leave
+
+
 def check_seed_examples(ns: dict[str, Any], out: str) -> None:
     assert ns["full_svd_failed"]
     # The thin-SVD inverse is a true pseudoinverse of the tall J (Penrose conditions).
@@ -137,6 +151,7 @@ CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
     "testing_your_stack": check_testing_your_stack,
     "custom_task_and_cost": check_custom_task_and_cost,
     "talos_whole_body": check_talos_whole_body,
+    "ik_and_reachability": check_ik_and_reachability,
 }
 
 

@@ -1,0 +1,110 @@
+"""taskqp.ik.solve_batch on 1000 Panda targets: 1 worker vs 2 (processes), optionally Ray.
+
+Rounds alternate the order (1 then 2 workers, then 2 then 1, ...); the speed-up is the
+ratio of medians. The results of every run are checked identical to the first.
+
+    python benchmarks/ik_batch.py --targets 1000 --rounds 3 [--ray]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+from ik_common import machine, reachable_targets, write
+
+import taskqp as tq
+from taskqp import ik
+
+FRAME = "panda_hand"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--targets", type=int, default=1000)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--ray", action="store_true", help="also time engine='ray' (2 CPUs)")
+    parser.add_argument("--no-write", action="store_true")
+    args = parser.parse_args()
+    robot = tq.Robot.from_example("panda")
+    poses, _, _ = reachable_targets(robot, FRAME, args.targets, args.seed)
+    stack = [[tq.FrameTask(FRAME)]]
+
+    def run(workers: int, engine: str = "process") -> tuple[float, ik.BatchResult]:
+        t0 = time.perf_counter()
+        out = ik.solve_batch(
+            robot, stack, poses, q_init="random", seed=args.seed, workers=workers, engine=engine
+        )
+        return time.perf_counter() - t0, out
+
+    times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
+    loads = []
+    reference = None
+    for r in range(args.rounds):
+        order = [1, 2] if r % 2 == 0 else [2, 1]
+        for w in order:
+            loads.append(os.getloadavg()[0])
+            seconds, out = run(w)
+            times["1 worker" if w == 1 else "2 workers"].append(seconds)
+            if reference is None:
+                reference = out
+            assert np.array_equal(out.q, reference.q), "results changed with the worker count"
+            print(f"round {r}: {w} worker(s) {seconds:.2f} s")
+    ray_times = []
+    if args.ray:
+        import ray
+
+        t0 = time.perf_counter()
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        startup = time.perf_counter() - t0
+        for _ in range(args.rounds):
+            seconds, out = run(2, "ray")
+            assert np.array_equal(out.q, reference.q), "Ray gave other results"
+            ray_times.append(seconds)
+            print(f"ray 2 CPUs {seconds:.2f} s")
+        ray.shutdown()
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    speedup = med["1 worker"] / med["2 workers"]
+    info = machine()
+    lines = [
+        f"# solve_batch: {args.targets} Panda 6-D targets, 1 vs 2 worker processes",
+        "",
+        f"Random reachable targets and random starts (seed {args.seed}), default solve options; "
+        f"{args.rounds} rounds, order alternated. Results identical across worker counts "
+        "(checked bit for bit).",
+        "",
+        "| run | median wall time | all rounds |",
+        "|---|---|---|",
+    ]
+    for k, v in times.items():
+        lines.append(f"| {k} | {med[k]:.2f} s | {', '.join(f'{x:.2f}' for x in v)} |")
+    if ray_times:
+        lines.append(
+            f"| Ray, 2 CPUs here (after a {startup:.1f} s start) | {np.median(ray_times):.2f} s | "
+            f"{', '.join(f'{x:.2f}' for x in ray_times)} |"
+        )
+    lines += [
+        "",
+        f"**Speed-up, 2 workers over 1: {speedup:.2f}×** (target ≥ 1.7×). Success rate "
+        f"{100 * reference.success_rate:.1f} %.",
+        "",
+        f"Machine: {info['cpus']} CPUs shared with other jobs; 1-minute load average before each "
+        f"run: {', '.join(f'{x:.2f}' for x in loads)} (a load near 2 leaves the second worker "
+        f"little of a free core). {info['date_utc']} UTC. Command: "
+        f"`python benchmarks/ik_batch.py --targets {args.targets} --rounds {args.rounds}"
+        + (" --ray" if args.ray else "") + "`.",
+        "",
+    ]
+    if not args.no_write:
+        payload = {"machine": info, "loads": loads, "times": times, "ray_times": ray_times,
+                   "speedup": speedup}  # fmt: skip
+        write("ik_batch", payload, "\n".join(lines))
+    else:
+        print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
