@@ -33,11 +33,18 @@ def main() -> None:
     poses, _, _ = reachable_targets(robot, FRAME, args.targets, args.seed)
     stack = [[tq.FrameTask(FRAME)]]
 
+    cpu: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
+
     def run(workers: int, engine: str = "process") -> tuple[float, ik.BatchResult]:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), os.times()
         out = ik.solve_batch(
             robot, stack, poses, q_init="random", seed=args.seed, workers=workers, engine=engine
         )
+        c1 = os.times()
+        if engine == "process":  # CPU seconds of this process and of its (joined) workers
+            spent = sum(getattr(c1, f) - getattr(c0, f) for f in
+                        ("user", "system", "children_user", "children_system"))  # fmt: skip
+            cpu["1 worker" if workers == 1 else "2 workers"].append(spent)
         return time.perf_counter() - t0, out
 
     times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
@@ -76,15 +83,16 @@ def main() -> None:
         f"{args.rounds} rounds, order alternated. Results identical across worker counts "
         "(checked bit for bit).",
         "",
-        "| run | median wall time | all rounds |",
-        "|---|---|---|",
+        "| run | median wall time | all rounds | CPU time (all processes), median |",
+        "|---|---|---|---|",
     ]
     for k, v in times.items():
-        lines.append(f"| {k} | {med[k]:.2f} s | {', '.join(f'{x:.2f}' for x in v)} |")
+        lines.append(f"| {k} | {med[k]:.2f} s | {', '.join(f'{x:.2f}' for x in v)} | "
+                     f"{np.median(cpu[k]):.2f} s |")  # fmt: skip
     if ray_times:
         lines.append(
             f"| Ray, 2 CPUs here (after a {startup:.1f} s start) | {np.median(ray_times):.2f} s | "
-            f"{', '.join(f'{x:.2f}' for x in ray_times)} |"
+            f"{', '.join(f'{x:.2f}' for x in ray_times)} | (in Ray's workers) |"
         )
     lines += [
         "",
@@ -92,15 +100,16 @@ def main() -> None:
         f"{100 * reference.success_rate:.1f} %.",
         "",
         f"Machine: {info['cpus']} CPUs shared with other jobs; 1-minute load average before each "
-        f"run: {', '.join(f'{x:.2f}' for x in loads)} (a load near 2 leaves the second worker "
-        f"little of a free core). {info['date_utc']} UTC. Command: "
+        f"run: {', '.join(f'{x:.2f}' for x in loads)}. The CPU time shows the work the two "
+        "workers share; with other jobs holding the cores, wall time cannot halve. "
+        f"{info['date_utc']} UTC. Command: "
         f"`python benchmarks/ik_batch.py --targets {args.targets} --rounds {args.rounds}"
         + (" --ray" if args.ray else "") + "`.",
         "",
     ]
     if not args.no_write:
-        payload = {"machine": info, "loads": loads, "times": times, "ray_times": ray_times,
-                   "speedup": speedup}  # fmt: skip
+        payload = {"machine": info, "loads": loads, "times": times, "cpu_times": cpu,
+                   "ray_times": ray_times, "speedup": speedup}  # fmt: skip
         write("ik_batch", payload, "\n".join(lines))
     else:
         print("\n".join(lines))

@@ -11,6 +11,7 @@ iterations, ms per solve.
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 
 import numpy as np
@@ -27,21 +28,21 @@ MAX_STEP = 0.5  # rad per iteration, both contenders
 LIMIT_GAIN = 0.9
 
 
-def run_taskqp(robot, poses, starts, **options):
-    out = []
+def taskqp_solver(robot, **options):
     task = tq.FrameTask(FRAME)
-    for k, (pose, q0) in enumerate(zip(poses, starts, strict=True)):
+
+    def one(k, pose, q0):
         task.set_target(pose)
-        t0 = time.perf_counter()
         res = ik.solve(
             robot, [[task]], q0, seed=k, max_iterations=BUDGET, tolerance=(TOL_POS, TOL_ROT),
             max_step=MAX_STEP, limit_gain=LIMIT_GAIN, **options,
         )  # fmt: skip
-        out.append((res.q, res.iterations, time.perf_counter() - t0, res.restarts))
-    return out
+        return res.q, res.iterations, res.restarts
+
+    return one
 
 
-def run_pink(robot, poses, starts, solver="quadprog"):
+def pink_solver(robot, solver="quadprog"):
     """What a user writes around Pink: step until the pose is within tolerance, or give up."""
     import pink
     from pink.exceptions import PinkError
@@ -54,9 +55,8 @@ def run_pink(robot, poses, starts, solver="quadprog"):
     fid = model.getFrameId(FRAME)
     limits = [ConfigurationLimit(model, config_limit_gain=LIMIT_GAIN), VelocityLimit(model)]
     task = FrameTask(FRAME, position_cost=1.0, orientation_cost=1.0, gain=1.0)
-    out = []
-    for pose, q0 in zip(poses, starts, strict=True):
-        t0 = time.perf_counter()
+
+    def one(k, pose, q0):
         task.set_target(pose)
         cfg = pink.Configuration(model, data, q0.copy())
         it = 0
@@ -72,9 +72,22 @@ def run_pink(robot, poses, starts, solver="quadprog"):
             angle = np.arccos(np.clip((np.trace(err.rotation) - 1.0) / 2.0, -1.0, 1.0))
             if np.linalg.norm(err.translation) <= TOL_POS and angle <= TOL_ROT:
                 break
-        out.append((cfg.q.copy(), it, time.perf_counter() - t0, 0))
-        # (restarts column: 0, Pink has none)
-    return out
+        return cfg.q.copy(), it, 0  # Pink has no restarts
+
+    return one
+
+
+def run_interleaved(contenders, poses, starts):
+    """Each target by every contender in turn (order rotated), so load spikes hit all alike."""
+    names = list(contenders)
+    runs = {n: [] for n in names}
+    for k, (pose, q0) in enumerate(zip(poses, starts, strict=True)):
+        shift = k % len(names)
+        for name in names[shift:] + names[:shift]:
+            t0 = time.perf_counter()
+            q, its, restarts = contenders[name](k, pose, q0)
+            runs[name].append((q, its, time.perf_counter() - t0, restarts))
+    return runs
 
 
 def summarise(robot, poses, runs):
@@ -103,17 +116,19 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
+    logging.disable(logging.WARNING)  # Pink logs each q it finds a hair (1e-6 rad) past a limit
     robot = tq.Robot.from_example("panda")
     poses, _, starts = reachable_targets(robot, FRAME, args.targets, args.seed)
     contenders = {
-        "taskqp.ik.solve, restarts (max 20)": lambda: run_taskqp(robot, poses, starts),
-        "taskqp.ik.solve, no restarts": lambda: run_taskqp(robot, poses, starts, max_restarts=0),
-        "Pink loop (quadprog), no restarts": lambda: run_pink(robot, poses, starts),
-        "Pink loop (daqp), no restarts": lambda: run_pink(robot, poses, starts, "daqp"),
+        "taskqp.ik.solve, restarts (max 20)": taskqp_solver(robot),
+        "taskqp.ik.solve, no restarts": taskqp_solver(robot, max_restarts=0),
+        "Pink loop (quadprog), no restarts": pink_solver(robot),
+        "Pink loop (daqp), no restarts": pink_solver(robot, "daqp"),
     }
+    runs = run_interleaved(contenders, poses, starts)
     rows = {}
-    for name, fn in contenders.items():
-        rows[name] = summarise(robot, poses, fn())
+    for name in contenders:
+        rows[name] = summarise(robot, poses, runs[name])
         print(name, rows[name])
     info = machine()
     md = [
@@ -126,7 +141,8 @@ def main() -> None:
         "iteration for every contender; taskqp lexicographic on its compiled kernel, Pink's QP "
         "(its default damping 1e-12) on quadprog and on daqp. A Pink step whose QP finds no "
         "solution (`NoSolutionFound`: daqp on the nearly singular Hessian of a 6-row task on 7 "
-        "joints) ends that target as a failure, as a user's loop would.",
+        "joints) ends that target as a failure, as a user's loop would. Contenders are "
+        "interleaved target by target (order rotated) in one process.",
         "",
         "| contender | success | failures | median iterations | median iterations (successes) "
         "| ms per solve (mean) | ms per solve (median) | mean restarts |",

@@ -62,7 +62,13 @@ def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list
     tasks = _targets.targetable(problem.stack, problem.constraints)
     out = []
     for unit in units:
-        seeds = unit.seed.spawn(1 + len(unit.items))
+        # Children addressed by index (spawn() would count calls on a shared object).
+        base = unit.seed
+        seeds = [
+            np.random.SeedSequence(base.entropy, spawn_key=(*base.spawn_key, j))
+            for j in range(1 + len(unit.items))
+        ]
+        q: np.ndarray | None
         if isinstance(unit.q_init, str):  # "random": drawn from the unit's own stream
             q = sample_configuration(problem.robot, np.random.default_rng(seeds[0]))
         else:
@@ -232,7 +238,8 @@ def solve_batch(
     if (targets is None) == (clips is None):
         raise InvalidInputError("pass either targets=[...] or clips=[[...], ...], not both")
     if seed is None:
-        seed = int(np.random.SeedSequence().entropy % 2**63)  # fresh, and the same everywhere
+        fresh = np.random.SeedSequence().entropy
+        seed = int(fresh) % 2**63  # type: ignore[arg-type]  # drawn once, the same everywhere
     problem = Problem(robot, stack, list(constraints or []), dict(options))
     try:
         payload = pickle.dumps(problem)
