@@ -76,6 +76,26 @@ def test_panda_6d_targets_reached_within_tolerance(panda):
         )
 
 
+@pytest.mark.parametrize(
+    ("method", "solver", "options"),
+    [
+        ("weighted", None, {}),
+        ("lexicographic", "daqp", {}),
+        ("weighted", "proxqp", {"backend_options": {"eps_abs": 1e-9}}),
+        ("nullspace", None, {"limits": [], "max_step": None}),
+    ],
+)
+def test_any_method_and_backend_converges(panda, method, solver, options):
+    rng = np.random.default_rng(17)
+    target = reachable_target(panda, "panda_hand", rng)
+    task = tq.FrameTask("panda_hand", target)
+    res = ik.solve(panda, [[task]], seed=1, method=method, solver=solver, **options)
+    assert res.success, res.message
+    reached = fk(panda, res.q, "panda_hand")
+    assert np.linalg.norm(reached.translation - target.translation) <= 1e-4
+    assert rotation_angle(target.rotation.T @ reached.rotation) <= 1e-3
+
+
 def test_per_task_tolerance_is_met(panda):
     rng = np.random.default_rng(3)
     target = reachable_target(panda, "panda_hand", rng)
