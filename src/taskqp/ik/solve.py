@@ -8,7 +8,7 @@ backtracking line search). With gain-1 goal tasks and ``α = 1`` an iteration is
 Gauss-Newton step, so convergence is fast near a solution.
 
 When progress stalls (no level improves by 5 % over ``stall_iterations`` iterations,
-or no step is accepted) or a joint has sat at a limit for as many iterations, the
+or no step is accepted), or half as long with a joint pressed on one of its limits, the
 solve restarts from a random configuration within the limits, drawn from the seeded
 generator. The iteration budget counts every velocity solve over all restarts, so
 the time is bounded whether or not the target is reachable.
@@ -48,8 +48,8 @@ Sampler = Callable[[np.random.Generator], np.ndarray]
 class _Progress:
     """Where a configuration stands: the first level not converged, and its score.
 
-    ``rank`` counts the levels (constraints first) within tolerance before the first
-    that is not; ``score`` is that level's residual ``Σ (cost · e)²``.
+    ``rank`` counts the levels (in priority order, the hard constraints last) within
+    tolerance before the first that is not; ``score`` is that level's residual ``Σ (cost · e)²``.
     """
 
     rank: int
@@ -117,7 +117,12 @@ class _Run:
     def __init__(self, cfg: Configuration, goals: list[Goal]) -> None:
         self.cfg = cfg
         self.goals = goals
-        self.level_order = sorted({g.level for g in goals})
+        levels = {g.level for g in goals}
+        # Hard constraints (level 0) are ranked last: the velocity solve holds them at
+        # every step, and a step's second-order drift (1e-6 m against a 1e-6 m tolerance)
+        # is corrected by the next; ranked first, that drift would make the line search
+        # reject the steps the task levels need.
+        self.level_order = sorted(levels - {0}) + ([0] if 0 in levels else [])
         self.best: tuple[_Progress, np.ndarray, list[TaskError]] | None = None
 
     def evaluate(self, q: np.ndarray) -> tuple[_Progress, list[TaskError]]:
@@ -179,8 +184,8 @@ def solve(
         tolerances: Per task name, a tolerance that replaces ``tolerance``.
         max_iterations: Budget of velocity solves over every restart.
         max_restarts: Random restarts allowed (0: none).
-        stall_iterations: Iterations without 5 % progress (or at a joint limit) that
-            trigger a restart.
+        stall_iterations: Iterations without 5 % progress that trigger a restart (half
+            as many with a joint at one of its limits).
         dt: Period of one iteration (s); the velocity solver's rows are divided by it,
             so only rate limits (``VelocityLimit``) and ``max_step`` depend on it.
         max_step: Largest step of any one-DoF joint per iteration (rad or m), a hard
@@ -236,6 +241,7 @@ def solve(
     reason: StopReason | None = StopReason.CONVERGED if progress.converged else None
     while reason is None:
         best_here, stale, at_limit = progress, 0, 0
+        limit_window = max(1, (stall_iterations + 1) // 2)
         failed = False
         while iterations < max_iterations:
             try:
@@ -260,12 +266,14 @@ def solve(
                 reason = StopReason.CONVERGED
                 break
             if progress.better_than(best_here, by=IMPROVEMENT):
-                best_here, stale = progress, 0
+                best_here, stale, at_limit = progress, 0, 0
             else:
                 stale += 1
-            near = np.minimum(q[iq] - q_lo, q_hi - q[iq]) < AT_LIMIT
-            at_limit = at_limit + 1 if near.any() else 0
-            if stale >= stall_iterations or at_limit >= stall_iterations:
+                # No progress with a joint pressed on a limit: a limit blocks the way, so
+                # restart after half the stall window instead of the whole.
+                near = np.minimum(q[iq] - q_lo, q_hi - q[iq]) < AT_LIMIT
+                at_limit = at_limit + 1 if near.any() else 0
+            if stale >= stall_iterations or at_limit >= limit_window:
                 break
         if reason is not None:
             break
