@@ -50,6 +50,18 @@ def test_ray_on_this_machine_equals_process_pool(panda, ray_here):
     assert [r.reason for r in pool] == [r.reason for r in on_ray]
 
 
+def test_reach_cli_on_ray_writes_the_process_pools_map(tmp_path, ray_here):
+    from taskqp.cli import main
+
+    common = ["reach", "planar:2", "--frame", "end_effector", "--grid", "x=-1.1:1.1:4",
+              "y=-1.1:1.1:4", "--iterations", "30", "--plot", str(tmp_path / "m.png")]  # fmt: skip
+    assert main([*common, "--out", str(tmp_path / "pool.npz"), "--workers", "2"]) == 0
+    assert main([*common, "--out", str(tmp_path / "ray.npz"), "--ray", "local"]) == 0
+    pool, on_ray = np.load(tmp_path / "pool.npz"), np.load(tmp_path / "ray.npz")
+    assert np.array_equal(pool["q"], on_ray["q"])
+    assert np.array_equal(pool["success"], on_ray["success"])
+
+
 def _closed_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
