@@ -91,10 +91,10 @@ def main() -> None:
         f"# Talos one-hand reach, soles hard, CoM in its box: {args.targets} targets",
         "",
         "Left-gripper position targets at start + uniform offsets in "
-        f"[{OFFSET_LOW.tolist()}, {OFFSET_HIGH.tolist()}] m (seed {args.seed}), not known in advance "
-        "to be reachable with the feet fixed and the CoM in its box. Soles: hard constraints, tolerance "
-        "1e-6 m / 1e-6 rad; CoM box level 1; hand level 2 (1e-4 m); posture level 3. Restarts "
-        "near the start (restart_spread 0.2), budget 200 iterations.",
+        f"[{OFFSET_LOW.tolist()}, {OFFSET_HIGH.tolist()}] m (seed {args.seed}), not known "
+        "in advance to be reachable with the feet fixed and the CoM in its box. Soles: hard "
+        "constraints, tolerance 1e-6 m / 1e-6 rad; CoM box level 1; hand level 2 (1e-4 m); "
+        "posture level 3. Restarts near the start (restart_spread 0.2), budget 200 iterations.",
         "",
         "| success | failures | median iterations | mean restarts | ms per solve (median / mean) "
         "| worst sole drift | worst CoM box excess |",
