@@ -89,6 +89,21 @@ def test_reach_cli_bad_input(argv, message, capsys, tmp_path, monkeypatch):
     assert message in capsys.readouterr().err
 
 
+def test_reach_on_a_whole_body_scenario_steps_its_goals_dead_beat():
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tasks" / "talos_whole_body.py"
+    setup = reach_setup(str(path), "gripper_left_base_link")
+    level = setup.options["levels"]
+    goals = [*setup.constraints, *(t for lv in setup.stack.levels[:level] for t in lv.tasks)]
+    assert {t.name for t in goals} >= {"left hand", "right hand", "CoM in support box"}
+    assert all(t.gain == 1.0 for t in goals)
+    assert np.all(np.asarray(setup.task.orientation_cost) == 0.0)  # position only
+    posture = [t for t in setup.stack.tasks if isinstance(t, tq.PostureTask)]
+    assert posture and posture[0].gain < 1.0  # regularisers below keep theirs
+    assert setup.options["restart_spread"] < 1.0  # a floating base restarts near its start
+
+
 def test_reach_on_a_scenario_uses_its_frame_task():
     setup = reach_setup("planar_arm", "end_effector")
     assert setup.task.gain == 1.0 and setup.options["levels"] >= 1

@@ -21,9 +21,10 @@ from ..configuration import Configuration
 from ..exceptions import InvalidInputError
 from ..robot import Robot
 from ..stack import Stack
-from ..tasks import FrameTask
-from ..tasks.task import BaseTask
+from ..tasks import ComBoxTask, FrameTask
+from ..tasks.task import BaseTask, Task
 from .batch import solve_batch
+from .goals import REGULARISERS
 
 AXES = "xyz"
 
@@ -262,7 +263,8 @@ def reach_setup(ref: str, frame: str, keep_orientation: bool = False) -> ReachSe
     """The reaching problem of a scenario (file or built-in name) or of a robot name.
 
     A scenario keeps its stack, constraints and limits; its frame task on ``frame``
-    reaches (gain 1), and the levels down to that task's are the goals. A robot name
+    reaches, the levels down to that task's are the goals, and every goal steps with
+    gain 1. A robot name
     (an example-robot-data name, or ``planar`` / ``planar:N``) gets a one-task stack.
     Without ``keep_orientation`` the orientation is left free. Floating-base robots
     restart near their start (``restart_spread=0.2``): far draws would lift their feet.
@@ -285,7 +287,13 @@ def reach_setup(ref: str, frame: str, keep_orientation: bool = False) -> ReachSe
                 f"{', '.join(map(repr, frames)) or 'none'}"
             )
         level, task = found[0]
-        task.set_gain(1.0)
+        # Every goal steps dead-beat: a scenario's tracking gains (0.05 on Talos' other
+        # hand) would take a hundred iterations to close a disturbance.
+        for goal in [*scenario.constraints, *(t for lv in stack.levels[:level] for t in lv.tasks)]:
+            if isinstance(goal, ComBoxTask):
+                goal.gain = 1.0
+            elif isinstance(goal, Task) and not isinstance(goal, REGULARISERS):
+                goal.set_gain(1.0)
         if not keep_orientation:
             task.set_orientation_cost(0.0)
         robot = scenario.robot
