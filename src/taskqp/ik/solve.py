@@ -236,7 +236,7 @@ def solve(
 
     run = _Run(cfg, goals)
     q = q_ref
-    progress, _ = run.evaluate(q)  # raises on an unknown frame or a missing target
+    progress, errors = run.evaluate(q)  # raises on an unknown frame or a missing target
     iterations = restarts = 0
     reason: StopReason | None = StopReason.CONVERGED if progress.converged else None
     while reason is None:
@@ -253,15 +253,15 @@ def solve(
             accepted = None
             for k in range(LINE_SEARCH_STEPS if line_search else 1):
                 q_try = pin.integrate(robot.model, q, v * (dt * 0.5**k))
-                trial, _ = run.evaluate(q_try)
+                trial, trial_errors = run.evaluate(q_try)
                 if not line_search or trial.better_than(progress):
-                    accepted = (q_try, trial)
+                    accepted = (q_try, trial, trial_errors)
                     break
             if accepted is None:
                 run.evaluate(q)  # back to the last accepted point
                 stale = stall_iterations
             else:
-                q, progress = accepted
+                q, progress, errors = accepted
             if progress.converged:
                 reason = StopReason.CONVERGED
                 break
@@ -285,12 +285,12 @@ def solve(
             restarts += 1
             velocity.reset()
             q = draw(rng)
-            progress, _ = run.evaluate(q)
+            progress, errors = run.evaluate(q)
             if progress.converged:
                 reason = StopReason.CONVERGED
     assert run.best is not None
     best_progress, q_best, errors = (
-        (progress, q, run.evaluate(q)[1]) if reason is StopReason.CONVERGED else run.best
+        (progress, q, errors) if reason is StopReason.CONVERGED else run.best
     )
     return IKResult(
         q=q_best,
