@@ -109,3 +109,20 @@ def test_reach_on_a_scenario_uses_its_frame_task():
     assert setup.task.gain == 1.0 and setup.options["levels"] >= 1
     with pytest.raises(tq.exceptions.InvalidInputError, match="no frame task on 'link1'"):
         reach_setup("planar_arm", "link1")
+
+
+def test_manipulability_counts_only_motions_the_constraints_allow():
+    """Joint 1 of a 3-link arm held by a hard constraint: the tip's manipulability is that of
+    links 2-3 alone, |det| = l2 l3 |sin q3| (two links of 0.4 m)."""
+    arm = tq.Robot.planar(n_links=3, link_length=0.4)
+    hold_joint1 = tq.LinearTask(np.array([[1.0, 0.0, 0.0]]), np.zeros(1), name="hold joint 1")
+    tip = tq.FrameTask("end_effector", orientation_cost=0.0)
+    grid = [GridAxis.parse("x=0.3:0.9:4"), GridAxis.parse("y=-0.3:0.3:3")]
+    reach = reachability_map(
+        arm, tq.Stack([[tip]]), tip, grid, constraints=[hold_joint1], max_iterations=60,
+        max_restarts=0,  # a restart draws every joint, joint 1 too
+    )  # fmt: skip
+    assert reach.success.sum() >= 6
+    assert np.all(reach.q[..., 0][reach.success] == 0.0)  # joint 1 never moved
+    q3 = reach.q[..., 2][reach.success]
+    assert np.allclose(reach.manipulability[reach.success], 0.16 * np.abs(np.sin(q3)), atol=1e-9)

@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from ..configuration import Configuration
 from ..exceptions import InvalidInputError
+from ..linalg import nullspace_projector
 from ..robot import Robot
 from ..stack import Stack
 from ..tasks import ComBoxTask, FrameTask
@@ -75,9 +76,9 @@ class ReachMap:
         points: Target positions (n1, n2, 3; m, world).
         success: IK converged at the point.
         position_error: Distance from the frame to the point at the solution (m).
-        manipulability: √det(J Jᵀ) of the frame's translational Jacobian (world axes the
-            frame can move along at all, see :func:`moving_axes`) at the solution; NaN
-            where IK failed.
+        manipulability: √det(J N Jᵀ) of the frame's translational Jacobian (world axes the
+            frame can move along at all, see :func:`moving_axes`; N the null space of the
+            hard constraints) at the solution; NaN where IK failed.
         iterations: Velocity solves spent per point.
         q: Solution per point (n1, n2, nq).
     """
@@ -125,7 +126,11 @@ class ReachMap:
         import matplotlib.pyplot as plt
 
         fig, (ax_ok, ax_m) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
-        extent = (self.first[0], self.first[-1], self.second[0], self.second[-1])
+        def edges(values: np.ndarray) -> tuple[float, float]:
+            half = (values[-1] - values[0]) / (2 * (values.size - 1)) if values.size > 1 else 0.5
+            return values[0] - half, values[-1] + half  # cells centred on the grid points
+
+        extent = (*edges(self.first), *edges(self.second))
         # imshow wants rows = second axis, columns = first axis.
         ax_ok.imshow(
             self.success.T.astype(float), origin="lower", extent=extent, cmap="RdYlGn",
@@ -167,11 +172,21 @@ def moving_axes(robot: Robot, frame: str, samples: int = 4) -> np.ndarray:
     return moving
 
 
-def translational_manipulability(cfg: Configuration, frame: str, axes: np.ndarray) -> float:
-    """√det(J Jᵀ) of the frame's translational Jacobian (world axes), rows ``axes`` (bool, 3)."""
+def translational_manipulability(
+    cfg: Configuration, frame: str, axes: np.ndarray, constraints: Sequence[BaseTask] = ()
+) -> float:
+    """√det(J N Jᵀ) of the frame's translational Jacobian (world axes, rows ``axes``).
+
+    ``N`` projects onto the motions the hard ``constraints`` allow (their Jacobians' null
+    space; identity without constraints): with both soles held, a humanoid's hand cannot
+    use the free-flyer's six directions on their own.
+    """
     J = cfg.get_frame_jacobian(frame, pin.LOCAL_WORLD_ALIGNED)[:3][axes]
     if J.shape[0] == 0:
         return 0.0
+    rows = [c.compute_jacobian(cfg) for c in constraints if isinstance(c, Task)]
+    if rows:
+        J = J @ nullspace_projector(np.vstack(rows))
     return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
 
 
@@ -230,7 +245,7 @@ def reachability_map(
             fid_cfg.get_transform_frame_to_world(task.frame).translation - poses[k].translation
         )
         if res.success:
-            manip[k] = translational_manipulability(fid_cfg, task.frame, axes)
+            manip[k] = translational_manipulability(fid_cfg, task.frame, axes, constraints)
     return ReachMap(
         frame=task.frame,
         axes=(grid[0].name, grid[1].name),
