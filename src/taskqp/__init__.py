@@ -17,12 +17,14 @@ from .linalg import (
     nullspace_projector_svd,
     truncated_pinv,
 )
+from .obstacles import Box, Capsule, ConvexMesh, Cylinder, HalfSpace, Obstacle, Sphere
 from .robot import EXAMPLE_ROBOTS, Robot
 from .scenario import Metric, RunResult, Scenario, load_scenario, run_scenario
 from .solve import METHODS, Solver, solve
 from .stack import Level, Stack
 from .tasks import (
     BaseTask,
+    CollisionAvoidanceTask,
     ComBoxTask,
     ComTask,
     DampingTask,
@@ -32,6 +34,7 @@ from .tasks import (
     InequalityTask,
     LinearInequalityTask,
     LinearTask,
+    PairDistance,
     PostureTask,
     Task,
     TaskRows,
@@ -44,14 +47,20 @@ __all__ = [
     "METHODS",
     "AccelerationLimit",
     "BaseTask",
+    "Box",
+    "Capsule",
+    "CollisionAvoidanceTask",
     "ComBoxTask",
     "ComTask",
     "Configuration",
     "ConfigurationLimit",
+    "ConvexMesh",
     "Cost",
+    "Cylinder",
     "DampingTask",
     "FrameTask",
     "GradientTask",
+    "HalfSpace",
     "InequalityRows",
     "InequalityTask",
     "JointLimitCost",
@@ -62,6 +71,8 @@ __all__ = [
     "LinearTask",
     "ManipulabilityCost",
     "Metric",
+    "Obstacle",
+    "PairDistance",
     "PostureCost",
     "PostureTask",
     "Robot",
@@ -69,6 +80,7 @@ __all__ = [
     "Scenario",
     "SolveResult",
     "Solver",
+    "Sphere",
     "Stack",
     "Task",
     "TaskRows",

@@ -1,6 +1,7 @@
 """Robot models: URDF files, example-robot-data, a ``pin.Model``, or a planar chain built in code.
 
-Only kinematics are needed, so no meshes are loaded. Models from the
+Only kinematics are loaded up front; the collision geometry (meshes) is read
+on first use of :attr:`Robot.collision_model`. Models from the
 ``example-robot-data`` package are found in its installed data folder and loaded
 with Pinocchio directly: the package's separate Python loader pins an old data
 release, and reading URDF + SRDF ourselves keeps the dependency to the data alone.
@@ -18,7 +19,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import JointNotFoundError, RobotNotFoundError, ShapeError, WrongTypeError
+from .collision_geometry import load_collision_model
+from .exceptions import (
+    JointNotFoundError,
+    RobotNotFoundError,
+    ShapeError,
+    UnsupportedError,
+    WrongTypeError,
+)
 
 
 @dataclass(frozen=True)
@@ -111,16 +119,34 @@ def _near(name: str, names: Iterable[str], n: int = 5) -> str:
     return ", ".join(repr(x) for x in near)
 
 
+@dataclass(frozen=True)
+class CollisionSource:
+    """Where a robot's collision geometry is read from when first needed."""
+
+    urdf: str
+    package_dirs: tuple[str, ...] = ()
+    srdf: str | None = None
+
+
 class Robot:
-    """A Pinocchio model with its reference posture.
+    """A Pinocchio model with its reference posture (and, on demand, its collision geometry).
 
     Args:
-        model: Kinematic model. Only kinematics are used.
+        model: Kinematic model.
         q0: Reference configuration (size nq). Defaults to the model's neutral one.
         name: Label used in messages and plots.
+        collision_model: Collision geometry (``pin.GeometryModel`` with its
+            self-collision pairs), for a model not loaded from a URDF; robots
+            loaded with :meth:`from_urdf` read theirs on first use.
     """
 
-    def __init__(self, model: pin.Model, q0: np.ndarray | None = None, name: str = "") -> None:
+    def __init__(
+        self,
+        model: pin.Model,
+        q0: np.ndarray | None = None,
+        name: str = "",
+        collision_model: pin.GeometryModel | None = None,
+    ) -> None:
         if not isinstance(model, pin.Model):
             raise WrongTypeError(
                 f"Robot expects a pinocchio.Model, got {type(model).__name__}; for a file or a "
@@ -134,6 +160,55 @@ class Robot:
         if q0.size != model.nq:
             raise ShapeError(f"q0 of robot {self.name!r} must have nq={model.nq} entries")
         self.q0 = q0
+        self._collision_model: pin.GeometryModel | None = None
+        self.collision_source: CollisionSource | None = None
+        if collision_model is not None:
+            self.set_collision_model(collision_model)
+
+    # ------------------------------------------------------------ collision
+    @property
+    def has_collision_geometry(self) -> bool:
+        """True if :attr:`collision_model` can be given (set, or readable from a URDF)."""
+        return self._collision_model is not None or self.collision_source is not None
+
+    @property
+    def collision_model(self) -> pin.GeometryModel:
+        """Collision geometry with its self-collision pairs, loaded on first use.
+
+        Meshes as the URDF gives them; pairs disabled by the SRDF, and pairs that
+        cannot move apart, are removed (:mod:`taskqp.collision_geometry`).
+
+        Raises:
+            UnsupportedError: the robot was built in code without collision geometry.
+            RobotNotFoundError: a mesh file could not be found.
+        """
+        if self._collision_model is None:
+            src = self.collision_source
+            if src is None:
+                raise UnsupportedError(
+                    f"robot {self.name!r} has no collision geometry: load it with "
+                    "Robot.from_urdf / from_example, or pass a pin.GeometryModel to "
+                    "robot.set_collision_model(...)"
+                )
+            self._collision_model = load_collision_model(
+                self.model, src.urdf, src.package_dirs, src.srdf
+            )
+        return self._collision_model
+
+    def set_collision_model(self, collision_model: pin.GeometryModel) -> None:
+        """Use ``collision_model`` (geometries on this robot's joints, with their pairs)."""
+        if not isinstance(collision_model, pin.GeometryModel):
+            raise WrongTypeError(
+                f"collision_model of robot {self.name!r} must be a pin.GeometryModel, got "
+                f"{type(collision_model).__name__}"
+            )
+        for obj in collision_model.geometryObjects:
+            if obj.parentJoint >= self.model.njoints:
+                raise ShapeError(
+                    f"geometry {obj.name!r} hangs on joint {obj.parentJoint}, but robot "
+                    f"{self.name!r} has {self.model.njoints} joints"
+                )
+        self._collision_model = collision_model
 
     # ---------------------------------------------------------------- loaders
     @classmethod
@@ -151,13 +226,13 @@ class Robot:
         Args:
             path: URDF file.
             floating_base: Add a free-flyer root joint (nq += 7, nv += 6).
-            package_dirs: Accepted for symmetry with Pinocchio's loaders; meshes
-                are not loaded, so ``package://`` URIs need not resolve.
+            package_dirs: Folders holding the packages named by ``package://``
+                mesh URIs; only read when the collision geometry is first used
+                (default: the URDF's folder and its parents).
             srdf: Optional SRDF whose ``group_state`` gives the reference posture.
             reference: Name of the SRDF ``group_state`` to use as ``q0``.
             locked_joints: Joints to lock at ``q0`` (e.g. fingers).
         """
-        del package_dirs  # meshes are not loaded
         path = Path(path)
         if not path.is_file():
             raise RobotNotFoundError(f"URDF file {str(path)!r} does not exist")
@@ -176,6 +251,14 @@ class Robot:
                     )
                 q0 = np.array(model.referenceConfigurations[reference], dtype=float)
         robot = cls(model, q0, name=path.stem)
+        dirs = (
+            tuple(str(d) for d in package_dirs)
+            if package_dirs is not None
+            else tuple(str(d) for d in path.resolve().parents)
+        )
+        robot.collision_source = CollisionSource(
+            str(path), dirs, None if srdf is None else str(srdf)
+        )
         if locked_joints:
             robot = robot.lock_joints(locked_joints)
         return robot
@@ -211,6 +294,9 @@ class Robot:
         robot = cls.from_urdf(
             urdf,
             floating_base=spec.floating_base if floating_base is None else floating_base,
+            # The URDFs name meshes package://example-robot-data/robots/...: the
+            # package folder "example-robot-data" sits two levels above robots/.
+            package_dirs=[str(root.parent.parent)],
             srdf=root / spec.srdf if spec.srdf else None,
             reference=spec.reference,
             locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
@@ -296,6 +382,11 @@ class Robot:
             else np.zeros(0)
         )
         out = Robot(reduced, q0, name=self.name)
+        if self._collision_model is not None and self.collision_source is None:
+            # Geometry given in code: Pinocchio moves it onto the reduced model's joints.
+            _, reduced_geom = pin.buildReducedModel(self.model, self._collision_model, ids, q_ref)
+            out.set_collision_model(reduced_geom)
+        out.collision_source = self.collision_source  # the URDF reloads onto the reduced model
         return out
 
     # --------------------------------------------------------------- lookup

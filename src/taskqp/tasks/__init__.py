@@ -1,5 +1,6 @@
 """Task objects: each computes its rows at the current configuration."""
 
+from .collision import CollisionAvoidanceTask, PairDistance
 from .com import ComTask
 from .com_box import ComBoxTask
 from .damping import DampingTask
@@ -12,6 +13,7 @@ from .task import BaseTask, InequalityRows, InequalityTask, Task, TaskRows
 
 __all__ = [
     "BaseTask",
+    "CollisionAvoidanceTask",
     "ComBoxTask",
     "ComTask",
     "DampingTask",
@@ -21,6 +23,7 @@ __all__ = [
     "InequalityTask",
     "LinearInequalityTask",
     "LinearTask",
+    "PairDistance",
     "PostureTask",
     "Task",
     "TaskRows",

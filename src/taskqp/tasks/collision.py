@@ -1,0 +1,453 @@
+"""Collision avoidance as an inequality task: the velocity damper on signed distances.
+
+For every pair of shapes closer than the influence distance ``dᵢ`` the task
+gives one row (docs/theory, eq-damper)
+
+    ḋ ≥ −ξ (d − dₛ) / (dᵢ − dₛ)
+
+with ``d`` the signed distance between the pair (negative when the shapes
+penetrate), ``dₛ`` the safety distance and ``ξ`` the gain (m/s): a pair at
+``dᵢ`` may approach at ``ξ``, the allowed speed falls linearly to zero at
+``dₛ``, and below ``dₛ`` the row asks the pair to move apart. With ``p₁`` and
+``p₂`` coal's nearest points and ``n`` the unit normal from the first shape
+to the second (``p₂ = p₁ + d n``), the rate is (eq-damper-rate)
+
+    ḋ = nᵀ (J₂(p₂) − J₁(p₁)) v
+
+where ``Jᵢ(p)`` is the Jacobian of the point ``p`` carried by shape i's joint
+(zero for an obstacle). From Pinocchio's world-axes joint Jacobian
+``J^W = [J_v; J_ω]`` (the twist at the world origin), a point ``p`` moves at
+``J_v v + (J_ω v) × p``, so each side's row is ``[n; p × n]ᵀ J^W``.
+
+Pairs: the robot's self-collision pairs (:attr:`taskqp.Robot.collision_model`)
+and every robot geometry against every obstacle. Meshes are replaced by their
+convex hulls (:func:`taskqp.collision_geometry.convex_collision_model`). A
+broad phase bounds each pair's distance from below with bounding spheres;
+pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
+
+The row count is the number of pairs inside ``dᵢ``, so it changes as pairs
+come and go; a compiled solver lays its problem out again when it does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .._validation import check_nonnegative
+from ..collision_geometry import convex_collision_model
+from ..configuration import AnyConfiguration
+from ..exceptions import InvalidInputError, TaskDefinitionError, UnsupportedError, WrongTypeError
+from ..obstacles import Obstacle
+from .task import InequalityRows, InequalityTask
+
+
+@dataclass(frozen=True)
+class PairDistance:
+    """The signed distance of one pair and where it is reached (world frame, m).
+
+    ``point_second = point_first + distance · normal``; ``distance < 0`` when the
+    shapes penetrate.
+    """
+
+    first: str
+    second: str
+    distance: float
+    point_first: np.ndarray
+    point_second: np.ndarray
+    normal: np.ndarray
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a × b`` of (k, 3) arrays (``np.cross`` costs ~20 µs in its checks)."""
+    ax, ay, az = a.T
+    bx, by, bz = b.T
+    out = np.empty_like(a)
+    out[:, 0] = ay * bz - az * by
+    out[:, 1] = az * bx - ax * bz
+    out[:, 2] = ax * by - ay * bx
+    return out
+
+
+class _Scene:
+    """The robot's convex geometry and the obstacles in one ``pin.GeometryModel``.
+
+    Robot geometries keep their indices; obstacles follow, on the universe joint
+    (their placement is their pose, copied in at every step).
+    """
+
+    def __init__(
+        self,
+        robot: Any,
+        obstacles: Sequence[Obstacle],
+        self_collision: bool,
+        geometries: Sequence[str] | None,
+        ignore: Sequence[tuple[str, str]],
+    ) -> None:
+        model = robot.model
+        self.model = model
+        source = robot.collision_model
+        self.geom = convex_collision_model(source)
+        n_robot = self.geom.ngeoms
+        self.n_robot = n_robot
+        objects = self.geom.geometryObjects
+        names = [obj.name for obj in objects]
+        self.joint_of = np.array([obj.parentJoint for obj in objects], dtype=np.int64)
+        # Broad phase: each geometry's bounding ball, its centre in its joint's frame.
+        self.joints_used = np.unique(self.joint_of)
+        self.slot_of = np.searchsorted(self.joints_used, self.joint_of)
+        self.centres_joint = np.array(
+            [
+                obj.placement.act(np.asarray(obj.geometry.aabb_center, dtype=float))
+                for obj in objects
+            ]
+        ).reshape(-1, 3)
+        self.radii = np.array([float(obj.geometry.aabb_radius) for obj in objects])
+        self.obstacles = list(obstacles)
+        for k, obstacle in enumerate(self.obstacles):
+            obj = pin.GeometryObject(
+                f"obstacle:{obstacle.name}", 0, 0, obstacle.placement, obstacle.geometry
+            )
+            self.geom.addGeometryObject(obj)
+            names.append(obj.name)
+            del k
+        self.names = names
+        ignored = {frozenset(pair) for pair in ignore}
+        frame_names = [model.frames[obj.parentFrame].name for obj in objects]
+
+        def ignored_pair(a: int, b: int) -> bool:
+            keys_a = {names[a], frame_names[a] if a < n_robot else names[a]}
+            keys_b = {names[b], frame_names[b] if b < n_robot else names[b]}
+            keys_a |= {n.removeprefix("obstacle:") for n in keys_a}
+            keys_b |= {n.removeprefix("obstacle:") for n in keys_b}
+            return any(frozenset((x, y)) in ignored for x in keys_a for y in keys_b)
+
+        pairs: list[tuple[int, int]] = []
+        if self_collision:
+            pairs += [(p.first, p.second) for p in source.collisionPairs]
+        self.n_self = len(pairs)
+        if geometries is None:
+            movable = [g for g in range(n_robot) if self.joint_of[g] != 0]
+        else:
+            wanted = set(geometries)
+            unknown = wanted - set(names[:n_robot]) - set(frame_names)
+            if unknown:
+                raise InvalidInputError(
+                    f"geometries {sorted(unknown)} are neither collision geometries nor links "
+                    f"of robot {robot.name!r}; known geometries: {names[:n_robot]}"
+                )
+            movable = [
+                g
+                for g in range(n_robot)
+                if (names[g] in wanted or frame_names[g] in wanted) and self.joint_of[g] != 0
+            ]
+        for k in range(len(self.obstacles)):
+            pairs += [(g, n_robot + k) for g in movable]
+        pairs = [(a, b) for a, b in pairs if not ignored_pair(a, b)]
+        self.geom.removeAllCollisionPairs()
+        for a, b in pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(a, b))
+        self.first = np.array([a for a, _ in pairs], dtype=np.int64)
+        self.second = np.array([b for _, b in pairs], dtype=np.int64)
+        self.obstacle_of = np.where(self.second >= n_robot, self.second - n_robot, -1)
+        self.self_pairs = np.flatnonzero(self.obstacle_of < 0)
+        self.obstacle_pairs = [np.flatnonzero(self.obstacle_of == k) for k in range(len(obstacles))]
+        self.data = pin.GeometryData(self.geom)
+        for req in self.data.distanceRequests:
+            req.enable_signed_distance = True
+        self.results = self.data.distanceResults
+        self.plane_pairs = [
+            k
+            for k, o in enumerate(self.obstacles)
+            if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
+        ]
+        self.centres = np.zeros((n_robot, 3))
+
+    @property
+    def n_pairs(self) -> int:
+        return int(self.first.size)
+
+    def update(self, configuration: Any) -> None:
+        """Geometry placements at ``configuration`` (joint placements already computed)."""
+        objects = self.geom.geometryObjects
+        for k, obstacle in enumerate(self.obstacles):
+            objects[self.n_robot + k].placement = obstacle.placement
+        data = configuration.data
+        pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
+        oMi = data.oMi
+        H = np.array([oMi[j].homogeneous for j in self.joints_used.tolist()])[self.slot_of]
+        self.centres = np.einsum("gij,gj->gi", H[:, :3, :3], self.centres_joint) + H[:, :3, 3]
+
+    def lower_bounds(self) -> np.ndarray:
+        """A lower bound of every pair's distance (m), from bounding balls.
+
+        Obstacles count by their own ball, a half-space by its plane (exact for a ball).
+        """
+        centres, radii = self.centres, self.radii
+        if self.obstacles:
+            balls = [o.bounding_ball() for o in self.obstacles]
+            centres = np.vstack([centres, np.array([c for c, _ in balls])])
+            radii = np.concatenate([radii, [r for _, r in balls]])
+        a, b = self.first, self.second
+        diff = centres[a] - centres[b]
+        bound = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - radii[a] - radii[b]
+        for k in self.plane_pairs:
+            pairs = self.obstacle_pairs[k]
+            g = self.first[pairs]
+            bound[pairs] = self.obstacles[k].lower_bound_distance(centres[g], radii[g])
+        return bound
+
+    def distance(self, k: int) -> float:
+        """Exact signed distance (m) of pair ``k`` (coal, convex shapes)."""
+        pin.computeDistance(self.geom, self.data, k)
+        return float(self.results[k].min_distance)
+
+    def witness(self, k: int) -> PairDistance:
+        """Pair ``k``'s last computed distance with its nearest points and normal."""
+        res = self.results[k]
+        return PairDistance(
+            self.names[self.first[k]],
+            self.names[self.second[k]].removeprefix("obstacle:"),
+            float(res.min_distance),
+            np.array(res.getNearestPoint1()),
+            np.array(res.getNearestPoint2()),
+            np.array(res.normal),
+        )
+
+
+class CollisionAvoidanceTask(InequalityTask):
+    """Keep robot shapes at least ``safety_distance`` apart, and away from obstacles.
+
+    One row ``ḋ ≥ −ξ (d − dₛ)/(dᵢ − dₛ)`` per pair closer than
+    ``influence_distance`` (see the module docstring and docs/theory,
+    eq-damper). Use it as a hard constraint (``constraints=[task]``) or as an
+    inequality level of a :class:`~taskqp.Stack` (its violations are then
+    slacks weighted by ``cost``). The closed-form methods cannot hold it.
+
+    Args:
+        obstacles: :class:`~taskqp.obstacles.Obstacle` objects (their poses are read
+            at every step).
+        self_collision: Include the robot's self-collision pairs.
+        safety_distance: ``dₛ`` (m): the distance the damper keeps (may be 0 or < 0).
+        influence_distance: ``dᵢ`` (m, > dₛ): pairs farther apart give no row.
+        gain: ``ξ`` (m/s, > 0): the approach speed allowed at ``dᵢ``. The step
+            ``dt`` must satisfy ``ξ dt ≤ dᵢ − dₛ``, else one step could cross ``dₛ``.
+        geometries: Names of the robot's collision geometries (or of their links)
+            checked against the obstacles (default: every geometry not fixed to the
+            world). Self-collision pairs are not filtered by it.
+        ignore: Pairs of names (geometry, link or obstacle) to leave out.
+        cost: Slack cost of each row when used as a soft priority level.
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle] = (),
+        self_collision: bool = True,
+        safety_distance: float = 0.01,
+        influence_distance: float = 0.05,
+        gain: float = 0.5,
+        geometries: Sequence[str] | None = None,
+        ignore: Sequence[tuple[str, str]] = (),
+        cost: float = 1.0,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(cost, name or "collision")
+        if np.ndim(self.cost) != 0:
+            raise TaskDefinitionError(
+                f"{self.name!r}: the cost must be a scalar (the number of rows changes)"
+            )
+        for obstacle in obstacles:
+            if not isinstance(obstacle, Obstacle):
+                raise WrongTypeError(
+                    f"{self.name!r}: obstacles must be taskqp obstacles (tq.Sphere, tq.Box, "
+                    f"...), got {type(obstacle).__name__}"
+                )
+        names = [o.name for o in obstacles]
+        if len(set(names)) != len(names):
+            raise TaskDefinitionError(
+                f"{self.name!r}: obstacle names {names} repeat; give each a distinct name="
+            )
+        if not obstacles and not self_collision:
+            raise TaskDefinitionError(
+                f"{self.name!r} has nothing to check: give obstacles or self_collision=True"
+            )
+        self.obstacles = list(obstacles)
+        self.self_collision = bool(self_collision)
+        self.geometries = None if geometries is None else list(geometries)
+        self.ignore = [tuple(pair) for pair in ignore]
+        self.set_distances(safety_distance, influence_distance)
+        self.set_gain(gain)
+        self._scene: _Scene | None = None
+        self._active: list[int] = []
+        self._active_key: Any = None
+        self._active_poses: list[np.ndarray] = []
+
+    # ---------------------------------------------------------- parameters
+    def set_distances(self, safety_distance: float, influence_distance: float) -> None:
+        """Change ``dₛ`` and ``dᵢ`` (m, dᵢ > dₛ)."""
+        ds, di = float(safety_distance), float(influence_distance)
+        if not (np.isfinite(ds) and np.isfinite(di)) or di <= ds:
+            raise TaskDefinitionError(
+                f"{self.name!r}: influence_distance ({influence_distance!r} m) must be finite and "
+                f"larger than safety_distance ({safety_distance!r} m)"
+            )
+        self.safety_distance, self.influence_distance = ds, di
+
+    def set_gain(self, gain: float) -> None:
+        """Change ``ξ`` (m/s, > 0)."""
+        xi = float(check_nonnegative(gain, "gain", self.name))
+        if xi <= 0.0:
+            raise TaskDefinitionError(f"{self.name!r}: gain must be > 0 m/s, got {gain!r}")
+        self.gain = xi
+
+    # --------------------------------------------------------------- scene
+    def _scene_for(self, configuration: AnyConfiguration) -> _Scene:
+        if not getattr(configuration, "has_model", False):
+            raise UnsupportedError(
+                f"{self.name!r} needs a robot model with collision geometry, but the "
+                "configuration is a plain joint vector; pass tq.Configuration(robot, q)"
+            )
+        scene = self._scene
+        if scene is None or scene.model is not configuration.model:
+            scene = self._scene = _Scene(
+                configuration.robot,
+                self.obstacles,
+                self.self_collision,
+                self.geometries,
+                self.ignore,
+            )
+        return scene
+
+    def _update(self, configuration: AnyConfiguration) -> _Scene:
+        scene = self._scene_for(configuration)
+        scene.update(configuration)
+        return scene
+
+    @property
+    def pair_names(self) -> list[tuple[str, str]]:
+        """``(first, second)`` names of every checked pair (after the first use)."""
+        if self._scene is None:
+            return []
+        s = self._scene
+        return [
+            (s.names[a], s.names[b].removeprefix("obstacle:"))
+            for a, b in zip(s.first, s.second, strict=True)
+        ]
+
+    def active_pairs(self, configuration: AnyConfiguration) -> list[PairDistance]:
+        """Pairs closer than ``dᵢ`` at ``configuration`` (those that give rows)."""
+        within = self._within(configuration)
+        scene = self._scene
+        assert scene is not None
+        return [scene.witness(k) for k in within]
+
+    def _within(self, configuration: AnyConfiguration) -> list[int]:
+        """Indices of the pairs closer than ``dᵢ`` (their results hold the witnesses)."""
+        key = (getattr(configuration, "version", None), self.influence_distance)
+        if (
+            key[0] is not None
+            and key == self._active_key
+            and self._scene is not None
+            # Same configuration: the obstacles may still have moved.
+            and all(
+                np.array_equal(o.placement.homogeneous, p)
+                for o, p in zip(self.obstacles, self._active_poses, strict=True)
+            )
+        ):
+            return self._active
+        scene = self._update(configuration)
+        di = self.influence_distance
+        distance = scene.distance
+        out = [k for k in np.flatnonzero(scene.lower_bounds() < di).tolist() if distance(k) < di]
+        self._active, self._active_key = out, key
+        self._active_poses = [o.placement.homogeneous.copy() for o in self.obstacles]
+        return out
+
+    # ------------------------------------------------------------- reports
+    def pair_distances(self, configuration: AnyConfiguration) -> list[PairDistance]:
+        """The exact signed distance of every checked pair, closest first (no broad phase)."""
+        scene = self._update(configuration)
+        pairs = []
+        for k in range(scene.n_pairs):
+            scene.distance(k)
+            pairs.append(scene.witness(k))
+        return sorted(pairs, key=lambda p: p.distance)
+
+    def min_distance(self, configuration: AnyConfiguration) -> float:
+        """The smallest signed distance over every checked pair (m; +inf if there is none).
+
+        Pairs are visited by increasing lower bound and the search stops when the
+        bound exceeds the best distance found, so this is exact.
+        """
+        scene = self._update(configuration)
+        if scene.n_pairs == 0:
+            return float("inf")
+        bounds = scene.lower_bounds()
+        best = float("inf")
+        for k in np.argsort(bounds):
+            if bounds[k] >= best:
+                break
+            best = min(best, scene.distance(int(k)))
+        return best
+
+    # ---------------------------------------------------------------- rows
+    def compute_inequality(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
+        ds, di, xi = self.safety_distance, self.influence_distance, self.gain
+        if xi * dt > di - ds + 1e-12:
+            raise TaskDefinitionError(
+                f"{self.name!r}: gain·dt = {xi * dt:.4g} m exceeds influence − safety distance "
+                f"({di - ds:.4g} m), so one step could cross the safety distance; lower the gain "
+                f"below {(di - ds) / dt:.4g} m/s or widen the influence distance"
+            )
+        within = self._within(configuration)
+        scene = self._scene
+        assert scene is not None
+        m = len(within)
+        nv = configuration.nv
+        if m == 0:
+            empty = np.zeros(0)
+            return InequalityRows(np.zeros((0, nv)), empty, empty.copy(), empty.copy(), self.name)
+        model, data = configuration.model, configuration.data
+        k = np.array(within)
+        normal, p_first, p_second, d = (
+            np.empty((m, 3)),
+            np.empty((m, 3)),
+            np.empty((m, 3)),
+            np.empty(m),
+        )
+        results = scene.results
+        for i, pair in enumerate(within):
+            res = results[pair]
+            d[i] = res.min_distance
+            normal[i] = res.normal
+            p_first[i] = res.getNearestPoint1()
+            p_second[i] = res.getNearestPoint2()
+        joint_first = scene.joint_of[scene.first[k]]
+        second = scene.second[k]
+        joint_second = np.where(
+            second < scene.n_robot, scene.joint_of[np.minimum(second, scene.n_robot - 1)], 0
+        )
+        # Each joint's world-axes Jacobian once (the universe's is zero); eq-damper-rate.
+        joints = np.unique(np.concatenate([joint_first, joint_second]))
+        J = np.zeros((joints.size, 6, nv))
+        for i, joint in enumerate(joints.tolist()):
+            if joint:
+                J[i] = pin.getJointJacobian(model, data, joint, pin.WORLD)
+        w_second = np.hstack([normal, _cross(p_second, normal)])
+        w_first = np.hstack([normal, _cross(p_first, normal)])
+        A = np.einsum("ki,kij->kj", w_second, J[np.searchsorted(joints, joint_second)])
+        A -= np.einsum("ki,kij->kj", w_first, J[np.searchsorted(joints, joint_first)])
+        lower = -xi * (d - ds) / (di - ds)  # eq-damper
+        upper = np.full(m, np.inf)
+        return InequalityRows(A, lower, upper, np.full(m, float(self.cost)), self.name)
+
+    def __repr__(self) -> str:
+        return (
+            f"CollisionAvoidanceTask(obstacles={[o.name for o in self.obstacles]}, "
+            f"self_collision={self.self_collision}, safety_distance={self.safety_distance}, "
+            f"influence_distance={self.influence_distance}, gain={self.gain})"
+        )
