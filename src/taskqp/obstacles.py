@@ -222,6 +222,13 @@ class ConvexMesh(Obstacle):
             )
         if not np.isfinite(pts).all():
             raise InvalidInputError(f"vertices of {what} hold NaN or inf")
+        # Checked here: coal's qhull call crashes the process on a flat point set.
+        spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+        if spread[-1] <= 1e-9 * max(spread[0], 1e-300):
+            raise ShapeError(
+                f"the vertices of {what} span no volume (all on one plane or line); give "
+                "points that are not coplanar"
+            )
         self.vertices = pts.copy()
         super().__init__(pose, name)
 
@@ -229,10 +236,4 @@ class ConvexMesh(Obstacle):
         points = coal.StdVec_Vec3s()
         for p in self.vertices:
             points.append(p)
-        try:
-            return coal.Convex.convexHull(points, False, "Qt")
-        except Exception as exc:  # qhull refuses flat or degenerate point sets
-            raise ShapeError(
-                f"the vertices of {self.name!r} span no volume (qhull: {exc}); give points "
-                "that are not all on one plane"
-            ) from exc
+        return coal.Convex.convexHull(points, False, "Qt")

@@ -62,6 +62,10 @@ class PairDistance:
     normal: np.ndarray
 
 
+#: Convergence tolerance (m) of coal's GJK / EPA for every distance query.
+GJK_TOLERANCE = 1e-10
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise ``a × b`` of (k, 3) arrays (``np.cross`` costs ~20 µs in its checks)."""
     ax, ay, az = a.T
@@ -159,6 +163,10 @@ class _Scene:
         self.data = pin.GeometryData(self.geom)
         for req in self.data.distanceRequests:
             req.enable_signed_distance = True
+            # coal's default 1e-6 m leaves ~1e-8 m of noise between queries: too coarse for
+            # a rate read over one step, and for finite differences.
+            req.gjk_tolerance = GJK_TOLERANCE
+            req.epa_tolerance = GJK_TOLERANCE
         self.results = self.data.distanceResults
         self.plane_pairs = [
             k

@@ -1,0 +1,408 @@
+"""Collision avoidance: geometry loading, distances against closed forms and meshes,
+the damper's rate against finite differences, and the constraint held over runs."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+from _backends import KERNEL
+from hypothesis import given
+from hypothesis import strategies as st
+
+import taskqp as tq
+from taskqp.collision_geometry import convex_collision_model
+from taskqp.exceptions import (
+    InvalidInputError,
+    ShapeError,
+    TaskDefinitionError,
+    UnsupportedError,
+    WrongTypeError,
+)
+from taskqp.robot import example_robot_data_dir
+
+DT = 0.01
+TIP_RADIUS = 0.05
+LINK = 0.4
+ROD_RADIUS = 0.03
+HAND = "panda_hand_tcp"
+
+
+# ---------------------------------------------------------------- fixtures
+def planar_with_geometry(n_links: int = 4) -> tq.Robot:
+    """A planar chain with a ball at its tip and a capsule along each link (built in code)."""
+    robot = tq.Robot.planar(n_links=n_links, link_length=LINK)
+    model = robot.model
+    geom = pin.GeometryModel()
+    along_x = pin.SE3(pin.utils.rotate("y", np.pi / 2), np.array([LINK / 2, 0.0, 0.0]))
+    for i in range(1, n_links + 1):
+        fid = model.getFrameId(f"link{i}")
+        geom.addGeometryObject(
+            pin.GeometryObject(f"rod{i}", i, fid, along_x, coal.Capsule(ROD_RADIUS, LINK))
+        )
+    tip = pin.SE3(np.eye(3), np.array([LINK, 0.0, 0.0]))
+    geom.addGeometryObject(
+        pin.GeometryObject(
+            "tip", n_links, model.getFrameId("end_effector"), tip, coal.Sphere(TIP_RADIUS)
+        )
+    )
+    # Self pairs: rods two or more links apart (adjacent rods touch at their joint).
+    for i in range(n_links):
+        for j in range(i + 2, n_links):
+            geom.addCollisionPair(pin.CollisionPair(i, j))
+    robot.set_collision_model(geom)
+    return robot
+
+
+@pytest.fixture(scope="module")
+def chain() -> tq.Robot:
+    return planar_with_geometry()
+
+
+def tip_position(cfg: tq.Configuration) -> np.ndarray:
+    return cfg.get_transform_frame_to_world("end_effector").translation
+
+
+def by_name(task: tq.CollisionAvoidanceTask, cfg: tq.Configuration) -> dict[tuple[str, str], float]:
+    return {(p.first, p.second): p.distance for p in task.pair_distances(cfg)}
+
+
+def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    t = np.clip((p - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * (b - a))))
+
+
+# ------------------------------------------------------------ geometry
+def test_collision_model_is_loaded_on_first_use_with_the_srdf_pairs_removed() -> None:
+    robot = tq.Robot.from_example("panda")
+    assert robot._collision_model is None  # nothing read before it is asked for
+    geom = robot.collision_model
+    names = [g.name for g in geom.geometryObjects]
+    # The SRDF's disabled link pairs, read here with a plain XML parser.
+    srdf = example_robot_data_dir() / "panda_description/srdf/panda.srdf"
+    disabled = {
+        frozenset((e.get("link1"), e.get("link2")))
+        for e in ET.parse(srdf).getroot().iter("disable_collisions")
+    }
+    model = robot.model
+    links = [model.frames[g.parentFrame].name for g in geom.geometryObjects]
+    pairs = [(p.first, p.second) for p in geom.collisionPairs]
+    assert pairs
+    for a, b in pairs:
+        assert frozenset((links[a], links[b])) not in disabled, (names[a], names[b])
+        assert geom.geometryObjects[a].parentJoint != geom.geometryObjects[b].parentJoint
+    # Every other pair on distinct joints is kept.
+    n = len(names)
+    expected = {
+        (a, b)
+        for a in range(n)
+        for b in range(a + 1, n)
+        if frozenset((links[a], links[b])) not in disabled
+        and geom.geometryObjects[a].parentJoint != geom.geometryObjects[b].parentJoint
+    }
+    assert set(pairs) == expected
+
+
+def test_robot_built_in_code_without_geometry_says_how_to_add_it() -> None:
+    robot = tq.Robot.planar(3)
+    assert not robot.has_collision_geometry
+    task = tq.CollisionAvoidanceTask()
+    with pytest.raises(UnsupportedError, match="set_collision_model"):
+        task.min_distance(tq.Configuration(robot))
+
+
+def test_hulls_are_conservative_and_close_to_the_meshes(panda: tq.Robot) -> None:
+    """Hull distance ≤ mesh distance (a hull holds its mesh), within the error measured by
+    benchmarks/collision_distance.py (max 96 mm on the Panda, at a concave shoulder)."""
+    meshes = panda.collision_model
+    hulls = convex_collision_model(meshes)
+    data = panda.model.createData()
+    md, hd = pin.GeometryData(meshes), pin.GeometryData(hulls)
+    rng = np.random.default_rng(11)
+    equal = 0
+    for _ in range(15):
+        q = pin.integrate(panda.model, panda.q0, 0.6 * rng.standard_normal(panda.nv))
+        pin.updateGeometryPlacements(panda.model, data, meshes, md, q)
+        pin.updateGeometryPlacements(panda.model, data, hulls, hd, q)
+        pin.computeDistances(meshes, md)
+        pin.computeDistances(hulls, hd)
+        for rm, rh in zip(md.distanceResults, hd.distanceResults, strict=True):
+            if rm.min_distance <= 0:
+                continue
+            assert rh.min_distance <= rm.min_distance + 1e-6
+            assert rm.min_distance - rh.min_distance <= 0.1
+            equal += abs(rm.min_distance - rh.min_distance) < 1e-4
+    assert equal > 0.8 * 15 * len(meshes.collisionPairs)  # most pairs: the hull is exact
+
+
+# -------------------------------------------------------- closed forms
+def _tip_task(obstacle: tq.Obstacle) -> tq.CollisionAvoidanceTask:
+    return tq.CollisionAvoidanceTask(
+        obstacles=[obstacle], self_collision=False, geometries=["tip"], influence_distance=0.2
+    )
+
+
+@given(q=st.lists(st.floats(-2.0, 2.0), min_size=4, max_size=4))
+def test_distances_to_each_obstacle_match_closed_forms(q: list[float]) -> None:
+    robot = planar_with_geometry()
+    cfg = tq.Configuration(robot, np.array(q))
+    p = tip_position(cfg)
+    rot = pin.utils.rotate("x", 0.3) @ pin.utils.rotate("z", 0.5)
+    pose = pin.SE3(rot, np.array([0.3, -0.5, 0.2]))
+    cube = np.array([[x, y, z] for x in (-0.1, 0.1) for y in (-0.15, 0.15) for z in (-0.2, 0.2)])
+
+    def box_distance(size: np.ndarray) -> float:
+        local = pose.actInv(p)
+        outside = np.maximum(np.abs(local) - size / 2, 0.0)
+        if outside.any():
+            return float(np.linalg.norm(outside))
+        return -float(np.min(size / 2 - np.abs(local)))
+
+    axis = rot[:, 2]
+    cases = [
+        (tq.Sphere([0.5, 0.5, 0.1], 0.2), np.linalg.norm(p - [0.5, 0.5, 0.1]) - 0.2),
+        (tq.HalfSpace([0, 1.0, 1.0], 0.1), p @ np.array([0, 1, 1]) / np.sqrt(2) - 0.1),
+        (tq.Box(pose, [0.2, 0.3, 0.4]), box_distance(np.array([0.2, 0.3, 0.4]))),
+        (tq.ConvexMesh(cube, pose), box_distance(np.array([0.2, 0.3, 0.4]))),
+        (
+            tq.Capsule(pose, 0.1, 0.6),
+            segment_distance(p, pose.translation - 0.3 * axis, pose.translation + 0.3 * axis) - 0.1,
+        ),
+    ]
+    local = pose.actInv(p)
+    radial = np.hypot(local[0], local[1])
+    if abs(local[2]) <= 0.3 and radial > 0.1:  # beside the cylinder's side
+        cases.append((tq.Cylinder(pose, 0.1, 0.6), radial - 0.1))
+    for obstacle, expected in cases:
+        got = _tip_task(obstacle).min_distance(cfg)
+        assert got == pytest.approx(expected - TIP_RADIUS, abs=1e-6), obstacle
+
+
+def test_moving_an_obstacle_changes_the_distance(chain: tq.Robot) -> None:
+    cfg = tq.Configuration(chain)
+    ball = tq.Sphere(tip_position(cfg) + [0.0, 0.3, 0.0], 0.1)
+    task = _tip_task(ball)
+    assert task.min_distance(cfg) == pytest.approx(0.3 - 0.1 - TIP_RADIUS)
+    ball.set_center(tip_position(cfg) + [0.0, 0.25, 0.0])
+    assert task.min_distance(cfg) == pytest.approx(0.25 - 0.1 - TIP_RADIUS)
+    assert len(task.active_pairs(cfg)) == 1  # inside dᵢ now, seen without moving the robot
+    ball.pose = pin.SE3(np.eye(3), tip_position(cfg) + [0.0, 0.5, 0.0])
+    assert task.active_pairs(cfg) == []
+
+
+def test_min_distance_is_the_smallest_pair_distance(panda: tq.Robot, rng) -> None:
+    """The pruned search against every pair computed exactly."""
+    cfg = tq.Configuration(panda)
+    hand = cfg.get_transform_frame_to_world(HAND).translation
+    task = tq.CollisionAvoidanceTask(
+        obstacles=[tq.Sphere(hand + [0.1, 0.0, 0.0], 0.05), tq.HalfSpace(offset=-0.01)]
+    )
+    for _ in range(10):
+        cfg.update(pin.integrate(panda.model, panda.q0, 0.5 * rng.standard_normal(panda.nv)))
+        # (GJK's warm start from the previous query moves the last digits only)
+        exact = min(p.distance for p in task.pair_distances(cfg))
+        assert task.min_distance(cfg) == pytest.approx(exact, abs=1e-9)
+
+
+# ------------------------------------------------------- the damper rate
+def _check_rate(task: tq.CollisionAvoidanceTask, cfg: tq.Configuration, rng) -> int:
+    """Each row's ``A v`` against the central difference of its pair's distance along v."""
+    rows = task.compute_bounds(cfg, DT)
+    pairs = task.active_pairs(cfg)
+    assert rows.A.shape[0] == len(pairs) > 0
+    robot, q = cfg.robot, cfg.q
+    h = 1e-6
+    for _ in range(3):
+        v = rng.standard_normal(cfg.nv)
+        ahead = by_name(task, tq.Configuration(robot, pin.integrate(robot.model, q, h * v)))
+        back = by_name(task, tq.Configuration(robot, pin.integrate(robot.model, q, -h * v)))
+        for row, pair in zip(rows.A, pairs, strict=True):
+            key = (pair.first, pair.second)
+            rate = (ahead[key] - back[key]) / (2 * h)
+            assert row @ v == pytest.approx(rate, rel=1e-4, abs=1e-6), key
+    cfg.update(q)
+    return len(pairs)
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        tq.Sphere([1.0, 0.9, 0.05], 0.2, name="sphere"),
+        tq.Box(pin.SE3(pin.utils.rotate("z", 0.4), np.array([1.0, 0.9, 0.0])), [0.3, 0.3, 0.3]),
+        tq.Capsule(pin.SE3(pin.utils.rotate("x", 1.2), np.array([1.0, 0.9, 0.0])), 0.1, 0.4),
+        tq.Cylinder(pin.SE3(pin.utils.rotate("x", 0.3), np.array([1.0, 0.9, 0.0])), 0.15, 0.4),
+        tq.HalfSpace([-0.3, -1.0, 0.0], -0.75),
+        tq.ConvexMesh(
+            np.random.default_rng(1).uniform(-0.15, 0.15, (20, 3)),
+            pin.SE3(np.eye(3), np.array([1.0, 0.9, 0.0])),
+        ),
+    ],
+    ids=lambda o: type(o).__name__,
+)
+def test_damper_rate_matches_finite_differences_for_every_shape(obstacle, chain, rng) -> None:
+    q = np.array([0.9, 0.3, -0.2, 0.1])
+    cfg = tq.Configuration(chain, q)
+    task = tq.CollisionAvoidanceTask(
+        obstacles=[obstacle], self_collision=False, influence_distance=1.0, gain=0.1
+    )
+    assert _check_rate(task, cfg, rng) >= 1
+
+
+def test_damper_rate_of_self_pairs_matches_finite_differences(chain, panda, rng) -> None:
+    # The chain folded back on itself: rods 1 and 3 close.
+    cfg = tq.Configuration(chain, np.array([0.0, 2.0, 2.0, 0.0]))
+    task = tq.CollisionAvoidanceTask(influence_distance=0.5, gain=0.1)
+    assert _check_rate(task, cfg, rng) >= 1
+    # The Panda's hulls (polytopes: nearest features are vertices, edges and faces).
+    cfg = tq.Configuration(panda, np.array([0.0, 0.2, 0.0, -2.6, 0.0, 2.9, 0.8]))
+    task = tq.CollisionAvoidanceTask(influence_distance=0.15, gain=0.5)
+    assert _check_rate(task, cfg, rng) >= 1
+
+
+def test_penetrating_pair_has_negative_distance_and_a_row_that_pushes_apart(chain) -> None:
+    cfg = tq.Configuration(chain)
+    ball = tq.Sphere(tip_position(cfg) + [0.0, 0.06, 0.0], 0.05)  # 4 cm overlap
+    task = _tip_task(ball)
+    task.set_distances(0.01, 0.1)
+    (pair,) = task.active_pairs(cfg)
+    assert pair.distance == pytest.approx(0.06 - 0.05 - TIP_RADIUS, abs=1e-6)
+    rows = task.compute_bounds(cfg, DT)
+    assert rows.lower[0] > 0  # ḋ must be positive: the pair must move apart
+    solver = tq.Solver(tq.Stack([[tq.PostureTask(cost=1.0)]]), constraints=[task])
+    previous = pair.distance
+    for _ in range(100):  # (d − dₛ) shrinks by about 1 − ξ dt / (dᵢ − dₛ) per step
+        cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+        now = task.min_distance(cfg)
+        assert now > previous
+        previous = now
+    assert previous >= task.safety_distance - 1e-3
+
+
+# --------------------------------------------------------- in the solver
+BACKENDS = ["daqp", "proxsuite", "osqp", *KERNEL]
+
+
+def _panda_toward_ball(panda: tq.Robot):
+    cfg = tq.Configuration(panda)
+    start = cfg.get_transform_frame_to_world(HAND)
+    ball = tq.Sphere(start.translation + [0.2, 0.0, 0.0], 0.06, name="ball")
+    target = pin.SE3(start.rotation, ball.center.copy())  # the hand is sent into the ball
+    hand = tq.FrameTask(HAND, target, position_cost=1.0, orientation_cost=0.1, gain=0.3)
+    collision = tq.CollisionAvoidanceTask(
+        obstacles=[ball], safety_distance=0.02, influence_distance=0.08, gain=0.4
+    )
+    return cfg, hand, collision
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_arm_driven_into_a_ball_never_comes_closer_than_the_safety_distance(
+    panda, method, backend
+) -> None:
+    cfg, hand, collision = _panda_toward_ball(panda)
+    stack = tq.Stack([[hand], [tq.PostureTask(cost=0.01, gain=0.1)]])
+    limits = [tq.ConfigurationLimit(), tq.VelocityLimit()]
+    solver = tq.Solver(stack, method=method, solver=backend, constraints=[collision], limits=limits)
+    free = tq.Solver(stack, method=method, solver=backend, limits=limits)
+    free_cfg = tq.Configuration(panda)
+    closest = free_closest = np.inf
+    for _ in range(150):
+        v = solver.solve(cfg, DT)
+        # The damper row holds at the solution, measured by the distance itself.
+        for pair in collision.active_pairs(cfg):
+            h = 1e-6
+            ahead = by_name(collision, tq.Configuration(panda, cfg.integrate(v, h)))
+            rate = (ahead[(pair.first, pair.second)] - pair.distance) / h
+            bound = -collision.gain * (pair.distance - 0.02) / (0.08 - 0.02)
+            assert rate >= bound - 1e-4
+        cfg.integrate_inplace(v, DT)
+        free_cfg.integrate_inplace(free.solve(free_cfg, DT), DT)
+        closest = min(closest, collision.min_distance(cfg))
+        free_closest = min(free_closest, collision.min_distance(free_cfg))
+    assert closest >= 0.02 - 1e-3
+    assert free_closest < 0.0  # without the constraint the hand enters the ball
+
+
+def test_collision_level_below_the_hand_yields_where_the_constraint_does_not(panda) -> None:
+    """Below the hand, collision is only minimised: the hand reaches a target in the ball
+    (which the hard constraint forbids); a target outside the influence zone is reached by
+    both."""
+    outcomes = {}
+    for where in ("constraint", "below"):
+        cfg, hand, collision = _panda_toward_ball(panda)
+        posture = tq.PostureTask(cost=0.01, gain=0.1)
+        if where == "constraint":
+            solver = tq.Solver(tq.Stack([[hand], [posture]]), constraints=[collision])
+        else:
+            solver = tq.Solver(tq.Stack([[hand], [collision], [posture]]))
+        for _ in range(200):
+            cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+        error = np.linalg.norm(
+            cfg.get_transform_frame_to_world(HAND).translation - hand.target.translation
+        )
+        outcomes[where] = (error, collision.min_distance(cfg))
+    assert outcomes["below"][0] < 1e-4  # tracked exactly, through the ball
+    assert outcomes["below"][1] < 0.0
+    assert outcomes["constraint"][0] > 0.05  # held off by the ball
+    assert outcomes["constraint"][1] >= 0.02 - 1e-3
+    # A target that needs no collision: both track it exactly.
+    for where in ("constraint", "below"):
+        cfg, hand, collision = _panda_toward_ball(panda)
+        away = hand.target.copy()
+        away.translation = cfg.get_transform_frame_to_world(HAND).translation + [0, 0.1, 0.05]
+        hand.set_target(away)
+        posture = tq.PostureTask(cost=0.01, gain=0.1)
+        levels = [[hand], [posture]] if where == "constraint" else [[hand], [collision], [posture]]
+        solver = tq.Solver(
+            tq.Stack(levels), constraints=[collision] if where == "constraint" else []
+        )
+        for _ in range(100):
+            cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+        assert (
+            np.linalg.norm(cfg.get_transform_frame_to_world(HAND).translation - away.translation)
+            < 1e-4
+        )
+
+
+def test_closed_form_refuses_the_collision_task(panda) -> None:
+    cfg, hand, collision = _panda_toward_ball(panda)
+    solver = tq.Solver(tq.Stack([[collision], [hand]]), method="nullspace")
+    with pytest.raises(UnsupportedError, match="inequality"):
+        solver.solve(cfg, DT)
+
+
+# ------------------------------------------------------------ bad input
+def test_bad_arguments_are_named() -> None:
+    with pytest.raises(TaskDefinitionError, match="influence_distance"):
+        tq.CollisionAvoidanceTask(safety_distance=0.05, influence_distance=0.05)
+    with pytest.raises(TaskDefinitionError, match="gain"):
+        tq.CollisionAvoidanceTask(gain=0.0)
+    with pytest.raises(WrongTypeError, match="obstacles"):
+        tq.CollisionAvoidanceTask(obstacles=[coal.Sphere(0.1)])
+    with pytest.raises(TaskDefinitionError, match="nothing to check"):
+        tq.CollisionAvoidanceTask(self_collision=False)
+    with pytest.raises(TaskDefinitionError, match="repeat"):
+        tq.CollisionAvoidanceTask(obstacles=[tq.Sphere([0, 0, 0], 1.0)] * 2)
+    with pytest.raises(InvalidInputError, match="radius"):
+        tq.Sphere([0, 0, 0], -1.0)
+    with pytest.raises(InvalidInputError, match="size"):
+        tq.Box(pin.SE3.Identity(), [0.1, 0.0, 0.1])
+    with pytest.raises(ShapeError, match="volume"):
+        tq.ConvexMesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]]))
+    with pytest.raises(InvalidInputError, match="pose"):
+        tq.Box("here", [0.1, 0.1, 0.1])
+
+
+def test_gain_too_large_for_the_step_and_unknown_geometry_are_refused(chain) -> None:
+    cfg = tq.Configuration(chain)
+    fast = tq.CollisionAvoidanceTask(safety_distance=0.0, influence_distance=0.05, gain=10.0)
+    with pytest.raises(TaskDefinitionError, match="lower the gain"):
+        fast.compute_bounds(cfg, DT)
+    unknown = tq.CollisionAvoidanceTask(obstacles=[tq.HalfSpace()], geometries=["hand"])
+    with pytest.raises(InvalidInputError, match="hand"):
+        unknown.min_distance(cfg)
+    with pytest.raises(UnsupportedError, match="joint vector"):
+        fast.min_distance(tq.JointSpaceConfiguration(np.zeros(3)))
