@@ -183,13 +183,13 @@ def test_distances_to_each_obstacle_match_closed_forms(q: list[float]) -> None:
 
 def test_moving_an_obstacle_changes_the_distance(chain: tq.Robot) -> None:
     cfg = tq.Configuration(chain)
-    ball = tq.Sphere(tip_position(cfg) + [0.0, 0.3, 0.0], 0.1)
+    ball = tq.Sphere(tip_position(cfg) + np.array([0.0, 0.3, 0.0]), 0.1)
     task = _tip_task(ball)
     assert task.min_distance(cfg) == pytest.approx(0.3 - 0.1 - TIP_RADIUS)
-    ball.set_center(tip_position(cfg) + [0.0, 0.25, 0.0])
+    ball.set_center(tip_position(cfg) + np.array([0.0, 0.25, 0.0]))
     assert task.min_distance(cfg) == pytest.approx(0.25 - 0.1 - TIP_RADIUS)
     assert len(task.active_pairs(cfg)) == 1  # inside dᵢ now, seen without moving the robot
-    ball.pose = pin.SE3(np.eye(3), tip_position(cfg) + [0.0, 0.5, 0.0])
+    ball.pose = pin.SE3(np.eye(3), tip_position(cfg) + np.array([0.0, 0.5, 0.0]))
     assert task.active_pairs(cfg) == []
 
 
@@ -198,7 +198,7 @@ def test_min_distance_is_the_smallest_pair_distance(panda: tq.Robot, rng) -> Non
     cfg = tq.Configuration(panda)
     hand = cfg.get_transform_frame_to_world(HAND).translation
     task = tq.CollisionAvoidanceTask(
-        obstacles=[tq.Sphere(hand + [0.1, 0.0, 0.0], 0.05), tq.HalfSpace(offset=-0.01)]
+        obstacles=[tq.Sphere(hand + np.array([0.1, 0.0, 0.0]), 0.05), tq.HalfSpace(offset=-0.01)]
     )
     for _ in range(10):
         cfg.update(pin.integrate(panda.model, panda.q0, 0.5 * rng.standard_normal(panda.nv)))
@@ -264,7 +264,7 @@ def test_damper_rate_of_self_pairs_matches_finite_differences(chain, panda, rng)
 
 def test_penetrating_pair_has_negative_distance_and_a_row_that_pushes_apart(chain) -> None:
     cfg = tq.Configuration(chain)
-    ball = tq.Sphere(tip_position(cfg) + [0.0, 0.06, 0.0], 0.05)  # 4 cm overlap
+    ball = tq.Sphere(tip_position(cfg) + np.array([0.0, 0.06, 0.0]), 0.05)  # 4 cm overlap
     task = _tip_task(ball)
     task.set_distances(0.01, 0.1)
     (pair,) = task.active_pairs(cfg)
@@ -288,7 +288,7 @@ BACKENDS = ["daqp", "proxsuite", "osqp", *KERNEL]
 def _panda_toward_ball(panda: tq.Robot):
     cfg = tq.Configuration(panda)
     start = cfg.get_transform_frame_to_world(HAND)
-    ball = tq.Sphere(start.translation + [0.2, 0.0, 0.0], 0.06, name="ball")
+    ball = tq.Sphere(start.translation + np.array([0.2, 0.0, 0.0]), 0.06, name="ball")
     target = pin.SE3(start.rotation, ball.center.copy())  # the hand is sent into the ball
     hand = tq.FrameTask(HAND, target, position_cost=1.0, orientation_cost=0.1, gain=0.3)
     collision = tq.CollisionAvoidanceTask(
@@ -352,7 +352,9 @@ def test_collision_level_below_the_hand_yields_where_the_constraint_does_not(pan
     for where in ("constraint", "below"):
         cfg, hand, collision = _panda_toward_ball(panda)
         away = hand.target.copy()
-        away.translation = cfg.get_transform_frame_to_world(HAND).translation + [0, 0.1, 0.05]
+        away.translation = cfg.get_transform_frame_to_world(HAND).translation + np.array(
+            [0, 0.1, 0.05]
+        )
         hand.set_target(away)
         posture = tq.PostureTask(cost=0.01, gain=0.1)
         levels = [[hand], [posture]] if where == "constraint" else [[hand], [collision], [posture]]
