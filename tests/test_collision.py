@@ -212,14 +212,18 @@ def _check_rate(task: tq.CollisionAvoidanceTask, cfg: tq.Configuration, rng) -> 
     """Each row's ``A v`` against the central difference of its pair's distance along v."""
     rows = task.compute_bounds(cfg, DT)
     pairs = task.active_pairs(cfg)
-    assert rows.A.shape[0] == len(pairs) > 0
+    m = len(pairs)
+    assert rows.A.shape[0] >= m > 0
+    # Rows past the active pairs pad the block (its size only grows): free rows.
+    assert not rows.A[m:].any() and np.isneginf(rows.lower[m:]).all()
+    assert np.isposinf(rows.upper).all()
     robot, q = cfg.robot, cfg.q
     h = 1e-6
     for _ in range(3):
         v = rng.standard_normal(cfg.nv)
         ahead = by_name(task, tq.Configuration(robot, pin.integrate(robot.model, q, h * v)))
         back = by_name(task, tq.Configuration(robot, pin.integrate(robot.model, q, -h * v)))
-        for row, pair in zip(rows.A, pairs, strict=True):
+        for row, pair in zip(rows.A[:m], pairs, strict=True):
             key = (pair.first, pair.second)
             rate = (ahead[key] - back[key]) / (2 * h)
             assert row @ v == pytest.approx(rate, rel=1e-4, abs=1e-6), key
@@ -260,6 +264,16 @@ def test_damper_rate_of_self_pairs_matches_finite_differences(chain, panda, rng)
     cfg = tq.Configuration(panda, np.array([0.0, 0.2, 0.0, -2.6, 0.0, 2.9, 0.8]))
     task = tq.CollisionAvoidanceTask(influence_distance=0.15, gain=0.5)
     assert _check_rate(task, cfg, rng) >= 1
+
+
+def test_rows_grow_to_the_most_pairs_seen_and_padding_rows_are_free(chain) -> None:
+    cfg = tq.Configuration(chain)
+    ball = tq.Sphere(tip_position(cfg) + np.array([0.0, 0.12, 0.0]), 0.05)
+    task = _tip_task(ball)
+    assert task.compute_bounds(cfg, DT).A.shape[0] == 1
+    ball.set_center(tip_position(cfg) + np.array([0.0, 1.0, 0.0]))  # out of reach
+    rows = task.compute_bounds(cfg, DT)
+    assert rows.A.shape == (1, cfg.nv) and not rows.A.any() and np.isneginf(rows.lower[0])
 
 
 def test_penetrating_pair_has_negative_distance_and_a_row_that_pushes_apart(chain) -> None:

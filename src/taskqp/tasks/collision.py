@@ -33,15 +33,21 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
 
 from .._validation import check_nonnegative
 from ..collision_geometry import convex_collision_model
-from ..configuration import AnyConfiguration
-from ..exceptions import InvalidInputError, TaskDefinitionError, UnsupportedError, WrongTypeError
+from ..configuration import AnyConfiguration, Configuration
+from ..exceptions import (
+    InvalidInputError,
+    SolverError,
+    TaskDefinitionError,
+    UnsupportedError,
+    WrongTypeError,
+)
 from ..obstacles import Obstacle
 from .task import InequalityRows, InequalityTask
 
@@ -62,8 +68,24 @@ class PairDistance:
     normal: np.ndarray
 
 
-#: Convergence tolerance (m) of coal's GJK / EPA for every distance query.
+#: Convergence tolerance (m) of coal's GJK for every distance query.
 GJK_TOLERANCE = 1e-10
+#: coal reports ±DBL_MAX for a distance it could not compute.
+_UNSET = 1e300
+
+
+def _ball_radius(shape: Any) -> float:
+    """Radius (m) of a ball about the shape's AABB centre that holds it.
+
+    For a hull, the farthest vertex (tighter than the AABB's half diagonal).
+    """
+    points = getattr(shape, "points", None)
+    if callable(points):
+        pts = np.asarray(points(), dtype=float).reshape(-1, 3)
+        if pts.size:
+            centre = np.asarray(shape.aabb_center, dtype=float)
+            return float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
+    return float(shape.aabb_radius)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -110,7 +132,14 @@ class _Scene:
                 for obj in objects
             ]
         ).reshape(-1, 3)
-        self.radii = np.array([float(obj.geometry.aabb_radius) for obj in objects])
+        self.radii = np.array([_ball_radius(obj.geometry) for obj in objects])
+        # Velocity columns that move each joint (its supporting joints), for the rows.
+        self.support = np.zeros((model.njoints, model.nv))
+        for j in range(1, model.njoints):
+            for i in model.supports[j]:
+                if i:
+                    joint = model.joints[i]
+                    self.support[j, joint.idx_v : joint.idx_v + joint.nv] = 1.0
         self.obstacles = list(obstacles)
         for k, obstacle in enumerate(self.obstacles):
             obj = pin.GeometryObject(
@@ -166,8 +195,11 @@ class _Scene:
             # coal's default 1e-6 m leaves ~1e-8 m of noise between queries: too coarse for
             # a rate read over one step, and for finite differences.
             req.gjk_tolerance = GJK_TOLERANCE
-            req.epa_tolerance = GJK_TOLERANCE
+            # EPA (penetration depth) keeps coal's tolerance: at 1e-10 m it fails to converge
+            # on deep hull overlaps and reports -DBL_MAX.
+            req.epa_max_iterations = 256
         self.results = self.data.distanceResults
+        self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
         self.plane_pairs = [
             k
             for k, o in enumerate(self.obstacles)
@@ -209,10 +241,30 @@ class _Scene:
             bound[pairs] = self.obstacles[k].lower_bound_distance(centres[g], radii[g])
         return bound
 
+    def distances(self, pairs: np.ndarray) -> np.ndarray:
+        """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
+        active = self.active_map
+        active[:] = False
+        active[self.first[pairs], self.second[pairs]] = True
+        self.data.setActiveCollisionPairs(self.geom, active, True)
+        pin.computeDistances(self.geom, self.data)
+        results = self.results
+        out = np.array([results[k].min_distance for k in pairs.tolist()])
+        for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
+            out[i] = self.distance(int(pairs[i]))
+        return out
+
     def distance(self, k: int) -> float:
         """Exact signed distance (m) of pair ``k`` (coal, convex shapes)."""
         pin.computeDistance(self.geom, self.data, k)
-        return float(self.results[k].min_distance)
+        d = float(self.results[k].min_distance)
+        if not abs(d) < _UNSET:
+            raise SolverError(
+                f"coal could not compute the signed distance between {self.names[self.first[k]]!r} "
+                f"and {self.names[self.second[k]]!r} (got {d:.3g}: its penetration-depth search "
+                "did not converge; the shapes overlap deeply)"
+            )
+        return d
 
     def witness(self, k: int) -> PairDistance:
         """Pair ``k``'s last computed distance with its nearest points and normal."""
@@ -286,13 +338,14 @@ class CollisionAvoidanceTask(InequalityTask):
         self.obstacles = list(obstacles)
         self.self_collision = bool(self_collision)
         self.geometries = None if geometries is None else list(geometries)
-        self.ignore = [tuple(pair) for pair in ignore]
+        self.ignore = [(str(a), str(b)) for a, b in ignore]
         self.set_distances(safety_distance, influence_distance)
         self.set_gain(gain)
         self._scene: _Scene | None = None
         self._active: list[int] = []
         self._active_key: Any = None
         self._active_poses: list[np.ndarray] = []
+        self._capacity = 0
 
     # ---------------------------------------------------------- parameters
     def set_distances(self, safety_distance: float, influence_distance: float) -> None:
@@ -369,8 +422,8 @@ class CollisionAvoidanceTask(InequalityTask):
             return self._active
         scene = self._update(configuration)
         di = self.influence_distance
-        distance = scene.distance
-        out = [k for k in np.flatnonzero(scene.lower_bounds() < di).tolist() if distance(k) < di]
+        candidates = np.flatnonzero(scene.lower_bounds() < di)
+        out = candidates[scene.distances(candidates) < di].tolist()
         self._active, self._active_key = out, key
         self._active_poses = [o.placement.homogeneous.copy() for o in self.obstacles]
         return out
@@ -416,10 +469,16 @@ class CollisionAvoidanceTask(InequalityTask):
         assert scene is not None
         m = len(within)
         nv = configuration.nv
+        # Rows are padded to the most pairs seen so far with free rows (−inf ≤ 0 v ≤ inf):
+        # a compiled solver then lays its problem out again only when that number grows.
+        self._capacity = rows = max(self._capacity, m)
+        A = np.zeros((rows, nv))
+        lower = np.full(rows, -np.inf)
+        upper = np.full(rows, np.inf)
+        cost = np.full(rows, float(self.cost))
         if m == 0:
-            empty = np.zeros(0)
-            return InequalityRows(np.zeros((0, nv)), empty, empty.copy(), empty.copy(), self.name)
-        model, data = configuration.model, configuration.data
+            return InequalityRows(A, lower, upper, cost, self.name)
+        data = cast(Configuration, configuration).data
         k = np.array(within)
         normal, p_first, p_second, d = (
             np.empty((m, 3)),
@@ -439,19 +498,15 @@ class CollisionAvoidanceTask(InequalityTask):
         joint_second = np.where(
             second < scene.n_robot, scene.joint_of[np.minimum(second, scene.n_robot - 1)], 0
         )
-        # Each joint's world-axes Jacobian once (the universe's is zero); eq-damper-rate.
-        joints = np.unique(np.concatenate([joint_first, joint_second]))
-        J = np.zeros((joints.size, 6, nv))
-        for i, joint in enumerate(joints.tolist()):
-            if joint:
-                J[i] = pin.getJointJacobian(model, data, joint, pin.WORLD)
+        # eq-damper-rate: [n; p × n]ᵀ J^W on each side, J^W read from data.J (world-axes
+        # Jacobian of every joint, computed with the kinematics) masked by each joint's support.
+        J = data.J
         w_second = np.hstack([normal, _cross(p_second, normal)])
         w_first = np.hstack([normal, _cross(p_first, normal)])
-        A = np.einsum("ki,kij->kj", w_second, J[np.searchsorted(joints, joint_second)])
-        A -= np.einsum("ki,kij->kj", w_first, J[np.searchsorted(joints, joint_first)])
-        lower = -xi * (d - ds) / (di - ds)  # eq-damper
-        upper = np.full(m, np.inf)
-        return InequalityRows(A, lower, upper, np.full(m, float(self.cost)), self.name)
+        A[:m] = (w_second @ J) * scene.support[joint_second]
+        A[:m] -= (w_first @ J) * scene.support[joint_first]
+        lower[:m] = -xi * (d - ds) / (di - ds)  # eq-damper
+        return InequalityRows(A, lower, upper, cost, self.name)
 
     def __repr__(self) -> str:
         return (

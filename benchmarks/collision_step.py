@@ -1,0 +1,147 @@
+"""Time a collision-avoidance constraint adds to a control step, with the pairs it holds.
+
+    python benchmarks/collision_step.py [--steps 300] [--solver kernel]
+
+Two scenes, each run twice from the same start with the same tasks, with and
+without ``CollisionAvoidanceTask`` as a hard constraint (lexicographic and
+weighted methods):
+
+- Panda: self-collision plus 3 obstacles (a sphere, a box, the table top as a
+  half-space), the hand moving between targets near them;
+- Talos: self-collision (887 pairs after the SRDF), both hands brought
+  in front of the torso.
+
+Reported per scene: mean and median step time (µs) with and without the
+constraint, their difference, the pairs checked, the mean number of broad-phase
+candidates and of pairs inside dᵢ (the rows), and the smallest distance over the
+run. The step time covers the task's distance queries, its rows and the solve
+(``Solver.solve``), not the integration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pinocchio as pin
+
+import taskqp as tq
+
+DT = 0.01
+
+
+def panda_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidanceTask]:
+    robot = tq.Robot.from_example("panda")
+    cfg = tq.Configuration(robot)
+    home = cfg.get_transform_frame_to_world("panda_hand_tcp")
+    obstacles = [
+        tq.Sphere(home.translation + np.array([0.15, 0.1, 0.0]), 0.06, name="ball"),
+        tq.Box(pin.SE3(np.eye(3), home.translation + np.array([0.0, -0.25, 0.0])), [0.1] * 3),
+        tq.HalfSpace(offset=0.0, name="table"),
+    ]
+    hand = tq.FrameTask("panda_hand_tcp", home, 1.0, 0.2, gain=0.3)
+    posture = tq.PostureTask(cost=0.01, gain=0.1)
+    goals = [home.translation + np.array(d) for d in ([0.3, 0.1, -0.1], [0.0, -0.3, -0.45])]
+
+    def update(t: float) -> None:
+        target = home.copy()
+        target.translation = goals[int(t) % 2]
+        hand.set_target(target)
+
+    collision = tq.CollisionAvoidanceTask(
+        obstacles=obstacles,
+        geometries=None,
+        safety_distance=0.02,
+        influence_distance=0.08,
+        gain=0.4,
+    )
+    return (
+        robot,
+        [[hand], [posture]],
+        [tq.ConfigurationLimit(), tq.VelocityLimit()],
+        update,
+        collision,
+    )
+
+
+def talos_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidanceTask]:
+    robot = tq.Robot.from_example("talos")
+    cfg = tq.Configuration(robot)
+    feet = [
+        tq.FrameTask(f, None, 10.0, 10.0, name=f) for f in ("left_sole_link", "right_sole_link")
+    ]
+    for foot in feet:
+        foot.set_target_from_configuration(cfg)
+    com = tq.ComTask(cost=1.0)
+    com.set_target(cfg.get_com_in_world())
+    hands = []
+    torso = cfg.get_transform_frame_to_world("torso_2_link")
+    for side, y in (("left", -0.1), ("right", 0.1)):
+        task = tq.FrameTask(f"gripper_{side}_base_link", None, 1.0, 0.0, gain=0.2)
+        target = cfg.get_transform_frame_to_world(task.frame)
+        target.translation = torso.translation + np.array([0.3, y, 0.0])  # the hands cross
+        task.set_target(target)
+        hands.append(task)
+    posture = tq.PostureTask(cost=0.01, gain=0.1)
+
+    def update(t: float) -> None:
+        pass
+
+    collision = tq.CollisionAvoidanceTask(safety_distance=0.005, influence_distance=0.05, gain=0.3)
+    limits = [tq.ConfigurationLimit(), tq.VelocityLimit()]
+    return robot, [[*feet, com], hands, [posture]], limits, update, collision
+
+
+def run(scene, method: str, solver: str, steps: int, with_collision: bool) -> dict:
+    robot, levels, limits, update, collision = scene()
+    cfg = tq.Configuration(robot)
+    constraints = [collision] if with_collision else []
+    control = tq.Solver(
+        tq.Stack(levels), method=method, solver=solver, limits=limits, constraints=constraints
+    )
+    times, rows, candidates, closest = [], [], [], np.inf
+    for k in range(steps):
+        update(k * DT)
+        t0 = time.perf_counter()
+        v = control.solve(cfg, DT)
+        times.append(time.perf_counter() - t0)
+        if with_collision:
+            rows.append(len(collision._active))
+            scene_ = collision._scene
+            candidates.append(int(np.sum(scene_.lower_bounds() < collision.influence_distance)))
+        cfg.integrate_inplace(v, DT)
+        closest = min(closest, collision.min_distance(cfg))
+    t = np.array(times[10:]) * 1e6  # the first steps compile layouts and load meshes
+    return {
+        "mean": float(t.mean()),
+        "median": float(np.median(t)),
+        "rows": float(np.mean(rows)) if rows else 0.0,
+        "candidates": float(np.mean(candidates)) if candidates else 0.0,
+        "pairs": collision._scene.n_pairs if collision._scene else 0,
+        "closest": closest,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--solver", default="kernel")
+    parser.add_argument("--methods", nargs="+", default=["lexicographic", "weighted"])
+    args = parser.parse_args()
+    for name, scene in (("panda", panda_scene), ("talos", talos_scene)):
+        for method in args.methods:
+            off = run(scene, method, args.solver, args.steps, False)
+            on = run(scene, method, args.solver, args.steps, True)
+            print(
+                f"{name} {method} {args.solver}: step {off['mean']:.0f} → {on['mean']:.0f} µs mean "
+                f"(+{on['mean'] - off['mean']:.0f}), median {off['median']:.0f} → "
+                f"{on['median']:.0f} µs (+{on['median'] - off['median']:.0f}); "
+                f"{on['pairs']} pairs, {on['candidates']:.1f} broad-phase candidates, "
+                f"{on['rows']:.1f} inside dᵢ; closest {on['closest'] * 1e3:.1f} mm with, "
+                f"{off['closest'] * 1e3:.1f} mm without"
+            )
+
+
+if __name__ == "__main__":
+    main()
