@@ -3,8 +3,9 @@
 One figure per run, or one for several runs of a scenario overlaid:
 
 1. task error of each level over time (log scale; each unit in its own panel),
-2. each joint's position inside its range (0 = lower limit, 1 = upper limit),
-3. solve time per step (µs).
+2. metrics with a floor (a distance against a safety distance), over time,
+3. each joint's position inside its range (0 = lower limit, 1 = upper limit),
+4. solve time per step (µs).
 """
 
 from __future__ import annotations
@@ -44,7 +45,14 @@ def plot_runs(results: Sequence[RunResult], path: str | Path, title: str | None 
         raise InvalidInputError("plot_runs needs at least one run")
     plt = _pyplot()
     units = _error_units(results)
-    n_panels = len(units) + 2
+    floored = [
+        (i, name)
+        for i, (name, floor) in enumerate(
+            zip(results[0].metric_names, results[0].metric_floors, strict=False)
+        )
+        if floor is not None
+    ]
+    n_panels = len(units) + 2 + len(floored)
     fig, axes = plt.subplots(n_panels, 1, figsize=(10, 2.6 * n_panels), sharex=True)
     styles = ["-", "--", ":", "-."]
     many = len(results) > 1
@@ -64,6 +72,23 @@ def plot_runs(results: Sequence[RunResult], path: str | Path, title: str | None 
         ax.set_ylabel(f"task error ({unit})" if unit else "task error (unitless)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7, loc="best", ncol=2)
+
+    for n, (i, name) in enumerate(floored):
+        ax = axes[len(units) + n]
+        for ri, r in enumerate(results):
+            label = r.method if many else name
+            values = r.metric_values[:, i]
+            t = r.t + r.dt
+            if values.size == t.size + 1:  # measured at the start too
+                t = np.concatenate([[0.0], t])
+            ax.plot(t, values, styles[ri % 4], lw=1.2, label=label)
+        floor = results[0].metric_floors[i]
+        if np.isfinite(floor):
+            unit = results[0].metric_units[i]
+            ax.axhline(floor, color="red", lw=1.5, label=f"floor {floor:g} {unit}")
+        ax.set_ylabel(f"{name}\n({results[0].metric_units[i]})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
 
     ax = axes[-2]
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]

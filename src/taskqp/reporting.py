@@ -88,14 +88,30 @@ def margin_text(margin: float, joint: str, unit: str) -> tuple[str, bool]:
 def summary_rows(result: RunResult) -> list[Row]:
     """Every row of a run's summary."""
     rows = task_rows(result)
-    for name, unit, tol, which, values in zip(
+    floors = result.metric_floors or [None] * len(result.metric_names)
+    for name, unit, tol, which, values, floor in zip(
         result.metric_names,
         result.metric_units,
         result.metric_tolerances,
         result.metric_worst,
         result.metric_values.T,
+        floors,
         strict=True,
     ):
+        if floor is not None:  # a signed quantity kept above a floor (a distance)
+            lowest = float(np.min(values))
+            rows.append(
+                Row(
+                    "metric",
+                    name,
+                    (
+                        format_quantity(float(np.median(values)), unit),
+                        f"{format_quantity(lowest, unit)} (min, ≥ {format_quantity(floor, unit)})",
+                    ),
+                    lowest >= floor,
+                )
+            )
+            continue
         worst = float(np.max(np.abs(values)) if which == "max" else np.min(np.abs(values)))
         ok = None if tol is None else float(np.max(np.abs(values))) <= tol
         limit = "" if tol is None else f" (≤ {format_quantity(tol, unit)})"

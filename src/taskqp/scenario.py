@@ -40,6 +40,7 @@ from .robot import Robot
 from .solve import METHODS, Solver
 from .stack import Stack
 from .tasks import (
+    CollisionAvoidanceTask,
     ComBoxTask,
     ComTask,
     DampingTask,
@@ -69,6 +70,11 @@ class Metric:
         tolerance: If set, the run passes this metric when ``max |value| <= tolerance``.
         worst: ``"max"`` if large values are bad (a drift), ``"min"`` if small ones are
             (a distance to a singularity); the summary reports that extreme.
+        floor: If set, a signed quantity that must stay at or above it (a distance
+            between shapes against a safety distance): the run passes this metric
+            when ``min value >= floor``, the summary shows the signed minimum and
+            the figure plots the value over time against the floor. Implies
+            ``worst="min"``.
     """
 
     name: str
@@ -76,10 +82,18 @@ class Metric:
     fn: Callable[[Configuration], float]
     tolerance: float | None = None
     worst: str = "max"
+    floor: float | None = None
 
     def __post_init__(self) -> None:
         if self.worst not in ("max", "min"):
             raise ScenarioError(f"metric {self.name!r}: worst must be 'max' or 'min'")
+        if self.floor is not None:
+            if self.tolerance is not None:
+                raise ScenarioError(
+                    f"metric {self.name!r}: give a tolerance (on |value|) or a floor (on the "
+                    "signed value), not both"
+                )
+            self.worst = "min"
 
 
 @dataclass
@@ -362,6 +376,15 @@ def _task_probes(
                 lambda c, v: _box_violation(c.get_com_in_world(), task.lower, task.upper),
             )
         ]
+    if isinstance(task, CollisionAvoidanceTask):
+        # The damper's rows change with the configuration; what it promises is a distance.
+        return [
+            (
+                "below safety distance",
+                "m",
+                lambda c, v: max(0.0, task.safety_distance - task.min_distance(c)),
+            )
+        ]
     if isinstance(task, InequalityTask):
 
         def violation(c: Configuration, v: np.ndarray) -> float:
@@ -468,6 +491,8 @@ class RunResult:
     limits_enforced: bool
     #: Per step, the hard limits / inequality rows the QP found active (empty for the closed form).
     active: list[list[str]] = field(default_factory=list)
+    #: Per metric, the floor its signed value must keep (None: none); see :class:`Metric`.
+    metric_floors: list[float | None] = field(default_factory=list)
 
     @property
     def active_steps(self) -> np.ndarray:
@@ -648,4 +673,5 @@ def run_scenario(
         failures=failures,
         limits_enforced=method not in CLOSED_FORM_METHODS and bool(scenario.limits),
         active=active,
+        metric_floors=[m.floor for m in scenario.metrics],
     )
