@@ -4,6 +4,7 @@ the damper's rate against finite differences, and the constraint held over runs.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import coal
 import numpy as np
@@ -23,6 +24,7 @@ from taskqp.exceptions import (
     WrongTypeError,
 )
 from taskqp.robot import example_robot_data_dir
+from taskqp.scenario import load_scenario, run_scenario
 
 DT = 0.01
 TIP_RADIUS = 0.05
@@ -422,3 +424,28 @@ def test_gain_too_large_for_the_step_and_unknown_geometry_are_refused(chain) -> 
         unknown.min_distance(cfg)
     with pytest.raises(UnsupportedError, match="joint vector"):
         fast.min_distance(tq.JointSpaceConfiguration(np.zeros(3)))
+
+
+# -------------------------------------------------------------- scenario
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_panda_obstacle_scenario_keeps_the_safety_distance_and_passes_through_without(method):
+    """Over the whole run, from the recorded configurations (a fresh task measures them):
+    the constraint keeps dₛ − 1 mm; the same run without it goes through the obstacles."""
+    path = Path(__file__).resolve().parents[1] / "tasks" / "panda_obstacle.py"
+    closest = {}
+    for on in (True, False):
+        scenario = load_scenario(path, collision=on)
+        result = run_scenario(scenario, method)
+        assert result.failures == []
+        source = load_scenario(path).constraints[0]
+        fresh = tq.CollisionAvoidanceTask(
+            obstacles=source.obstacles, safety_distance=source.safety_distance
+        )
+        cfg = tq.Configuration(scenario.robot)
+        distances = []
+        for q in result.q[::5]:
+            cfg.update(q)
+            distances.append(fresh.min_distance(cfg))
+        closest[on] = min(distances)
+    assert closest[True] >= 0.02 - 1e-3
+    assert closest[False] < 0.0
