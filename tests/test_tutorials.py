@@ -115,6 +115,21 @@ def check_panda_reach(ns: dict[str, Any], out: str) -> None:
     assert res["weighted"]["pose_error"] > 100 * res["lexicographic"]["pose_error"]
 
 
+def check_obstacles(ns: dict[str, Any], out: str) -> None:
+    runs = ns["runs"]
+    # Without the task the hand enters the ball (6 cm: its target is the centre).
+    assert runs["off"]["closest"] < -0.05
+    # As a hard constraint: no pair closer than dₛ − 1 mm; held off the target until the
+    # ball moves, then on it.
+    assert runs["constraint"]["closest"] >= 0.02 - 1e-3
+    assert runs["constraint"]["error_at_half"] > 0.05
+    assert runs["constraint"]["error"] < 1e-4
+    # Below the hand: the hand has priority and goes through.
+    assert runs["below"]["error_at_half"] < 1e-4
+    assert runs["below"]["closest"] < -0.05
+    assert "constraint" in out
+
+
 def check_seed_examples(ns: dict[str, Any], out: str) -> None:
     assert ns["full_svd_failed"]
     # The thin-SVD inverse is a true pseudoinverse of the tall J (Penrose conditions).
@@ -137,6 +152,7 @@ CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
     "testing_your_stack": check_testing_your_stack,
     "custom_task_and_cost": check_custom_task_and_cost,
     "talos_whole_body": check_talos_whole_body,
+    "obstacles": check_obstacles,
 }
 
 

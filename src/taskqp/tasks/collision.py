@@ -25,8 +25,9 @@ convex hulls (:func:`taskqp.collision_geometry.convex_collision_model`). A
 broad phase bounds each pair's distance from below with bounding spheres;
 pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
 
-The row count is the number of pairs inside ``dᵢ``, so it changes as pairs
-come and go; a compiled solver lays its problem out again when it does.
+The first rows are the pairs inside ``dᵢ``; the block is padded with free
+rows (``−inf ≤ 0·v ≤ inf``) up to the most pairs seen inside ``dᵢ`` at once, so
+its size only grows and a compiled solver lays its problem out again only then.
 """
 
 from __future__ import annotations
