@@ -147,6 +147,14 @@ class Configuration:
         """Pose of ``frame`` in the world frame (copy)."""
         return self.data.oMf[self.frame_id(frame)].copy()
 
+    def get_transform(self, source: str, dest: str) -> pin.SE3:
+        """Pose of frame ``source`` in frame ``dest``: ``transform_source_to_dest`` (copy).
+
+        ``T_dest⁻¹ · T_source`` with both poses in the world (Pink's and mink's name).
+        """
+        oMf = self.data.oMf
+        return oMf[self.frame_id(dest)].actInv(oMf[self.frame_id(source)])
+
     def get_frame_jacobian(
         self, frame: str, reference: pin.ReferenceFrame = pin.LOCAL
     ) -> np.ndarray:
@@ -244,6 +252,9 @@ class JointSpaceConfiguration:
 
     def get_transform_frame_to_world(self, frame: str) -> pin.SE3:
         raise self._needs_model(f"frame {frame!r}")
+
+    def get_transform(self, source: str, dest: str) -> pin.SE3:
+        raise self._needs_model(f"frame {source!r}")
 
     def get_frame_jacobian(self, frame: str, reference: Any = None) -> np.ndarray:
         raise self._needs_model(f"frame {frame!r}")

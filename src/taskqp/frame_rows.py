@@ -27,6 +27,7 @@ def batchable(task: object, configuration: Any) -> bool:
     """True if ``task``'s rows can come from the kernel's frame batch."""
     return (
         type(task) is FrameTask
+        and not getattr(task, "lm_damping", 0.0)
         and kernel.available()
         and getattr(configuration, "has_model", False)
     )

@@ -332,17 +332,23 @@ def _task_probes(
         probes = []
         pos = _active(task.position_cost, 3)
         rot = _active(task.orientation_cost, 3)
+        root = getattr(task, "root", None)  # a RelativeFrameTask: poses in its root frame
+
+        def pose_of(c: Configuration) -> pin.SE3:
+            if root is None:
+                return c.get_transform_frame_to_world(task.frame)
+            return c.get_transform(task.frame, root)
 
         def position(c: Configuration, v: np.ndarray) -> float:
             # Measured on the translation itself (in the target's axes), not on the
             # log6 the task uses: log6 mixes in the rotation error.
-            pose = c.get_transform_frame_to_world(task.frame)
+            pose = pose_of(c)
             target = task.target
             delta = target.rotation.T @ (pose.translation - target.translation)
             return float(np.linalg.norm(delta[pos]))
 
         def orientation(c: Configuration, v: np.ndarray) -> float:
-            pose = c.get_transform_frame_to_world(task.frame)
+            pose = pose_of(c)
             return float(np.linalg.norm(pin.log3(task.target.rotation.T @ pose.rotation)[rot]))
 
         if pos.any():

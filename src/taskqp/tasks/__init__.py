@@ -6,9 +6,11 @@ from .com_box import ComBoxTask
 from .damping import DampingTask
 from .frame import FrameTask
 from .gradient import GradientTask
+from .joint_coupling import JointCouplingTask
 from .linear import LinearTask
 from .linear_inequality import LinearInequalityTask
 from .posture import PostureTask
+from .relative_frame import RelativeFrameTask
 from .task import BaseTask, InequalityRows, InequalityTask, Task, TaskRows
 
 __all__ = [
@@ -21,10 +23,12 @@ __all__ = [
     "GradientTask",
     "InequalityRows",
     "InequalityTask",
+    "JointCouplingTask",
     "LinearInequalityTask",
     "LinearTask",
     "PairDistance",
     "PostureTask",
+    "RelativeFrameTask",
     "Task",
     "TaskRows",
 ]

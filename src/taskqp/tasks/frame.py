@@ -47,6 +47,11 @@ class FrameTask(Task):
         position_cost: Cost of the three linear rows (scalar or per local axis), per m.
         orientation_cost: Cost of the three angular rows (scalar or per local axis), per rad.
         gain: Fraction of the error removed per step.
+        lm_damping: Levenberg–Marquardt damping (unitless, >= 0, as Pink's): the task
+            then adds ``½ μ ‖v‖²`` with ``μ = lm_damping · ‖diag(c) · gain · e‖²`` to its
+            level's objective, as ``nv`` extra rows ``√μ · I v ≈ 0`` after its six. It
+            damps only while the error is large (an unreachable target). Frame tasks
+            with damping are not batched by the compiled kernel.
     """
 
     def __init__(
@@ -57,8 +62,10 @@ class FrameTask(Task):
         orientation_cost: float | np.ndarray = 1.0,
         gain: float = 1.0,
         name: str | None = None,
+        lm_damping: float = 0.0,
     ) -> None:
         self.frame = frame
+        self.lm_damping = float(check_nonnegative(lm_damping, "lm_damping", frame))
         self.position_cost = check_nonnegative(position_cost, "position_cost", frame)
         self.orientation_cost = check_nonnegative(orientation_cost, "orientation_cost", frame)
         super().__init__(self._costs(), gain, name or f"frame:{frame}")
@@ -132,12 +139,16 @@ class FrameTask(Task):
         return target.actInv(configuration.get_transform_frame_to_world(self.frame))
 
     def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
-        """``log6(T_target⁻¹ T_frame)`` (6; m, rad)."""
-        return _log6(self._error_transform(configuration))
+        """``log6(T_target⁻¹ T_frame)`` (6; m, rad), then zeros for damping rows."""
+        error = _log6(self._error_transform(configuration))
+        if self.lm_damping:
+            error = np.concatenate([error, np.zeros(configuration.nv)])
+        return error
 
     def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
-        """``Jlog6(T_target⁻¹ T_frame) J_frame^LOCAL`` (6 x nv)."""
-        return self._jacobian_at(self._error_transform(configuration), configuration)
+        """``Jlog6(T_target⁻¹ T_frame) J_frame^LOCAL`` (6 x nv), then ``√μ I`` with damping."""
+        err = self._error_transform(configuration)
+        return self._damped(_log6(err), self._jacobian_at(err, configuration))[1]
 
     def _jacobian_at(self, err: pin.SE3, configuration: AnyConfiguration) -> np.ndarray:
         return _jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
@@ -148,17 +159,44 @@ class FrameTask(Task):
         """One error transform for both (the per-step cache is for separate calls).
 
         Reads the frame's placement in place (no copy): this runs once per task
-        and control step.
+        and control step. With ``lm_damping`` the damping rows follow the six.
         """
         target = self.target_or_raise()
         model, data = configuration.model, configuration.data
         fid = configuration.frame_id(self.frame)
         err = target.actInv(data.oMf[fid])
         jacobian = _jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-        return _log6(err), jacobian
+        return self._damped(_log6(err), jacobian)
+
+    def _damped(self, error: np.ndarray, jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(error, jacobian)`` with, under ``lm_damping``, the rows ``√μ I v ≈ 0`` appended."""
+        if not self.lm_damping:
+            return error, jacobian
+        weighted = np.asarray(self.cost, dtype=float)[:6] * (self.gain * error[:6])
+        mu = self.lm_damping * float(weighted @ weighted)
+        nv = jacobian.shape[1]
+        return (
+            np.concatenate([error, np.zeros(nv)]),
+            np.vstack([jacobian, np.sqrt(mu) * np.eye(nv)]),
+        )
+
+    def row_costs(self, m: int) -> np.ndarray:
+        """The six costs, then cost 1 for each damping row (``lm_damping`` > 0)."""
+        if not self.lm_damping or m == 6:
+            return super().row_costs(m)
+        cached = getattr(self, "_damped_costs", None)
+        if cached is not None and cached[0] is self.cost and cached[1] == m:
+            return cached[2]
+        out = np.concatenate([super().row_costs(6), np.ones(m - 6)])
+        out.setflags(write=False)
+        self._damped_costs = (self.cost, m, out)
+        return out
 
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
-        return self.feedforward_twist
+        ff = self.feedforward_twist
+        if ff is not None and self.lm_damping:
+            ff = np.concatenate([ff, np.zeros(configuration.nv)])
+        return ff
 
     def __repr__(self) -> str:
-        return f"FrameTask({self.frame!r}, gain={self.gain})"
+        return f"{type(self).__name__}({self.frame!r}, gain={self.gain})"
