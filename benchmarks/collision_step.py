@@ -12,10 +12,11 @@ weighted methods):
   in front of the torso.
 
 Reported per scene: mean and median step time (µs) with and without the
-constraint, their difference, the pairs checked, the mean number of broad-phase
-candidates and of pairs inside dᵢ (the rows), and the smallest distance over the
-run. The step time covers the task's distance queries, its rows and the solve
-(``Solver.solve``), not the integration.
+constraint, their difference, the pairs checked, the mean number of distance
+queries (pairs the broad phase could not rule out) and of pairs inside dᵢ
+(the rows), and the smallest distance over the run. The step time covers
+the task's distance queries, its rows and the solve (``Solver.solve``), not
+the integration.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ def talos_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidance
     hands = []
     torso = cfg.get_transform_frame_to_world("torso_2_link")
     for side, y in (("left", -0.1), ("right", 0.1)):
-        task = tq.FrameTask(f"gripper_{side}_base_link", None, 1.0, 0.0, gain=0.2)
+        task = tq.FrameTask(f"gripper_{side}_base_link", None, 1.0, 0.0, gain=0.02)
         target = cfg.get_transform_frame_to_world(task.frame)
         target.translation = torso.translation + np.array([0.3, y, 0.0])  # the hands cross
         task.set_target(target)
@@ -88,7 +89,7 @@ def talos_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidance
     def update(t: float) -> None:
         pass
 
-    collision = tq.CollisionAvoidanceTask(safety_distance=0.005, influence_distance=0.05, gain=0.3)
+    collision = tq.CollisionAvoidanceTask(safety_distance=0.005, influence_distance=0.05, gain=3.0)
     limits = [tq.ConfigurationLimit(), tq.VelocityLimit()]
     return robot, [[*feet, com], hands, [posture]], limits, update, collision
 
@@ -108,8 +109,7 @@ def run(scene, method: str, solver: str, steps: int, with_collision: bool) -> di
         times.append(time.perf_counter() - t0)
         if with_collision:
             rows.append(len(collision._active))
-            scene_ = collision._scene
-            candidates.append(int(np.sum(scene_.lower_bounds() < collision.influence_distance)))
+            candidates.append(collision.queries)
         cfg.integrate_inplace(v, DT)
         closest = min(closest, collision.min_distance(cfg))
     t = np.array(times[10:]) * 1e6  # the first steps compile layouts and load meshes
@@ -137,7 +137,7 @@ def main() -> None:
                 f"{name} {method} {args.solver}: step {off['mean']:.0f} → {on['mean']:.0f} µs mean "
                 f"(+{on['mean'] - off['mean']:.0f}), median {off['median']:.0f} → "
                 f"{on['median']:.0f} µs (+{on['median'] - off['median']:.0f}); "
-                f"{on['pairs']} pairs, {on['candidates']:.1f} broad-phase candidates, "
+                f"{on['pairs']} pairs, {on['candidates']:.1f} distance queries, "
                 f"{on['rows']:.1f} inside dᵢ; closest {on['closest'] * 1e3:.1f} mm with, "
                 f"{off['closest'] * 1e3:.1f} mm without"
             )

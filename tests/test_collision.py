@@ -209,6 +209,26 @@ def test_min_distance_is_the_smallest_pair_distance(panda: tq.Robot, rng) -> Non
         assert task.min_distance(cfg) == pytest.approx(exact, abs=1e-9)
 
 
+def test_broad_phase_bounds_never_exceed_the_exact_distance(panda, rng) -> None:
+    """The bounding-ball and temporal bounds stay below every pair's exact distance along a
+    random walk, with an obstacle that jumps now and then."""
+    cfg = tq.Configuration(panda)
+    ball = tq.Sphere(cfg.get_transform_frame_to_world(HAND).translation, 0.05)
+    task = tq.CollisionAvoidanceTask(obstacles=[ball, tq.HalfSpace(offset=0.05)])
+    q = panda.q0.copy()
+    for k in range(60):
+        q = pin.integrate(panda.model, q, 0.08 * rng.standard_normal(panda.nv))
+        cfg.update(q)
+        if k % 7 == 3:
+            ball.set_center(ball.center + rng.uniform(-0.1, 0.1, 3))
+        task.compute_bounds(cfg, DT)  # queries some pairs, and remembers their distances
+        scene = task._scene
+        bounds = scene.lower_bounds()
+        exact = np.array([scene.distance(i) for i in range(scene.n_pairs)])
+        assert np.all(bounds <= exact + 1e-9)
+    assert task.queries < scene.n_pairs  # the broad phase did rule pairs out
+
+
 # ------------------------------------------------------- the damper rate
 def _check_rate(task: tq.CollisionAvoidanceTask, cfg: tq.Configuration, rng) -> int:
     """Each row's ``A v`` against the central difference of its pair's distance along v."""

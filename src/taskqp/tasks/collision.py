@@ -207,6 +207,18 @@ class _Scene:
             if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
         ]
         self.centres = np.zeros((n_robot, 3))
+        # Temporal bound: each shape's accumulated motion (how far any of its points
+        # can have moved, m) and, per pair, the last exact distance with the motion
+        # of both shapes then. A pair is at least d_known − (motion since) apart.
+        self.rotations_joint = np.array(
+            [objects[g].placement.rotation for g in range(n_robot)]
+        ).reshape(-1, 3, 3)
+        self.rotations = np.zeros((n_robot, 3, 3))
+        self.motion = np.zeros(self.geom.ngeoms)
+        self.obstacle_poses: list[np.ndarray | None] = [None] * len(self.obstacles)
+        self.d_known = np.full(self.n_pairs, -np.inf)
+        self.motion_known = np.zeros(self.n_pairs)
+        self.placed = False
 
     @property
     def n_pairs(self) -> int:
@@ -221,7 +233,23 @@ class _Scene:
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
         oMi = data.oMi
         H = np.array([oMi[j].homogeneous for j in self.joints_used.tolist()])[self.slot_of]
-        self.centres = np.einsum("gij,gj->gi", H[:, :3, :3], self.centres_joint) + H[:, :3, 3]
+        centres = np.einsum("gij,gj->gi", H[:, :3, :3], self.centres_joint) + H[:, :3, 3]
+        rotations = np.einsum("gij,gjk->gik", H[:, :3, :3], self.rotations_joint)
+        n = self.n_robot
+        if self.placed:
+            # A point at most r from the centre moves at most |Δc| + r·θ (θ: rotation angle).
+            cos = (np.einsum("gij,gij->g", self.rotations, rotations) - 1.0) / 2.0
+            shift = centres - self.centres
+            self.motion[:n] += np.sqrt(np.einsum("ij,ij->i", shift, shift)) + self.radii * (
+                np.arccos(np.clip(cos, -1.0, 1.0))
+            )
+        self.centres, self.rotations, self.placed = centres, rotations, True
+        for k, obstacle in enumerate(self.obstacles):
+            pose = obstacle.placement.homogeneous
+            seen = self.obstacle_poses[k]
+            if seen is not None and not np.array_equal(seen, pose):
+                self.d_known[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
+            self.obstacle_poses[k] = pose.copy()
 
     def lower_bounds(self) -> np.ndarray:
         """A lower bound of every pair's distance (m), from bounding balls.
@@ -240,7 +268,13 @@ class _Scene:
             pairs = self.obstacle_pairs[k]
             g = self.first[pairs]
             bound[pairs] = self.obstacles[k].lower_bound_distance(centres[g], radii[g])
-        return bound
+        moved = self.motion[a] + self.motion[b] - self.motion_known
+        return np.maximum(bound, self.d_known - moved)
+
+    def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
+        """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
+        self.d_known[pairs] = distances
+        self.motion_known[pairs] = self.motion[self.first[pairs]] + self.motion[self.second[pairs]]
 
     def distances(self, pairs: np.ndarray) -> np.ndarray:
         """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
@@ -253,6 +287,7 @@ class _Scene:
         out = np.array([results[k].min_distance for k in pairs.tolist()])
         for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
             out[i] = self.distance(int(pairs[i]))
+        self._remember(pairs, out)
         return out
 
     def distance(self, k: int) -> float:
@@ -265,6 +300,7 @@ class _Scene:
                 f"and {self.names[self.second[k]]!r} (got {d:.3g}: its penetration-depth search "
                 "did not converge; the shapes overlap deeply)"
             )
+        self._remember(k, d)
         return d
 
     def witness(self, k: int) -> PairDistance:
@@ -347,6 +383,7 @@ class CollisionAvoidanceTask(InequalityTask):
         self._active_key: Any = None
         self._active_poses: list[np.ndarray] = []
         self._capacity = 0
+        self.queries = 0
 
     # ---------------------------------------------------------- parameters
     def set_distances(self, safety_distance: float, influence_distance: float) -> None:
@@ -425,6 +462,8 @@ class CollisionAvoidanceTask(InequalityTask):
         di = self.influence_distance
         candidates = np.flatnonzero(scene.lower_bounds() < di)
         out = candidates[scene.distances(candidates) < di].tolist()
+        #: Distance queries the last step needed (pairs the broad phase could not rule out).
+        self.queries = int(candidates.size)
         self._active, self._active_key = out, key
         self._active_poses = [o.placement.homogeneous.copy() for o in self.obstacles]
         return out
