@@ -312,7 +312,9 @@ def test_penetrating_pair_has_negative_distance_and_a_row_that_pushes_apart(chai
     for _ in range(100):  # (d − dₛ) shrinks by about 1 − ξ dt / (dᵢ − dₛ) per step
         cfg.integrate_inplace(solver.solve(cfg, DT), DT)
         now = task.min_distance(cfg)
-        assert now > previous
+        if previous < task.safety_distance - 1e-6:
+            assert now > previous  # pushed apart while inside dₛ
+        assert now >= previous - 1e-9  # and never back in
         previous = now
     assert previous >= task.safety_distance - 1e-3
 

@@ -71,6 +71,8 @@ class PairDistance:
 
 #: Convergence tolerance (m) of coal's GJK for every distance query.
 GJK_TOLERANCE = 1e-10
+#: With ``gain=None``, the fraction of the gap to ``dₛ`` one step may close.
+DEFAULT_GAIN_FRACTION = 0.75
 #: coal reports ±DBL_MAX for a distance it could not compute.
 _UNSET = 1e300
 
@@ -333,6 +335,10 @@ class CollisionAvoidanceTask(InequalityTask):
         influence_distance: ``dᵢ`` (m, > dₛ): pairs farther apart give no row.
         gain: ``ξ`` (m/s, > 0): the approach speed allowed at ``dᵢ``. The step
             ``dt`` must satisfy ``ξ dt ≤ dᵢ − dₛ``, else one step could cross ``dₛ``.
+            None (default): ``DEFAULT_GAIN_FRACTION · (dᵢ − dₛ)/dt`` at each step, so
+            that a step closes at most that fraction of the gap to ``dₛ``; a larger
+            gain lets a pair sag less below ``dₛ`` where the first-order rate misses
+            motion (docs/theory, theory-collision).
         geometries: Names of the robot's collision geometries (or of their links)
             checked against the obstacles (default: every geometry not fixed to the
             world). Self-collision pairs are not filtered by it.
@@ -340,13 +346,16 @@ class CollisionAvoidanceTask(InequalityTask):
         cost: Slack cost of each row when used as a soft priority level.
     """
 
+    #: ``ξ`` (m/s), or None for a fraction of its largest value at each step.
+    gain: float | None
+
     def __init__(
         self,
         obstacles: Sequence[Obstacle] = (),
         self_collision: bool = True,
         safety_distance: float = 0.01,
         influence_distance: float = 0.05,
-        gain: float = 0.5,
+        gain: float | None = None,
         geometries: Sequence[str] | None = None,
         ignore: Sequence[tuple[str, str]] = (),
         cost: float = 1.0,
@@ -396,8 +405,11 @@ class CollisionAvoidanceTask(InequalityTask):
             )
         self.safety_distance, self.influence_distance = ds, di
 
-    def set_gain(self, gain: float) -> None:
-        """Change ``ξ`` (m/s, > 0)."""
+    def set_gain(self, gain: float | None) -> None:
+        """Change ``ξ`` (m/s, > 0; None: a fraction of its largest value at each step)."""
+        if gain is None:
+            self.gain = None
+            return
         xi = float(check_nonnegative(gain, "gain", self.name))
         if xi <= 0.0:
             raise TaskDefinitionError(f"{self.name!r}: gain must be > 0 m/s, got {gain!r}")
@@ -497,7 +509,8 @@ class CollisionAvoidanceTask(InequalityTask):
 
     # ---------------------------------------------------------------- rows
     def compute_inequality(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
-        ds, di, xi = self.safety_distance, self.influence_distance, self.gain
+        ds, di = self.safety_distance, self.influence_distance
+        xi = DEFAULT_GAIN_FRACTION * (di - ds) / dt if self.gain is None else self.gain
         if xi * dt > di - ds + 1e-12:
             raise TaskDefinitionError(
                 f"{self.name!r}: gain·dt = {xi * dt:.4g} m exceeds influence − safety distance "
