@@ -19,6 +19,7 @@ from taskqp.collision_geometry import convex_collision_model
 from taskqp.exceptions import (
     InvalidInputError,
     ShapeError,
+    SolverError,
     TaskDefinitionError,
     UnsupportedError,
     WrongTypeError,
@@ -405,6 +406,40 @@ def test_collision_level_below_the_hand_yields_where_the_constraint_does_not(pan
             np.linalg.norm(cfg.get_transform_frame_to_world(HAND).translation - away.translation)
             < 1e-4
         )
+
+
+@pytest.mark.parametrize(
+    "backend",
+    [
+        pytest.param(
+            b,
+            marks=pytest.mark.xfail(
+                strict=True,
+                raises=SolverError,
+                reason="proxsuite reports PROXQP_DUAL_INFEASIBLE on the cascade's level-3 QP "
+                "once 10 collision rows of rank 3 are carried down (the same with a "
+                "LinearInequalityTask holding those rows); daqp, osqp and the kernel solve it",
+            ),
+        )
+        if b == "proxsuite"
+        else b
+        for b in BACKENDS
+    ],
+)
+def test_collision_as_the_top_level_holds_like_a_constraint(panda, backend) -> None:
+    """As an inequality level above the hand (no hard constraint), the lexicographic
+    hierarchy keeps dₛ on every backend; the weighted QP, where the level is one more
+    cost (slacks weighted by 100²), keeps it within a millimetre too."""
+    for method in ("lexicographic", "weighted"):
+        cfg, hand, collision = _panda_toward_ball(panda)
+        collision.set_cost(100.0)
+        stack = tq.Stack([[collision], [hand], [tq.PostureTask(cost=0.01, gain=0.1)]])
+        solver = tq.Solver(stack, method=method, solver=backend)
+        closest = np.inf
+        for _ in range(120):
+            cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+            closest = min(closest, collision.min_distance(cfg))
+        assert closest >= 0.02 - 1e-3, method
 
 
 def test_closed_form_refuses_the_collision_task(panda) -> None:
