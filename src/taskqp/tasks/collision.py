@@ -201,7 +201,9 @@ class _Scene:
             # EPA (penetration depth) keeps coal's tolerance: at 1e-10 m it fails to converge
             # on deep hull overlaps and reports -DBL_MAX.
             req.epa_max_iterations = 256
-        self.results = self.data.distanceResults
+        # References into the GeometryData's results (coal writes them in place): a list
+        # reads faster than the bound vector.
+        self.results = list(self.data.distanceResults)
         self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
         self.plane_pairs = [
             k
