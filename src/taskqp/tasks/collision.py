@@ -22,8 +22,9 @@ where ``Jᵢ(p)`` is the Jacobian of the point ``p`` carried by shape i's joint
 Pairs: the robot's self-collision pairs (:attr:`taskqp.Robot.collision_model`)
 and every robot geometry against every obstacle. Meshes are replaced by their
 convex hulls (:func:`taskqp.collision_geometry.convex_collision_model`). A
-broad phase bounds each pair's distance from below with bounding spheres;
-pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
+broad phase bounds each pair's distance from below (bounding balls, and the
+last exact distance less the shapes' motion since); pairs whose bound exceeds
+``dᵢ`` get no distance query and no row.
 
 The first rows are the pairs inside ``dᵢ``; the block is padded with free
 rows (``−inf ≤ 0·v ≤ inf``) up to the most pairs seen inside ``dᵢ`` at once, so
