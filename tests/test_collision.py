@@ -299,6 +299,15 @@ def test_rows_grow_to_the_most_pairs_seen_and_padding_rows_are_free(chain) -> No
     assert rows.A.shape == (1, cfg.nv) and not rows.A.any() and np.isneginf(rows.lower[0])
 
 
+def test_damper_rate_on_a_floating_base_matches_finite_differences(talos, rng) -> None:
+    """Talos: the free-flyer's columns (a twist in the base's own axes) and the legs' and
+    arms' hulls, against a floor obstacle and the robot's own pairs."""
+    cfg = tq.Configuration(talos)
+    floor = tq.HalfSpace(offset=-0.005)  # just under the soles
+    task = tq.CollisionAvoidanceTask(obstacles=[floor], influence_distance=0.05, gain=0.1)
+    assert _check_rate(task, cfg, rng) >= 5
+
+
 def test_penetrating_pair_has_negative_distance_and_a_row_that_pushes_apart(chain) -> None:
     cfg = tq.Configuration(chain)
     ball = tq.Sphere(tip_position(cfg) + np.array([0.0, 0.06, 0.0]), 0.05)  # 4 cm overlap
