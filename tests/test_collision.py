@@ -196,6 +196,22 @@ def test_moving_an_obstacle_changes_the_distance(chain: tq.Robot) -> None:
     assert task.active_pairs(cfg) == []
 
 
+def test_pairs_chosen_by_geometry_link_and_ignore(chain) -> None:
+    cfg = tq.Configuration(chain)
+    wall = tq.HalfSpace([0.0, -1.0, 0.0], -0.5, name="wall")
+    by_link = tq.CollisionAvoidanceTask(
+        obstacles=[wall], self_collision=False, geometries=["link4"]
+    )
+    by_link.min_distance(cfg)
+    assert by_link.pair_names == [("rod4", "wall")]
+    every = tq.CollisionAvoidanceTask(obstacles=[wall], ignore=[("tip", "wall"), ("rod1", "rod3")])
+    every.min_distance(cfg)
+    names = set(every.pair_names)
+    assert ("tip", "wall") not in names and ("rod1", "rod3") not in names
+    assert {("rod2", "rod4"), ("rod1", "rod4"), ("rod1", "wall")} <= names
+    assert len(names) == 2 + 4  # self pairs (1,4), (2,4); rods 1-4 against the wall
+
+
 def test_min_distance_is_the_smallest_pair_distance(panda: tq.Robot, rng) -> None:
     """The pruned search against every pair computed exactly."""
     cfg = tq.Configuration(panda)

@@ -145,16 +145,15 @@ class _Scene:
                     joint = model.joints[i]
                     self.support[j, joint.idx_v : joint.idx_v + joint.nv] = 1.0
         self.obstacles = list(obstacles)
-        for k, obstacle in enumerate(self.obstacles):
+        frame_names = [model.frames[obj.parentFrame].name for obj in objects]
+        for obstacle in self.obstacles:
             obj = pin.GeometryObject(
                 f"obstacle:{obstacle.name}", 0, 0, obstacle.placement, obstacle.geometry
             )
             self.geom.addGeometryObject(obj)
             names.append(obj.name)
-            del k
         self.names = names
         ignored = {frozenset(pair) for pair in ignore}
-        frame_names = [model.frames[obj.parentFrame].name for obj in objects]
 
         def ignored_pair(a: int, b: int) -> bool:
             keys_a = {names[a], frame_names[a] if a < n_robot else names[a]}

@@ -148,6 +148,8 @@ class FrameTask(Task):
     def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
         """``Jlog6(T_target⁻¹ T_frame) J_frame^LOCAL`` (6 x nv), then ``√μ I`` with damping."""
         err = self._error_transform(configuration)
+        if not self.lm_damping:
+            return self._jacobian_at(err, configuration)
         return self._damped(_log6(err), self._jacobian_at(err, configuration))[1]
 
     def _jacobian_at(self, err: pin.SE3, configuration: AnyConfiguration) -> np.ndarray:
