@@ -237,15 +237,17 @@ class _Scene:
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
         oMi = data.oMi
         H = np.array([oMi[j].homogeneous for j in self.joints_used.tolist()])[self.slot_of]
-        centres = np.einsum("gij,gj->gi", H[:, :3, :3], self.centres_joint) + H[:, :3, 3]
-        rotations = np.einsum("gij,gjk->gik", H[:, :3, :3], self.rotations_joint)
+        # (batched matmul and plain sums: np.einsum's dispatch costs more at these sizes)
+        R_joint = H[:, :3, :3]
+        centres = (R_joint @ self.centres_joint[:, :, None])[:, :, 0] + H[:, :3, 3]
+        rotations = R_joint @ self.rotations_joint
         n = self.n_robot
         if self.placed:
             # A point at most r from the centre moves at most |Δc| + r·θ (θ: rotation angle).
-            cos = (np.einsum("gij,gij->g", self.rotations, rotations) - 1.0) / 2.0
+            cos = ((self.rotations * rotations).sum(axis=(1, 2)) - 1.0) / 2.0
             shift = centres - self.centres
-            self.motion[:n] += np.sqrt(np.einsum("ij,ij->i", shift, shift)) + self.radii * (
-                np.arccos(np.clip(cos, -1.0, 1.0))
+            self.motion[:n] += np.sqrt((shift * shift).sum(axis=1)) + self.radii * (
+                np.arccos(np.minimum(np.maximum(cos, -1.0), 1.0))
             )
         self.centres, self.rotations, self.placed = centres, rotations, True
         for k, obstacle in enumerate(self.obstacles):
@@ -267,7 +269,7 @@ class _Scene:
             radii = np.concatenate([radii, [r for _, r in balls]])
         a, b = self.first, self.second
         diff = centres[a] - centres[b]
-        bound = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - radii[a] - radii[b]
+        bound = np.sqrt((diff * diff).sum(axis=1)) - radii[a] - radii[b]
         for k in self.plane_pairs:
             pairs = self.obstacle_pairs[k]
             g = self.first[pairs]
