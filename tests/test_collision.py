@@ -117,6 +117,29 @@ def test_robot_built_in_code_without_geometry_says_how_to_add_it() -> None:
         task.min_distance(tq.Configuration(robot))
 
 
+def test_collision_geometry_follows_locked_joints_and_bad_models_are_refused() -> None:
+    full = tq.Robot.from_example("panda_with_fingers")
+    locked = full.lock_joints(["panda_finger_joint1", "panda_finger_joint2"])
+    geom = locked.collision_model  # read from the URDF onto the reduced model
+    assert geom.ngeoms == full.collision_model.ngeoms
+    assert max(g.parentJoint for g in geom.geometryObjects) < locked.model.njoints
+    # The same shapes in the same world places as the full model at the locked posture.
+    placed = []
+    for robot, q in ((full, full.q0), (locked, locked.q0)):
+        model, g = robot.model, robot.collision_model
+        gd = pin.GeometryData(g)
+        pin.updateGeometryPlacements(model, model.createData(), g, gd, q)
+        placed.append({o.name: gd.oMg[i].homogeneous for i, o in enumerate(g.geometryObjects)})
+    assert placed[0].keys() == placed[1].keys()
+    for name, pose in placed[0].items():
+        np.testing.assert_allclose(placed[1][name], pose, atol=1e-12)
+    planar = tq.Robot.planar(2)
+    with pytest.raises(WrongTypeError, match="GeometryModel"):
+        planar.set_collision_model("meshes")
+    with pytest.raises(ShapeError, match="joint"):
+        planar.set_collision_model(planar_with_geometry(4).collision_model)
+
+
 def test_hulls_are_conservative_and_close_to_the_meshes(panda: tq.Robot) -> None:
     """Hull distance ≤ mesh distance (a hull holds its mesh), within the error measured by
     benchmarks/collision_distance.py (max 96 mm on the Panda, at a concave shoulder)."""

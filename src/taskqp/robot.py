@@ -229,7 +229,8 @@ class Robot:
             package_dirs: Folders holding the packages named by ``package://``
                 mesh URIs; only read when the collision geometry is first used
                 (default: the URDF's folder and its parents).
-            srdf: Optional SRDF whose ``group_state`` gives the reference posture.
+            srdf: Optional SRDF whose ``group_state`` gives the reference posture
+                and whose ``disable_collisions`` entries prune the self-collision pairs.
             reference: Name of the SRDF ``group_state`` to use as ``q0``.
             locked_joints: Joints to lock at ``q0`` (e.g. fingers).
         """
