@@ -50,7 +50,7 @@ def build(
     safety: float = 0.01,
     influence: float = 0.05,
     gain: float = 6.0,
-    cross: float = 0.12,
+    cross: float = 0.08,
 ) -> tq.Scenario:
     """Each gripper's target is ``cross`` m past the torso's mid-plane, 0.35 m in front of it.
 
