@@ -161,6 +161,21 @@ def check_ik_and_reachability(ns: dict[str, Any], out: str) -> None:
     assert not reach.success[r < 0.35].any()  # inside the hole its elbow limits leave
 
 
+def check_obstacles(ns: dict[str, Any], out: str) -> None:
+    runs = ns["runs"]
+    # Without the task the hand enters the ball (6 cm: its target is the centre).
+    assert runs["off"]["closest"] < -0.05
+    # As a hard constraint: no pair closer than dₛ − 1 mm; held off the target until the
+    # ball moves, then on it.
+    assert runs["constraint"]["closest"] >= 0.02 - 1e-3
+    assert runs["constraint"]["error_at_half"] > 0.05
+    assert runs["constraint"]["error"] < 1e-4
+    # Below the hand: the hand has priority and goes through.
+    assert runs["below"]["error_at_half"] < 1e-4
+    assert runs["below"]["closest"] < -0.05
+    assert "constraint" in out
+
+
 def check_closed_form_checks(ns: dict[str, Any], out: str) -> None:
     assert ns["full_svd_failed"]
     # The thin-SVD inverse is a true pseudoinverse of the tall J (Penrose conditions).
@@ -185,6 +200,7 @@ CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
     "talos_whole_body": check_talos_whole_body,
     "humanoid_from_urdf": check_humanoid_from_urdf,
     "ik_and_reachability": check_ik_and_reachability,
+    "obstacles": check_obstacles,
 }
 
 
