@@ -19,7 +19,6 @@ from taskqp.collision_geometry import convex_collision_model
 from taskqp.exceptions import (
     InvalidInputError,
     ShapeError,
-    SolverError,
     TaskDefinitionError,
     UnsupportedError,
     WrongTypeError,
@@ -456,24 +455,10 @@ def test_collision_level_below_the_hand_yields_where_the_constraint_does_not(pan
         )
 
 
-@pytest.mark.parametrize(
-    "backend",
-    [
-        pytest.param(
-            b,
-            marks=pytest.mark.xfail(
-                strict=True,
-                raises=SolverError,
-                reason="proxsuite reports PROXQP_DUAL_INFEASIBLE on the cascade's level-3 QP "
-                "once 10 collision rows of rank 3 are carried down (the same with a "
-                "LinearInequalityTask holding those rows); daqp, osqp and the kernel solve it",
-            ),
-        )
-        if b == "proxsuite"
-        else b
-        for b in BACKENDS
-    ],
-)
+# proxsuite reports PROXQP_DUAL_INFEASIBLE on the cascade's level-3 QP once 10 collision
+# rows of rank 3 are carried down (the same with a LinearInequalityTask holding those
+# rows); the cascade then re-solves that QP on an exact backend (last_result.fallback).
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_collision_as_the_top_level_holds_like_a_constraint(panda, backend) -> None:
     """As an inequality level above the hand (no hard constraint), the lexicographic
     hierarchy keeps dₛ on every backend; the weighted QP, where the level is one more

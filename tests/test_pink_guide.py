@@ -155,6 +155,38 @@ def check_frame_task(p: str, t: str, robot: tq.Robot) -> None:
     assert tq.FrameTask("panda_hand", pose).target.isApprox(pose)
 
 
+def check_relative_get_transform(p: str, t: str, robot: tq.Robot) -> None:
+    assert_signature(pink.Configuration.get_transform, literals(p)[0].split(".", 1)[1])
+    assert_signature(tq.Configuration.get_transform, literals(t)[0].split(".", 1)[1])
+    pose_pink = _pink_cfg(robot).get_transform("panda_hand", "panda_link3")
+    pose_tq = tq.Configuration(robot).get_transform("panda_hand", "panda_link3")
+    assert pose_pink.isApprox(pose_tq, 1e-12)
+
+
+def check_relative_frame_task(p: str, t: str, robot: tq.Robot) -> None:
+    assert_signature(pink_tasks.RelativeFrameTask, literals(p)[0])
+    assert_signature(tq.RelativeFrameTask, literals(t)[0].removeprefix("tq."))
+    assert "lm_damping" in {q.name for q in parameters(tq.RelativeFrameTask)}
+    with pytest.raises(tq.exceptions.WrongTypeError):  # Pink's positional costs
+        tq.RelativeFrameTask("panda_hand", "panda_link3", 1.0, 1.0)
+
+
+def check_joint_coupling_task(p: str, t: str, robot: tq.Robot) -> None:
+    assert_signature(pink_tasks.JointCouplingTask, literals(p)[0])
+    assert_signature(tq.JointCouplingTask, literals(t)[0].removeprefix("tq."))
+    with pytest.raises(tq.exceptions.WrongTypeError):  # Pink's positional cost
+        tq.JointCouplingTask(["panda_joint1", "panda_joint3"], [1.0, -1.0], 1.0)
+
+
+def check_collision_barriers(p: str, t: str, robot: tq.Robot) -> None:
+    from pink import barriers
+
+    for name in literals(p):
+        assert issubclass(getattr(barriers, name), barriers.Barrier)
+    assert_call(tq.CollisionAvoidanceTask, literals(t)[0].removeprefix("tq.").replace("...", ""))
+    assert issubclass(tq.CollisionAvoidanceTask, tq.InequalityTask)
+
+
 def check_posture_task(p: str, t: str, robot: tq.Robot) -> None:
     assert_signature(pink_tasks.PostureTask, literals(p)[0])
     assert_signature(tq.PostureTask, literals(t)[0].removeprefix("tq."))
@@ -260,6 +292,12 @@ CHECKS: dict[str, Callable[[str, str, tq.Robot], None]] = {
     "FrameTask(frame, position_cost, orientation_cost, lm_damping=0.0, gain=1.0)": (
         check_frame_task
     ),
+    "configuration.get_transform(source, dest)": check_relative_get_transform,
+    "RelativeFrameTask(frame, root, position_cost, orientation_cost, lm_damping, gain)": (
+        check_relative_frame_task
+    ),
+    "JointCouplingTask(joint_names, ratios, cost, configuration)": check_joint_coupling_task,
+    "SelfCollisionBarrier": check_collision_barriers,
     "PostureTask(cost, lm_damping=0.0, gain=1.0)": check_posture_task,
     "ComTask(cost, lm_damping=0.0, gain=1.0)": check_com_task,
     "DampingTask(cost)": check_damping_task,

@@ -173,7 +173,9 @@ def test_lm_damping_slows_an_unreachable_target_only(panda) -> None:
         goal = here.copy()
         goal.translation = goal.translation + np.array([offset, 0.0, 0.0])
         for lm in (0.0, 1.0):
-            hand = tq.FrameTask("panda_hand", goal, 1.0, 1.0, gain=0.5, lm_damping=lm)
+            hand = tq.FrameTask(
+                "panda_hand", goal, position_cost=1.0, orientation_cost=1.0, gain=0.5, lm_damping=lm
+            )
             v = tq.solve(tq.Stack([[hand]]), cfg, DT, method="weighted", solver="daqp")
             speeds[label, lm] = np.linalg.norm(v)
     assert speeds["far", 1.0] < 0.5 * speeds["far", 0.0]

@@ -93,8 +93,9 @@ class LexicographicQP:
         fast_path: Skip the QP when the level's closed-form step keeps every
             bound (default True; set False to exercise the backend on every level).
         regularization: ``μ`` on the directions a level leaves free, relative to the
-            level's largest σ² (default 1e-10; 0 for first-order backends, which accept a
-            semidefinite Hessian and lose accuracy on a tiny one).
+            level's largest σ² (default 1e-10, on every backend: with 0, a first-order
+            backend may return any point along a direction nothing constrains, and
+            ProxQP was seen to return one 1e17 away, which the levels below inherit).
         on_infeasible: ``"raise"`` (default) or ``"soften"`` — hard constraints
             that cannot hold become a top soft level instead of failing.
         feasibility_tolerance: How far a closed-form step may overshoot a bound
@@ -129,10 +130,7 @@ class LexicographicQP:
         self.owner = owner
         self.backend = get_backend(owner.solver_name, **owner.backend_options)
         self.fast_path = bool(fast_path)
-        # First-order backends lose accuracy on very ill-conditioned Hessians, so they
-        # get a larger (still negligible) weight on the directions a level leaves free.
-        default = DEFAULT_REGULARIZATION if self.backend.exact else 0.0
-        self.mu = default if regularization is None else float(regularization)
+        self.mu = DEFAULT_REGULARIZATION if regularization is None else float(regularization)
         # Damped least squares per level (σ/(σ² + λ²)), as the closed form's damping.
         self._lam2 = float(owner.damping or 0.0) ** 2
         self.on_infeasible = on_infeasible

@@ -7,7 +7,7 @@ from typing import cast
 
 import numpy as np
 
-from .._validation import as_finite_vector
+from .._validation import as_finite_vector, keyword_only
 from ..configuration import AnyConfiguration
 from ..exceptions import TaskDefinitionError, UnsupportedError
 from ..robot import Robot
@@ -29,6 +29,11 @@ class JointCouplingTask(Task):
         cost, gain, name: As for every :class:`Task`.
     """
 
+    @keyword_only(
+        2,
+        "JointCouplingTask(joint_names, ratios, cost, configuration)",
+        "JointCouplingTask(joints, ratios, offset=0.0, cost=1.0)",
+    )
     def __init__(
         self,
         joints: Sequence[str],

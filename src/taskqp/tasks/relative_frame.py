@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .._validation import keyword_only
 from ..configuration import AnyConfiguration
 from .frame import FrameTask, _jlog6, _log6
 
@@ -19,6 +20,9 @@ class RelativeFrameTask(FrameTask):
     frame's own twist less the root's, carried into the frame's axes. Moving
     both frames together changes nothing.
 
+    ``frame``, ``root`` and ``target`` may be positional, the rest is keyword-only
+    (Pink's third argument is the position cost).
+
     Args:
         frame: The frame placed.
         root: The frame the target is expressed in.
@@ -26,6 +30,11 @@ class RelativeFrameTask(FrameTask):
         position_cost, orientation_cost, gain, lm_damping: As for :class:`FrameTask`.
     """
 
+    @keyword_only(
+        3,
+        "RelativeFrameTask(frame, root, position_cost, orientation_cost, lm_damping, gain)",
+        "RelativeFrameTask(frame, root, target=pose, position_cost=1.0, orientation_cost=1.0)",
+    )
     def __init__(
         self,
         frame: str,
@@ -41,11 +50,11 @@ class RelativeFrameTask(FrameTask):
         super().__init__(
             frame,
             target,
-            position_cost,
-            orientation_cost,
-            gain,
-            name or f"relative:{frame}/{root}",
-            lm_damping,
+            position_cost=position_cost,
+            orientation_cost=orientation_cost,
+            gain=gain,
+            name=name or f"relative:{frame}/{root}",
+            lm_damping=lm_damping,
         )
 
     def set_target_from_configuration(self, configuration: AnyConfiguration) -> None:
