@@ -133,3 +133,85 @@ def test_talos_targets_hold_the_com_box_and_the_com():
     data = model.createData()
     for i, q in enumerate(result.q):
         np.testing.assert_allclose(tracks.com[i], pin.centerOfMass(model, data, q), atol=1e-12)
+
+
+def test_replayed_obstacles_are_where_the_run_put_them():
+    """The obstacles of a collision task are drawn at the poses update() gave them."""
+    from taskqp.viewer import sample_frames, target_tracks
+
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "tasks" / "panda_obstacle.py")
+    (avoid,) = scenario.constraints
+    update = scenario.update
+    seen: dict[int, list[np.ndarray]] = {}
+
+    def spy(t: float, cfg) -> None:
+        update(t, cfg)
+        seen[round(t / scenario.dt)] = [o.pose.homogeneous.copy() for o in avoid.obstacles]
+
+    scenario.update = spy
+    result = run_scenario(scenario, "lexicographic", steps=30)
+    idx = sample_frames(result.q.shape[0], result.dt)
+    tracks = target_tracks(load_scenario(result.source), result, idx)
+    assert list(tracks.obstacles) == [o.name for o in avoid.obstacles]
+    for j, name in enumerate(tracks.obstacles):
+        _, poses = tracks.obstacles[name]
+        for i, k in enumerate(idx):
+            np.testing.assert_allclose(poses[i], seen[int(k)][j], atol=1e-12)
+
+
+def _drawn_extent(shape, local: np.ndarray) -> np.ndarray:
+    """Corners (8, 3) of a meshcat shape's own box, placed by ``local``."""
+    kind = type(shape).__name__
+    if kind == "Sphere":
+        half = np.full(3, shape.radius)
+    elif kind == "Box":
+        half = 0.5 * np.asarray(shape.lengths, float)
+    elif kind == "Cylinder":  # along meshcat's y axis
+        half = np.array([shape.radiusTop, shape.height / 2, shape.radiusTop])
+    else:  # a triangle mesh: its vertices, as three.js receives them
+        packed = shape.lower(None)["data"]["attributes"]["position"]["array"]
+        points = np.frombuffer(packed.data, dtype=np.float32).astype(float).reshape(-1, 3)
+        return points @ local[:3, :3].T + local[:3, 3]
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    return (signs * half) @ local[:3, :3].T + local[:3, 3]
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        tq.Sphere([0.1, 0.2, 0.3], 0.05),
+        tq.Box(np.eye(4), [0.1, 0.2, 0.3]),
+        tq.Cylinder(np.eye(4), radius=0.04, length=0.3),
+        tq.Capsule(np.eye(4), radius=0.04, length=0.3),
+        tq.ConvexMesh(np.random.default_rng(3).uniform(-0.1, 0.2, (12, 3))),
+    ],
+    ids=lambda o: o.name,
+)
+def test_drawn_obstacles_fill_the_shape_coal_measures(obstacle):
+    """The union of the drawn parts spans coal's own bounding box of the shape."""
+    pytest.importorskip("meshcat")
+    import meshcat.geometry as g
+
+    from taskqp.viewer import obstacle_parts
+
+    corners = np.vstack([_drawn_extent(s, local) for s, local in obstacle_parts(g, obstacle)])
+    aabb = obstacle.geometry.aabb_local
+    # (a mesh reaches three.js in float32: 1e-7 m)
+    np.testing.assert_allclose(corners.min(axis=0), aabb.min_, atol=1e-7)
+    np.testing.assert_allclose(corners.max(axis=0), aabb.max_, atol=1e-7)
+
+
+def test_a_drawn_half_space_lies_on_its_plane():
+    pytest.importorskip("meshcat")
+    import meshcat.geometry as g
+
+    from taskqp.viewer import obstacle_parts
+
+    floor = tq.HalfSpace(normal=[0.0, 1.0, 1.0], offset=0.3)
+    ((shape, local),) = obstacle_parts(g, floor)
+    corners = _drawn_extent(shape, local)
+    heights = corners @ floor.normal
+    # the square's top face is on n·x = offset, its thickness below it (the solid side)
+    np.testing.assert_allclose(heights.max(), floor.offset, atol=1e-12)
+    assert floor.offset - heights.min() <= 2e-3
+    assert np.ptp(corners @ np.cross(floor.normal, [1.0, 0.0, 0.0])) > 1.0  # wide

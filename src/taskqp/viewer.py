@@ -40,10 +40,11 @@ import pinocchio as pin
 
 from .configuration import Configuration
 from .exceptions import ScenarioError, UnsupportedError
+from .obstacles import Box, Capsule, ConvexMesh, Cylinder, HalfSpace, Obstacle, Sphere
 from .recording import load_recording
 from .robot import EXAMPLE_ROBOTS, Robot, example_robot_data_dir
 from .scenario import RunResult, Scenario, load_scenario
-from .tasks import ComBoxTask, ComTask, FrameTask
+from .tasks import CollisionAvoidanceTask, ComBoxTask, ComTask, FrameTask
 
 #: Radius of the stick figure's links (m).
 STICK_RADIUS = 0.02
@@ -59,6 +60,8 @@ COM_RADIUS = 0.025
 ROOT_NODE = "taskqp"
 #: Meshcat node under which the targets are drawn.
 TARGETS_NODE = "targets"
+#: Side of the square drawn for a half-space (m): a plane has no edge to show.
+HALFSPACE_SIDE = 3.0
 
 
 def stick_figure(model: pin.Model, radius: float = STICK_RADIUS) -> pin.GeometryModel:
@@ -160,17 +163,20 @@ class TargetTracks:
         points: Task name → CoM targets (K, 3).
         boxes: Task name → CoM boxes (K, 2, 3): lower then upper corner.
         com: The robot's CoM (K, 3) when the scenario has a CoM task or box, else None.
+        obstacles: Obstacle name → ``(obstacle, poses (K, 4, 4))``: the obstacles of
+            the scenario's collision-avoidance tasks, where ``update`` put them.
     """
 
     frames: dict[str, np.ndarray] = field(default_factory=dict)
     points: dict[str, np.ndarray] = field(default_factory=dict)
     boxes: dict[str, np.ndarray] = field(default_factory=dict)
     com: np.ndarray | None = None
+    obstacles: dict[str, tuple[Obstacle, np.ndarray]] = field(default_factory=dict)
 
     @property
     def names(self) -> list[str]:
-        """Every drawn target's name."""
-        return [*self.frames, *self.points, *self.boxes]
+        """Every drawn target's and obstacle's name."""
+        return [*self.frames, *self.points, *self.boxes, *self.obstacles]
 
 
 def target_tracks(scenario: Scenario, result: RunResult, idx: np.ndarray) -> TargetTracks:
@@ -184,6 +190,10 @@ def target_tracks(scenario: Scenario, result: RunResult, idx: np.ndarray) -> Tar
     has_com = any(isinstance(t, ComTask | ComBoxTask) for t in tasks)
     com: list[np.ndarray] = []
     raw: dict[tuple[str, str], list[np.ndarray]] = {}
+    obstacles = {
+        o.name: o for t in tasks if isinstance(t, CollisionAvoidanceTask) for o in t.obstacles
+    }
+    moves: dict[str, list[np.ndarray]] = {name: [] for name in obstacles}
     for k in idx:
         cfg.update(result.q[k])
         if scenario.update is not None:
@@ -198,12 +208,15 @@ def target_tracks(scenario: Scenario, result: RunResult, idx: np.ndarray) -> Tar
                 raw.setdefault(("box", task.name), []).append(box)
         if has_com:
             com.append(cfg.get_com_in_world().copy())
+        for name, obstacle in obstacles.items():
+            moves[name].append(obstacle.pose.homogeneous.copy())
     for (kind, name), values in raw.items():
         array = np.array(values)
         if len(values) != len(idx) or not np.all(np.isfinite(array)):
             continue  # a target set only part of the time, or an unbounded box side
         {"frame": tracks.frames, "point": tracks.points, "box": tracks.boxes}[kind][name] = array
     tracks.com = np.array(com) if has_com else None
+    tracks.obstacles = {name: (obstacles[name], np.array(moves[name])) for name in obstacles}
     return tracks
 
 
@@ -265,7 +278,49 @@ def _draw_targets(vis: Any, g: Any, tracks: TargetTracks) -> list[str]:
         path = f"{TARGETS_NODE}/com"
         vis[path].set_object(g.Sphere(COM_RADIUS), g.MeshLambertMaterial(color=0xFFB000))
         paths.append(path)
+    for name, (obstacle, _) in tracks.obstacles.items():
+        path = f"{TARGETS_NODE}/obstacle/{name}"
+        material = g.MeshLambertMaterial(color=0x8C564B, opacity=0.5)
+        # The parent node follows the obstacle's pose; each part sits at its place in
+        # the obstacle's own axes (meshcat's cylinders run along y, coal's along z).
+        for k, (shape, local) in enumerate(obstacle_parts(g, obstacle)):
+            vis[f"{path}/part{k}"].set_object(shape, material)
+            vis[f"{path}/part{k}"].set_transform(local)
+        paths.append(path)
     return paths
+
+
+_Z_TO_Y = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3)).homogeneous
+
+
+def obstacle_parts(g: Any, obstacle: Obstacle) -> list[tuple[Any, np.ndarray]]:
+    """Meshcat shapes that draw ``obstacle``, each with its 4x4 pose in the obstacle's axes."""
+    if isinstance(obstacle, Sphere):
+        return [(g.Sphere(obstacle.radius), np.eye(4))]
+    if isinstance(obstacle, Box):
+        return [(g.Box(list(obstacle.size)), np.eye(4))]
+    if isinstance(obstacle, Cylinder):
+        return [(g.Cylinder(obstacle.length, obstacle.radius), _Z_TO_Y)]
+    if isinstance(obstacle, Capsule):
+        ends = [_translation(np.array([0.0, 0.0, z * obstacle.length / 2])) for z in (-1, 1)]
+        body = (g.Cylinder(obstacle.length, obstacle.radius), _Z_TO_Y)
+        return [body, *((g.Sphere(obstacle.radius), end) for end in ends)]
+    if isinstance(obstacle, HalfSpace):
+        # A thin square on the plane n·x = offset, its thickness on the solid side.
+        thickness = 1e-3
+        z = obstacle.normal
+        x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        local = np.eye(4)
+        local[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        local[:3, 3] = (obstacle.offset - thickness / 2) * z
+        return [(g.Box([HALFSPACE_SIDE, HALFSPACE_SIDE, thickness]), local)]
+    if isinstance(obstacle, ConvexMesh):
+        from scipy.spatial import ConvexHull
+
+        hull = ConvexHull(obstacle.vertices)
+        return [(g.TriangularMeshGeometry(obstacle.vertices, hull.simplices), np.eye(4))]
+    raise UnsupportedError(f"the viewer cannot draw obstacle {obstacle.name!r}")
 
 
 def show(
@@ -287,7 +342,8 @@ def show(
         viewer: An existing ``meshcat.Visualizer`` to draw in (default: start a server).
         sticks: Draw the stick figure even when the URDF's meshes are available
             (lighter; Collada meshes may render slowly or not at all in some browsers).
-        targets: Draw the tasks' targets (frames, CoM target and box, the CoM).
+        targets: Draw the tasks' targets (frames, CoM target and box, the CoM) and
+            the obstacles of collision-avoidance tasks.
 
     Raises:
         UnsupportedError: meshcat is not installed, or ``speed`` is not positive.
@@ -343,6 +399,8 @@ def show(
                 node.set_property("scale", "vector3", list(np.maximum(upper - lower, 1e-4)))
             if tracks.com is not None:
                 frame[f"{TARGETS_NODE}/com"].set_transform(_translation(tracks.com[i]))
+            for name, (_, poses) in tracks.obstacles.items():
+                frame[f"{TARGETS_NODE}/obstacle/{name}"].set_transform(poses[i])
     # an infinite repetition count: three.js loops the clip until paused
     viz.viewer.set_animation(anim, play=True, repetitions=float("inf"))
     duration = float(idx[-1] - idx[0]) * result.dt / speed

@@ -7,9 +7,10 @@
     N_k = N_{k−1} − (J_k N_{k−1})⁺ (J_k N_{k−1})
 
 With level 2 a :class:`~taskqp.GradientTask` (rows ``v ≈ −α Σ wᵢ∇Hᵢ``) it is
-exactly the seed notes' law ``v = J⁺ẋ − α (I − J⁺J) Σ wᵢ ∇Hᵢ`` (eqs. 81, C, 85).
+exactly Liégeois' gradient-projection law ``v = J⁺ẋ − α (I − J⁺J) Σ wᵢ ∇Hᵢ``
+(docs/theory.rst).
 
-``successive`` is the seed's section-7 formula
+``successive`` is the successive-projection formula
 
     v = J₁⁺ b₁ + N₁ J₂⁺ b₂ + N₁ N₂ J₃⁺ b₃ + …,   N_k = I − J_k⁺ J_k
 
@@ -61,7 +62,7 @@ def solve_nullspace(
         damping: If > 0, each level's increment uses the damped inverse
             ``σ/(σ² + λ²)`` instead (bounded near singularities); projectors
             stay truncated.
-        variant: ``"recursive"`` (reference) or ``"successive"`` (seed §7).
+        variant: ``"recursive"`` (reference) or ``"successive"`` (comparison only).
     """
     eps = _check_eps(eps)
     _check_equalities(stack)
