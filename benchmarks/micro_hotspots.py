@@ -86,8 +86,9 @@ def backend_overhead() -> list[tuple[str, float, float]]:
     import harness
 
     from taskqp.backends import get_backend
-    from taskqp.backends._problem import prepare, verify
-    from taskqp.backends.daqp import _to_daqp
+    from taskqp.backends._daqp_arrays import to_daqp
+    from taskqp.backends.checks import verify
+    from taskqp.backends.qp import prepare
 
     problem = pb.talos("jump")
     runner = harness.TaskqpRunner(problem, "lexicographic", "daqp")
@@ -108,7 +109,7 @@ def backend_overhead() -> list[tuple[str, float, float]]:
     fresh = get_backend("daqp")
     fresh.solve(qp, slot=slot, level=level)
     dense = prepare(qp, "daqp", level)
-    arrays = _to_daqp(dense)
+    arrays = to_daqp(dense)
     H = np.ascontiguousarray(dense.H)
     model = daqp.Model()
     model.setup(H, dense.g, arrays.A, arrays.bupper, arrays.blower, arrays.sense)
@@ -126,9 +127,9 @@ def backend_overhead() -> list[tuple[str, float, float]]:
             us(warm),
         ),
         (
-            "  of which prepare() / _to_daqp() / verify()",
+            "  of which prepare() / to_daqp() / verify()",
             us(lambda: prepare(qp, "daqp", level))
-            + us(lambda: _to_daqp(dense))
+            + us(lambda: to_daqp(dense))
             + us(lambda: verify(dense, x, 1e-8, "daqp", level)),
             float("nan"),
         ),

@@ -18,7 +18,8 @@ from test_backends import kkt_residual, random_qp
 
 import taskqp as tq
 from taskqp.backends import QP, available_solvers, get_backend
-from taskqp.backends._problem import constraint_violation, prepare
+from taskqp.backends.checks import constraint_violation
+from taskqp.backends.qp import prepare
 from taskqp.exceptions import InfeasibleError, SolverError
 
 NAMES = [n for n in (*KERNEL, "daqp", "proxqp", "osqp", "quadprog") if n in available_solvers()]

@@ -17,12 +17,13 @@ from scipy.optimize import lsq_linear
 
 import taskqp as tq
 from taskqp.backends import QP, Backend, available_solvers, get_backend
-from taskqp.backends._problem import constraint_violation, prepare
+from taskqp.backends.checks import constraint_violation
 from taskqp.backends.daqp import (
     HierarchyLevel,
     equalize_rows,
     solve_hierarchy_daqp,
 )
+from taskqp.backends.qp import prepare
 from taskqp.exceptions import (
     InfeasibleError,
     InvalidInputError,

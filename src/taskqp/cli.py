@@ -171,18 +171,16 @@ def _solvers() -> int:
     from rich.table import Table
 
     from .backends import DEFAULT_BACKEND
+    from .backends.registry import backend_entry
 
     table = Table(title="QP backends installed here (use with --solver)", title_justify="left")
     table.add_column("name")
     table.add_column("note")
     for name in _solver_names():
-        note = ""
-        if name == "kernel":
-            note = "default: the whole step in the compiled kernel"
-        elif name == DEFAULT_BACKEND:
+        entry = backend_entry(name) if not name.startswith("qpsolvers:") else None
+        note = entry.note if entry is not None else "through qpsolvers"
+        if name == DEFAULT_BACKEND:
             note = "default when the kernel is not built"
-        elif name.startswith("qpsolvers:"):
-            note = "through qpsolvers"
         table.add_row(name, note)
     _console().print(table)
     return 0

@@ -87,6 +87,15 @@ class BackendSettingError(UnknownSolverError):
     """
 
 
+class BackendDefinitionError(InvalidInputError, TypeError):
+    """A backend class or registration is ill-formed.
+
+    A :class:`~taskqp.backends.Backend` subclass that implements no solve method
+    (refused when the class is created), or a ``register_backend`` call with a
+    name already taken or a factory that is not callable.
+    """
+
+
 class SolverError(TaskqpError, RuntimeError):
     """A QP backend failed or did not converge; no velocity is returned.
 

@@ -35,15 +35,9 @@ _CASCADE_ONLY = ("fast_path", "on_infeasible", "regularization", "feasibility_to
 
 
 def _is_backend_name(name: str) -> bool:
-    from .backends import _ALIASES, _NATIVE, available_solvers
+    from .backends.registry import is_backend_name
 
-    key = name.lower()
-    return (
-        key in _NATIVE
-        or key in _ALIASES
-        or key.startswith("qpsolvers:")
-        or (key in available_solvers())
-    )
+    return is_backend_name(name)
 
 
 def _check_method(method: str) -> str:

@@ -223,20 +223,28 @@ def assert_backends_agree(
     stack: Stack | Sequence,
     configuration: AnyConfiguration | Any,
     dt: float,
-    solvers: Sequence[str | None] = ("daqp", "proxqp", "osqp"),
+    solvers: Sequence[str | None] | None = None,
     reference: str = "quadprog",
     **options: Any,
 ) -> Comparison:
     """Assert every backend's velocity equals an exact reference backend's, limits active or not.
 
-    ``options`` are those of :func:`compare`. Works for stacks the closed form
-    cannot take (inequality tasks, hard inequality constraints). Where the QP's
-    optimum is not unique in ``v`` (e.g. a weighted stack with no damping)
-    backends may legitimately differ.
+    ``solvers``: None (default) runs every registered backend installed here
+    (:func:`taskqp.backends.registry.registered_backends`: the compiled kernel,
+    DAQP, ProxQP, OSQP and any registered with
+    :func:`~taskqp.backends.register_backend`). ``options`` are those of
+    :func:`compare`. Works for stacks the closed form cannot take (inequality
+    tasks, hard inequality constraints). Where the QP's optimum is not unique
+    in ``v`` (e.g. a weighted stack with no damping) backends may legitimately
+    differ.
 
     Raises:
         AssertionError: with the largest difference and where.
     """
+    if solvers is None:
+        from .backends.registry import registered_backends
+
+        solvers = [entry.name for entry in registered_backends()]
     report = compare(stack, configuration, dt, solvers=solvers, reference=reference, **options)
     bad = [r for r in report.runs if not r.agrees]
     if bad:

@@ -13,6 +13,8 @@ Names:
 - ``"qpsolvers:<solver>"``: any solver qpsolvers finds installed.
 - a plain qpsolvers name with no native backend (``"quadprog"``, ``"clarabel"``,
   ``"piqp"``, ``"highs"`` ...): the same as ``"qpsolvers:<name>"``.
+- any backend registered with :func:`register_backend` (see
+  :mod:`taskqp.backends.registry` and the guide "Add a backend").
 
 :func:`get_backend` also accepts a :class:`Backend` instance and returns it.
 
@@ -41,141 +43,36 @@ n = 7 is taskqp's validation, not DAQP (≈ 4 µs).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from .backend import Backend
+from .qp import QP, DenseQP
+from .registry import (
+    ALL_EXTRA_SOLVERS,
+    DEFAULT_BACKEND,
+    PIP_PACKAGES,
+    available_solvers,
+    fallback_backends,
+    get_backend,
+    install_hint,
+    register_backend,
+    unregister_backend,
+)
+from .registry import load_builtin as _load_builtin
+from .solution import QPSolution
 
-from ..exceptions import UnknownSolverError
-from .backend import QP, Backend
-from .qpsolvers import QpsolversBackend
-from .qpsolvers import installed as _qpsolvers_installed
-
-#: Backend used when ``solver=None``.
-DEFAULT_BACKEND = "daqp"
-
-
-def _daqp(**options: Any) -> Backend:
-    from .daqp import DaqpBackend
-
-    return DaqpBackend(**options)
-
-
-def _proxqp(**options: Any) -> Backend:
-    from .proxsuite import ProxqpBackend
-
-    return ProxqpBackend(**options)
-
-
-def _kernel(**options: Any) -> Backend:
-    from .kernel import KernelBackend
-
-    return KernelBackend(**options)
-
-
-def _osqp(**options: Any) -> Backend:
-    from .osqp import OsqpBackend
-
-    return OsqpBackend(**options)
-
-
-_NATIVE: dict[str, tuple[str, Callable[..., Backend]]] = {
-    "kernel": ("taskqp._kernel", _kernel),
-    "daqp": ("daqp", _daqp),
-    "proxqp": ("proxsuite", _proxqp),
-    "osqp": ("osqp", _osqp),
-}
-_ALIASES = {"proxsuite": "proxqp"}
-
-#: pip package that brings each solver qpsolvers can drive (name as qpsolvers spells it).
-PIP_PACKAGES = {
-    "clarabel": "clarabel",
-    "piqp": "piqp",
-    "highs": "highspy",
-    "cvxopt": "cvxopt",
-    "ecos": "ecos",
-    "scs": "scs",
-    "qpalm": "qpalm",
-    "gurobi": "gurobipy",
-    "mosek": "mosek",
-    "daqp": "daqp",
-    "proxqp": "proxsuite",
-    "osqp": "osqp",
-    "quadprog": "quadprog",
-}
-#: Solvers that ``pip install "taskqp[all]"`` brings beyond the default dependencies.
-ALL_EXTRA_SOLVERS = frozenset({"clarabel", "piqp", "highs"})
-
-
-def install_hint(name: str) -> str:
-    """``"; install it with `pip install clarabel` (or `taskqp[all]`)"``, or ``""``."""
-    key = _ALIASES.get(name.lower(), name.lower()).removeprefix("qpsolvers:")
-    package = PIP_PACKAGES.get(key)
-    if package is None:
-        return ""
-    extra = " (or `pip install \"taskqp[all]\"`)" if key in ALL_EXTRA_SOLVERS else ""
-    return f"; install it with `pip install {package}`{extra}"
-
-
-def _module_installed(module: str) -> bool:
-    from importlib.util import find_spec
-
-    if module == "taskqp._kernel":  # built with taskqp, or not: importing it tells
-        from .. import kernel
-
-        return kernel.available()
-
-    return find_spec(module) is not None
-
-
-def available_solvers() -> list[str]:
-    """Names :func:`get_backend` accepts here (installed solvers only)."""
-    native = [name for name, (module, _) in _NATIVE.items() if _module_installed(module)]
-    wrapped = _qpsolvers_installed()
-    plain = [s for s in wrapped if s not in _NATIVE]
-    return native + plain + [f"qpsolvers:{s}" for s in wrapped]
-
-
-def get_backend(name: str | Backend | None = None, **options: Any) -> Backend:
-    """The backend called ``name`` (None: :data:`DEFAULT_BACKEND`).
-
-    Args:
-        name: See the module docstring, or a ready :class:`Backend`.
-        **options: Backend settings (e.g. ``max_iter=...``, ``eps_abs=...``).
-
-    Raises:
-        UnknownSolverError: unknown or not installed; the message lists what is.
-    """
-    if isinstance(name, Backend):
-        if options:
-            raise UnknownSolverError("options cannot be applied to a ready Backend instance")
-        return name
-    if name is None:
-        name = DEFAULT_BACKEND
-    if not isinstance(name, str):
-        raise UnknownSolverError(f"solver must be a name or a Backend, got {type(name).__name__}")
-    key = _ALIASES.get(name.lower(), name.lower())
-    if key.startswith("qpsolvers:"):
-        return QpsolversBackend(key.split(":", 1)[1], **options)
-    if key in _NATIVE:
-        module, factory = _NATIVE[key]
-        if not _module_installed(module):
-            raise UnknownSolverError(
-                f"solver {name!r} needs the {module!r} package, which is not installed; "
-                f"installed: {', '.join(available_solvers())}"
-            )
-        return factory(**options)
-    if key in _qpsolvers_installed():
-        return QpsolversBackend(key, **options)
-    raise UnknownSolverError(
-        f"unknown or uninstalled solver {name!r}; installed: {', '.join(available_solvers())}"
-        + install_hint(name)
-    )
-
+_load_builtin()  # every backend module registers its backend when imported
 
 __all__ = [
+    "ALL_EXTRA_SOLVERS",
     "DEFAULT_BACKEND",
+    "PIP_PACKAGES",
     "QP",
     "Backend",
+    "DenseQP",
+    "QPSolution",
     "available_solvers",
+    "fallback_backends",
     "get_backend",
     "install_hint",
+    "register_backend",
+    "unregister_backend",
 ]

@@ -19,9 +19,12 @@ import numpy as np
 from .. import kernel
 from .._validation import plain
 from ..exceptions import UnsupportedError
-from ._problem import DenseQP, failure, verify
 from ._settings import INTEGER, REAL, check_settings
-from .backend import QP, Backend
+from .backend import Backend
+from .errors import failure
+from .qp import QP, DenseQP
+from .registry import register_backend
+from .solution import QPSolution
 
 _INFEASIBLE = 1
 _NOT_CONVEX = 3
@@ -70,9 +73,9 @@ class KernelBackend(Backend):
 
     def solve_prepared(
         self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
-    ) -> np.ndarray:
+    ) -> QPSolution:
         lb, ub = (dense.lb, dense.ub) if dense.has_bounds else (_NONE, _NONE)
-        status, name, x, *_ = self._module.solve_qp(
+        status, name, x, y, z, z_box, iterations = self._module.solve_qp(
             dense.H,
             dense.g,
             dense.A_eq,
@@ -87,7 +90,19 @@ class KernelBackend(Backend):
         if status != 0:
             hint = "it needs a positive definite Hessian" if status == _NOT_CONVEX else ""
             raise failure(self.name, name, level, infeasible=status == _INFEASIBLE, hint=hint)
-        return verify(dense, np.asarray(x), self.tolerance, self.name, level)
+        # The kernel's multipliers satisfy H x + g + A_eqᵀ y + Cᵀ z + z_box = 0 (cpp/qp.hpp).
+        return QPSolution(
+            np.asarray(x), y, z, z_box if dense.has_bounds else None, name, int(iterations)
+        )
 
 
 _NONE = np.zeros(0)
+
+register_backend(
+    kernel.NAME,
+    KernelBackend,
+    exact=True,
+    available=kernel.available,
+    preference=10,
+    note="default: the whole step in the compiled kernel",
+)

@@ -24,10 +24,14 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, optimality_error, verify
 from ._quiet import c_stdout_silenced
 from ._settings import REAL, check_osqp_values, check_settings, osqp_settings
-from .backend import QP, Backend
+from .backend import Backend
+from .checks import is_feasible, optimality_error
+from .errors import failure
+from .qp import QP, DenseQP
+from .registry import register_backend
+from .solution import QPSolution
 
 try:
     import osqp as _osqp
@@ -117,6 +121,9 @@ class OsqpBackend(Backend):
     def reset(self) -> None:
         self._slots.clear()
 
+    def discard(self, slot: Hashable) -> None:
+        self._slots.pop(slot, None)
+
     @staticmethod
     def _matrices(qp: DenseQP) -> tuple[Any, Any, np.ndarray, np.ndarray]:
         P = _sparse.csc_matrix(np.triu(qp.H))
@@ -136,7 +143,7 @@ class OsqpBackend(Backend):
 
     def solve_prepared(
         self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
-    ) -> np.ndarray:
+    ) -> QPSolution:
         osqp = _require()
         P, A, lo, hi = self._matrices(dense)
         key = dense.dimensions()
@@ -161,8 +168,6 @@ class OsqpBackend(Backend):
             osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE,
         )
         if status != osqp.SolverStatus.OSQP_SOLVED:
-            from .daqp import is_feasible
-
             feasible = is_feasible(qp)
             if infeasible_status and feasible:
                 # OSQP's infeasibility certificate can be spurious on degenerate rows
@@ -182,24 +187,25 @@ class OsqpBackend(Backend):
                 infeasible=infeasible,
                 hint="" if infeasible else "raise max_iter or use an active-set backend (daqp)",
             )
-        if not self._optimal(dense, result):
-            self._slots.pop(slot, None)
-            raise failure(
-                self.name,
-                "solved but not optimal (complementarity or stationarity above tolerance)",
-                level,
-                hint="tighten eps_abs or use an active-set backend (daqp)",
-            )
-        x = np.array(result.x, dtype=float)
+        # Copies: OSQP may reuse its result buffers in the refinement run below.
+        x, y = np.array(result.x, dtype=float), np.array(result.y, dtype=float)
+        text, iterations = str(result.info.status), int(result.info.iter)
         if result.info.status_polish != 1 and self.settings["eps_abs"] > _REFINED_EPS:
-            x = self._refine(solver, dense, result, x)
-        return verify(dense, x, self.tolerance, self.name, level)
+            refined = self._refine(solver, dense, result)
+            if refined is not None:
+                x, y = np.array(refined.x, dtype=float), np.array(refined.y, dtype=float)
+                text, iterations = f"{refined.info.status} (refined)", int(refined.info.iter)
+        # OSQP's y holds the equality rows, the inequality rows, then the identity block
+        # of the bounds, each positive on an upper side: the convention of QPSolution.
+        k, m = dense.n_eq, dense.n_eq + dense.n_in
+        return QPSolution(x, y[:k], y[k:m], y[m:] if dense.has_bounds else None, text, iterations)
 
-    def _refine(self, solver: Any, dense: DenseQP, result: Any, x: np.ndarray) -> np.ndarray:
+    def _refine(self, solver: Any, dense: DenseQP, result: Any) -> Any:
         """Polishing failed: continue ADMM from this point at a tighter tolerance.
 
-        Keeps the first answer if the refined run does not converge (it already
-        passed the checks at :attr:`tolerance`).
+        Returns the refined result, or None if the refined run does not
+        converge (the first answer then stands, held to :attr:`tolerance` by
+        the shared checks).
         """
         osqp = _require()
         solver.update_settings(eps_abs=_REFINED_EPS, max_iter=self.settings["max_iter"])
@@ -209,8 +215,8 @@ class OsqpBackend(Backend):
         if refined.info.status_val == osqp.SolverStatus.OSQP_SOLVED and self._optimal(
             dense, refined
         ):
-            return np.array(refined.x, dtype=float)
-        return x
+            return refined
+        return None
 
     def _optimal(self, dense: DenseQP, result: Any) -> bool:
         y = np.asarray(result.y)
@@ -224,3 +230,13 @@ def _quiet_solve(solver: Any) -> Any:
     """``solver.solve`` with OSQP's unconditional C prints kept off standard output."""
     with c_stdout_silenced():
         return solver.solve(raise_error=False)
+
+
+register_backend(
+    OsqpBackend.name,
+    OsqpBackend,
+    exact=False,
+    module="osqp",
+    preference=40,
+    note="sparse ADMM, polished, warm started",
+)

@@ -16,9 +16,13 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, optimality_error, verify
 from ._settings import REAL, check_settings, proxqp_settings
-from .backend import QP, Backend
+from .backend import Backend
+from .checks import is_feasible, optimality_error
+from .errors import failure
+from .qp import QP, DenseQP
+from .registry import register_backend
+from .solution import QPSolution
 
 try:
     from proxsuite import proxqp as _proxqp
@@ -85,6 +89,9 @@ class ProxqpBackend(Backend):
     def reset(self) -> None:
         self._work.clear()
 
+    def discard(self, slot: Hashable) -> None:
+        self._work.pop(slot, None)
+
     def _configure(self, solver: Any) -> None:
         st = solver.settings
         st.eps_abs = self.eps_abs
@@ -120,7 +127,7 @@ class ProxqpBackend(Backend):
 
     def solve_prepared(
         self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
-    ) -> np.ndarray:
+    ) -> QPSolution:
         proxqp = _require()
         key = dense.dimensions()
         cached = self._work.get(slot)
@@ -147,8 +154,6 @@ class ProxqpBackend(Backend):
         if status != proxqp.QPSolverOutput.PROXQP_SOLVED:
             self._work.pop(slot, None)  # never warm start from a failed result
             text = str(status).rsplit(".", 1)[-1]
-            from .daqp import is_feasible
-
             infeasible = is_feasible(qp) is False
             raise failure(
                 self.name,
@@ -157,16 +162,17 @@ class ProxqpBackend(Backend):
                 infeasible=infeasible,
                 hint="" if infeasible else "raise max_iter or use an active-set backend (daqp)",
             )
-        if not self._optimal(dense, solver):
-            self._work.pop(slot, None)
-            raise failure(
-                self.name,
-                "solved but not optimal (complementarity or stationarity above tolerance)",
-                level,
-                hint="tighten eps_abs or use an active-set backend (daqp)",
-            )
-        return verify(
-            dense, np.array(solver.results.x, dtype=float), self.tolerance, self.name, level
+        # ProxQP's y (equalities), z (inequality rows, then the box) are positive on an
+        # upper side: the convention of QPSolution. Copies: the workspace is reused.
+        res = solver.results
+        z = np.array(res.z, dtype=float)
+        return QPSolution(
+            np.array(res.x, dtype=float),
+            np.array(res.y, dtype=float),
+            z[: dense.n_in],
+            z[dense.n_in :] if dense.has_bounds else None,
+            str(status).rsplit(".", 1)[-1],
+            int(res.info.iter),
         )
 
     def _cold(self, dense: DenseQP, data: dict[str, Any], **settings: Any) -> tuple[Any, Any]:
@@ -188,3 +194,14 @@ class ProxqpBackend(Backend):
             dense, np.asarray(res.x), np.asarray(res.y), z[: dense.n_in], z_box
         )
         return error <= self.tolerance
+
+
+register_backend(
+    ProxqpBackend.name,
+    ProxqpBackend,
+    exact=False,
+    module="proxsuite",
+    aliases=("proxsuite",),
+    preference=30,
+    note="dense augmented Lagrangian, warm started",
+)

@@ -22,10 +22,13 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import UnknownSolverError
-from ._problem import DenseQP, failure, optimality_error, verify
-from ._settings import REAL, check_settings, qpsolvers_settings
 from ._quiet import c_stdout_silenced
-from .backend import QP, Backend
+from ._settings import REAL, check_settings, qpsolvers_settings
+from .backend import Backend
+from .checks import is_feasible
+from .errors import failure
+from .qp import QP, DenseQP
+from .solution import QPSolution
 
 try:
     import qpsolvers as _qpsolvers
@@ -91,7 +94,7 @@ class QpsolversBackend(Backend):
 
     def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
         if solver not in installed():
-            from . import install_hint
+            from .registry import install_hint
 
             raise UnknownSolverError(
                 f"qpsolvers solver {solver!r} is not installed; installed: "
@@ -117,6 +120,9 @@ class QpsolversBackend(Backend):
 
     def reset(self) -> None:
         self._previous.clear()
+
+    def discard(self, slot: Hashable) -> None:
+        self._previous.pop(slot, None)
 
     def _quiet(self) -> contextlib.AbstractContextManager[None]:
         # OSQP prints "Polishing not needed ..." from C whatever its verbosity
@@ -164,11 +170,11 @@ class QpsolversBackend(Backend):
 
     def solve_prepared(
         self, qp: QP, dense: DenseQP, slot: Hashable, level: int | None
-    ) -> np.ndarray:
+    ) -> QPSolution:
         if not (dense.n_eq or dense.n_in or dense.has_bounds):
             x = _unconstrained_minimiser(dense)
             if x is not None:
-                return verify(dense, x, self.tolerance, self.name, level)
+                return QPSolution(x, status="unconstrained minimiser (Cholesky)")
         previous = self._previous.get(slot)
         if previous is not None and previous.size != dense.n:
             previous = None
@@ -200,29 +206,20 @@ class QpsolversBackend(Backend):
         x = solution.x if solution.found else None
         if x is None:
             self._previous.pop(slot, None)
-            from .daqp import is_feasible
-
             feasible = is_feasible(qp)
             status = "; ".join(messages) or "no solution found"
             raise failure(self.name, status, level, infeasible=feasible is False)
         x = np.asarray(x, dtype=float).reshape(-1)
-        verify(dense, x, self.tolerance, self.name, level)
-        if not self.exact:
-            error = self._optimality(dense, x, solution)
-            if error is not None and error > self.tolerance:
-                self._previous.pop(slot, None)
-                raise failure(
-                    self.name,
-                    f"solved but not optimal (KKT error {error:.2g} > {self.tolerance:.2g})",
-                    level,
-                    hint="tighten the solver's tolerances or use an active-set backend (daqp)",
-                )
-        self._previous[slot] = x
-        return x.copy()
+        self._previous[slot] = x  # discard() drops it if the shared checks refuse x
+        multipliers = self._multipliers(dense, solution)
+        y_eq, z_in, z_box = multipliers if multipliers is not None else (None, None, None)
+        return QPSolution(x.copy(), y_eq, z_in, z_box, "found")
 
     @staticmethod
-    def _optimality(dense: DenseQP, x: np.ndarray, solution: Any) -> float | None:
-        """KKT error with the solver's multipliers, or None if it returned none.
+    def _multipliers(
+        dense: DenseQP, solution: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None] | None:
+        """The solver's multipliers as ``(y_eq, z_in, z_box)``, or None if it returned none.
 
         The multipliers are mapped back through :meth:`_problem`'s rewriting:
         ``y`` holds the equalities, then the pinned rows, then the fixed bounds;
@@ -250,7 +247,7 @@ class QpsolversBackend(Backend):
         if dense.has_bounds:
             z_box = np.asarray(solution.z_box, dtype=float).reshape(-1).copy()
             z_box[fixed] = y_all[dense.n_eq + int(pinned.sum()) :]
-        return optimality_error(dense, x, y, z_in, z_box)
+        return y, z_in, z_box
 
 
 def _unconstrained_minimiser(qp: DenseQP) -> np.ndarray | None:

@@ -48,9 +48,6 @@ from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 HARD_TOLERANCE = 1e-7
 #: μ of exact backends: weight of the directions a level leaves free, relative to σ_max².
 DEFAULT_REGULARIZATION = 1e-10
-#: Exact backends that take over a level QP the chosen backend failed (see _solve_qp),
-#: in the order tried: the compiled kernel has its own degenerate-vertex retries.
-FALLBACK_BACKENDS = ("kernel", "daqp", "quadprog")
 
 
 def check_on_infeasible(value: str) -> str:
@@ -373,9 +370,12 @@ class LexicographicQP:
         1. the same backend with every side widened by 1e-12 of
            ``1 + max |v*|``, which removes exact degeneracy far below any
            tolerance;
-        2. the exact active-set backends (the compiled kernel, DAQP, quadprog)
-           in turn, on the widened QP. Their answer passes the same final
-           checks, and ``last_result.fallback`` names the level and backend.
+        2. the exact backends installed here, in the registry's preference
+           order (:func:`taskqp.backends.fallback_backends`: the compiled
+           kernel, which has its own degenerate-vertex retries, then DAQP, then
+           qpsolvers' active-set solvers such as quadprog), on the widened QP.
+           Their answer passes the same final checks, and
+           ``last_result.fallback`` names the level and backend.
 
         A QP with no rows at all is always feasible and goes straight to step 2.
         A QP that ``known`` does not satisfy (a bound the robot already breaks,
@@ -409,15 +409,10 @@ class LexicographicQP:
             raise first from None
 
     def _fallback_backends(self) -> list[Any]:
-        from ..backends import available_solvers, get_backend
+        from ..backends import fallback_backends, get_backend
 
         if self._fallback is None:
-            installed = available_solvers()
-            self._fallback = [
-                get_backend(name)
-                for name in FALLBACK_BACKENDS
-                if name != self.backend.name and name in installed
-            ]
+            self._fallback = [get_backend(name) for name in fallback_backends(self.backend.name)]
         return self._fallback
 
     def _hard_tolerance(self) -> float:
@@ -429,7 +424,7 @@ class LexicographicQP:
     def _row_slop(self, state: _Cascade, norms: np.ndarray) -> np.ndarray:
         """Overshoot of each row that counts as rounding of the levels above.
 
-        The backend's tolerance per unit row norm (what ``backends._problem.verify``
+        The backend's tolerance per unit row norm (what ``backends.checks.verify``
         accepts), and at least what the accepted QPs above actually left.
         """
         base = max(1e-9, self.backend.tolerance) * state.scale

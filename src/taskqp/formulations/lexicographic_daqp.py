@@ -5,7 +5,7 @@ level's rows as soft constraints minimised in turn, the leftover freedom going
 to the minimum-norm velocity. Within a level DAQP normalises each row before
 penalising it, which would silently reweight rows of different norms; each
 level's equality rows are therefore first rewritten by
-:func:`taskqp.backends.daqp.equalize_rows` into rows of equal norm with the
+:func:`taskqp.backends.daqp_hierarchy.equalize_rows` into rows of equal norm with the
 same least-squares objective. DAQP regularises each level's slack problem
 (about 1e-8 relative), so results agree with the cascade to ~1e-7, not to
 rounding; no singular-value truncation is applied (``eps`` is ignored).
@@ -54,7 +54,7 @@ class DaqpHierarchy:
         self.last_result: SolveResult | None = None
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        from ..backends.daqp import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
+        from ..backends.daqp_hierarchy import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
 
         nv = configuration.nv
         hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)

@@ -1,0 +1,233 @@
+"""Checks of a QP's answer, shared by every backend and open to users and tests.
+
+- :func:`constraint_violation`: the worst-violated row at a point, and its name;
+- :func:`feasibility_scale`: the ``1 + max |rhs|`` tolerances are relative to;
+- :func:`verify`: a point is finite and feasible within a backend's tolerance;
+- :func:`optimality_error`: the KKT error of a point with a solver's multipliers;
+- :func:`check_solution`: both, on a :class:`~taskqp.backends.solution.QPSolution`:
+  what :meth:`~taskqp.backends.backend.Backend.solution` runs on every answer;
+- :func:`is_feasible`: whether a QP's constraints admit any point at all (by DAQP);
+- :func:`trivial_solution`: the answer of a QP with no variables.
+
+Every function takes a :class:`~taskqp.backends.qp.DenseQP` (see
+:func:`~taskqp.backends.qp.prepare`), except :func:`is_feasible`, which takes
+any :class:`~taskqp.backends.qp.QP`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import all_finite
+from ..exceptions import InfeasibleError, SolverError
+from .errors import failure, where
+from .qp import QP, DenseQP, independent_equalities, prepare
+from .solution import QPSolution
+
+
+def _row_scale(M: np.ndarray) -> np.ndarray:
+    return np.maximum(1.0, np.sqrt(np.einsum("ij,ij->i", M, M)))
+
+
+def constraint_violation(qp: DenseQP, x: np.ndarray) -> tuple[float, str]:
+    """Largest violation of any constraint at ``x`` and the name of the row that has it.
+
+    Row violations are divided by ``max(1, ‖row‖)``, so that a row multiplied by
+    a large factor is not held to a tighter standard than the same row unscaled.
+    """
+    worst, where = 0.0, ""
+    if qp.n_eq:
+        r = np.abs(qp.A_eq @ x - qp.b_eq) / _row_scale(qp.A_eq)
+        i = int(np.argmax(r))
+        if r[i] > worst:
+            worst, where = float(r[i]), f"A_eq[{i}]"
+    if qp.n_in:
+        cx = qp.C @ x
+        r = np.maximum(qp.l - cx, cx - qp.u) / _row_scale(qp.C)
+        i = int(np.argmax(r))
+        if r[i] > worst:
+            worst, where = float(r[i]), f"C[{i}]"
+    r = np.maximum(qp.lb - x, x - qp.ub)
+    if r.size:
+        i = int(np.argmax(r))
+        if r[i] > worst:
+            worst, where = float(r[i]), f"x[{i}]"
+    return worst, where
+
+
+# np.max's Python wrapper costs more than the reduction itself at these sizes.
+_largest = np.maximum.reduce
+
+
+def feasibility_scale(qp: DenseQP) -> float:
+    """``1 + `` the largest finite right-hand side: tolerances are relative to it."""
+    rhs = np.abs(np.concatenate([qp.b_eq, qp.l, qp.u, qp.lb, qp.ub]))
+    return 1.0 + float(_largest(np.where(rhs < np.inf, rhs, 0.0), initial=0.0))
+
+
+def _violation_upper_bound(qp: DenseQP, x: np.ndarray) -> float:
+    """Cheap bound on :func:`constraint_violation` (rows not divided by their norms ≥ 1)."""
+    worst = 0.0
+    if qp.n_eq:
+        worst = float(_largest(np.abs(qp.A_eq @ x - qp.b_eq)))
+    if qp.n_in:
+        cx = qp.C @ x
+        worst = max(worst, float(_largest(np.maximum(qp.l - cx, cx - qp.u))))
+    if qp.has_bounds and qp.n:
+        worst = max(worst, float(_largest(np.maximum(qp.lb - x, x - qp.ub))))
+    return worst
+
+
+def verify(
+    qp: DenseQP, x: np.ndarray | None, tolerance: float, backend: str, level: int | None = None
+) -> np.ndarray:
+    """Return ``x`` if it is finite and feasible within ``tolerance · feasibility_scale``.
+
+    Raises:
+        SolverError: no point, NaN, or a constraint violated beyond the tolerance.
+    """
+    if x is None or x.shape != (qp.n,) or not all_finite(x):
+        raise SolverError(
+            f"{backend} returned no finite solution{where(level)}",
+            backend=backend,
+            status="no solution",
+            level=level,
+        )
+    rough = _violation_upper_bound(qp, x)
+    if rough <= tolerance:  # the scale is >= 1: no need to compute it
+        return x
+    bound = tolerance * feasibility_scale(qp)
+    if rough <= bound:
+        return x
+    worst, row = constraint_violation(qp, x)
+    if worst > bound:
+        raise SolverError(
+            f"{backend} reported success{where(level)} but its solution violates {row} by "
+            f"{worst:.3g} (> tolerance {bound:.3g}); tighten the backend's tolerances or "
+            "use an exact backend (taskqp.available_solvers(exact=True))",
+            backend=backend,
+            status="constraint violation",
+            level=level,
+        )
+    return x
+
+
+def check_solution(
+    qp: DenseQP,
+    solution: QPSolution,
+    tolerance: float,
+    backend: str,
+    level: int | None = None,
+    optimality: bool = True,
+) -> QPSolution:
+    """Return ``solution`` if its ``x`` passes :func:`verify` and, when asked, its KKT test.
+
+    ``optimality``: also require :func:`optimality_error` ≤ ``tolerance`` when the
+    solution carries the multipliers of every block of ``qp`` (first-order
+    solvers can stop on a wrong active set with small residuals; exact ones
+    cannot, so their backends skip it).
+
+    Raises:
+        SolverError: no finite point, a violated constraint, or (with
+            ``optimality``) a KKT error above the tolerance.
+    """
+    verify(qp, solution.x, tolerance, backend, level)
+    if not optimality or solution.y_eq is None or solution.z_in is None:
+        return solution
+    if qp.has_bounds and solution.z_box is None:
+        return solution
+    error = optimality_error(qp, solution.x, solution.y_eq, solution.z_in, solution.z_box)
+    if error > tolerance:
+        raise failure(
+            backend,
+            f"solved but not optimal (KKT error {error:.2g} > tolerance {tolerance:.2g}: "
+            "complementarity or stationarity)",
+            level,
+            hint="tighten the solver's tolerances or use an exact backend "
+            "(taskqp.available_solvers(exact=True))",
+        )
+    return solution
+
+
+def optimality_error(
+    qp: DenseQP, x: np.ndarray, y_eq: np.ndarray, z_in: np.ndarray, z_box: np.ndarray | None
+) -> float:
+    """Largest KKT violation of ``x`` with the solver's multipliers, relative to the data scale.
+
+    Multiplier convention (ProxQP's and OSQP's): positive on an upper side,
+    negative on a lower side. Measures stationarity ``‖Hx + g + Aᵀy + Cᵀz + z_box‖∞``
+    and complementarity ``max |zᵢ| · (distance of row i to the side its sign picks)``.
+    A first-order solver can report success with the right residuals yet a
+    wrong active set (seen with a warm-started ProxQP); this catches it.
+    """
+    grad = qp.H @ x + qp.g
+    if qp.n_eq:
+        grad = grad + qp.A_eq.T @ y_eq
+    comp = 0.0
+    if qp.n_in:
+        grad = grad + qp.C.T @ z_in
+        cx = qp.C @ x
+        gap = np.where(z_in > 0, qp.u - cx, cx - qp.l)
+        comp = float(_largest(np.abs(z_in) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+    if z_box is not None and z_box.size:
+        grad = grad + z_box
+        gap = np.where(z_box > 0, qp.ub - x, x - qp.lb)
+        comp = max(
+            comp, float(_largest(np.abs(z_box) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+        )
+    scale = 1.0 + float(_largest(np.abs(qp.g), initial=0.0)) * (
+        1.0 + float(_largest(np.abs(x), initial=0.0))
+    )
+    return max(float(_largest(np.abs(grad), initial=0.0)), comp) / scale
+
+
+def trivial_solution(qp: DenseQP, backend: str, level: int | None) -> np.ndarray | None:
+    """The answer for n = 0 (after checking that constant constraints hold), else None."""
+    if qp.n:
+        return None
+    worst, row = constraint_violation(qp, np.zeros(0))
+    if worst > 0.0:
+        raise InfeasibleError(
+            f"{backend}: the QP has no variables but {row} asks for a nonzero value{where(level)}",
+            backend=backend,
+            status="empty infeasible",
+            level=level,
+            conflicting=[row],
+        )
+    return np.zeros(0)
+
+
+def is_feasible(qp: QP) -> bool | None:
+    """Whether the constraints of ``qp`` admit a point (None if DAQP cannot tell or is missing).
+
+    For backends whose own status does not separate "infeasible" from other
+    failures: it solves ``min ½‖x‖²`` under the same constraints with DAQP.
+    """
+    from . import _daqp_arrays as arrays  # the DAQP layout; DAQP itself may be missing
+
+    solver = arrays.loaded()
+    if solver is None:
+        return None
+    dense = prepare(qp, "daqp")
+    if dense.n == 0:
+        return bool(
+            np.all(np.abs(dense.b_eq) == 0) and np.all(dense.l <= 0) and np.all(dense.u >= 0)
+        )
+    reduced = independent_equalities(dense)
+    if reduced is None:
+        return False  # inconsistent equalities
+    layout = arrays.to_daqp(reduced)
+    _, _, flag, _ = solver.solve(
+        np.eye(reduced.n),
+        np.zeros(reduced.n),
+        layout.A,
+        layout.bupper,
+        layout.blower,
+        layout.sense,
+        primal_tol=1e-9,
+    )
+    if flag == -1:
+        return False
+    if flag >= 1:
+        return True
+    return None
