@@ -58,8 +58,11 @@ def _check_method(method: str | None) -> None:
 def _check_solver(solver: str | None) -> None:
     if solver is None:
         return
+    from .backends.registry import backend_entry
+
     names = _solver_names()
-    if solver.lower() not in names and solver.lower() not in ("proxsuite",):
+    entry = backend_entry(solver)  # also finds aliases ("proxsuite")
+    if solver.lower() not in names and (entry is None or not entry.installed()):
         from .backends import install_hint
 
         raise _UsageError(

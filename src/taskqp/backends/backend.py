@@ -15,8 +15,8 @@ the checked problem in normal form and returns a
 :class:`~taskqp.backends.solution.QPSolution`. :meth:`Backend.solution`
 wraps it for every backend alike: it checks the input, answers the trivial
 QPs, and checks the answer (:func:`~taskqp.backends.checks.check_solution`:
-feasibility within :attr:`Backend.tolerance` and, for first-order backends that
-report multipliers, the KKT conditions) before anyone sees it. A backend that
+feasibility within :attr:`Backend.tolerance` and, for backends that report
+multipliers, the KKT conditions) before anyone sees it. A backend that
 does not reach an optimal solution raises
 :class:`~taskqp.exceptions.SolverError` (or
 :class:`~taskqp.exceptions.InfeasibleError`); no backend can return a
@@ -96,9 +96,7 @@ class Backend:
         if type(answer) is not QPSolution:  # a backend written against the bare-x interface
             answer = QPSolution(np.asarray(answer, dtype=float).reshape(-1))
         try:
-            return check_solution(
-                dense, answer, self.tolerance, self.name, level, optimality=not self.exact
-            )
+            return check_solution(dense, answer, self.tolerance, self.name, level, self.exact)
         except SolverError:
             self.discard(slot)
             raise

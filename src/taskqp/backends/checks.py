@@ -3,7 +3,8 @@
 - :func:`constraint_violation`: the worst-violated row at a point, and its name;
 - :func:`feasibility_scale`: the ``1 + max |rhs|`` tolerances are relative to;
 - :func:`verify`: a point is finite and feasible within a backend's tolerance;
-- :func:`optimality_error`: the KKT error of a point with a solver's multipliers;
+- :func:`optimality_error`: the KKT error of a point with a solver's multipliers
+  (:func:`stationarity_error`: its stationarity part);
 - :func:`check_solution`: both, on a :class:`~taskqp.backends.solution.QPSolution`:
   what :meth:`~taskqp.backends.backend.Backend.solution` runs on every answer;
 - :func:`is_feasible`: whether a QP's constraints admit any point at all (by DAQP);
@@ -66,15 +67,21 @@ def feasibility_scale(qp: DenseQP) -> float:
 
 
 def _violation_upper_bound(qp: DenseQP, x: np.ndarray) -> float:
-    """Cheap bound on :func:`constraint_violation` (rows not divided by their norms ≥ 1)."""
+    """Cheap bound on :func:`constraint_violation` (rows not divided by their norms ≥ 1).
+
+    NaN when ``x`` holds NaN or infinity and the QP has any row or bound (it
+    propagates through the products and differences; Python's ``max`` would drop it).
+    """
     worst = 0.0
-    if qp.n_eq:
+    if qp.b_eq.size:
         worst = float(_largest(np.abs(qp.A_eq @ x - qp.b_eq)))
-    if qp.n_in:
+    if qp.l.size:
         cx = qp.C @ x
-        worst = max(worst, float(_largest(np.maximum(qp.l - cx, cx - qp.u))))
-    if qp.has_bounds and qp.n:
-        worst = max(worst, float(_largest(np.maximum(qp.lb - x, x - qp.ub))))
+        rows = float(_largest(np.maximum(qp.l - cx, cx - qp.u)))
+        worst = rows if rows > worst or rows != rows else worst
+    if qp.has_bounds and x.size:
+        box = float(_largest(np.maximum(qp.lb - x, x - qp.ub)))
+        worst = box if box > worst or box != box else worst
     return worst
 
 
@@ -86,16 +93,15 @@ def verify(
     Raises:
         SolverError: no point, NaN, or a constraint violated beyond the tolerance.
     """
-    if x is None or x.shape != (qp.n,) or not all_finite(x):
-        raise SolverError(
-            f"{backend} returned no finite solution{where(level)}",
-            backend=backend,
-            status="no solution",
-            level=level,
-        )
+    if x is None or x.shape != (qp.n,):
+        raise _no_solution(backend, level)
     rough = _violation_upper_bound(qp, x)
-    if rough <= tolerance:  # the scale is >= 1: no need to compute it
+    # The scale is >= 1, so rough <= tolerance passes without computing it; NaN or
+    # infinity in x makes rough NaN (or inf) whenever there is a row or a bound.
+    if rough <= tolerance and (qp.b_eq.size or qp.l.size or qp.has_bounds or all_finite(x)):
         return x
+    if not all_finite(x):
+        raise _no_solution(backend, level)
     bound = tolerance * feasibility_scale(qp)
     if rough <= bound:
         return x
@@ -112,41 +118,47 @@ def verify(
     return x
 
 
-def check_solution(
-    qp: DenseQP,
-    solution: QPSolution,
-    tolerance: float,
-    backend: str,
-    level: int | None = None,
-    optimality: bool = True,
-) -> QPSolution:
-    """Return ``solution`` if its ``x`` passes :func:`verify` and, when asked, its KKT test.
+def _no_solution(backend: str, level: int | None) -> SolverError:
+    return SolverError(
+        f"{backend} returned no finite solution{where(level)}",
+        backend=backend,
+        status="no solution",
+        level=level,
+    )
 
-    ``optimality``: also require :func:`optimality_error` ≤ ``tolerance`` when the
-    solution carries the multipliers of every block of ``qp`` (first-order
-    solvers can stop on a wrong active set with small residuals; exact ones
-    cannot, so their backends skip it).
 
-    Raises:
-        SolverError: no finite point, a violated constraint, or (with
-            ``optimality``) a KKT error above the tolerance.
+def _gradient_residual(
+    qp: DenseQP, x: np.ndarray, y_eq: np.ndarray, z_in: np.ndarray, z_box: np.ndarray | None
+) -> np.ndarray:
+    grad = qp.H @ x
+    grad += qp.g
+    if qp.b_eq.size:
+        grad += y_eq @ qp.A_eq
+    if qp.l.size:
+        grad += z_in @ qp.C
+    if z_box is not None and z_box.size:
+        grad += z_box
+    return grad
+
+
+def _kkt_scale(qp: DenseQP, x: np.ndarray) -> float:
+    return 1.0 + float(_largest(np.abs(qp.g), initial=0.0)) * (
+        1.0 + float(_largest(np.abs(x), initial=0.0))
+    )
+
+
+def stationarity_error(
+    qp: DenseQP, x: np.ndarray, y_eq: np.ndarray, z_in: np.ndarray, z_box: np.ndarray | None
+) -> float:
+    """``‖Hx + g + A_eqᵀy + Cᵀz + z_box‖∞`` relative to ``1 + ‖g‖∞ (1 + ‖x‖∞)``.
+
+    Zero at an optimum with its multipliers (convention of
+    :class:`~taskqp.backends.solution.QPSolution`). A point that is not
+    optimal cannot come with multipliers that make it zero unless they also
+    break complementarity, which :func:`optimality_error` measures as well.
     """
-    verify(qp, solution.x, tolerance, backend, level)
-    if not optimality or solution.y_eq is None or solution.z_in is None:
-        return solution
-    if qp.has_bounds and solution.z_box is None:
-        return solution
-    error = optimality_error(qp, solution.x, solution.y_eq, solution.z_in, solution.z_box)
-    if error > tolerance:
-        raise failure(
-            backend,
-            f"solved but not optimal (KKT error {error:.2g} > tolerance {tolerance:.2g}: "
-            "complementarity or stationarity)",
-            level,
-            hint="tighten the solver's tolerances or use an exact backend "
-            "(taskqp.available_solvers(exact=True))",
-        )
-    return solution
+    grad = _gradient_residual(qp, x, y_eq, z_in, z_box)
+    return float(_largest(np.abs(grad), initial=0.0)) / _kkt_scale(qp, x)
 
 
 def optimality_error(
@@ -154,31 +166,71 @@ def optimality_error(
 ) -> float:
     """Largest KKT violation of ``x`` with the solver's multipliers, relative to the data scale.
 
-    Multiplier convention (ProxQP's and OSQP's): positive on an upper side,
-    negative on a lower side. Measures stationarity ``‖Hx + g + Aᵀy + Cᵀz + z_box‖∞``
-    and complementarity ``max |zᵢ| · (distance of row i to the side its sign picks)``.
-    A first-order solver can report success with the right residuals yet a
+    Multiplier convention (:class:`~taskqp.backends.solution.QPSolution`'s, also
+    ProxQP's and OSQP's): positive on an upper side, negative on a lower side.
+    Measures stationarity (:func:`stationarity_error`) and complementarity
+    ``max |zᵢ| · (distance of row i to the side its sign picks)``, or ``|zᵢ|``
+    when that side is absent (±inf: a multiplier there is dual infeasible). A
+    first-order solver can report success with the right residuals yet a
     wrong active set (seen with a warm-started ProxQP); this catches it.
     """
-    grad = qp.H @ x + qp.g
-    if qp.n_eq:
-        grad = grad + qp.A_eq.T @ y_eq
+    grad = _gradient_residual(qp, x, y_eq, z_in, z_box)
     comp = 0.0
-    if qp.n_in:
-        grad = grad + qp.C.T @ z_in
+    if qp.l.size:
         cx = qp.C @ x
         gap = np.where(z_in > 0, qp.u - cx, cx - qp.l)
-        comp = float(_largest(np.abs(z_in) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+        comp = float(_largest(np.abs(z_in) * np.where(np.isfinite(gap), np.abs(gap), 1.0)))
     if z_box is not None and z_box.size:
-        grad = grad + z_box
         gap = np.where(z_box > 0, qp.ub - x, x - qp.lb)
         comp = max(
-            comp, float(_largest(np.abs(z_box) * np.where(np.isfinite(gap), np.abs(gap), 0.0)))
+            comp, float(_largest(np.abs(z_box) * np.where(np.isfinite(gap), np.abs(gap), 1.0)))
         )
-    scale = 1.0 + float(_largest(np.abs(qp.g), initial=0.0)) * (
-        1.0 + float(_largest(np.abs(x), initial=0.0))
-    )
-    return max(float(_largest(np.abs(grad), initial=0.0)), comp) / scale
+    return max(float(_largest(np.abs(grad), initial=0.0)), comp) / _kkt_scale(qp, x)
+
+
+def check_solution(
+    qp: DenseQP,
+    solution: QPSolution,
+    tolerance: float,
+    backend: str,
+    level: int | None = None,
+    exact: bool = False,
+) -> QPSolution:
+    """Return ``solution`` if it passes the checks every backend's answer goes through.
+
+    1. :func:`verify`: ``x`` finite and feasible within the tolerance.
+    2. When the solution carries the multipliers of every block of ``qp``:
+       :func:`optimality_error` ≤ ``tolerance`` (stationarity and
+       complementarity: first-order solvers can stop on a wrong active set
+       with small residuals), or, for an ``exact`` (active-set) backend,
+       whose multipliers live on its active set by construction,
+       :func:`stationarity_error` ≤ ``tolerance`` (a third of the cost: this
+       runs on every level QP of a control step). A wrong ``x`` (zeros, say)
+       fails it even where it is feasible, as ``x = 0`` is on every level of
+       the cascade.
+
+    A backend that reports no multipliers is held to step 1 only.
+
+    Raises:
+        SolverError: no finite point, a violated constraint, or a KKT error
+            above the tolerance.
+    """
+    verify(qp, solution.x, tolerance, backend, level)
+    y_eq, z_in, z_box = solution.y_eq, solution.z_in, solution.z_box
+    if y_eq is None or z_in is None or (qp.has_bounds and z_box is None):
+        return solution
+    measure = stationarity_error if exact else optimality_error
+    error = measure(qp, solution.x, y_eq, z_in, z_box)
+    if not error <= tolerance:
+        raise failure(
+            backend,
+            f"solved but not optimal (KKT error {error:.2g} > tolerance {tolerance:.2g}: "
+            "stationarity or complementarity)",
+            level,
+            hint="tighten the solver's tolerances or use an exact backend "
+            "(taskqp.available_solvers(exact=True))",
+        )
+    return solution
 
 
 def trivial_solution(qp: DenseQP, backend: str, level: int | None) -> np.ndarray | None:
