@@ -40,7 +40,8 @@ class QuadprogDirect(Backend):
                 dense.H, -dense.g, M.T if b.size else None, b if b.size else None, dense.n_eq
             )
         except ValueError as exc:  # quadprog's way of saying "infeasible" or "not definite"
-            raise failure(self.name, str(exc), level, infeasible="constraints" in str(exc))
+            infeasible = "constraints" in str(exc)
+            raise failure(self.name, str(exc), level, infeasible=infeasible) from exc
         # quadprog's multipliers λ ≥ 0 satisfy Gx − a − Mλ = 0; taskqp's convention
         # (QPSolution) is Hx + g + A_eqᵀy + Cᵀz + z_box = 0, z > 0 on an upper side.
         k = dense.n_eq

@@ -81,11 +81,12 @@ def to_daqp(qp: DenseQP) -> DaqpArrays:
     )
     box_u = qp.ub if qp.has_bounds else np.zeros(0)
     box_l = qp.lb if qp.has_bounds else np.zeros(0)
-    bupper = clip_inf(np.concatenate([box_u, qp.b_eq, qp.u]))
-    blower = clip_inf(np.concatenate([box_l, qp.b_eq, qp.l]))
-    sense = np.zeros(bupper.size, dtype=np.intc)
+    # Both sides in one buffer, so that refresh_daqp clips them in one pass.
+    sides = clip_inf(np.concatenate([box_u, qp.b_eq, qp.u, box_l, qp.b_eq, qp.l]))
+    m = sides.size // 2
+    sense = np.zeros(m, dtype=np.intc)
     sense[box_u.size : box_u.size + qp.n_eq] = EQUALITY
-    return DaqpArrays(A, bupper, blower, sense)
+    return DaqpArrays(A, sides[:m], sides[m:], sense)
 
 
 def refresh_daqp(qp: DenseQP, arrays: DaqpArrays) -> None:
@@ -108,7 +109,9 @@ def refresh_daqp(qp: DenseQP, arrays: DaqpArrays) -> None:
     if nb:
         bu[:nb] = qp.ub
         bl[:nb] = qp.lb
-    # What clip_inf does, without np.clip's Python-level overhead.
-    for side in (bu, bl):
+    # What clip_inf does, without np.clip's Python-level overhead; `bu` and `bl` are
+    # the two halves of one buffer (to_daqp), clipped together.
+    both = bu.base if bu.base is not None and bu.base is bl.base else None
+    for side in (bu, bl) if both is None else (both,):
         np.minimum(side, INF, out=side)
         np.maximum(side, -INF, out=side)

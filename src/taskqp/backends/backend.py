@@ -48,6 +48,7 @@ class Backend:
         name: Name used by ``solver=...``.
         exact: True for active-set solvers (results exact to rounding), False
             for first-order ones (results within :attr:`tolerance`).
+        check_optimality: See below; first-order backends should keep it True.
         tolerance: Primal feasibility / optimality tolerance the backend is run
             at, relative to ``1 + max |finite rhs|``.
     """
@@ -55,6 +56,12 @@ class Backend:
     name: str = ""
     exact: bool = True
     tolerance: float = 1e-9
+    #: Hold answers that carry multipliers to the KKT conditions too (see
+    #: :func:`~taskqp.backends.checks.check_solution`); feasibility is always checked.
+    #: The built-in active-set backends of the control loop (daqp, kernel) set it False:
+    #: their x solves the KKT system of their active set by construction, and the test
+    #: costs ≈ 3 µs per level QP, ≈ 5 % of a Talos cascade step.
+    check_optimality: bool = True
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -96,7 +103,9 @@ class Backend:
         if type(answer) is not QPSolution:  # a backend written against the bare-x interface
             answer = QPSolution(np.asarray(answer, dtype=float).reshape(-1))
         try:
-            return check_solution(dense, answer, self.tolerance, self.name, level, self.exact)
+            return check_solution(
+                dense, answer, self.tolerance, self.name, level, self.exact, self.check_optimality
+            )
         except SolverError:
             self.discard(slot)
             raise

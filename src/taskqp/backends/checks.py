@@ -195,6 +195,7 @@ def check_solution(
     backend: str,
     level: int | None = None,
     exact: bool = False,
+    optimality: bool = True,
 ) -> QPSolution:
     """Return ``solution`` if it passes the checks every backend's answer goes through.
 
@@ -209,7 +210,9 @@ def check_solution(
        fails it even where it is feasible, as ``x = 0`` is on every level of
        the cascade.
 
-    A backend that reports no multipliers is held to step 1 only.
+    A backend that reports no multipliers, or a call with ``optimality=False``
+    (:attr:`Backend.check_optimality <taskqp.backends.backend.Backend.check_optimality>`),
+    is held to step 1 only.
 
     Raises:
         SolverError: no finite point, a violated constraint, or a KKT error
@@ -217,10 +220,16 @@ def check_solution(
     """
     verify(qp, solution.x, tolerance, backend, level)
     y_eq, z_in, z_box = solution.y_eq, solution.z_in, solution.z_box
-    if y_eq is None or z_in is None or (qp.has_bounds and z_box is None):
+    if not optimality or y_eq is None or z_in is None or (qp.has_bounds and z_box is None):
         return solution
-    measure = stationarity_error if exact else optimality_error
-    error = measure(qp, solution.x, y_eq, z_in, z_box)
+    if exact:
+        residual = _gradient_residual(qp, solution.x, y_eq, z_in, z_box)
+        # ‖r‖∞ ≤ ‖r‖₂ and the scale is >= 1: one dot product settles the common case.
+        if float(residual @ residual) <= tolerance * tolerance:
+            return solution
+        error = float(_largest(np.abs(residual), initial=0.0)) / _kkt_scale(qp, solution.x)
+    else:
+        error = optimality_error(qp, solution.x, y_eq, z_in, z_box)
     if not error <= tolerance:
         raise failure(
             backend,

@@ -50,6 +50,7 @@ class DaqpBackend(Backend):
 
     name = "daqp"
     exact = True
+    check_optimality = False  # exact by construction; see Backend.check_optimality
 
     def __init__(self, primal_tol: float = 1e-9, iter_limit: int = 10_000, **settings: Any):
         daqp_arrays.require()

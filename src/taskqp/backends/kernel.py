@@ -46,6 +46,7 @@ class KernelBackend(Backend):
     name = kernel.NAME
     exact = True
     tolerance = 1e-9
+    check_optimality = False  # exact by construction; see Backend.check_optimality
 
     def __init__(
         self, feasibility_tolerance: float = 1e-11, max_iterations: int = 0, **unknown: Any
