@@ -14,7 +14,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from _backends import KERNEL
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import taskqp as tq
@@ -325,11 +325,18 @@ def test_reported_multipliers_satisfy_stationarity_with_the_stated_signs(
     l, u = C @ x0 - rng.uniform(0.05, 0.2, m_in), C @ x0 + rng.uniform(0.05, 0.2, m_in)
     lb, ub = x0 - rng.uniform(0.05, 0.3, n), x0 + rng.uniform(0.05, 0.3, n)
     qp = QP(H, 5.0 * rng.standard_normal(n), A, A @ x0, C, l, u, lb, ub)
-    sol = get_backend(name).solution(qp)
+    backend = get_backend(name)
+    try:
+        sol = backend.solution(qp)
+    except SolverError as refusal:
+        # ProxQP calls some of these feasible QPs infeasible and refuses them (its
+        # limitation, documented with the backend); a refusal must not claim
+        # infeasibility, and too many would fail the test (hypothesis' filter check).
+        assert not backend.exact and not isinstance(refusal, tq.exceptions.InfeasibleError)
+        assume(False)
     if sol.y_eq is None:
         pytest.skip(f"{name} reports no multipliers")
-    exact = get_backend(name).exact
-    tol = 1e-7 if exact else 1e-4
+    tol = 1e-7 if backend.exact else 1e-4
     grad = H @ sol.x + qp.g + A.T @ sol.y_eq + C.T @ sol.z_in + sol.z_box
     assert np.max(np.abs(grad)) <= tol * (1.0 + np.max(np.abs(qp.g)))
     cx = C @ sol.x
@@ -337,3 +344,41 @@ def test_reported_multipliers_satisfy_stationarity_with_the_stated_signs(
         big = np.abs(z) > 1e-6
         assert np.all(np.abs(value - upper)[big & (z > 0)] <= 1e-6)
         assert np.all(np.abs(value - lower)[big & (z < 0)] <= 1e-6)
+
+
+# ----------------------------------------------------------------- the guide's example
+def test_the_guides_example_backend_registers_on_import_and_passes_the_shared_checks() -> None:
+    """docs/guides/quadprog_backend.py, as the "Add a backend" guide shows it."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "docs" / "guides" / "quadprog_backend.py"
+    spec = importlib.util.spec_from_file_location("quadprog_backend", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    try:
+        assert "quadprog_direct" in available_solvers(exact=True)
+        assert "quadprog_direct" in fallback_backends()
+        rng = np.random.default_rng(3)
+        for _ in range(20):
+            n = 5
+            M = rng.standard_normal((n, n))
+            x0 = rng.uniform(-0.3, 0.3, n)
+            A, C = rng.standard_normal((1, n)), rng.standard_normal((3, n))
+            l, u = C @ x0 - rng.uniform(0.05, 0.2, 3), C @ x0 + rng.uniform(0.05, 0.2, 3)
+            u[0] = np.inf  # one-sided row and bound: the example skips infinite sides
+            lb, ub = x0 - 0.2, x0 + 0.2
+            lb[1] = -np.inf
+            qp = QP(M @ M.T + np.eye(n), 4 * rng.standard_normal(n), A, A @ x0, C, l, u, lb, ub)
+            # solution() held its multipliers to stationarity; daqp is the second opinion.
+            sol = get_backend("quadprog_direct").solution(qp)
+            np.testing.assert_allclose(sol.x, get_backend("daqp").solve(qp), atol=1e-9)
+            assert sol.z_box is not None and sol.iterations >= 1
+        stack, constraints = _stack_with_limits()
+        v = tq.Solver(stack, solver="quadprog_direct", constraints=constraints).solve(
+            np.zeros(6), 0.01
+        )
+        reference = tq.Solver(stack, solver="daqp", constraints=constraints)
+        np.testing.assert_allclose(v, reference.solve(np.zeros(6), 0.01), atol=1e-9)
+    finally:
+        unregister_backend("quadprog_direct")

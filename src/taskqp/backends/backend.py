@@ -1,6 +1,6 @@
 """The one interface every QP backend implements.
 
-A backend solves dense problems of the form (:class:`~taskqp.backends.qp.QP`)
+A backend solves dense problems of the form (:class:`~taskqp.backends.qp.QP`)::
 
     minimise    ½ xᵀ H x + gᵀ x
     subject to  A_eq x = b_eq
@@ -48,7 +48,6 @@ class Backend:
         name: Name used by ``solver=...``.
         exact: True for active-set solvers (results exact to rounding), False
             for first-order ones (results within :attr:`tolerance`).
-        check_optimality: See below; first-order backends should keep it True.
         tolerance: Primal feasibility / optimality tolerance the backend is run
             at, relative to ``1 + max |finite rhs|``.
     """

@@ -61,7 +61,7 @@ _largest = np.maximum.reduce
 
 
 def feasibility_scale(qp: DenseQP) -> float:
-    """``1 + `` the largest finite right-hand side: tolerances are relative to it."""
+    """One plus the largest finite right-hand side in size: tolerances are relative to it."""
     rhs = np.abs(np.concatenate([qp.b_eq, qp.l, qp.u, qp.lb, qp.ub]))
     return 1.0 + float(_largest(np.where(rhs < np.inf, rhs, 0.0), initial=0.0))
 

@@ -30,6 +30,7 @@ from .errors import failure
 from .qp import QP, DenseQP
 from .solution import QPSolution
 
+_qpsolvers: Any
 try:
     import qpsolvers as _qpsolvers
 except ImportError:  # pragma: no cover - qpsolvers is a dependency

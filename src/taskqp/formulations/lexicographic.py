@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from ..backends.backend import QP
 from ..backends.backend import trusted_kwargs as _trusted
+from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
 from ..tasks.task import InequalityRows

@@ -18,8 +18,8 @@ from scipy.linalg import LinAlgError
 from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dpotrs as _dpotrs
 
-from ..backends.backend import QP
 from ..backends.backend import trusted_kwargs as _trusted
+from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError
 from .hard import HardSet, gather_hard, row_violation
