@@ -13,16 +13,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, FIRST_ORDER
 from test_backends import kkt_residual, random_qp
 
 import taskqp as tq
-from taskqp.backends import QP, available_solvers, get_backend
+from taskqp.backends import QP, get_backend
 from taskqp.backends.checks import constraint_violation
 from taskqp.backends.qp import prepare
 from taskqp.exceptions import InfeasibleError, SolverError
 
-NAMES = [n for n in (*KERNEL, "daqp", "proxqp", "osqp", "quadprog") if n in available_solvers()]
+NAMES = [*EXACT, *FIRST_ORDER]
 
 
 @pytest.mark.parametrize("name", NAMES)

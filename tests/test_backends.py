@@ -12,7 +12,7 @@ from __future__ import annotations
 import _qp_fixtures as fx
 import numpy as np
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, REGISTERED
 from scipy.optimize import lsq_linear
 
 import taskqp as tq
@@ -33,9 +33,10 @@ from taskqp.exceptions import (
     UnknownSolverError,
 )
 
-NATIVE = [*KERNEL, "daqp", "proxqp", "osqp"]
+NATIVE = REGISTERED
 WRAPPED = [f"qpsolvers:{s}" for s in tq.backends.qpsolvers.installed()]
-ALL = [*NATIVE, "quadprog", *WRAPPED]
+#: The registered backends, qpsolvers' active-set ones by plain name, and every qpsolvers solver.
+ALL = [*NATIVE, *(n for n in EXACT if n not in NATIVE), *WRAPPED]
 
 
 def _backend(name: str) -> Backend:

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, FIRST_ORDER
 
 import taskqp as tq
 from taskqp.testing import assert_closed_form_agrees, compare
 
-SOLVERS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
+SOLVERS = [*EXACT, *FIRST_ORDER]
 
 
 def _moved(cfg, frame, dp, rot=0.0):

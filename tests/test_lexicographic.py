@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, FIRST_ORDER
 from _reference import lexicographic_reference
 from hypothesis import given
 from hypothesis import strategies as st
@@ -14,8 +14,6 @@ from hypothesis import strategies as st
 import taskqp as tq
 from taskqp.exceptions import InfeasibleError
 
-EXACT = [*KERNEL, "daqp", "quadprog"]
-FIRST_ORDER = ["proxqp", "osqp"]
 ALL = EXACT + FIRST_ORDER
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 import pytest
-from _backends import KERNEL
+from _backends import FIRST_ORDER, REGISTERED_EXACT
 from _reference import lexicographic_reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -52,12 +52,10 @@ pytestmark = pytest.mark.filterwarnings("ignore::taskqp.limits.configuration.Out
 
 DT = 0.01
 EPS = 1e-9  # below every σ a draw keeps (filtered), so truncation is not in play
-EXACT = [*KERNEL, "daqp", "quadprog"]
-FIRST_ORDER = ["proxqp", "osqp"]
 #: Same draws on every CI run (the dev profile explores fresh ones).
 _settings = settings(derandomize=os.environ.get("HYPOTHESIS_PROFILE", "ci") == "ci")
 #: Backends that must solve every draw; the others may refuse with a SolverError.
-MUST_SOLVE = (*KERNEL, "daqp")
+MUST_SOLVE = tuple(REGISTERED_EXACT)
 
 
 @dataclass

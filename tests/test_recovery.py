@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, FIRST_ORDER
 
 import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
@@ -32,7 +32,7 @@ from taskqp.limits import ConfigurationLimit, VelocityLimit
 # These tests start outside the joint limits on purpose: the warning is expected there.
 pytestmark = pytest.mark.filterwarnings("ignore::taskqp.limits.configuration.OutsideLimitsWarning")
 
-BACKENDS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
+BACKENDS = [*EXACT, *FIRST_ORDER]
 METHODS = ["lexicographic", "weighted"]
 DT = 0.01
 STEPS = 5

@@ -28,13 +28,13 @@ import itertools
 import numpy as np
 import pinocchio as pin
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, FIRST_ORDER
 
 import taskqp as tq
 from taskqp.limits import ConfigurationLimit, VelocityLimit
 
 DT = 0.01
-BACKENDS = [*KERNEL, "daqp", "quadprog", "proxqp", "osqp"]
+BACKENDS = [*EXACT, *FIRST_ORDER]
 UR5_REGULAR = np.array([0.3, -1.2, 1.5, -1.0, 1.2, 0.3])
 
 

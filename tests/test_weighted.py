@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _backends import KERNEL
+from _backends import EXACT, FIRST_ORDER
 from hypothesis import given
 from hypothesis import strategies as st
 
 import taskqp as tq
 
-EXACT = [*KERNEL, "daqp", "quadprog"]
-ALL = [*EXACT, "proxqp", "osqp"]
+ALL = [*EXACT, *FIRST_ORDER]
 
 
 def wls(tasks, nv, lam):
