@@ -136,6 +136,9 @@ def test_a_backend_registered_outside_is_selectable_by_name_everywhere(outside, 
     assert main(["solvers"]) == 0
     out = " ".join(capsys.readouterr().out.split())
     assert "outside" in out and "a backend from another package" in out
+    made = len(outside)
+    assert main(["demo", "--method", "lexicographic", "--solver", "outside", "--steps", "3"]) == 0
+    assert len(outside) > made  # the command line made (and ran) the registered backend
 
 
 def test_the_cascade_falls_back_on_a_registered_exact_backend(outside) -> None:
