@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from .. import kernel
+from ..backends.registry import DEFAULT_BACKEND
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
 from ..problem import ProblemLayout
@@ -33,8 +34,9 @@ from .weighted import DEFAULT_DAMPING
 #: What the kernel promises on bounds and hard rows (its QP is exact to rounding).
 KERNEL_TOLERANCE = 1e-9
 
-#: Exact Python backend that re-solves a step the kernel could not finish.
-FALLBACK_BACKEND = "daqp"
+#: Exact Python backend that re-solves a step the kernel could not finish: the
+#: Python formulations' default (daqp).
+FALLBACK_BACKEND = DEFAULT_BACKEND
 
 
 class _KernelBackendInfo:
