@@ -60,8 +60,11 @@ def _check_method(method: str | None) -> None:
 def _check_solver(solver: str | None) -> None:
     if solver is None:
         return
+    from .backends.registry import backend_entry
+
     names = _solver_names()
-    if solver.lower() not in names and solver.lower() not in ("proxsuite",):
+    entry = backend_entry(solver)  # also finds aliases ("proxsuite")
+    if solver.lower() not in names and (entry is None or not entry.installed()):
         from .backends import install_hint
 
         raise _UsageError(
@@ -173,18 +176,16 @@ def _solvers() -> int:
     from rich.table import Table
 
     from .backends import DEFAULT_BACKEND
+    from .backends.registry import backend_entry
 
     table = Table(title="QP backends installed here (use with --solver)", title_justify="left")
     table.add_column("name")
     table.add_column("note")
     for name in _solver_names():
-        note = ""
-        if name == "kernel":
-            note = "default: the whole step in the compiled kernel"
-        elif name == DEFAULT_BACKEND:
+        entry = backend_entry(name) if not name.startswith("qpsolvers:") else None
+        note = entry.note if entry is not None else "through qpsolvers"
+        if name == DEFAULT_BACKEND:
             note = "default when the kernel is not built"
-        elif name.startswith("qpsolvers:"):
-            note = "through qpsolvers"
         table.add_row(name, note)
     _console().print(table)
     return 0
