@@ -24,13 +24,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from _hierarchy_family import mixed_problem  # noqa: E402
-from _kernel_cases import DT, gather, level_optimality, well_separated  # noqa: E402
+from _hierarchy_family import mixed_problem
+from _kernel_cases import DT, gather, level_optimality, well_separated
 
-import taskqp as tq  # noqa: E402
-from taskqp.backends import available_solvers  # noqa: E402
-from taskqp.exceptions import TaskqpError, UnsupportedError  # noqa: E402
-from taskqp.linalg import DEFAULT_EPS  # noqa: E402
+import taskqp as tq
+from taskqp.backends import available_solvers
+from taskqp.exceptions import TaskqpError, UnsupportedError
+from taskqp.linalg import DEFAULT_EPS
 
 
 def run(name: str, problems: int, native: bool = False, row_norm: bool = False) -> dict:

@@ -26,6 +26,17 @@ def all_finite(arr: np.ndarray) -> bool:
     return math.isfinite(total) or bool(np.isfinite(arr).all())
 
 
+def first_crossed(lower: np.ndarray, upper: np.ndarray) -> int | None:
+    """Index of the first entry whose lower side is above its upper side, or None.
+
+    The one test behind every "lower > upper" message (limits, inequality tasks,
+    boxes): each caller words its own error, naming its own rows. NaN compares
+    false, so NaN bounds are not reported here (the callers check them first).
+    """
+    crossed = np.flatnonzero(np.asarray(lower) > np.asarray(upper))
+    return int(crossed[0]) if crossed.size else None
+
+
 def plain(value: Any, digits: int = 6) -> str:
     """``value`` for a message: numbers as ``-1`` or ``0.25``, not ``np.float64(-1.0)``."""
     if isinstance(value, (bool, np.bool_)):

@@ -37,7 +37,7 @@ from ._validation import all_finite
 from .configuration import AnyConfiguration
 from .exceptions import StackError
 from .formulations.hard import HardSet
-from .formulations.rows import _rows_of, _weighted_rows
+from .formulations.rows import rows_of
 from .frame_rows import FrameBatch, batchable
 from .limits.box import Box, combine_limits, precedence_order
 from .stack import Stack
@@ -104,13 +104,7 @@ class LevelView:
 
 def _is_feedback(task: BaseTask) -> bool:
     """True for a task whose rows are Task's: ``b = −(gain/dt) e + b_ff``, ``A = J``."""
-    if not isinstance(task, Task):
-        return False
-    kind = type(task)
-    return (
-        kind.compute_rows is Task.compute_rows
-        and kind.compute_rows_unchecked is Task.compute_rows_unchecked
-    )
+    return isinstance(task, Task) and task.feedback_rows
 
 
 def _bounds_of(task: BaseTask, configuration: AnyConfiguration, dt: float) -> InequalityRows:
@@ -168,14 +162,12 @@ class ProblemLayout:
                     in_blocks.append(_Block(task, mi, mi + k, k, None))
                     mi += k
                 else:
-                    rows = _rows_of(task, configuration, dt)
-                    kept = _weighted_rows(task, rows.cost)
+                    rows = rows_of(task, configuration, dt)
+                    kept = task.weighted_rows(rows.cost)
                     k = rows.b.size if kept is None else kept.size
                     blk = _Block(task, m, m + k, rows.b.size, kept, rows.cost)
                     blk.feedback = _is_feedback(task)
-                    blk.feedforward = blk.feedback and (
-                        type(cast(Task, task)).compute_feedforward is not Task.compute_feedforward
-                    )
+                    blk.feedforward = blk.feedback and cast(Task, task).has_feedforward
                     eq_blocks.append(blk)
                     m += k
             self._eq.append(eq_blocks)
@@ -263,7 +255,7 @@ class ProblemLayout:
 
     def _recost(self, blk: _Block, cost: np.ndarray) -> None:
         """A task's cost changed: new weights, or a new layout if other rows now count."""
-        if not _same_rows(_weighted_rows(blk.task, cost), blk.kept):
+        if not _same_rows(blk.task.weighted_rows(cost), blk.kept):
             raise _LayoutChangedError
         blk.cost, blk.source = cost, blk.task.cost
         blk.refill = bool(cost.flags.writeable)
@@ -287,7 +279,7 @@ class ProblemLayout:
             if blk.feedback:  # the hot path: error and Jacobian straight into the block
                 e, J = task.compute_error_and_jacobian(configuration)  # type: ignore[attr-defined]
                 if getattr(J, "shape", None) != (blk.rows, self.nv) or len(e) != blk.rows:
-                    _rows_of(task, configuration, dt)  # raises the task's ShapeError
+                    rows_of(task, configuration, dt)  # raises the task's ShapeError
                     raise _LayoutChangedError
                 gain = -task.gain / dt  # type: ignore[attr-defined]
                 if k is None:
@@ -305,7 +297,7 @@ class ProblemLayout:
                 if task.cost is not blk.source or blk.refill:
                     self._recost(blk, task.row_costs(blk.rows))
                 continue
-            rows = _rows_of(task, configuration, dt)
+            rows = rows_of(task, configuration, dt)
             if rows.b.size != blk.rows:
                 raise _LayoutChangedError
             blk.A[...] = rows.A if k is None else rows.A[k]  # type: ignore[index]
@@ -315,7 +307,7 @@ class ProblemLayout:
         A, b = self.A, self.b
         if not (all_finite(A) and all_finite(b)):
             for blk in self._framed + self._blocks:
-                check_finite_rows(blk.task, _rows_of(blk.task, configuration, dt))
+                check_finite_rows(blk.task, rows_of(blk.task, configuration, dt))
         for blk in self._in_blocks:
             bounds = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
             self.cost[blk.start : blk.stop] = bounds.cost

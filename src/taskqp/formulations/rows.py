@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from ..configuration import AnyConfiguration
@@ -9,15 +11,17 @@ from ..stack import Level
 from ..tasks.task import (
     BaseTask,
     InequalityRows,
+    InequalityTask,
     Task,
     TaskRows,
     check_finite_rows,
 )
 
 
-def _rows_of(task: BaseTask, configuration: AnyConfiguration, dt: float) -> TaskRows:
-    # Tasks that keep Task's compute_rows let the caller check finiteness on the stack.
-    if type(task).compute_rows is Task.compute_rows:
+def rows_of(task: BaseTask, configuration: AnyConfiguration, dt: float) -> TaskRows:
+    """An equality task's rows; Task's own rows unchecked (the caller checks the stack)."""
+    task = cast(Task, task)
+    if task.feedback_rows:
         return task.compute_rows_unchecked(configuration, dt)
     return task.compute_rows(configuration, dt)
 
@@ -36,11 +40,11 @@ def level_equality_rows(
     for task in level.tasks:
         if task.is_inequality:
             continue
-        r = _rows_of(task, configuration, dt)
+        r = rows_of(task, configuration, dt)
         # Rows of cost zero (e.g. a frame task's position when only its orientation
         # counts) add nothing to any objective: leaving them out keeps every
         # factorisation of the level smaller.
-        k = _weighted_rows(task, r.cost)
+        k = task.weighted_rows(r.cost)
         m += r.b.size if k is None else k.size
         tasks.append(task)
         rows.append(r)
@@ -69,22 +73,6 @@ def level_equality_rows(
         for task, r in zip(tasks, rows, strict=True):
             check_finite_rows(task, r)
     return A, b, rows
-
-
-def _weighted_rows(task: BaseTask, cost: np.ndarray) -> np.ndarray | None:
-    """Indices of the rows with a nonzero cost, or None when every row counts.
-
-    Kept on the task for a read-only cost vector (what ``check_nonnegative``
-    and the tasks' setters store, which cannot change behind our back); a
-    writable vector a subclass supplies is looked at afresh every step.
-    """
-    cached = getattr(task, "_weighted_rows_cache", None)
-    if cached is not None and cached[0] is cost:
-        return cached[1]
-    kept = None if cost.all() else np.flatnonzero(cost)
-    if not cost.flags.writeable:
-        task._weighted_rows_cache = (cost, kept)
-    return kept
 
 
 def stack_inequalities(
@@ -117,4 +105,8 @@ def level_inequality_rows(
     level: Level, configuration: AnyConfiguration, dt: float
 ) -> list[InequalityRows]:
     """Bounds of a level's inequality tasks."""
-    return [t.compute_bounds(configuration, dt) for t in level.tasks if t.is_inequality]
+    return [
+        cast(InequalityTask, t).compute_bounds(configuration, dt)
+        for t in level.tasks
+        if t.is_inequality
+    ]

@@ -14,12 +14,13 @@ An inequality task gives ``lower ≤ A v ≤ upper``.
 
 from __future__ import annotations
 
-from abc import abstractmethod
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
-from .._validation import as_float_array, check_gain, check_nonnegative
+from .._validation import as_float_array, check_gain, check_nonnegative, first_crossed
 from ..configuration import AnyConfiguration, as_configuration
 from ..exceptions import NonFiniteError, ShapeError, TaskDefinitionError
 
@@ -50,6 +51,10 @@ class InequalityRows:
     name: str = ""
 
 
+#: The two kinds of task, defined below (BaseTask's subclass hook skips them).
+_KINDS = ("Task", "InequalityTask")
+
+
 def _check_shapes(task: BaseTask, A: np.ndarray, nv: int, *vectors: np.ndarray) -> None:
     if A.ndim != 2 or A.shape[1] != nv:
         raise ShapeError(
@@ -69,11 +74,52 @@ def check_finite_rows(task: BaseTask, rows: TaskRows) -> None:
         raise NonFiniteError(f"task {task.name!r} produced NaN or inf rows")
 
 
-class BaseTask:
-    """What every task has: a name and a cost."""
+class BaseTask(ABC):  # noqa: B024 (the abstract methods are its two kinds')
+    """What every task has: a name and a cost.
 
-    #: Inequality tasks set this to True.
-    is_inequality: bool = False
+    Not subclassed directly: a task derives from :class:`Task` (rows ``A v ≈ b``)
+    or :class:`InequalityTask` (rows ``lower ≤ A v ≤ upper``), and each of the two
+    names the one method a subclass must provide. A class that lacks it is refused
+    when it is defined (:class:`~taskqp.exceptions.TaskDefinitionError`), not at
+    the first solve. An intermediate base meant to be subclassed further says so
+    with ``class MyBase(Task, abstract=True)``.
+    """
+
+    #: True for :class:`InequalityTask` and its subclasses; set by the base class
+    #: (a task chooses its kind by the class it derives from, not by this flag).
+    is_inequality: ClassVar[bool] = False
+
+    def __init_subclass__(cls, abstract: bool = False, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.__module__ == __name__ and cls.__name__ in _KINDS:
+            return  # Task and InequalityTask themselves
+        if not issubclass(cls, (Task, InequalityTask)):
+            raise TaskDefinitionError(
+                f"task class {cls.__name__} derives from BaseTask directly; derive from "
+                "taskqp.Task (rows A v ≈ b, from an error and its Jacobian) or "
+                "taskqp.InequalityTask (rows lower ≤ A v ≤ upper)"
+            )
+        if cls.is_inequality is not issubclass(cls, InequalityTask):
+            raise TaskDefinitionError(
+                f"task class {cls.__name__} sets is_inequality={cls.is_inequality}; the flag "
+                "follows the base class: derive from InequalityTask for inequality rows"
+            )
+        cls._complete_contract()
+        if abstract:
+            return
+        missing = sorted(
+            name for name in _REQUIRED[cls.is_inequality] if _is_abstract(getattr(cls, name))
+        )
+        if missing:
+            raise TaskDefinitionError(cls._missing_message(missing))
+
+    @classmethod  # noqa: B027 (an empty hook each kind fills in)
+    def _complete_contract(cls) -> None:
+        """Fill the required method from an older spelling of it (see the subclasses)."""
+
+    @classmethod
+    def _missing_message(cls, missing: list[str]) -> str:
+        return f"task class {cls.__name__} does not define {', '.join(missing)}"
 
     def __init__(self, cost: float | np.ndarray = 1.0, name: str | None = None) -> None:
         self.name = name or type(self).__name__
@@ -103,6 +149,22 @@ class BaseTask:
         self._row_costs_cache = (self.cost, m, out)
         return out
 
+    def weighted_rows(self, cost: np.ndarray) -> np.ndarray | None:
+        """Indices of the rows of ``cost`` (one per row) that are nonzero; None when all are.
+
+        Rows of cost zero add nothing to any objective, so the formulations leave
+        them out. The answer is kept for a read-only cost vector (what
+        :meth:`row_costs` and the tasks' setters give, which cannot change behind
+        the task's back); a writable vector is looked at afresh at every call.
+        """
+        cached = getattr(self, "_weighted_rows_cache", None)
+        if cached is not None and cached[0] is cost:
+            return cached[1]
+        kept = None if cost.all() else np.flatnonzero(cost)
+        if not cost.flags.writeable:
+            self._weighted_rows_cache = (cost, kept)
+        return kept
+
     def set_cost(self, cost: float | np.ndarray) -> None:
         """Change the cost (scalar or one per row, >= 0)."""
         self.cost = check_nonnegative(cost, "cost", self.name)
@@ -111,12 +173,19 @@ class BaseTask:
         return f"{type(self).__name__}(name={self.name!r})"
 
 
+def _is_abstract(method: Any) -> bool:
+    return bool(getattr(method, "__isabstractmethod__", False))
+
+
 class Task(BaseTask):
     """An equality task: error ``e(q)`` (size m) and Jacobian ``J(q) = ∂e/∂q`` (m x nv).
 
-    Subclasses implement :meth:`compute_error` and :meth:`compute_jacobian`;
-    the base turns them into rows. Tasks whose rows are not an error feedback
-    (constant rows, gradients) override :meth:`compute_rows` instead.
+    The one method a subclass provides is :meth:`compute_error_and_jacobian`;
+    the base turns its answer into rows ``A = J``, ``b = b_ff − (gain/dt) e``.
+    Writing :meth:`compute_error` and :meth:`compute_jacobian` instead is the same
+    contract in two halves: the base then combines them. Optional hooks:
+    :meth:`compute_feedforward` (a ``b_ff``), and :meth:`compute_rows` for tasks
+    whose rows are not an error feedback (constant rows, gradients).
 
     Args:
         cost: Row cost, a scalar or one per row (>= 0). Unitless weight; its
@@ -128,6 +197,45 @@ class Task(BaseTask):
     ``compute_rows`` and ``compute_error_and_jacobian`` accept a configuration
     or, for tasks that need no robot, a plain joint vector ``q``.
     """
+
+    #: The class keeps Task's rows (``A = J``, ``b = b_ff − (gain/dt) e``), so a
+    #: formulation may write ``e`` and ``J`` straight into its own buffers. Set
+    #: when the class is defined: False once it overrides ``compute_rows``.
+    feedback_rows: ClassVar[bool] = True
+    #: The class overrides :meth:`compute_feedforward` (set when it is defined).
+    has_feedforward: ClassVar[bool] = False
+
+    @classmethod
+    def _complete_contract(cls) -> None:
+        cls.feedback_rows = (
+            cls.compute_rows is Task.compute_rows
+            and cls.compute_rows_unchecked is Task.compute_rows_unchecked
+        )
+        cls.has_feedforward = cls.compute_feedforward is not Task.compute_feedforward
+        if _is_abstract(cls.compute_error_and_jacobian) and not cls._halves_missing():
+            # The two-method spelling: the base combines the halves.
+            cls.compute_error_and_jacobian = Task._error_and_jacobian_from_halves  # type: ignore[method-assign]
+
+    @classmethod
+    def _halves_missing(cls) -> list[str]:
+        return [
+            name
+            for name in ("compute_error", "compute_jacobian")
+            if getattr(cls, name) is getattr(Task, name)
+        ]
+
+    @classmethod
+    def _missing_message(cls, missing: list[str]) -> str:
+        halves = cls._halves_missing()
+        defined = {"compute_error", "compute_jacobian"} - set(halves)
+        half = f" It defines {defined.pop()} but not {halves[0]}." if defined else ""
+        return (
+            f"task class {cls.__name__} does not define compute_error_and_jacobian"
+            "(configuration) -> (error, jacobian), the method every taskqp.Task provides "
+            f"(or its two halves, compute_error and compute_jacobian).{half} If "
+            f"{cls.__name__} is a base for other tasks, declare it with "
+            f"class {cls.__name__}(..., abstract=True)"
+        )
 
     def __init__(
         self, cost: float | np.ndarray = 1.0, gain: float = 1.0, name: str | None = None
@@ -149,19 +257,30 @@ class Task(BaseTask):
         self.gain = gain
 
     @abstractmethod
-    def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
-        """Task error ``e(q)`` (size m) at the configuration."""
-
-    @abstractmethod
-    def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
-        """Jacobian ``∂e/∂q`` (m x nv) in the tangent space."""
-
     def compute_error_and_jacobian(
         self, configuration: AnyConfiguration
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Both at once (what the rows need); a task whose two share work overrides this."""
+        """The error ``e(q)`` (size m) and its Jacobian ``∂e/∂q`` (m x nv, tangent space).
+
+        The one method a task must provide (or its two halves,
+        :meth:`compute_error` and :meth:`compute_jacobian`). It runs once per
+        task and control step; units are the task's (m, rad, ...).
+        """
+
+    def _error_and_jacobian_from_halves(
+        self, configuration: AnyConfiguration
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Both halves at once, for a task that defines them separately."""
         configuration = as_configuration(configuration)
         return self.compute_error(configuration), self.compute_jacobian(configuration)
+
+    def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
+        """Task error ``e(q)`` (size m) at the configuration."""
+        return self.compute_error_and_jacobian(as_configuration(configuration))[0]
+
+    def compute_jacobian(self, configuration: AnyConfiguration) -> np.ndarray:
+        """Jacobian ``∂e/∂q`` (m x nv) in the tangent space."""
+        return self.compute_error_and_jacobian(as_configuration(configuration))[1]
 
     def compute_feedforward(self, configuration: AnyConfiguration) -> np.ndarray | None:
         """Feed-forward term ``b_ff`` (size m), or None."""
@@ -184,7 +303,7 @@ class Task(BaseTask):
         e, A = self.compute_error_and_jacobian(configuration)
         e, A = as_float_array(e), as_float_array(A)
         b = e * (-self.gain / dt)
-        if type(self).compute_feedforward is not Task.compute_feedforward:
+        if self.has_feedforward:
             ff = self.compute_feedforward(configuration)
             if ff is not None:
                 b = b + ff
@@ -195,13 +314,40 @@ class Task(BaseTask):
 
 
 class InequalityTask(BaseTask):
-    """An inequality task ``lower ≤ A v ≤ upper``; as a priority level, violations are slacks."""
+    """An inequality task ``lower ≤ A v ≤ upper``; as a priority level, violations are slacks.
+
+    The one method a subclass provides is :meth:`compute_inequality`; the base
+    checks its rows in :meth:`compute_bounds`, which is what the formulations call.
+    """
 
     is_inequality = True
 
+    @classmethod
+    def _complete_contract(cls) -> None:
+        if (
+            _is_abstract(cls.compute_inequality)
+            and cls.compute_bounds is not InequalityTask.compute_bounds
+        ):
+            # A class that gives its (already checked) rows through compute_bounds.
+            cls.compute_inequality = InequalityTask._inequality_from_bounds  # type: ignore[method-assign]
+
+    @classmethod
+    def _missing_message(cls, missing: list[str]) -> str:
+        return (
+            f"task class {cls.__name__} does not define compute_inequality(configuration, dt) "
+            "-> InequalityRows, the method every taskqp.InequalityTask provides. If "
+            f"{cls.__name__} is a base for other tasks, declare it with "
+            f"class {cls.__name__}(..., abstract=True)"
+        )
+
     @abstractmethod
     def compute_inequality(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
-        """Rows and bounds at the configuration."""
+        """Rows and bounds at the configuration (rows in 1/s of the task's unit per v)."""
+
+    def _inequality_from_bounds(
+        self, configuration: AnyConfiguration, dt: float
+    ) -> InequalityRows:
+        return self.compute_bounds(configuration, dt)
 
     def compute_bounds(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
         """Validated :meth:`compute_inequality` (a plain ``q`` is accepted as a configuration)."""
@@ -218,8 +364,8 @@ class InequalityTask(BaseTask):
             or np.any(np.isnan(rows.upper))
         ):
             raise NonFiniteError(f"inequality task {self.name!r} produced NaN rows or bounds")
-        if np.any(rows.lower > rows.upper):
-            i = int(np.flatnonzero(rows.lower > rows.upper)[0])
+        i = first_crossed(rows.lower, rows.upper)
+        if i is not None:
             raise TaskDefinitionError(
                 f"inequality task {self.name!r}: row {i} has lower {rows.lower[i]:.6g} > upper "
                 f"{rows.upper[i]:.6g}"
@@ -227,3 +373,7 @@ class InequalityTask(BaseTask):
         if not rows.name:
             rows.name = self.name
         return rows
+
+
+#: The method each kind must provide, by ``is_inequality``.
+_REQUIRED = {False: ("compute_error_and_jacobian",), True: ("compute_inequality",)}
