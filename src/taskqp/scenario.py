@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ._joints import one_dof_indices
 from .configuration import Configuration
-from .costs._joints import scalar_joint_indices
 from .exceptions import ScenarioError, SolverError, TaskqpError
 from .robot import Robot
 from .solve import METHODS, Solver
@@ -438,11 +438,7 @@ class JointLimits:
     @classmethod
     def of(cls, scenario: Scenario, cfg: Configuration) -> JointLimits:
         model = cfg.model
-        iq, iv = scalar_joint_indices(cfg)
-        names = []
-        for j in range(1, model.njoints):
-            if model.joints[j].nq == 1 and model.joints[j].nv == 1:
-                names.append(str(model.names[j]))
+        iq, iv, names = one_dof_indices(cfg)
         v_max = np.asarray(model.velocityLimit, dtype=float)[iv]
         q_lower = np.asarray(model.lowerPositionLimit, dtype=float)[iq]
         q_upper = np.asarray(model.upperPositionLimit, dtype=float)[iq]

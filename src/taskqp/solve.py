@@ -22,6 +22,7 @@ from .exceptions import (
 )
 from .limits.box import check_limits
 from .limits.configuration import OutsideLimitsWarning
+from .limits.limit import Limit
 from .linalg import DEFAULT_EPS
 from .stack import Stack, as_stack
 
@@ -121,11 +122,7 @@ class Solver:
         self.backend_options = dict(backend_options or {})
         self.method = _check_method(method)
         self.solver_name = solver
-        self.limits = list(limits or [])
-        #: Limits that need the last velocity (AccelerationLimit), asked once.
-        self._remember = [
-            f for f in (getattr(lim, "set_previous_velocity", None) for lim in self.limits) if f
-        ]
+        self.limits: list[Limit] = list(limits or [])
         self.constraints = list(constraints or [])
         check_limits(self.limits)
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
@@ -134,10 +131,8 @@ class Solver:
         self._impl: Any = None
         self.last_velocity: np.ndarray | None = None
         self.last_result: Any = None
-        #: Limits that report a start outside the joint range (ConfigurationLimit).
-        self._ranges = [lim for lim in self.limits if hasattr(lim, "outside_range")]
         #: Check the range at the next solve: the first one, then each while outside.
-        self._check_range = bool(self._ranges)
+        self._check_range = bool(self.limits)
         self._warned_outside = False
         if self.method.startswith("nullspace"):
             if self.limits or self.constraints:
@@ -261,8 +256,8 @@ class Solver:
                 "please report it with the stack and configuration"
             )
         self.last_velocity = v
-        for remember in self._remember:
-            remember(v)
+        for limit in self.limits:
+            limit.set_previous_velocity(v)
         if self._check_range:
             self._report_range(cfg)
         return v
@@ -274,7 +269,7 @@ class Solver:
         every step while some joint is still outside, so that a control loop
         inside its limits pays for the check once.
         """
-        outside = [entry for lim in self._ranges for entry in lim.outside_range(cfg)]
+        outside = [entry for lim in self.limits for entry in lim.outside_range(cfg)]
         self._check_range = bool(outside)
         if self.last_result is not None:
             self.last_result.outside_limits = outside
@@ -296,14 +291,12 @@ class Solver:
         (``last_result.outside_limits``); the warning stays once per solver.
         """
         self.last_velocity = None
-        self._check_range = bool(self._ranges)
+        self._check_range = bool(self.limits)
         backend = getattr(self._impl, "backend", None)
         if backend is not None:
             backend.reset()
         for limit in self.limits:
-            forget = getattr(limit, "reset", None)  # AccelerationLimit: start again from rest
-            if forget is not None:
-                forget()
+            limit.reset()
 
 
 def solve(

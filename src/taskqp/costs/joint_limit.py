@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from .._joints import one_dof_indices
 from .._validation import as_finite_vector
 from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import LimitError
-from ._joints import scalar_joint_indices
 from .cost import Cost
 
 
@@ -65,7 +65,7 @@ class JointLimitCost(Cost):
         center = self.q_center if self.q_center is not None else 0.5 * (lo + hi)
         if center.size != nq:
             raise LimitError(f"JointLimitCost: q_center has {center.size} entries, nq={nq}")
-        iq, iv = scalar_joint_indices(configuration)
+        iq, iv, _ = one_dof_indices(configuration)
         span = hi[iq] - lo[iq]
         finite = np.isfinite(span) & (span > 0) & (np.abs(span) < 1e100)
         iq, iv, span = iq[finite], iv[finite], span[finite]

@@ -29,12 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import first_crossed
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ..tasks.task import BaseTask
 from .limit import Limit
-
-_DEFAULT_PRECEDENCE = 2
 
 
 class _Sources(Sequence):
@@ -123,7 +122,7 @@ class Box:
 
 
 def _name(limit: Limit, index: int) -> str:
-    return getattr(limit, "name", "") or f"{type(limit).__name__}#{index}"
+    return limit.name or f"{type(limit).__name__}#{index}"
 
 
 def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: float) -> Box:
@@ -151,10 +150,11 @@ def check_limits(limits: Sequence[Limit]) -> None:
                 "(ConfigurationLimit, VelocityLimit, AccelerationLimit). Hold a task as a hard "
                 f"constraint with constraints=[{limit.name}] or put it in a level of the stack"
             )
-        if not callable(getattr(limit, "compute_bounds", None)):
+        if not isinstance(limit, Limit):
             raise LimitError(
                 f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
-                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
+                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max), or an "
+                "instance of a subclass of taskqp.limits.Limit (it defines compute_bounds)"
             )
 
 
@@ -167,7 +167,7 @@ def precedence_order(limits: Sequence[Limit]) -> list[tuple[int, Limit]]:
     check_limits(limits)
     return sorted(
         enumerate(limits),
-        key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
+        key=lambda item: (item[1].precedence, item[0]),
     )
 
 
@@ -183,7 +183,7 @@ def combine_limits(
     parts: list[tuple[int, np.ndarray, np.ndarray]] = []
     for index, limit in ordered:
         lo, hi = limit.compute_bounds(configuration, dt)
-        if not (getattr(limit, "fresh_bounds", False) and type(lo) is np.ndarray):
+        if not (limit.fresh_bounds and type(lo) is np.ndarray):
             # Copies: the sources are worked out later, from bounds a limit may reuse as
             # buffers (the built-in limits return new float arrays: fresh_bounds).
             lo = np.array(lo, dtype=float).reshape(-1)
@@ -196,7 +196,7 @@ def combine_limits(
         if not (lo <= hi).all():  # false for NaN as well as for crossed sides
             if np.isnan(lo).any() or np.isnan(hi).any():
                 raise LimitError(f"limit {_name(limit, index)!r} returned NaN bounds")
-            i = int(np.flatnonzero(lo > hi)[0])
+            i = first_crossed(lo, hi) or 0  # some side crossed, and none is NaN
             raise LimitError(
                 f"limit {_name(limit, index)!r} returned lower {lo[i]:.6g} > upper {hi[i]:.6g} "
                 f"at v[{i}]"

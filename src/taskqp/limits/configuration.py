@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_dt, plain
+from .._validation import check_dt, first_crossed, plain
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ._joints import finite_or_inf, one_dof_indices
@@ -89,9 +89,8 @@ class ConfigurationLimit(Limit):
 
     @staticmethod
     def _check_order(lo: np.ndarray, hi: np.ndarray, names: list[str]) -> None:
-        crossed = np.flatnonzero(lo > hi)
-        if crossed.size:
-            i = int(crossed[0])
+        i = first_crossed(lo, hi)
+        if i is not None:
             raise LimitError(
                 f"ConfigurationLimit: joint {names[i]!r} has q_min {lo[i]:.6g} > q_max "
                 f"{hi[i]:.6g}; fix the limits (URDF or the arrays passed)"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_gain
+from .._validation import check_gain, first_crossed
 from ..configuration import AnyConfiguration
 from ..exceptions import NonFiniteError, ShapeError, TaskDefinitionError
 from .task import InequalityRows, InequalityTask
@@ -47,8 +47,11 @@ class ComBoxTask(InequalityTask):
             raise ShapeError(f"{self.name!r}: lower and upper must have 3 entries (x, y, z)")
         if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
             raise NonFiniteError(f"{self.name!r}: the box holds NaN")
-        if np.any(lo > hi):
-            raise TaskDefinitionError(f"{self.name!r}: lower {lo} > upper {hi} on some axis")
+        i = first_crossed(lo, hi)
+        if i is not None:
+            raise TaskDefinitionError(
+                f"{self.name!r}: on axis {'xyz'[i]}, lower {lo[i]:.6g} > upper {hi[i]:.6g} (m)"
+            )
         self.lower, self.upper = lo, hi
 
     def compute_inequality(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import as_finite_matrix
+from .._validation import as_finite_matrix, first_crossed
 from ..configuration import AnyConfiguration
 from ..exceptions import NonFiniteError, ShapeError, TaskDefinitionError
 from .task import InequalityRows, InequalityTask
@@ -48,9 +48,8 @@ class LinearInequalityTask(InequalityTask):
         m = self.A.shape[0]
         self.lower = _bound(lower, m, -np.inf, f"lower of {self.name!r}")
         self.upper = _bound(upper, m, np.inf, f"upper of {self.name!r}")
-        crossed = np.flatnonzero(self.lower > self.upper)
-        if crossed.size:
-            i = int(crossed[0])
+        i = first_crossed(self.lower, self.upper)
+        if i is not None:
             raise TaskDefinitionError(
                 f"{self.name!r}: row {i} has lower {self.lower[i]:.6g} > upper "
                 f"{self.upper[i]:.6g}; swap or fix the bounds"
