@@ -101,7 +101,7 @@ def soak(
         constraints=list(scenario.constraints),
         **{**scenario.options, "fast_path": fast_path},
     )
-    backend = solver._impl.backend
+    backend = solver.backend
     cfg = scenario.initial_configuration()
     model = scenario.robot.model
     dt = scenario.dt

@@ -113,7 +113,7 @@ def test_batched_frame_rows_equal_frame_task_rows(robot_name, rng, request):
         q = np.clip(q, robot.model.lowerPositionLimit, robot.model.upperPositionLimit)
         cfg.update(q)
         solver.solve(cfg, dt)
-        layout = solver._impl.layout
+        layout = solver.layout
         assert layout._frames is not None and len(layout._frames.tasks) == len(tasks)
         for k, level in enumerate(stack):
             A_ref, b_ref, _ = level_equality_rows(level, cfg, dt)

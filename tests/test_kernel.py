@@ -714,7 +714,7 @@ def test_custom_tasks_run_on_the_kernel(seed):
     solver = tq.Solver(stack, limits=limits)
     cfg = tq.JointSpaceConfiguration(np.full(nv, 0.1))
     solver.solve(cfg, DT)
-    layout = solver._impl.layout
+    layout = solver.layout
     for k, level in enumerate(stack):
         A, b = layout.level(k).weighted
         A_ref, b_ref, _ = level_equality_rows(level, cfg, DT)
@@ -948,7 +948,7 @@ def test_kernel_by_name_with_kernel():
 
 # ============================================================ 8. the layout
 def _assert_layout_matches(solver, stack, constraints, cfg, dt):
-    layout = solver._impl.layout
+    layout = solver.layout
     assert layout.levels == len(stack)
     for k, level in enumerate(stack):
         view = layout.level(k)
@@ -991,7 +991,7 @@ def test_layout_holds_the_gathered_rows(talos):
         _assert_layout_matches(solver, stack, soles, cfg, dt)
         cfg.integrate_inplace(v, dt)
     # base and torso have position_cost 0: their three linear rows have no block
-    assert solver._impl.layout.level(1).A.shape[0] == 6 + 6 + 3 + 3
+    assert solver.layout.level(1).A.shape[0] == 6 + 6 + 3 + 3
 
 
 def test_zero_cost_rows_recompile_the_layout(panda):
@@ -1013,7 +1013,7 @@ def test_zero_cost_rows_recompile_the_layout(panda):
         hand.set_target(moved(start, [0.0, 2e-3 * i, 1e-3 * i]))
         v = compare_step(stack, cfg, limits, [], kernel_solver, reference, DT, tally, f"change {i}")
         _assert_layout_matches(kernel_solver, stack, [], cfg, DT)
-        rows.append(kernel_solver._impl.layout.level(0).A.shape[0])
+        rows.append(kernel_solver.layout.level(0).A.shape[0])
         cfg.integrate_inplace(v, DT)
     assert rows == [6, 3, 3, 4, 6]
     assert tally.closed_form == len(changes)

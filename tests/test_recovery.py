@@ -145,7 +145,7 @@ def _promised(start: Start, excess: np.ndarray) -> np.ndarray:
 
 
 def _tolerance(solver: tq.Solver) -> float:
-    return max(1e-9, 10 * solver._impl.backend.tolerance)
+    return max(1e-9, 10 * solver.backend.tolerance)
 
 
 @pytest.mark.parametrize("where", ["outside", "on"])

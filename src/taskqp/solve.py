@@ -230,6 +230,15 @@ class Solver:
         """
         return getattr(self._impl, "layout", None)
 
+    @property
+    def backend(self) -> Any:
+        """The QP backend the formulation solves with (None for the closed form).
+
+        Its ``name``, ``exact`` and ``tolerance`` say which solver answered and how
+        closely; for the compiled kernel it describes the kernel.
+        """
+        return getattr(self._impl, "backend", None)
+
     def solve(self, configuration: AnyConfiguration | Any, dt: float) -> np.ndarray:
         """Joint velocity (nv, rad/s or m/s) that realises the stack at ``configuration``.
 
@@ -292,9 +301,8 @@ class Solver:
         """
         self.last_velocity = None
         self._check_range = bool(self.limits)
-        backend = getattr(self._impl, "backend", None)
-        if backend is not None:
-            backend.reset()
+        if self.backend is not None:
+            self.backend.reset()
         for limit in self.limits:
             limit.reset()
 

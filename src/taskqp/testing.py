@@ -95,7 +95,7 @@ def weighted_least_squares(
 def _tolerance(solver: Any, atol: float | None) -> float:
     if atol is not None:
         return atol
-    backend = solver._impl.backend
+    backend = solver.backend
     return 1e-8 if backend.exact else max(1e-6, 1e3 * backend.tolerance)
 
 
@@ -178,7 +178,7 @@ def compare(
             out.runs.append(
                 Agreement(
                     method,
-                    solver._impl.backend.name,
+                    solver.backend.name,
                     v,
                     reference_v,
                     list(res.active) if res else [],

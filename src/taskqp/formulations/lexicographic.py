@@ -29,7 +29,7 @@ determine, so it never biases the level's own optimum when nothing is active.
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Hashable, Sequence
 from typing import Any
 
 import numpy as np
@@ -199,6 +199,22 @@ class LexicographicQP:
             state, hard.E, hard.d, ineq, self.owner.eps, slot, "constraints", result
         )
         return state, report
+
+    def constraints_hold(
+        self, configuration: AnyConfiguration, dt: float, constraints: Sequence[Any]
+    ) -> bool:
+        """Whether ``constraints`` (some of the owner's) can hold within its limits alone.
+
+        Solves the hard level of those constraints only, as :meth:`solve` does for
+        all of them; what :func:`~taskqp.formulations.diagnose.conflicting_constraints`
+        asks of subsets to name the culprits of an infeasible step.
+        """
+        hard = gather_hard(configuration, dt, self.owner.limits, list(constraints))
+        try:
+            _, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
+        except (InfeasibleError, SolverError):
+            return False
+        return report is None or self._held(report)
 
     def _held(self, report: LevelReport) -> bool:
         """The hard level's residual and slack are within :meth:`_hard_tolerance`."""
