@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import difflib
 import itertools
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -283,7 +283,64 @@ class JointSpaceConfiguration:
         return f"JointSpaceConfiguration(n={self.nq})"
 
 
-AnyConfiguration = Configuration | JointSpaceConfiguration
+class AnyConfiguration(Protocol):
+    """What tasks, limits and formulations may read of a configuration.
+
+    :class:`Configuration` (a robot model) and :class:`JointSpaceConfiguration`
+    (a plain joint vector, whose model queries raise UnsupportedError) both
+    provide it; a task written against this interface runs on either one that
+    has what it asks for.
+    """
+
+    #: Size of ``q`` and of ``v``.
+    nq: int
+    nv: int
+
+    @property
+    def robot(self) -> Robot | None:
+        """The robot (None for a plain joint vector)."""
+
+    @property
+    def model(self) -> Any:
+        """The ``pin.Model`` (None for a plain joint vector)."""
+
+    @property
+    def q(self) -> np.ndarray:
+        """Read-only copy of the configuration (size nq)."""
+
+    @property
+    def has_model(self) -> bool:
+        """Whether frame, CoM and model-limit queries are available."""
+
+    def update(self, q: Any) -> None:
+        """Move to ``q`` (size nq)."""
+
+    def integrate(self, v: Any, dt: float) -> np.ndarray:
+        """Configuration reached by applying ``v`` (size nv) for ``dt`` s."""
+
+    def integrate_inplace(self, v: Any, dt: float) -> None:
+        """Apply ``v`` for ``dt`` s."""
+
+    def actuated_velocity_indices(self) -> np.ndarray:
+        """Tangent indices of the actuated joints."""
+
+    def difference(self, q_from: Any, q_to: Any | None = None) -> np.ndarray:
+        """Tangent vector ``q_to ⊖ q_from`` (size nv)."""
+
+    def frame_id(self, name: str) -> int:
+        """Index of a frame of the model."""
+
+    def get_transform_frame_to_world(self, frame: str) -> pin.SE3:
+        """Pose of ``frame`` in the world frame."""
+
+    def get_frame_jacobian(self, frame: str, reference: Any = ...) -> np.ndarray:
+        """Frame Jacobian (6 x nv)."""
+
+    def get_com_in_world(self) -> np.ndarray:
+        """Centre of mass in the world frame (m)."""
+
+    def get_com_jacobian(self) -> np.ndarray:
+        """Jacobian of the CoM position (3 x nv)."""
 
 
 def as_configuration(cfg: Any) -> AnyConfiguration:

@@ -359,7 +359,7 @@ def _task_probes(
 ) -> list[tuple[str, str, Callable[[Configuration, np.ndarray], float]]]:
     """``(quantity, unit, fn(cfg, v))`` for each reported quantity of ``task``."""
     if isinstance(task, FrameTask):
-        probes = []
+        probes: list[tuple[str, str, Callable[[Configuration, np.ndarray], float]]] = []
         pos = _active(task.position_cost, 3)
         rot = _active(task.orientation_cost, 3)
 
@@ -367,13 +367,14 @@ def _task_probes(
             # Measured on the translation itself (in the target's axes), not on the
             # log6 the task uses: log6 mixes in the rotation error.
             pose = c.get_transform_frame_to_world(task.frame)
-            target = task.target
+            target = task.target_or_raise()
             delta = target.rotation.T @ (pose.translation - target.translation)
             return float(np.linalg.norm(delta[pos]))
 
         def orientation(c: Configuration, v: np.ndarray) -> float:
             pose = c.get_transform_frame_to_world(task.frame)
-            return float(np.linalg.norm(pin.log3(task.target.rotation.T @ pose.rotation)[rot]))
+            target = task.target_or_raise()
+            return float(np.linalg.norm(pin.log3(target.rotation.T @ pose.rotation)[rot]))
 
         if pos.any():
             probes.append(("position", "m", position))

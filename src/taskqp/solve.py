@@ -154,6 +154,7 @@ class Solver:
         import inspect
 
         compiled = self._uses_kernel()
+        Formulation: type[Any]
         if self.method == "weighted":
             if compiled:
                 from .formulations.compiled import CompiledWeighted as Formulation

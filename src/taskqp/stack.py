@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Any, cast
 
 from .exceptions import StackError
 from .tasks.task import BaseTask
@@ -165,4 +165,4 @@ def _check_no_repeats(levels: Sequence[Level]) -> None:
 
 def as_stack(stack: Stack | BaseTask | Sequence) -> Stack:
     """Accept a :class:`Stack`, a task, or a nested list of tasks (see :class:`Stack`)."""
-    return stack if isinstance(stack, Stack) else Stack(stack)
+    return stack if isinstance(stack, Stack) else Stack(cast(Any, stack))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -84,7 +84,7 @@ class Cost(ABC):
 def _probe(configuration: AnyConfiguration) -> AnyConfiguration:
     if isinstance(configuration, Configuration):
         return Configuration(configuration.robot, configuration.q)
-    return type(configuration)(configuration.q)
+    return cast(Any, type(configuration))(configuration.q)
 
 
 def _plus(configuration: AnyConfiguration, q: np.ndarray, step: np.ndarray) -> np.ndarray:

@@ -217,7 +217,8 @@ class ManipulabilityCost(Cost):
             J = configuration.get_frame_jacobian(self.frame, self.reference)
         else:
             J = as_finite_matrix(
-                self.jacobian_fn(configuration.q), f"Jacobian returned by {self.name}'s function"
+                self.jacobian_fn(configuration.q),  # type: ignore[misc]  # set without a frame
+                f"Jacobian returned by {self.name}'s function"
             )
         J = self._select(np.asarray(J, dtype=float))
         if J.shape[1] != configuration.nv:
@@ -242,7 +243,11 @@ class ManipulabilityCost(Cost):
                 configuration._q,
             )
         else:
-            dJ = np.asarray(self.jacobian_derivative(configuration.q), dtype=float)
+            # Without a frame, analytic_gradient checked that a jacobian_derivative was given.
+            dJ = np.asarray(
+                self.jacobian_derivative(configuration.q),  # type: ignore[misc]
+                dtype=float,
+            )
             if dJ.ndim != 3 or dJ.shape[0] != nv or dJ.shape[2] != nv:
                 raise ShapeError(
                     f"{self.name}: jacobian_derivative returned shape {dJ.shape}; expected "

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import SolverError, StackError
 from ..limits.box import velocity_box
-from ..tasks.task import BaseTask
+from ..tasks.task import BaseTask, InequalityTask, Task
 
 
 @dataclass
@@ -178,14 +178,14 @@ def gather_hard(
     for task in constraints:
         if not isinstance(task, BaseTask):
             raise StackError(f"constraint {task!r} is not a taskqp task")
-        if task.is_inequality:
-            rows = task.compute_bounds(configuration, dt)
-            C_rows.append(rows.A)
-            l_rows.append(rows.lower)
-            u_rows.append(rows.upper)
-            ineq_names += [task.name] * rows.A.shape[0]
+        if isinstance(task, InequalityTask):
+            bounds = task.compute_bounds(configuration, dt)
+            C_rows.append(bounds.A)
+            l_rows.append(bounds.lower)
+            u_rows.append(bounds.upper)
+            ineq_names += [task.name] * bounds.A.shape[0]
         else:
-            rows = task.compute_rows(configuration, dt)
+            rows = cast(Task, task).compute_rows(configuration, dt)
             keep = rows.cost > 0
             E_rows.append(rows.A[keep])
             d_rows.append(rows.b[keep])

@@ -344,13 +344,13 @@ class LexicographicQP:
             C[nb : nb + nc, :r] = hard.C @ B
             np.subtract(hard.l, Cv, out=lo[nb : nb + nc])
             np.subtract(hard.u, Cv, out=hi[nb : nb + nc])
-        if mi:
-            Av = Ai @ v
+        if mi:  # then Ai, li and ui are given
+            Av = Ai @ v  # type: ignore[operator]
             start = nb + nc
-            C[start:, :r] = Ai @ B
+            C[start:, :r] = Ai @ B  # type: ignore[operator]
             C[start:, r:].flat[:: mi + 1] = -1.0
-            np.subtract(li, Av, out=lo[start:])
-            np.subtract(ui, Av, out=hi[start:])
+            np.subtract(li, Av, out=lo[start:])  # type: ignore[arg-type]
+            np.subtract(ui, Av, out=hi[start:])  # type: ignore[arg-type]
         norms = _row_norms(C)
         _keep_zero_feasible(lo, hi, self._row_slop(state, norms))
         return _prune(C, lo, hi, norms, nb)

@@ -115,9 +115,9 @@ class Box:
         scale_lo = tol * (1.0 + np.abs(np.where(np.isfinite(self.lower), self.lower, 0.0)))
         scale_hi = tol * (1.0 + np.abs(np.where(np.isfinite(self.upper), self.upper, 0.0)))
         for i in np.flatnonzero(v <= self.lower + scale_lo):
-            out.append((int(i), "lower", self.lower_source[i]))
+            out.append((int(i), "lower", self.lower_source[int(i)]))
         for i in np.flatnonzero(v >= self.upper - scale_hi):
-            out.append((int(i), "upper", self.upper_source[i]))
+            out.append((int(i), "upper", self.upper_source[int(i)]))
         return sorted(out)
 
 
@@ -179,7 +179,8 @@ def combine_limits(
 ) -> Box:
     """:func:`velocity_box` for limits already put in order by :func:`precedence_order`."""
     nv = configuration.nv
-    lower = upper = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
     parts: list[tuple[int, np.ndarray, np.ndarray]] = []
     for index, limit in ordered:
         lo, hi = limit.compute_bounds(configuration, dt)
@@ -202,11 +203,11 @@ def combine_limits(
                 f"at v[{i}]"
             )
         parts.append((index, lo, hi))
-        if lower is None:  # the first box: nothing to intersect with yet
+        if lower is None or upper is None:  # the first box: nothing to intersect with yet
             lower, upper = lo, hi
             continue
         lower, upper = _clip_into(lo, hi, lower, upper)
-    if lower is None:
+    if lower is None or upper is None:
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
     elif len(parts) == 1:
         lower, upper = lower.copy(), upper.copy()  # the limit's own arrays stay in `parts`
@@ -231,9 +232,10 @@ def _replay(
     """Which limit set each side and where a bound was clipped, as :func:`velocity_box` built it."""
     lower_winner, upper_winner = np.full(nv, -1), np.full(nv, -1)
     clipped = np.zeros(nv, dtype=bool)
-    lower = upper = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
     for index, lo, hi in parts:
-        if lower is None:
+        if lower is None or upper is None:
             np.copyto(lower_winner, index, where=lo > -np.inf)
             np.copyto(upper_winner, index, where=hi < np.inf)
             lower, upper = lo, hi

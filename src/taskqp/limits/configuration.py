@@ -76,16 +76,17 @@ class ConfigurationLimit(Limit):
         if (q_min is None) != (q_max is None):
             raise LimitError("ConfigurationLimit: pass both q_min and q_max, or neither")
         self.gain = gain
-        self.q_min = None if q_min is None else _limit_array(q_min, "q_min")
-        self.q_max = None if q_max is None else _limit_array(q_max, "q_max")
-        if self.q_min is not None:
-            if self.q_min.size != self.q_max.size:
+        self.q_min: np.ndarray | None = None
+        self.q_max: np.ndarray | None = None
+        if q_min is not None and q_max is not None:
+            lo, hi = _limit_array(q_min, "q_min"), _limit_array(q_max, "q_max")
+            if lo.size != hi.size:
                 raise LimitError(
-                    f"ConfigurationLimit: q_min has {self.q_min.size} entries, "
-                    f"q_max {self.q_max.size}"
+                    f"ConfigurationLimit: q_min has {lo.size} entries, q_max {hi.size}"
                 )
-            self._check_order(self.q_min, self.q_max, [f"q[{i}]" for i in range(self.q_min.size)])
-        self._cache: tuple[int, np.ndarray, np.ndarray, np.ndarray] | None = None
+            self._check_order(lo, hi, [f"q[{i}]" for i in range(lo.size)])
+            self.q_min, self.q_max = lo, hi
+        self._cache: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @staticmethod
     def _check_order(lo: np.ndarray, hi: np.ndarray, names: list[str]) -> None:
@@ -104,7 +105,7 @@ class ConfigurationLimit(Limit):
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1:]
         iq, iv, names = one_dof_indices(configuration)
-        if self.q_min is not None:
+        if self.q_min is not None and self.q_max is not None:
             if self.q_min.size != configuration.nq:
                 raise LimitError(
                     f"ConfigurationLimit: q_min/q_max have {self.q_min.size} entries but the "
@@ -132,7 +133,8 @@ class ConfigurationLimit(Limit):
         dt = check_dt(dt)
         iq, iv, q_min, q_max = self._limits(configuration)
         lower, upper = self._free.copy(), -self._free  # ±inf where a joint has no limit
-        q = configuration._q[iq]  # an index copy; no need for the defensive copy of .q
+        # An index copy; no need for the defensive copy of .q.
+        q = configuration._q[iq]  # type: ignore[attr-defined]
         scale = self.gain / dt
         lower[iv] = scale * (q_min - q)
         upper[iv] = scale * (q_max - q)
@@ -145,7 +147,7 @@ class ConfigurationLimit(Limit):
         or m). Empty when every limited joint is within its range.
         """
         iq, _, q_min, q_max = self._limits(configuration)
-        q = configuration._q[iq]
+        q = configuration._q[iq]  # type: ignore[attr-defined]
         tol = OUTSIDE_TOLERANCE
         bad = np.flatnonzero((q < q_min - tol) | (q > q_max + tol))
         if not bad.size:

@@ -29,7 +29,7 @@ def build(steps: int = 300, dt: float = 0.01, closest: float = 0.45) -> Scenario
     cfg = Configuration(robot, q_init)
     tip = FrameTask("end_effector", position_cost=1.0, orientation_cost=0.0, gain=0.5, name="tip")
     tip.set_target_from_configuration(cfg)
-    start = tip.target.translation.copy()
+    start = tip.target_or_raise().translation.copy()
     goal = start * (closest / np.linalg.norm(start))
     duration = steps * dt
     comfort = GradientTask([(1.0, JointLimitCost())], alpha=0.2, name="joint-limit cost")

@@ -31,7 +31,7 @@ def build(
     cfg = Configuration(robot, q_init)
     tip = FrameTask("end_effector", position_cost=1.0, orientation_cost=0.0, gain=0.5, name="tip")
     tip.set_target_from_configuration(cfg)
-    start = tip.target.translation.copy()
+    start = tip.target_or_raise().translation.copy()
     inward = start / np.linalg.norm(start)
     center = start - radius * inward
     phase = float(np.arctan2(inward[1], inward[0]))

@@ -179,7 +179,8 @@ class FrameTask(Task):
         and control step.
         """
         target = self.target_or_raise()
-        model, data = configuration.model, configuration.data
+        # A frame needs a robot model: configuration is a Configuration here.
+        model, data = configuration.model, configuration.data  # type: ignore[attr-defined]
         fid = configuration.frame_id(self.frame)
         err = target.actInv(data.oMf[fid])
         jacobian = _jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)

@@ -125,7 +125,7 @@ class PostureTask(Task):
                 jacobian.setflags(write=False)
             self._selection = (idx, jacobian)
             self._selection_key = key
-        return self._selection
+        return self._selection  # type: ignore[return-value]  # set above on a first call
 
     def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
         """``q ⊖ q_target`` on the selected joints (rad)."""

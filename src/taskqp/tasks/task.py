@@ -256,7 +256,6 @@ class Task(BaseTask):
         """Change the feedback gain (in [0, 1])."""
         self.gain = gain
 
-    @abstractmethod
     def compute_error_and_jacobian(
         self, configuration: AnyConfiguration
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -266,6 +265,12 @@ class Task(BaseTask):
         :meth:`compute_error` and :meth:`compute_jacobian`). It runs once per
         task and control step; units are the task's (m, rad, ...).
         """
+        raise NotImplementedError(f"{type(self).__name__}.compute_error_and_jacobian")
+
+    # Abstract for ABCMeta and the class-creation check, but not spelled @abstractmethod:
+    # a type checker would then call every two-halves task abstract, not knowing that
+    # __init_subclass__ fills the method in for them.
+    compute_error_and_jacobian.__isabstractmethod__ = True  # type: ignore[attr-defined]
 
     def _error_and_jacobian_from_halves(
         self, configuration: AnyConfiguration
