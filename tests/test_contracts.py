@@ -225,3 +225,18 @@ def test_solver_names_its_backend() -> None:
     solver.solve(np.zeros(2), DT)
     assert solver.backend.name == solver.last_result.backend == "daqp"
     assert tq.Solver([[_Affine(np.eye(2), np.zeros(2))]], method="nullspace").backend is None
+
+
+# ------------------------------------------------------------------ the guide's example
+def test_add_a_task_guide_does_what_it_says(capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/guides/add_a_task.py: exact Jacobian, both levels met, the misspelling named."""
+    import runpy
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "docs" / "guides" / "add_a_task.py"
+    ns = runpy.run_path(str(script), run_name="__main__")
+    capsys.readouterr()
+    assert ns["jacobian_error"] < 1e-8
+    assert ns["tip_drift"] < 1e-9  # the first level holds the tip where it started
+    assert ns["heading_error"] < 1e-6  # the second reaches its heading in the null space
+    assert "Misspelt" in ns["refused"] and "compute_error_and_jacobian" in ns["refused"]
