@@ -1,0 +1,1 @@
+"""The modules behind :mod:`taskqp.scenario` (import from there)."""
