@@ -53,7 +53,7 @@ def split(problem: pb.Problem, method: str, steps: int) -> dict[str, float]:
         t2 = clock()
         out["step"].append(t2 - t0)
         out["integrate"].append(t2 - t1)
-        layout = impl.layout
+        layout = solver.layout
         t0 = clock()
         layout.fill(cfg, problem.dt)
         out["fill"].append(clock() - t0)

@@ -92,7 +92,7 @@ def backend_overhead() -> list[tuple[str, float, float]]:
     problem = pb.talos("jump")
     runner = harness.TaskqpRunner(problem, "lexicographic", "daqp")
     runner.reset()
-    backend = runner.engine._impl.backend
+    backend = runner.engine.backend
     caught = []
     solve = backend.solve
 
