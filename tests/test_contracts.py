@@ -240,3 +240,42 @@ def test_add_a_task_guide_does_what_it_says(capsys: pytest.CaptureFixture[str]) 
     assert ns["tip_drift"] < 1e-9  # the first level holds the tip where it started
     assert ns["heading_error"] < 1e-6  # the second reaches its heading in the null space
     assert "Misspelt" in ns["refused"] and "compute_error_and_jacobian" in ns["refused"]
+
+
+# ------------------------------------------------------------------ jacobian_error
+def test_jacobian_error_agrees_with_an_independent_difference(panda, rng) -> None:
+    """On a Panda frame task: small, and equal to the gap to tests/_fd.py's own differences."""
+    from _fd import random_configuration, tangent_central_difference
+
+    q = random_configuration(panda, rng)
+    cfg = tq.Configuration(panda, q)
+    task = tq.FrameTask("panda_hand", target=pin_pose(0.4, 0.1, 0.5))
+    J = task.compute_jacobian(cfg)
+    fd = tangent_central_difference(
+        panda, q, lambda x: task.compute_error(tq.Configuration(panda, x))
+    )
+    independent = float(np.max(np.abs(J - fd)))
+    measured = tq.testing.jacobian_error(task, cfg)
+    assert measured < 1e-6
+    assert abs(measured - independent) < 1e-8
+
+
+def test_jacobian_error_shows_a_wrong_jacobian() -> None:
+    """A Jacobian off by ``D`` (the error is linear): the reported error is ``max |D|``."""
+    M = np.array([[1.0, 2.0, 0.0], [0.0, -1.0, 3.0]])
+    D = np.array([[0.0, 0.5, 0.0], [0.0, 0.0, -0.25]])
+
+    class Wrong(tq.Task):
+        def compute_error_and_jacobian(self, configuration):
+            return M @ configuration.q, M + D
+
+    measured = tq.testing.jacobian_error(Wrong(), np.array([0.3, -0.2, 0.1]))
+    np.testing.assert_allclose(measured, 0.5, atol=1e-8)
+
+
+def pin_pose(x: float, y: float, z: float):
+    import pinocchio as pin
+
+    pose = pin.SE3.Identity()
+    pose.translation = np.array([x, y, z])
+    return pose

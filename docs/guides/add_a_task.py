@@ -9,7 +9,6 @@ Run it with ``python docs/guides/add_a_task.py``.
 """
 
 import numpy as np
-import pinocchio as pin
 
 import taskqp as tq
 from taskqp.exceptions import TaskDefinitionError
@@ -39,16 +38,7 @@ cfg = tq.Configuration(robot, np.array([0.2, 0.9, 0.8, 0.6]))
 heading = HeadingTask(["joint1", "joint2", "joint3", "joint4"], heading=np.pi / 2, gain=0.2)
 
 # 1. The Jacobian against central finite differences of the error.
-error, jacobian = heading.compute_error_and_jacobian(cfg)
-delta = 1e-6
-fd = np.zeros_like(jacobian)
-for i in range(cfg.nv):
-    step = np.zeros(cfg.nv)
-    step[i] = delta
-    plus = tq.Configuration(robot, pin.integrate(robot.model, cfg.q, step))
-    minus = tq.Configuration(robot, pin.integrate(robot.model, cfg.q, -step))
-    fd[:, i] = (heading.compute_error(plus) - heading.compute_error(minus)) / (2 * delta)
-jacobian_error = float(np.max(np.abs(jacobian - fd)))
+jacobian_error = tq.testing.jacobian_error(heading, cfg)
 print(f"max |Jacobian - finite differences| = {jacobian_error:.1e}")
 
 # 2. In a stack: the tip's position first, the heading second (the arm is bent:

@@ -12,6 +12,9 @@ References computed here, independently of the QP code path:
 
 The QP side is solved with ``fast_path=False``, so the backend really solves
 every level rather than returning the closed-form step.
+
+For a task of your own, :func:`jacobian_error` checks its Jacobian against
+finite differences of its error.
 """
 
 from __future__ import annotations
@@ -22,7 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from .configuration import AnyConfiguration, as_configuration
+from .configuration import (
+    AnyConfiguration,
+    Configuration,
+    JointSpaceConfiguration,
+    as_configuration,
+)
 from .formulations.nullspace import solve_nullspace
 from .formulations.rows import level_equality_rows
 from .formulations.weighted import DEFAULT_DAMPING
@@ -242,3 +250,33 @@ def assert_backends_agree(
     if bad:
         raise AssertionError(f"backends disagree with {reference!r}:\n{report}")
     return report
+
+
+def jacobian_error(task: Any, configuration: AnyConfiguration | Any, delta: float = 1e-6) -> float:
+    """Largest entry of ``|J − J_fd|`` for an equality task at ``configuration``.
+
+    ``J_fd`` holds the central differences ``(e(q ⊕ δ eᵢ) − e(q ⊖ δ eᵢ)) / 2δ``
+    of the task's error along each tangent direction (``⊕``: the configuration's
+    own ``integrate``, so free-flyers and other Lie-group joints are stepped in
+    their tangent space). An error of order ``δ²`` times the error's curvature is
+    expected (about 1e-9 for δ = 1e-6); a wrong Jacobian shows as an entry of
+    order one. ``configuration`` is not changed.
+    """
+    cfg = as_configuration(configuration)
+    _, jacobian = task.compute_error_and_jacobian(cfg)  # what the formulations use
+    jacobian = np.asarray(jacobian, dtype=float)
+
+    def moved(step: np.ndarray) -> AnyConfiguration:
+        q = cfg.integrate(step, 1.0)
+        if isinstance(cfg, Configuration):
+            return Configuration(cfg.robot, q)
+        return JointSpaceConfiguration(q)
+
+    fd = np.zeros_like(jacobian)
+    for i in range(cfg.nv):
+        step = np.zeros(cfg.nv)
+        step[i] = delta
+        plus = np.asarray(task.compute_error(moved(step)), dtype=float)
+        minus = np.asarray(task.compute_error(moved(-step)), dtype=float)
+        fd[:, i] = (plus - minus) / (2.0 * delta)
+    return float(np.max(np.abs(jacobian - fd), initial=0.0))
