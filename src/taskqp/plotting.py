@@ -146,7 +146,7 @@ def runs_figure(results: Sequence[RunResult], title: str | None = None) -> Any:
                 t = np.concatenate([[0.0], t])
             ax.plot(t, values, styles[ri % 4], lw=1.2, label=label)
         floor = results[0].metric_floors[i]
-        if np.isfinite(floor):
+        if floor is not None and np.isfinite(floor):
             unit = results[0].metric_units[i]
             ax.axhline(floor, color="red", lw=1.5, label=f"floor {floor:g} {unit}")
         ax.set_ylabel(f"{name}\n({results[0].metric_units[i]})")

@@ -29,7 +29,7 @@ determine, so it never biases the level's own optimum when nothing is active.
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+from collections.abc import Hashable, Sequence
 from typing import Any
 
 import numpy as np
@@ -195,6 +195,22 @@ class LexicographicQP:
         )
         return state, report
 
+    def constraints_hold(
+        self, configuration: AnyConfiguration, dt: float, constraints: Sequence[Any]
+    ) -> bool:
+        """Whether ``constraints`` (some of the owner's) can hold within its limits alone.
+
+        Solves the hard level of those constraints only, as :meth:`solve` does for
+        all of them; what :func:`~taskqp.formulations.diagnose.conflicting_constraints`
+        asks of subsets to name the culprits of an infeasible step.
+        """
+        hard = gather_hard(configuration, dt, self.owner.limits, list(constraints))
+        try:
+            _, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
+        except (InfeasibleError, SolverError):
+            return False
+        return report is None or self._held(report)
+
     def _held(self, report: LevelReport) -> bool:
         """The hard level's residual and slack are within :meth:`_hard_tolerance`."""
         held = self._hard_tolerance()
@@ -323,13 +339,13 @@ class LexicographicQP:
             C[nb : nb + nc, :r] = hard.C @ B
             np.subtract(hard.l, Cv, out=lo[nb : nb + nc])
             np.subtract(hard.u, Cv, out=hi[nb : nb + nc])
-        if mi:
-            Av = Ai @ v
+        if mi:  # then Ai, li and ui are given
+            Av = Ai @ v  # type: ignore[operator]
             start = nb + nc
-            C[start:, :r] = Ai @ B
+            C[start:, :r] = Ai @ B  # type: ignore[operator]
             C[start:, r:].flat[:: mi + 1] = -1.0
-            np.subtract(li, Av, out=lo[start:])
-            np.subtract(ui, Av, out=hi[start:])
+            np.subtract(li, Av, out=lo[start:])  # type: ignore[arg-type]
+            np.subtract(ui, Av, out=hi[start:])  # type: ignore[arg-type]
         norms = _row_norms(C)
         _keep_zero_feasible(lo, hi, self._row_slop(state, norms))
         return _prune(C, lo, hi, norms, nb)

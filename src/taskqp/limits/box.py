@@ -29,12 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import first_crossed
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
 from ..tasks.task import BaseTask
 from .limit import Limit
-
-_DEFAULT_PRECEDENCE = 2
 
 
 class _Sources(Sequence):
@@ -116,14 +115,14 @@ class Box:
         scale_lo = tol * (1.0 + np.abs(np.where(np.isfinite(self.lower), self.lower, 0.0)))
         scale_hi = tol * (1.0 + np.abs(np.where(np.isfinite(self.upper), self.upper, 0.0)))
         for i in np.flatnonzero(v <= self.lower + scale_lo):
-            out.append((int(i), "lower", self.lower_source[i]))
+            out.append((int(i), "lower", self.lower_source[int(i)]))
         for i in np.flatnonzero(v >= self.upper - scale_hi):
-            out.append((int(i), "upper", self.upper_source[i]))
+            out.append((int(i), "upper", self.upper_source[int(i)]))
         return sorted(out)
 
 
 def _name(limit: Limit, index: int) -> str:
-    return getattr(limit, "name", "") or f"{type(limit).__name__}#{index}"
+    return limit.name or f"{type(limit).__name__}#{index}"
 
 
 def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: float) -> Box:
@@ -151,10 +150,11 @@ def check_limits(limits: Sequence[Limit]) -> None:
                 "(ConfigurationLimit, VelocityLimit, AccelerationLimit). Hold a task as a hard "
                 f"constraint with constraints=[{limit.name}] or put it in a level of the stack"
             )
-        if not callable(getattr(limit, "compute_bounds", None)):
+        if not isinstance(limit, Limit):
             raise LimitError(
                 f"limits[{index}] is {limit!r}, not a limit; pass objects such as "
-                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max)"
+                "ConfigurationLimit(), VelocityLimit(), AccelerationLimit(a_max), or an "
+                "instance of a subclass of taskqp.limits.Limit (it defines compute_bounds)"
             )
 
 
@@ -167,7 +167,7 @@ def precedence_order(limits: Sequence[Limit]) -> list[tuple[int, Limit]]:
     check_limits(limits)
     return sorted(
         enumerate(limits),
-        key=lambda item: (getattr(item[1], "precedence", _DEFAULT_PRECEDENCE), item[0]),
+        key=lambda item: (item[1].precedence, item[0]),
     )
 
 
@@ -179,11 +179,12 @@ def combine_limits(
 ) -> Box:
     """:func:`velocity_box` for limits already put in order by :func:`precedence_order`."""
     nv = configuration.nv
-    lower = upper = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
     parts: list[tuple[int, np.ndarray, np.ndarray]] = []
     for index, limit in ordered:
         lo, hi = limit.compute_bounds(configuration, dt)
-        if not (getattr(limit, "fresh_bounds", False) and type(lo) is np.ndarray):
+        if not (limit.fresh_bounds and type(lo) is np.ndarray):
             # Copies: the sources are worked out later, from bounds a limit may reuse as
             # buffers (the built-in limits return new float arrays: fresh_bounds).
             lo = np.array(lo, dtype=float).reshape(-1)
@@ -196,17 +197,17 @@ def combine_limits(
         if not (lo <= hi).all():  # false for NaN as well as for crossed sides
             if np.isnan(lo).any() or np.isnan(hi).any():
                 raise LimitError(f"limit {_name(limit, index)!r} returned NaN bounds")
-            i = int(np.flatnonzero(lo > hi)[0])
+            i = first_crossed(lo, hi) or 0  # some side crossed, and none is NaN
             raise LimitError(
                 f"limit {_name(limit, index)!r} returned lower {lo[i]:.6g} > upper {hi[i]:.6g} "
                 f"at v[{i}]"
             )
         parts.append((index, lo, hi))
-        if lower is None:  # the first box: nothing to intersect with yet
+        if lower is None or upper is None:  # the first box: nothing to intersect with yet
             lower, upper = lo, hi
             continue
         lower, upper = _clip_into(lo, hi, lower, upper)
-    if lower is None:
+    if lower is None or upper is None:
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
     elif len(parts) == 1:
         lower, upper = lower.copy(), upper.copy()  # the limit's own arrays stay in `parts`
@@ -231,9 +232,10 @@ def _replay(
     """Which limit set each side and where a bound was clipped, as :func:`velocity_box` built it."""
     lower_winner, upper_winner = np.full(nv, -1), np.full(nv, -1)
     clipped = np.zeros(nv, dtype=bool)
-    lower = upper = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
     for index, lo, hi in parts:
-        if lower is None:
+        if lower is None or upper is None:
             np.copyto(lower_winner, index, where=lo > -np.inf)
             np.copyto(upper_winner, index, where=hi < np.inf)
             lower, upper = lo, hi
