@@ -38,6 +38,7 @@ class JointCouplingTask(Task):
         self,
         joints: Sequence[str],
         ratios: Sequence[float],
+        *,
         offset: float = 0.0,
         cost: float = 1.0,
         gain: float = 1.0,

@@ -40,6 +40,7 @@ class RelativeFrameTask(FrameTask):
         frame: str,
         root: str,
         target: pin.SE3 | None = None,
+        *,
         position_cost: float | np.ndarray = 1.0,
         orientation_cost: float | np.ndarray = 1.0,
         gain: float = 1.0,
