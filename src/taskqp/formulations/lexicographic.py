@@ -34,20 +34,20 @@ from typing import Any
 
 import numpy as np
 
-from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
 from ..tasks.task import InequalityRows
+from .cascade_state import CascadeState
 from .hard import HardSet, gather_hard, row_violation
 from .level_basis import LevelBasis, level_basis
+from .level_constraints import constraints_in
+from .level_retry import DEFAULT_REGULARIZATION, LevelSolver
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.
 HARD_TOLERANCE = 1e-7
-#: μ of exact backends: weight of the directions a level leaves free, relative to σ_max².
-DEFAULT_REGULARIZATION = 1e-10
 
 
 def check_on_infeasible(value: str) -> str:
@@ -55,30 +55,6 @@ def check_on_infeasible(value: str) -> str:
     if value not in ("raise", "soften"):
         raise UnsupportedError(f"on_infeasible must be 'raise' or 'soften', got {value!r}")
     return value
-
-
-class _Cascade:
-    """State of one solve: ``v*``, the freedom ``Z`` and the growing hard set."""
-
-    def __init__(self, nv: int, hard: HardSet) -> None:
-        self.v = np.zeros(nv)
-        self.Z: np.ndarray | None = None  # None: identity (all of R^nv is free)
-        self.hard = hard
-        #: Largest overshoot of a hard row or bound that an accepted level QP left in
-        #: ``v`` (rows' units): within the backend's tolerance, so the levels below forgive it.
-        self.rounding = 0.0
-
-    @property
-    def scale(self) -> float:
-        """``1 + max |v*|``: the size rounding of the levels above is measured against."""
-        return 1.0 + _abs_max(self.v)
-
-    @property
-    def freedom(self) -> int:
-        return self.v.size if self.Z is None else self.Z.shape[1]
-
-    def basis(self) -> np.ndarray:
-        return np.eye(self.v.size) if self.Z is None else self.Z
 
 
 class LexicographicQP:
@@ -133,11 +109,8 @@ class LexicographicQP:
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
-        self._fallback: Any = None
-        #: What the fallback backends solved during the current step (see _solve_qp).
-        self._fallbacks: list[str] = []
-        #: Level QPs a second exact backend solved after this one failed (see _solve_qp).
-        self.fallback_solves = 0
+        #: Solves the level QPs, with exact backends standing in (formulations.level_retry).
+        self.levels = LevelSolver(self.backend, self.mu)
 
     # ------------------------------------------------------------------ solve
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
@@ -149,7 +122,7 @@ class LexicographicQP:
         eps = owner.eps
         hard = gather_hard(configuration, dt, owner.limits, owner.constraints)
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
-        self._fallbacks = []
+        self.levels.start_step()
         state, report = self._hard_level(hard, 0, result)
         if report is not None:
             if not self._held(report) and self.on_infeasible == "raise":
@@ -169,20 +142,20 @@ class LexicographicQP:
         for report in result.levels:  # the caller owns `v` and may change it in place
             report.evaluate_at(result.v)
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
-        if self._fallbacks:
-            result.fallback = "; ".join(self._fallbacks)
+        if self.levels.taken_over:
+            result.fallback = "; ".join(self.levels.taken_over)
         self.last_result = result
         return v
 
     def _hard_level(
         self, hard: HardSet, slot: Hashable, result: SolveResult
-    ) -> tuple[_Cascade, LevelReport | None]:
+    ) -> tuple[CascadeState, LevelReport | None]:
         """Level 0: the hard constraints solved like a level within the box (None if none).
 
         Its inequality rows enter as a level with slacks, so that whether they
         can hold shows in the report instead of as a solver failure.
         """
-        state = _Cascade(hard.nv, hard.box_only())
+        state = CascadeState(hard.nv, hard.box_only())
         if not (hard.E.shape[0] or hard.C.shape[0]):
             return state, None
         ineq = (
@@ -219,7 +192,7 @@ class LexicographicQP:
     # -------------------------------------------------------------- one level
     def _step(
         self,
-        state: _Cascade,
+        state: CascadeState,
         A: np.ndarray,
         b: np.ndarray,
         ineq: list[InequalityRows],
@@ -271,7 +244,7 @@ class LexicographicQP:
 
     def _level_qp(
         self,
-        state: _Cascade,
+        state: CascadeState,
         split: LevelBasis,
         Ai: np.ndarray,
         li: np.ndarray,
@@ -294,64 +267,17 @@ class LexicographicQP:
         g = np.zeros(n)
         g[:p] = split.g_p
         qp = QP(H, g)
-        qp.C, qp.l, qp.u = self._constraints_in(state, B, Ai, li, ui)
+        qp.C, qp.l, qp.u = constraints_in(state, B, self.backend.tolerance, Ai, li, ui)
         level = slot if isinstance(slot, int) else None
         # x = 0 with the slacks the level's rows need at v* keeps every side.
         known = np.zeros(n)
         if mi:
             known[r:] = _violation(Ai @ state.v, li, ui)
-        x = self._solve_qp(qp, ("lex", slot), level, known, state)
+        x = self.levels.solve(qp, ("lex", slot), level, known, state)
         return x[:r], x[r:]
 
-    def _constraints_in(
-        self,
-        state: _Cascade,
-        B: np.ndarray,
-        Ai: np.ndarray | None = None,
-        li: np.ndarray | None = None,
-        ui: np.ndarray | None = None,
-    ) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-        """Every hard row in the coordinates ``x`` of ``v = v* + B x`` (then slack columns).
-
-        The box and the inequality rows kept so far, plus, when given, the
-        level's own rows ``li ≤ Ai v − s ≤ ui`` with their slacks ``s``; rounding
-        overshoot forgiven and immovable rows pruned (:func:`_keep_zero_feasible`,
-        :func:`_prune`). ``(None, None, None)`` when nothing constrains ``x``.
-        """
-        hard, v = state.hard, state.v
-        r = B.shape[1]
-        mi = 0 if Ai is None else Ai.shape[0]
-        bounded, lb, ub = hard.bounded_box()
-        nb, nc = bounded.size, hard.C.shape[0]
-        m = nb + nc + mi
-        if m == 0:
-            return None, None, None
-        # One block filled in place: the slack columns are zero except the level's -I.
-        C = np.zeros((m, r + mi)) if mi else np.empty((m, r))
-        lo, hi = np.empty(m), np.empty(m)
-        if nb:
-            v_b = v[bounded]
-            C[:nb, :r] = B[bounded]
-            np.subtract(lb, v_b, out=lo[:nb])
-            np.subtract(ub, v_b, out=hi[:nb])
-        if nc:
-            Cv = hard.C @ v
-            C[nb : nb + nc, :r] = hard.C @ B
-            np.subtract(hard.l, Cv, out=lo[nb : nb + nc])
-            np.subtract(hard.u, Cv, out=hi[nb : nb + nc])
-        if mi:  # then Ai, li and ui are given
-            Av = Ai @ v  # type: ignore[operator]
-            start = nb + nc
-            C[start:, :r] = Ai @ B  # type: ignore[operator]
-            C[start:, r:].flat[:: mi + 1] = -1.0
-            np.subtract(li, Av, out=lo[start:])  # type: ignore[arg-type]
-            np.subtract(ui, Av, out=hi[start:])  # type: ignore[arg-type]
-        norms = _row_norms(C)
-        _keep_zero_feasible(lo, hi, self._row_slop(state, norms))
-        return _prune(C, lo, hi, norms, nb)
-
     # ------------------------------------------------------------ the rest
-    def _minimum_norm(self, state: _Cascade, result: SolveResult) -> None:
+    def _minimum_norm(self, state: CascadeState, result: SolveResult) -> None:
         """Spend the leftover freedom on the smallest velocity (as the closed form does)."""
         r = state.freedom
         if r == 0:
@@ -363,86 +289,16 @@ class LexicographicQP:
             state.v = v_try
             return
         qp = QP(np.eye(r), Z.T @ state.v)
-        qp.C, qp.l, qp.u = self._constraints_in(state, Z)
-        x = self._solve_qp(qp, ("lex", "final"), None, np.zeros(r), state)
+        qp.C, qp.l, qp.u = constraints_in(state, Z, self.backend.tolerance)
+        x = self.levels.solve(qp, ("lex", "final"), None, np.zeros(r), state)
         state.v = state.v + Z @ x
         result.qp_calls += 1
-
-    def _solve_qp(
-        self, qp: Any, slot: Hashable, level: int | None, known: np.ndarray, state: _Cascade
-    ) -> np.ndarray:
-        """Backend solve, retried when the QP is known to be feasible.
-
-        ``known`` keeps every side of ``qp`` up to rounding (``x = 0``, plus the
-        slacks of the level's rows at ``v*`` on an inequality level): the levels
-        above leave ``v*`` feasible. A backend that still fails has met a
-        degenerate vertex (bounds made active above meet at ``v*`` in more rows
-        than there are variables, some nearly parallel), where dual active-set
-        solvers may call a feasible QP infeasible, or has run out of iterations
-        or accuracy (first-order solvers). Retries:
-
-        1. the same backend with every side widened by 1e-12 of
-           ``1 + max |v*|``, which removes exact degeneracy far below any
-           tolerance;
-        2. the exact backends installed here, in the registry's preference
-           order (:func:`taskqp.backends.fallback_backends`: the compiled
-           kernel, which has its own degenerate-vertex retries, then DAQP, then
-           qpsolvers' active-set solvers such as quadprog), on the widened QP.
-           Their answer passes the same final checks, and
-           ``last_result.fallback`` names the level and backend.
-
-        A QP with no rows at all is always feasible and goes straight to step 2.
-        A QP that ``known`` does not satisfy (a bound the robot already breaks,
-        or a real conflict) is not retried: its error goes to the caller.
-        """
-        try:
-            return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
-        except SolverError as first:
-            if qp.C is not None:
-                if not _keeps(qp, known, self._row_slop(state, _row_norms(qp.C))):
-                    raise
-                widen = 1e-12 * state.scale
-                qp.l, qp.u = qp.l - widen, qp.u + widen
-                try:
-                    return self.backend.solve(
-                        qp, slot=(slot, "widened"), level=level, **_trusted(self.backend)
-                    )
-                except SolverError:
-                    pass
-            if self.mu == 0.0:  # exact backends want a definite Hessian (see regularization)
-                qp.H = _regularized(qp.H)
-            for other in self._fallback_backends():
-                try:
-                    x = other.solve(qp, slot=(slot, "fallback"), level=level, **_trusted(other))
-                except SolverError:
-                    continue
-                self.fallback_solves += 1
-                where = "the minimum-norm step" if level is None else f"level {level}"
-                self._fallbacks.append(f"{where}: {other.name} ({first.status or first})")
-                return x
-            raise first from None
-
-    def _fallback_backends(self) -> list[Any]:
-        from ..backends import fallback_backends, get_backend
-
-        if self._fallback is None:
-            self._fallback = [get_backend(name) for name in fallback_backends(self.backend.name)]
-        return self._fallback
 
     def _hard_tolerance(self) -> float:
         """Residual under which the hard level counts as held (looser for first-order backends)."""
         if self.backend.exact:
             return HARD_TOLERANCE
         return max(HARD_TOLERANCE, 1e3 * self.backend.tolerance)
-
-    def _row_slop(self, state: _Cascade, norms: np.ndarray) -> np.ndarray:
-        """Overshoot of each row that counts as rounding of the levels above.
-
-        The backend's tolerance per unit row norm (what ``backends.checks.verify``
-        accepts), and at least what the accepted QPs above actually left.
-        """
-        base = max(1e-9, self.backend.tolerance) * state.scale
-        return np.maximum(base * np.maximum(norms, 1.0), 1.01 * state.rounding)
 
     def _raise_infeasible(
         self, configuration: AnyConfiguration, dt: float, hard: HardSet, report: LevelReport
@@ -461,77 +317,6 @@ class LexicographicQP:
             level=0,
             conflicting=names,
         )
-
-
-def _keep_zero_feasible(lo: np.ndarray, hi: np.ndarray, slop: np.ndarray) -> None:
-    """Widen ``lo ≤ C x ≤ hi`` in place: ``x = 0`` stays feasible when ``v*`` is past by rounding.
-
-    A higher level's QP may leave ``v*`` past a bound it made active by the
-    backend's rounding (1e-16 for daqp, 1e-12 for quadprog); with little
-    freedom left, two such rows can then exclude every ``x`` and an exact
-    solver reports the next level infeasible. Only overshoots up to ``slop``
-    (per row) are forgiven: a bound ``v*`` really breaks (a joint outside its range
-    before the first QP) is kept, and the final check still bounds the result.
-    """
-    # lo in (0, slop] becomes 0; lo <= 0 is unchanged by the minimum; lo > slop is kept.
-    np.minimum(lo, 0.0, out=lo, where=lo <= slop)
-    np.maximum(hi, 0.0, out=hi, where=hi >= -slop)
-
-
-def _prune(
-    C: np.ndarray, lo: np.ndarray, hi: np.ndarray, norms: np.ndarray, n_bounded: int = 0
-) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None]:
-    """Drop rows this level cannot move (``‖Cᵢ‖ ≈ 0``) and rows with no finite side.
-
-    A bound made active above and lying wholly in the directions the levels
-    above fixed shows up as a numerically zero row; active-set solvers (quadprog)
-    can fail on such degenerate rows. Such a row is kept only if ``x = 0``
-    breaks it, so a real inconsistency still reaches the solver.
-    """
-    if not norms.size:
-        return None, None, None
-    floor = 1e-10 * (1.0 + float(_largest(norms)))
-    keep = norms > floor  # movable
-    keep |= lo > 0.0  # broken: kept whether movable or not
-    keep |= hi < 0.0
-    if n_bounded < lo.size:  # the first n_bounded rows have a finite side by construction
-        keep[n_bounded:] &= np.isfinite(lo[n_bounded:]) | np.isfinite(hi[n_bounded:])
-    if keep.all():
-        return C, lo, hi
-    if not keep.any():
-        return None, None, None
-    return C[keep], lo[keep], hi[keep]
-
-
-_largest = np.maximum.reduce  # np.max's Python wrapper costs more than the reduction here
-
-
-def _abs_max(v: np.ndarray) -> float:
-    return float(_largest(np.abs(v))) if v.size else 0.0
-
-
-def _regularized(H: np.ndarray) -> np.ndarray:
-    """``H`` with its diagonal raised to the exact backends' default μ (relative to its largest).
-
-    The cascade's level QPs have a diagonal Hessian; with ``regularization=0``
-    (first-order backends) the free directions have zero curvature, which an
-    exact dual active-set backend cannot factor.
-    """
-    H = H.copy()
-    diag = H.diagonal()
-    floor = DEFAULT_REGULARIZATION * max(1.0, float(np.max(diag, initial=0.0)))
-    H.flat[:: H.shape[0] + 1] = np.maximum(diag, floor)
-    return H
-
-
-def _row_norms(C: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.add.reduce(C * C, axis=1))
-
-
-def _keeps(qp: QP, x: np.ndarray, slop: np.ndarray) -> bool:
-    """Whether ``x`` keeps every side of ``qp``'s rows up to ``slop`` (per row)."""
-    Cx = qp.C @ x
-    return not (np.any(Cx < qp.l - slop) or np.any(Cx > qp.u + slop))
 
 
 def _violation(Av: np.ndarray, l: np.ndarray, u: np.ndarray) -> np.ndarray:
