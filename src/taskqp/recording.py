@@ -50,6 +50,7 @@ def save_recording(result: RunResult, path: str | Path) -> Path:
         "metric_tolerances": result.metric_tolerances,
         "metric_worst": result.metric_worst,
         "metric_floors": result.metric_floors,
+        "limit_tolerance": result.limit_tolerance,
         "joint_names": lim.names,
         "failures": [[int(k), str(m)] for k, m in result.failures],
         "limits_enforced": result.limits_enforced,
@@ -116,5 +117,6 @@ def load_recording(path: str | Path) -> RunResult:
         failures=[(int(k), str(m)) for k, m in header["failures"]],
         limits_enforced=bool(header["limits_enforced"]),
         active=[list(a) for a in header.get("active", [])],
-        **arrays,
+        limit_tolerance=float(header.get("limit_tolerance", 0.0)),
+        **arrays,  # type: ignore[arg-type]
     )

@@ -114,17 +114,30 @@ STARTS_AT_LIMIT = "at its limit in the initial posture"
 
 
 def margin_text(
-    margin: float, joint: str, unit: str, starts_at_limit: bool = False
+    margin: float,
+    joint: str,
+    unit: str,
+    starts_at_limit: bool = False,
+    tolerance: float = 0.0,
 ) -> tuple[str, bool]:
     """``"0.12 rad (joint3)"`` or ``"VIOLATED by 0.3 rad (joint3)"``, and whether it holds.
 
     ``starts_at_limit``: the joint sat on its limit from the first sample (e.g. a
     model's reference posture with a gripper closed), which the text says.
+    ``tolerance``: how far past the limit the run's backend may go by its stated
+    accuracy (:attr:`~taskqp.scenario.RunResult.limit_tolerance`); an overshoot
+    within it holds, and the text says by how much and why.
     """
     if math.isinf(margin):
         return "no finite limit", True
-    if margin < -VIOLATION_TOLERANCE:
+    if margin < -max(VIOLATION_TOLERANCE, tolerance):
         return f"VIOLATED by {format_quantity(-margin, unit)} ({joint})", False
+    if margin < -VIOLATION_TOLERANCE:
+        return (
+            f"past by {format_quantity(-margin, unit)} ({joint}), within the backend's "
+            f"tolerance {format_quantity(tolerance, unit)}",
+            True,
+        )
     where = f"{joint}, {STARTS_AT_LIMIT}" if starts_at_limit else joint
     return f"{format_quantity(max(margin, 0.0), unit)} ({where})", True
 
@@ -181,9 +194,11 @@ def summary_rows(result: RunResult) -> list[Row]:
         )
     pos, pos_joint = result.worst_position_margin
     vel, vel_joint = result.worst_velocity_margin
-    text, ok = margin_text(pos, pos_joint, "rad", _starts_at_limit(result, pos_joint))
+    tolerance = result.limit_tolerance
+    starts = _starts_at_limit(result, pos_joint)
+    text, ok = margin_text(pos, pos_joint, "rad", starts, tolerance * result.dt)
     rows.append(Row("limits", "joint position margin (min)", ("", text), ok))
-    text, ok = margin_text(vel, vel_joint, "rad/s")
+    text, ok = margin_text(vel, vel_joint, "rad/s", tolerance=tolerance)
     rows.append(Row("limits", "joint velocity margin (min)", ("", text), ok))
     n_fail = len(result.failures)
     rows.append(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -144,4 +145,14 @@ def run_scenario(
         limits_enforced=method not in CLOSED_FORM_METHODS and bool(scenario.limits),
         active=active,
         metric_floors=[m.floor for m in scenario.metrics],
+        limit_tolerance=_limit_tolerance(ctrl, limits),
     )
+
+
+def _limit_tolerance(ctrl: Any, limits: JointLimits) -> float:
+    """What the run's backend may leave past a hard limit (see RunResult.limit_tolerance)."""
+    backend = getattr(ctrl, "backend", None)
+    if backend is None or getattr(backend, "exact", True):
+        return 0.0
+    finite = limits.v_max[np.isfinite(limits.v_max)]
+    return float(backend.tolerance) * (1.0 + float(np.max(finite, initial=0.0)))
