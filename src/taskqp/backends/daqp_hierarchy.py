@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import first_crossed
 from ..exceptions import InfeasibleError, ShapeError, SolverError
 from . import _daqp_arrays as daqp_arrays
 from .errors import failure
@@ -152,9 +153,8 @@ def solve_hierarchy_daqp(
     ub_arr = np.full(n, np.inf) if ub is None else np.asarray(ub, dtype=float).reshape(-1)
     if lb_arr.size != n or ub_arr.size != n:
         raise ShapeError(f"solve_hierarchy_daqp: lb and ub must have n={n} entries")
-    crossed = np.flatnonzero(lb_arr > ub_arr)
-    if crossed.size:
-        i = int(crossed[0])
+    i = first_crossed(lb_arr, ub_arr)
+    if i is not None:
         raise InfeasibleError(
             f"daqp hierarchy: bound on x[{i}] has lower {lb_arr[i]:.6g} > upper {ub_arr[i]:.6g}",
             backend="daqp",

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import all_finite
+from .._validation import all_finite, first_crossed
 from ..exceptions import InfeasibleError, InvalidInputError, NonFiniteError, ShapeError
 
 
@@ -149,9 +149,9 @@ _EMPTY: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 def _check_crossed(
     lo: np.ndarray, hi: np.ndarray, what: str, backend: str, level: int | None
 ) -> None:
-    if not lo.size or not (lo > hi).any():
+    i = first_crossed(lo, hi) if lo.size else None
+    if i is None:
         return
-    i = int(np.flatnonzero(lo > hi)[0])
     raise InfeasibleError(
         f"{backend}: {what} {i} has lower side {lo[i]:.6g} above upper side "
         f"{hi[i]:.6g}{_where(level)}; no point satisfies it",
