@@ -201,7 +201,7 @@ def test_an_overshoot_within_a_first_order_backends_tolerance_holds_but_is_shown
     assert ok and "past by" in text and "tolerance" in text and "joint6" in text
     text, ok = margin_text(-8e-6, "joint6", "rad/s", tolerance=3.6e-6)
     assert not ok and "VIOLATED" in text
-    text, ok = margin_text(-8e-8, "joint6", "rad/s")  # an exact backend: no leeway
+    text, ok = margin_text(-8e-8, "joint6", "rad/s")  # no stated tolerance: no leeway
     assert not ok and "VIOLATED" in text
 
 
@@ -213,7 +213,7 @@ def test_a_run_states_the_limit_tolerance_of_its_backend(solver):
     result = run_scenario(load_scenario("joint_limits"), "lexicographic", solver=solver, steps=5)
     backend = get_backend(solver)
     v_max = result.joint_limits.v_max
-    expected = 0.0 if backend.exact else backend.tolerance * (1 + np.max(v_max[np.isfinite(v_max)]))
+    expected = backend.tolerance * (1 + np.max(v_max[np.isfinite(v_max)]))
     assert result.limit_tolerance == pytest.approx(expected, rel=1e-12, abs=0.0)
 
 

@@ -125,8 +125,9 @@ def margin_text(
     ``starts_at_limit``: the joint sat on its limit from the first sample (e.g. a
     model's reference posture with a gripper closed), which the text says.
     ``tolerance``: how far past the limit the run's backend may go by its stated
-    accuracy (:attr:`~taskqp.scenario.RunResult.limit_tolerance`); an overshoot
-    within it holds, and the text says by how much and why.
+    accuracy (:attr:`~taskqp.scenario.RunResult.limit_tolerance`: 1e-8 relative
+    for DAQP, 1e-6 for OSQP); an overshoot within it holds, and the text says by
+    how much and why.
     """
     if math.isinf(margin):
         return "no finite limit", True

@@ -99,9 +99,8 @@ class RunResult:
     #: Per metric, the floor its signed value must keep (None: none); see :class:`Metric`.
     metric_floors: list[float | None] = field(default_factory=list)
     #: How far past a hard limit the backend's stated accuracy lets an answer go
-    #: (rad or rad/s): a first-order backend's tolerance times ``1 +`` the largest
-    #: finite velocity limit (the scale its answers are checked at); 0 for exact
-    #: backends and the closed form.
+    #: (rad or rad/s): its ``tolerance`` times ``1 +`` the largest finite velocity
+    #: limit (the scale its answers are checked at); 0 for the closed form.
     limit_tolerance: float = 0.0
 
     @property

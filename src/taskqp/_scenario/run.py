@@ -152,7 +152,7 @@ def run_scenario(
 def _limit_tolerance(ctrl: Any, limits: JointLimits) -> float:
     """What the run's backend may leave past a hard limit (see RunResult.limit_tolerance)."""
     backend = getattr(ctrl, "backend", None)
-    if backend is None or getattr(backend, "exact", True):
+    if backend is None:
         return 0.0
     finite = limits.v_max[np.isfinite(limits.v_max)]
     return float(backend.tolerance) * (1.0 + float(np.max(finite, initial=0.0)))
