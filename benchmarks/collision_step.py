@@ -41,7 +41,7 @@ def panda_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidance
         tq.Box(pin.SE3(np.eye(3), home.translation + np.array([0.0, -0.25, 0.0])), [0.1] * 3),
         tq.HalfSpace(offset=0.0, name="table"),
     ]
-    hand = tq.FrameTask("panda_hand_tcp", home, 1.0, 0.2, gain=0.3)
+    hand = tq.FrameTask("panda_hand_tcp", home, position_cost=1.0, orientation_cost=0.2, gain=0.3)
     posture = tq.PostureTask(cost=0.01, gain=0.1)
     goals = [home.translation + np.array(d) for d in ([0.3, 0.1, -0.1], [0.0, -0.3, -0.45])]
 
@@ -70,7 +70,8 @@ def talos_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidance
     robot = tq.Robot.from_example("talos")
     cfg = tq.Configuration(robot)
     feet = [
-        tq.FrameTask(f, None, 10.0, 10.0, name=f) for f in ("left_sole_link", "right_sole_link")
+        tq.FrameTask(f, None, position_cost=10.0, orientation_cost=10.0, name=f)
+        for f in ("left_sole_link", "right_sole_link")
     ]
     for foot in feet:
         foot.set_target_from_configuration(cfg)
@@ -79,7 +80,9 @@ def talos_scene() -> tuple[tq.Robot, list, list, callable, tq.CollisionAvoidance
     hands = []
     torso = cfg.get_transform_frame_to_world("torso_2_link")
     for side, y in (("left", -0.1), ("right", 0.1)):
-        task = tq.FrameTask(f"gripper_{side}_base_link", None, 1.0, 0.0, gain=0.02)
+        task = tq.FrameTask(
+            f"gripper_{side}_base_link", None, position_cost=1.0, orientation_cost=0.0, gain=0.02
+        )
         target = cfg.get_transform_frame_to_world(task.frame)
         target.translation = torso.translation + np.array([0.3, y, 0.0])  # the hands cross
         task.set_target(target)
