@@ -190,6 +190,14 @@ class _Scene:
         self.first = np.array([a for a, _ in pairs], dtype=np.int64)
         self.second = np.array([b for _, b in pairs], dtype=np.int64)
         self.obstacle_of = np.where(self.second >= n_robot, self.second - n_robot, -1)
+        # Each side's joint (0, the universe, for an obstacle), for the rows.
+        self.joint_first = self.joint_of[self.first]
+        self.joint_second = np.where(
+            self.obstacle_of < 0, self.joint_of[np.minimum(self.second, n_robot - 1)], 0
+        )
+        # Per pair, +1 on the velocity columns moving the second shape only, −1 on those
+        # moving the first only (the rate's mask, eq-damper-rate).
+        self.support_difference = self.support[self.joint_second] - self.support[self.joint_first]
         self.self_pairs = np.flatnonzero(self.obstacle_of < 0)
         self.obstacle_pairs = [np.flatnonzero(self.obstacle_of == k) for k in range(len(obstacles))]
         self.data = pin.GeometryData(self.geom)
@@ -210,72 +218,118 @@ class _Scene:
             for k, o in enumerate(self.obstacles)
             if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
         ]
-        self.centres = np.zeros((n_robot, 3))
+        # Ball centres (world, m) of every geometry, obstacles after the robot's; radii
+        # likewise (+inf for a half-space: its pairs use the plane instead).
+        self.centres = np.zeros((self.geom.ngeoms, 3))
+        self.radii_all = np.concatenate(
+            [self.radii, [o.bounding_ball()[1] for o in self.obstacles]]
+        )
+        self.pair_radius = self.radii_all[self.first] + self.radii_all[self.second]
+        # Bounding-ball centres as homogeneous points in their joint's frame, for one
+        # batched product with the joints' placements.
+        self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))])[:, None, :]
         # Temporal bound: each shape's accumulated motion (how far any of its points
-        # can have moved, m) and, per pair, the last exact distance with the motion
-        # of both shapes then. A pair is at least d_known − (motion since) apart.
-        self.rotations_joint = np.array(
-            [objects[g].placement.rotation for g in range(n_robot)]
-        ).reshape(-1, 3, 3)
-        self.rotations = np.zeros((n_robot, 3, 3))
+        # can have moved, m) and, per pair, a lower bound of its distance known earlier
+        # (an exact distance, or a bounding-ball bound) with the motion of both shapes
+        # then. A pair is at least d_known − (motion since) apart.
+        self.rotations = np.zeros((self.joints_used.size, 3, 3))
         self.motion = np.zeros(self.geom.ngeoms)
         self.obstacle_poses: list[np.ndarray | None] = [None] * len(self.obstacles)
         self.d_known = np.full(self.n_pairs, -np.inf)
         self.motion_known = np.zeros(self.n_pairs)
         self.placed = False
+        # References into a pin.Data's joint placements (updated in place by the
+        # kinematics): reading ``.homogeneous`` from held references costs half as much
+        # as indexing ``data.oMi`` every step.
+        self._kinematics: Any = None
+        self._placements: list[Any] = []
 
     @property
     def n_pairs(self) -> int:
         return int(self.first.size)
 
+    def _joint_placements(self, data: Any) -> np.ndarray:
+        """``(len(joints_used), 4, 4)`` world placements of the joints carrying geometry."""
+        if data is not self._kinematics:
+            placements = list(data.oMi)
+            self._placements = [placements[j] for j in self.joints_used.tolist()]
+            self._kinematics = data
+        return np.array([m.homogeneous for m in self._placements])
+
     def update(self, configuration: Any) -> None:
         """Geometry placements at ``configuration`` (joint placements already computed)."""
-        objects = self.geom.geometryObjects
-        for k, obstacle in enumerate(self.obstacles):
-            objects[self.n_robot + k].placement = obstacle.placement
-        data = configuration.data
-        pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
-        oMi = data.oMi
-        H = np.array([oMi[j].homogeneous for j in self.joints_used.tolist()])[self.slot_of]
-        # (batched matmul and plain sums: np.einsum's dispatch costs more at these sizes)
-        R_joint = H[:, :3, :3]
-        centres = (R_joint @ self.centres_joint[:, :, None])[:, :, 0] + H[:, :3, 3]
-        rotations = R_joint @ self.rotations_joint
         n = self.n_robot
-        if self.placed:
-            # A point at most r from the centre moves at most |Δc| + r·θ (θ: rotation angle).
-            cos = ((self.rotations * rotations).sum(axis=(1, 2)) - 1.0) / 2.0
-            shift = centres - self.centres
-            self.motion[:n] += np.sqrt((shift * shift).sum(axis=1)) + self.radii * (
-                np.arccos(np.minimum(np.maximum(cos, -1.0), 1.0))
-            )
-        self.centres, self.rotations, self.placed = centres, rotations, True
+        objects = self.geom.geometryObjects
         for k, obstacle in enumerate(self.obstacles):
             pose = obstacle.placement.homogeneous
             seen = self.obstacle_poses[k]
-            if seen is not None and not np.array_equal(seen, pose):
+            if seen is None or not np.array_equal(seen, pose):
+                objects[n + k].placement = obstacle.placement
+                centre, radius = obstacle.bounding_ball()
+                self.centres[n + k] = centre
+                if radius != self.radii_all[n + k]:
+                    self.radii_all[n + k] = radius
+                    pairs = self.obstacle_pairs[k]
+                    self.pair_radius[pairs] = self.radii_all[self.first[pairs]] + radius
                 self.d_known[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
-            self.obstacle_poses[k] = pose.copy()
+                self.obstacle_poses[k] = pose.copy()
+        data = configuration.data
+        pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
+        H = self._joint_placements(data)
+        # Ball centres: each geometry's joint placement times its centre (homogeneous);
+        # batched products and plain sums (np.einsum's dispatch costs more at these sizes).
+        centres = (H[:, :3, :][self.slot_of] * self.centres_joint_h).sum(axis=2)
+        rotations = H[:, :3, :3]
+        if self.placed:
+            # A point at most r from the centre moves at most |Δc| + r·θ, θ the rotation
+            # angle of its joint (a geometry turns with its joint: the same angle).
+            cos = ((self.rotations * rotations).sum(axis=(1, 2)) - 1.0) / 2.0
+            angle = np.arccos(np.minimum(np.maximum(cos, -1.0), 1.0))
+            shift = centres - self.centres[:n]
+            self.motion[:n] += (
+                np.sqrt((shift * shift).sum(axis=1)) + self.radii * angle[self.slot_of]
+            )
+        self.centres[:n], self.rotations, self.placed = centres, rotations, True
+
+    def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
+        """Bounding-ball lower bounds (m) of ``pairs``' distances (a half-space: its plane)."""
+        centres = self.centres
+        a, b = self.first[pairs], self.second[pairs]
+        diff = centres[a] - centres[b]
+        bound = np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
+        if self.plane_pairs:
+            of = self.obstacle_of[pairs]
+            for k in self.plane_pairs:
+                mask = of == k
+                if mask.any():
+                    g = a[mask]
+                    bound[mask] = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+        return bound
 
     def lower_bounds(self) -> np.ndarray:
         """A lower bound of every pair's distance (m), from bounding balls.
 
         Obstacles count by their own ball, a half-space by its plane (exact for a ball).
         """
-        centres, radii = self.centres, self.radii
-        if self.obstacles:
-            balls = [o.bounding_ball() for o in self.obstacles]
-            centres = np.vstack([centres, np.array([c for c, _ in balls])])
-            radii = np.concatenate([radii, [r for _, r in balls]])
-        a, b = self.first, self.second
-        diff = centres[a] - centres[b]
-        bound = np.sqrt((diff * diff).sum(axis=1)) - radii[a] - radii[b]
-        for k in self.plane_pairs:
-            pairs = self.obstacle_pairs[k]
-            g = self.first[pairs]
-            bound[pairs] = self.obstacles[k].lower_bound_distance(centres[g], radii[g])
-        moved = self.motion[a] + self.motion[b] - self.motion_known
-        return np.maximum(bound, self.d_known - moved)
+        moved = self.motion[self.first] + self.motion[self.second] - self.motion_known
+        return np.maximum(self._ball_bounds(slice(None)), self.d_known - moved)
+
+    def candidates(self, limit: float) -> np.ndarray:
+        """Pairs whose lower bound is below ``limit`` (m): those that need a query.
+
+        The temporal bound goes first (no geometry); only pairs it cannot rule out get
+        a ball bound, and that bound, when it rules a pair out, is remembered like an
+        exact distance (it decays with the motion from now on).
+        """
+        moved = self.motion[self.first] + self.motion[self.second] - self.motion_known
+        maybe = np.flatnonzero(self.d_known - moved < limit)
+        if maybe.size == 0:
+            return maybe
+        bound = self._ball_bounds(maybe)
+        far = bound >= limit
+        if far.any():
+            self._remember(maybe[far], bound[far])
+        return maybe[~far]
 
     def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
         """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
@@ -393,6 +447,7 @@ class CollisionAvoidanceTask(InequalityTask):
         self.set_gain(gain)
         self._scene: _Scene | None = None
         self._active: list[int] = []
+        self._active_distances = np.zeros(0)
         self._active_key: Any = None
         self._active_poses: list[np.ndarray] = []
         self._capacity = 0
@@ -438,6 +493,8 @@ class CollisionAvoidanceTask(InequalityTask):
         return scene
 
     def _update(self, configuration: AnyConfiguration) -> _Scene:
+        # The scene's results are rewritten: the rows' cache no longer matches them.
+        self._active_key = None
         scene = self._scene_for(configuration)
         scene.update(configuration)
         return scene
@@ -476,11 +533,14 @@ class CollisionAvoidanceTask(InequalityTask):
             return self._active
         scene = self._update(configuration)
         di = self.influence_distance
-        candidates = np.flatnonzero(scene.lower_bounds() < di)
-        out = candidates[scene.distances(candidates) < di].tolist()
+        candidates = scene.candidates(di)
+        distances = scene.distances(candidates)
+        inside = distances < di
+        out = candidates[inside].tolist()
         #: Distance queries the last step needed (pairs the broad phase could not rule out).
         self.queries = int(candidates.size)
         self._active, self._active_key = out, key
+        self._active_distances = distances[inside]
         self._active_poses = [o.placement.homogeneous.copy() for o in self.obstacles]
         return out
 
@@ -537,31 +597,19 @@ class CollisionAvoidanceTask(InequalityTask):
             return InequalityRows(A, lower, upper, cost, self.name)
         data = cast(Configuration, configuration).data
         k = np.array(within)
-        normal, p_first, p_second, d = (
-            np.empty((m, 3)),
-            np.empty((m, 3)),
-            np.empty((m, 3)),
-            np.empty(m),
-        )
-        results = scene.results
-        for i, pair in enumerate(within):
-            res = results[pair]
-            d[i] = res.min_distance
-            normal[i] = res.normal
-            p_first[i] = res.getNearestPoint1()
-            p_second[i] = res.getNearestPoint2()
-        joint_first = scene.joint_of[scene.first[k]]
-        second = scene.second[k]
-        joint_second = np.where(
-            second < scene.n_robot, scene.joint_of[np.minimum(second, scene.n_robot - 1)], 0
-        )
-        # eq-damper-rate: [n; p × n]ᵀ J^W on each side, J^W read from data.J (world-axes
-        # Jacobian of every joint, computed with the kinematics) masked by each joint's support.
-        J = data.J
-        w_second = np.hstack([normal, _cross(p_second, normal)])
-        w_first = np.hstack([normal, _cross(p_first, normal)])
-        A[:m] = (w_second @ J) * scene.support[joint_second]
-        A[:m] -= (w_first @ J) * scene.support[joint_first]
+        d = self._active_distances
+        # eq-damper-rate: [n; p × n]ᵀ J^W on each side. p₂ − p₁ = d n is parallel to n, so
+        # p₁ × n = p₂ × n: both sides share one row w = [n; p₁ × n], and with J^W read
+        # from data.J (world-axes Jacobian of every joint, computed with the kinematics)
+        # the rate is (w J) masked by the second side's support minus the first's.
+        # coal's results, read once: (m, 2, 3) of the normal and the first nearest point.
+        results = [scene.results[pair] for pair in within]
+        read = np.concatenate([x for r in results for x in (r.normal, r.getNearestPoint1())])
+        read = read.reshape(m, 2, 3)
+        w = np.empty((m, 6))
+        w[:, :3] = normal = read[:, 0]
+        w[:, 3:] = _cross(read[:, 1], normal)
+        A[:m] = (w @ data.J) * scene.support_difference[k]
         lower[:m] = -xi * (d - ds) / (di - ds)  # eq-damper
         return InequalityRows(A, lower, upper, cost, self.name)
 
