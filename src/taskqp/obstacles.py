@@ -198,10 +198,14 @@ class HalfSpace(Obstacle):
     def _make_geometry(self) -> Any:
         return coal.Halfspace(self.normal, self.offset)
 
+    def plane_in_world(self) -> tuple[np.ndarray, float]:
+        """``(n, offset)`` of the plane in the world: the solid side is ``n · x ≤ offset``."""
+        n_world = self._pose.rotation @ self.normal
+        return n_world, self.offset + float(n_world @ self._pose.translation)
+
     def lower_bound_distance(self, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
         """Signed distance of each ball to the plane (exact for balls; m)."""
-        n_world = self._pose.rotation @ self.normal
-        offset_world = self.offset + float(n_world @ self._pose.translation)
+        n_world, offset_world = self.plane_in_world()
         return centres @ n_world - offset_world - radii
 
     def bounding_ball(self) -> tuple[np.ndarray, float]:

@@ -50,7 +50,7 @@ from ..exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
-from ..obstacles import Obstacle
+from ..obstacles import HalfSpace, Obstacle
 from .task import InequalityRows, InequalityTask
 
 
@@ -92,15 +92,9 @@ def _ball_radius(shape: Any) -> float:
     return float(shape.aabb_radius)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``a × b`` of (k, 3) arrays (``np.cross`` costs ~20 µs in its checks)."""
-    ax, ay, az = a.T
-    bx, by, bz = b.T
-    out = np.empty_like(a)
-    out[:, 0] = ay * bz - az * by
-    out[:, 1] = az * bx - ax * bz
-    out[:, 2] = ax * by - ay * bx
-    return out
+#: Component orders for a row-wise cross product: (a × b)ᵢ = a₍ᵢ₊₁₎ b₍ᵢ₊₂₎ − a₍ᵢ₊₂₎ b₍ᵢ₊₁₎.
+_NEXT = np.array([1, 2, 0])
+_PREVIOUS = np.array([2, 0, 1])
 
 
 class _Scene:
@@ -213,11 +207,14 @@ class _Scene:
         # reads faster than the bound vector.
         self.results = list(self.data.distanceResults)
         self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
-        self.plane_pairs = [
-            k
+        # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
+        # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
+        self.planes = [
+            (k, int(self.obstacle_pairs[k][0]), int(self.obstacle_pairs[k][-1]) + 1)
             for k, o in enumerate(self.obstacles)
             if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
         ]
+        self.plane_in_world: dict[int, tuple[np.ndarray, float]] = {}
         # Ball centres (world, m) of every geometry, obstacles after the robot's; radii
         # likewise (+inf for a half-space: its pairs use the plane instead).
         self.centres = np.zeros((self.geom.ngeoms, 3))
@@ -227,14 +224,19 @@ class _Scene:
         self.pair_radius = self.radii_all[self.first] + self.radii_all[self.second]
         # Bounding-ball centres as homogeneous points in their joint's frame, for one
         # batched product with the joints' placements.
-        self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))])[:, None, :]
+        self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))]).T
+        # In that (3·joints, geometries) product, geometry g's centre is rows
+        # 3·slot(g) + (0, 1, 2) of column g: flat indices, (geometries, 3).
+        rows_of = 3 * self.slot_of[:, None] + np.arange(3)
+        self.centre_index = rows_of * n_robot + np.arange(n_robot)[:, None]
         # Temporal bound: each shape's accumulated motion (how far any of its points
         # can have moved, m) and, per pair, a lower bound of its distance known earlier
         # (an exact distance, or a bounding-ball bound) with the motion of both shapes
         # then. A pair is at least d_known − (motion since) apart.
         self.rotations = np.zeros((self.joints_used.size, 3, 3))
         self.motion = np.zeros(self.geom.ngeoms)
-        self.obstacle_poses: list[np.ndarray | None] = [None] * len(self.obstacles)
+        # Each obstacle's pose when last placed (its homogeneous matrix's bytes).
+        self.obstacle_poses: list[bytes | None] = [None] * len(self.obstacles)
         self.d_known = np.full(self.n_pairs, -np.inf)
         self.motion_known = np.zeros(self.n_pairs)
         self.placed = False
@@ -259,35 +261,37 @@ class _Scene:
     def update(self, configuration: Any) -> None:
         """Geometry placements at ``configuration`` (joint placements already computed)."""
         n = self.n_robot
-        objects = self.geom.geometryObjects
         for k, obstacle in enumerate(self.obstacles):
-            pose = obstacle.placement.homogeneous
-            seen = self.obstacle_poses[k]
-            if seen is None or not np.array_equal(seen, pose):
-                objects[n + k].placement = obstacle.placement
+            # (bytes compare faster than np.array_equal: the pose is read every step)
+            pose = obstacle.placement.homogeneous.tobytes()
+            if pose != self.obstacle_poses[k]:
+                self.geom.geometryObjects[n + k].placement = obstacle.placement
                 centre, radius = obstacle.bounding_ball()
                 self.centres[n + k] = centre
                 if radius != self.radii_all[n + k]:
                     self.radii_all[n + k] = radius
                     pairs = self.obstacle_pairs[k]
                     self.pair_radius[pairs] = self.radii_all[self.first[pairs]] + radius
+                if isinstance(obstacle, HalfSpace):
+                    self.plane_in_world[k] = obstacle.plane_in_world()
                 self.d_known[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
-                self.obstacle_poses[k] = pose.copy()
+                self.obstacle_poses[k] = pose
         data = configuration.data
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
         H = self._joint_placements(data)
-        # Ball centres: each geometry's joint placement times its centre (homogeneous);
-        # batched products and plain sums (np.einsum's dispatch costs more at these sizes).
-        centres = (H[:, :3, :][self.slot_of] * self.centres_joint_h).sum(axis=2)
+        # Ball centres: every joint's placement times every centre (homogeneous) in one
+        # product, then each geometry's own joint picked out.
+        centres = np.take(H[:, :3, :].reshape(-1, 4) @ self.centres_joint_h, self.centre_index)
         rotations = H[:, :3, :3]
         if self.placed:
-            # A point at most r from the centre moves at most |Δc| + r·θ, θ the rotation
-            # angle of its joint (a geometry turns with its joint: the same angle).
-            cos = ((self.rotations * rotations).sum(axis=(1, 2)) - 1.0) / 2.0
-            angle = np.arccos(np.minimum(np.maximum(cos, -1.0), 1.0))
+            # A point at most r from the centre moves at most |Δc| + r·‖R' − R‖ (spectral
+            # norm: 2 sin(θ/2) = √(3 − tr RᵀR'), θ the rotation angle), and a geometry
+            # turns with its joint, so the trace is the joint's.
+            trace = (self.rotations * rotations).sum(axis=(1, 2))
+            turn = np.sqrt(np.maximum(3.0 - trace, 0.0))
             shift = centres - self.centres[:n]
             self.motion[:n] += (
-                np.sqrt((shift * shift).sum(axis=1)) + self.radii * angle[self.slot_of]
+                np.sqrt((shift * shift).sum(axis=1)) + self.radii * turn[self.slot_of]
             )
         self.centres[:n], self.rotations, self.placed = centres, rotations, True
 
@@ -297,13 +301,20 @@ class _Scene:
         a, b = self.first[pairs], self.second[pairs]
         diff = centres[a] - centres[b]
         bound = np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
-        if self.plane_pairs:
-            of = self.obstacle_of[pairs]
-            for k in self.plane_pairs:
-                mask = of == k
-                if mask.any():
-                    g = a[mask]
-                    bound[mask] = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+        for k, lo, hi in self.planes:
+            # The pairs of half-space k among ``pairs`` (sorted): a slice of them.
+            if isinstance(pairs, slice):
+                cut = slice(lo, hi)
+            else:
+                cut = slice(*np.searchsorted(pairs, (lo, hi)).tolist())
+            g = a[cut]
+            if g.size == 0:
+                continue
+            plane = self.plane_in_world.get(k)
+            if plane is None:
+                bound[cut] = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+            else:  # a half-space's plane, read when it was placed
+                bound[cut] = centres[g] @ plane[0] - plane[1] - self.radii[g]
         return bound
 
     def lower_bounds(self) -> np.ndarray:
@@ -344,9 +355,11 @@ class _Scene:
         self.data.setActiveCollisionPairs(self.geom, active, True)
         pin.computeDistances(self.geom, self.data)
         results = self.results
-        out = np.array([results[k].min_distance for k in pairs.tolist()])
-        for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
-            out[i] = self.distance(int(pairs[i]))
+        values = [results[k].min_distance for k in pairs.tolist()]
+        out = np.array(values)
+        if not all(-_UNSET < x < _UNSET for x in values):  # (NaN fails too)
+            for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
+                out[i] = self.distance(int(pairs[i]))
         self._remember(pairs, out)
         return out
 
@@ -449,8 +462,10 @@ class CollisionAvoidanceTask(InequalityTask):
         self._active: list[int] = []
         self._active_distances = np.zeros(0)
         self._active_key: Any = None
-        self._active_poses: list[np.ndarray] = []
+        self._active_poses: list[bytes | None] = []
         self._capacity = 0
+        self._free_key: tuple[int, float] | None = None
+        self._free: tuple[np.ndarray, ...] = ()
         self.queries = 0
 
     # ---------------------------------------------------------- parameters
@@ -526,7 +541,7 @@ class CollisionAvoidanceTask(InequalityTask):
             and self._scene is not None
             # Same configuration: the obstacles may still have moved.
             and all(
-                np.array_equal(o.placement.homogeneous, p)
+                o.placement.homogeneous.tobytes() == p
                 for o, p in zip(self.obstacles, self._active_poses, strict=True)
             )
         ):
@@ -541,7 +556,7 @@ class CollisionAvoidanceTask(InequalityTask):
         self.queries = int(candidates.size)
         self._active, self._active_key = out, key
         self._active_distances = distances[inside]
-        self._active_poses = [o.placement.homogeneous.copy() for o in self.obstacles]
+        self._active_poses = list(scene.obstacle_poses)  # the poses just placed
         return out
 
     # ------------------------------------------------------------- reports
@@ -589,10 +604,12 @@ class CollisionAvoidanceTask(InequalityTask):
         # Rows are padded to the most pairs seen so far with free rows (−inf ≤ 0 v ≤ inf):
         # a compiled solver then lays its problem out again only when that number grows.
         self._capacity = rows = max(self._capacity, m)
+        key = (rows, float(self.cost))
+        if key != self._free_key:  # free rows to copy (np.full costs more every step)
+            self._free_key = key
+            self._free = (np.full(rows, -np.inf), np.full(rows, np.inf), np.full(rows, key[1]))
         A = np.zeros((rows, nv))
-        lower = np.full(rows, -np.inf)
-        upper = np.full(rows, np.inf)
-        cost = np.full(rows, float(self.cost))
+        lower, upper, cost = self._free[0].copy(), self._free[1].copy(), self._free[2].copy()
         if m == 0:
             return InequalityRows(A, lower, upper, cost, self.name)
         data = cast(Configuration, configuration).data
@@ -607,8 +624,10 @@ class CollisionAvoidanceTask(InequalityTask):
         read = np.concatenate([x for r in results for x in (r.normal, r.getNearestPoint1())])
         read = read.reshape(m, 2, 3)
         w = np.empty((m, 6))
-        w[:, :3] = normal = read[:, 0]
-        w[:, 3:] = _cross(read[:, 1], normal)
+        w[:, :3] = read[:, 0]
+        # p × n, componentwise (np.cross costs ~20 µs in its checks at this size)
+        ahead, behind = read[:, :, _NEXT], read[:, :, _PREVIOUS]
+        w[:, 3:] = ahead[:, 1] * behind[:, 0] - behind[:, 1] * ahead[:, 0]
         A[:m] = (w @ data.J) * scene.support_difference[k]
         lower[:m] = -xi * (d - ds) / (di - ds)  # eq-damper
         return InequalityRows(A, lower, upper, cost, self.name)
