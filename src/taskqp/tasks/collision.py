@@ -230,15 +230,16 @@ class _Scene:
         rows_of = 3 * self.slot_of[:, None] + np.arange(3)
         self.centre_index = rows_of * n_robot + np.arange(n_robot)[:, None]
         # Temporal bound: each shape's accumulated motion (how far any of its points
-        # can have moved, m) and, per pair, a lower bound of its distance known earlier
-        # (an exact distance, or a bounding-ball bound) with the motion of both shapes
-        # then. A pair is at least d_known − (motion since) apart.
+        # can have moved, m), per pair the sum of both shapes' (pair_motion), and per
+        # pair a budget: a lower bound of its distance known earlier (an exact distance,
+        # or a bounding-ball bound) plus the pair's motion then. A pair is at least
+        # budget − pair_motion apart (its known distance less the motion since).
         self.rotations = np.zeros((self.joints_used.size, 3, 3))
         self.motion = np.zeros(self.geom.ngeoms)
+        self.pair_motion = np.zeros(self.n_pairs)
         # Each obstacle's pose when last placed (its homogeneous matrix's bytes).
         self.obstacle_poses: list[bytes | None] = [None] * len(self.obstacles)
-        self.d_known = np.full(self.n_pairs, -np.inf)
-        self.motion_known = np.zeros(self.n_pairs)
+        self.budget = np.full(self.n_pairs, -np.inf)
         self.placed = False
         # References into a pin.Data's joint placements (updated in place by the
         # kinematics): reading ``.homogeneous`` from held references costs half as much
@@ -274,7 +275,7 @@ class _Scene:
                     self.pair_radius[pairs] = self.radii_all[self.first[pairs]] + radius
                 if isinstance(obstacle, HalfSpace):
                     self.plane_in_world[k] = obstacle.plane_in_world()
-                self.d_known[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
+                self.budget[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
                 self.obstacle_poses[k] = pose
         data = configuration.data
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
@@ -293,6 +294,7 @@ class _Scene:
             self.motion[:n] += (
                 np.sqrt((shift * shift).sum(axis=1)) + self.radii * turn[self.slot_of]
             )
+            self.pair_motion = self.motion[self.first] + self.motion[self.second]
         self.centres[:n], self.rotations, self.placed = centres, rotations, True
 
     def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
@@ -322,8 +324,7 @@ class _Scene:
 
         Obstacles count by their own ball, a half-space by its plane (exact for a ball).
         """
-        moved = self.motion[self.first] + self.motion[self.second] - self.motion_known
-        return np.maximum(self._ball_bounds(slice(None)), self.d_known - moved)
+        return np.maximum(self._ball_bounds(slice(None)), self.budget - self.pair_motion)
 
     def candidates(self, limit: float) -> np.ndarray:
         """Pairs whose lower bound is below ``limit`` (m): those that need a query.
@@ -332,8 +333,7 @@ class _Scene:
         a ball bound, and that bound, when it rules a pair out, is remembered like an
         exact distance (it decays with the motion from now on).
         """
-        moved = self.motion[self.first] + self.motion[self.second] - self.motion_known
-        maybe = np.flatnonzero(self.d_known - moved < limit)
+        maybe = np.flatnonzero(self.budget - self.pair_motion < limit)
         if maybe.size == 0:
             return maybe
         bound = self._ball_bounds(maybe)
@@ -344,8 +344,7 @@ class _Scene:
 
     def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
         """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
-        self.d_known[pairs] = distances
-        self.motion_known[pairs] = self.motion[self.first[pairs]] + self.motion[self.second[pairs]]
+        self.budget[pairs] = distances + self.pair_motion[pairs]
 
     def distances(self, pairs: np.ndarray) -> np.ndarray:
         """Exact signed distances (m) of ``pairs``, in one call looping in C++."""

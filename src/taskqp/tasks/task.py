@@ -212,18 +212,21 @@ class InequalityTask(BaseTask):
                 f"inequality task {self.name!r} has rows of shape {rows.A.shape}; "
                 f"it needs nv={configuration.nv} columns"
             )
-        if (
-            not np.all(np.isfinite(rows.A))
-            or np.any(np.isnan(rows.lower))
-            or np.any(np.isnan(rows.upper))
-        ):
-            raise NonFiniteError(f"inequality task {self.name!r} produced NaN rows or bounds")
-        if np.any(rows.lower > rows.upper):
-            i = int(np.flatnonzero(rows.lower > rows.upper)[0])
-            raise TaskDefinitionError(
-                f"inequality task {self.name!r}: row {i} has lower {rows.lower[i]:.6g} > upper "
-                f"{rows.upper[i]:.6g}"
-            )
+        # One pass each on the hot path (lower ≤ upper fails on NaN too); the slow path
+        # tells NaN from crossed bounds.
+        if not (np.isfinite(rows.A).all() and (rows.lower <= rows.upper).all()):
+            if (
+                not np.all(np.isfinite(rows.A))
+                or np.any(np.isnan(rows.lower))
+                or np.any(np.isnan(rows.upper))
+            ):
+                raise NonFiniteError(f"inequality task {self.name!r} produced NaN rows or bounds")
+            if np.any(rows.lower > rows.upper):
+                i = int(np.flatnonzero(rows.lower > rows.upper)[0])
+                raise TaskDefinitionError(
+                    f"inequality task {self.name!r}: row {i} has lower {rows.lower[i]:.6g} > "
+                    f"upper {rows.upper[i]:.6g}"
+                )
         if not rows.name:
             rows.name = self.name
         return rows
