@@ -95,6 +95,9 @@ def _ball_radius(shape: Any) -> float:
 #: Component orders for a row-wise cross product: (a × b)ᵢ = a₍ᵢ₊₁₎ b₍ᵢ₊₂₎ − a₍ᵢ₊₂₎ b₍ᵢ₊₁₎.
 _NEXT = np.array([1, 2, 0])
 _PREVIOUS = np.array([2, 0, 1])
+#: The rotation block's entries in a flattened 4x4 homogeneous matrix.
+_ROTATION_ENTRIES = np.zeros(16)
+_ROTATION_ENTRIES[[0, 1, 2, 4, 5, 6, 8, 9, 10]] = 1.0
 
 
 class _Scene:
@@ -225,20 +228,20 @@ class _Scene:
         # Bounding-ball centres as homogeneous points in their joint's frame, for one
         # batched product with the joints' placements.
         self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))]).T
-        # In that (3·joints, geometries) product, geometry g's centre is rows
-        # 3·slot(g) + (0, 1, 2) of column g: flat indices, (geometries, 3).
-        rows_of = 3 * self.slot_of[:, None] + np.arange(3)
+        # In that (4·joints, geometries) product, geometry g's centre is rows
+        # 4·slot(g) + (0, 1, 2) of column g: flat indices, (geometries, 3).
+        rows_of = 4 * self.slot_of[:, None] + np.arange(3)
         self.centre_index = rows_of * n_robot + np.arange(n_robot)[:, None]
         # Temporal bound: each shape's accumulated motion (how far any of its points
         # can have moved, m), per pair the sum of both shapes' (pair_motion), and per
         # pair a budget: a lower bound of its distance known earlier (an exact distance,
         # or a bounding-ball bound) plus the pair's motion then. A pair is at least
         # budget − pair_motion apart (its known distance less the motion since).
-        self.rotations = np.zeros((self.joints_used.size, 3, 3))
+        self.placements = np.zeros((self.joints_used.size, 4, 4))
         self.motion = np.zeros(self.geom.ngeoms)
         self.pair_motion = np.zeros(self.n_pairs)
-        # Each obstacle's pose when last placed (its homogeneous matrix's bytes).
-        self.obstacle_poses: list[bytes | None] = [None] * len(self.obstacles)
+        # Each obstacle's pose when last placed (a copy: a pose may change in place).
+        self.obstacle_poses: list[pin.SE3 | None] = [None] * len(self.obstacles)
         self.budget = np.full(self.n_pairs, -np.inf)
         self.placed = False
         # References into a pin.Data's joint placements (updated in place by the
@@ -263,9 +266,9 @@ class _Scene:
         """Geometry placements at ``configuration`` (joint placements already computed)."""
         n = self.n_robot
         for k, obstacle in enumerate(self.obstacles):
-            # (bytes compare faster than np.array_equal: the pose is read every step)
-            pose = obstacle.placement.homogeneous.tobytes()
-            if pose != self.obstacle_poses[k]:
+            pose = obstacle.placement
+            seen = self.obstacle_poses[k]
+            if seen is None or pose != seen:  # (pin.SE3 compares exactly, in C++)
                 self.geom.geometryObjects[n + k].placement = obstacle.placement
                 centre, radius = obstacle.bounding_ball()
                 self.centres[n + k] = centre
@@ -276,53 +279,48 @@ class _Scene:
                 if isinstance(obstacle, HalfSpace):
                     self.plane_in_world[k] = obstacle.plane_in_world()
                 self.budget[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
-                self.obstacle_poses[k] = pose
+                self.obstacle_poses[k] = pose.copy()
         data = configuration.data
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
         H = self._joint_placements(data)
         # Ball centres: every joint's placement times every centre (homogeneous) in one
         # product, then each geometry's own joint picked out.
-        centres = np.take(H[:, :3, :].reshape(-1, 4) @ self.centres_joint_h, self.centre_index)
-        rotations = H[:, :3, :3]
+        centres = np.take(H.reshape(-1, 4) @ self.centres_joint_h, self.centre_index)
         if self.placed:
             # A point at most r from the centre moves at most |Δc| + r·‖R' − R‖ (spectral
             # norm: 2 sin(θ/2) = √(3 − tr RᵀR'), θ the rotation angle), and a geometry
-            # turns with its joint, so the trace is the joint's.
-            trace = (self.rotations * rotations).sum(axis=(1, 2))
+            # turns with its joint, so the trace is the joint's: the sum of the rotation
+            # entries of H_before ∘ H.
+            trace = (self.placements * H).reshape(-1, 16) @ _ROTATION_ENTRIES
             turn = np.sqrt(np.maximum(3.0 - trace, 0.0))
             shift = centres - self.centres[:n]
             self.motion[:n] += (
                 np.sqrt((shift * shift).sum(axis=1)) + self.radii * turn[self.slot_of]
             )
             self.pair_motion = self.motion[self.first] + self.motion[self.second]
-        self.centres[:n], self.rotations, self.placed = centres, rotations, True
-
-    def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
-        """Bounding-ball lower bounds (m) of ``pairs``' distances (a half-space: its plane)."""
-        centres = self.centres
-        a, b = self.first[pairs], self.second[pairs]
-        diff = centres[a] - centres[b]
-        bound = np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
+        self.centres[:n], self.placements, self.placed = centres, H, True
         for k, lo, hi in self.planes:
-            # The pairs of half-space k among ``pairs`` (sorted): a slice of them.
-            if isinstance(pairs, slice):
-                cut = slice(lo, hi)
-            else:
-                cut = slice(*np.searchsorted(pairs, (lo, hi)).tolist())
-            g = a[cut]
-            if g.size == 0:
-                continue
+            # A half-space bounds its pairs exactly for balls: into their budgets, so the
+            # temporal test rules them out (their ball bound is −inf).
+            g = self.first[lo:hi]
             plane = self.plane_in_world.get(k)
             if plane is None:
-                bound[cut] = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
-            else:  # a half-space's plane, read when it was placed
-                bound[cut] = centres[g] @ plane[0] - plane[1] - self.radii[g]
-        return bound
+                bound = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+            else:
+                bound = centres[g] @ plane[0] - plane[1] - self.radii[g]
+            np.maximum(self.budget[lo:hi], bound + self.pair_motion[lo:hi], out=self.budget[lo:hi])
+
+    def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
+        """Bounding-ball lower bounds (m) of ``pairs``' distances (−inf for a half-space)."""
+        centres = self.centres
+        diff = centres[self.first[pairs]] - centres[self.second[pairs]]
+        return np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
 
     def lower_bounds(self) -> np.ndarray:
         """A lower bound of every pair's distance (m), from bounding balls.
 
-        Obstacles count by their own ball, a half-space by its plane (exact for a ball).
+        Obstacles count by their own ball, a half-space by its plane (exact for a ball,
+        refreshed into the pair budgets at every update).
         """
         return np.maximum(self._ball_bounds(slice(None)), self.budget - self.pair_motion)
 
@@ -330,17 +328,13 @@ class _Scene:
         """Pairs whose lower bound is below ``limit`` (m): those that need a query.
 
         The temporal bound goes first (no geometry); only pairs it cannot rule out get
-        a ball bound, and that bound, when it rules a pair out, is remembered like an
-        exact distance (it decays with the motion from now on).
+        a ball bound, and that bound is remembered like an exact distance (it decays
+        with the motion from now on; a pair queried now gets its exact distance).
         """
-        maybe = np.flatnonzero(self.budget - self.pair_motion < limit)
-        if maybe.size == 0:
-            return maybe
+        maybe = (self.budget - self.pair_motion < limit).nonzero()[0]
         bound = self._ball_bounds(maybe)
-        far = bound >= limit
-        if far.any():
-            self._remember(maybe[far], bound[far])
-        return maybe[~far]
+        self.budget[maybe] = bound + self.pair_motion[maybe]
+        return maybe[bound < limit]
 
     def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
         """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
@@ -354,9 +348,8 @@ class _Scene:
         self.data.setActiveCollisionPairs(self.geom, active, True)
         pin.computeDistances(self.geom, self.data)
         results = self.results
-        values = [results[k].min_distance for k in pairs.tolist()]
-        out = np.array(values)
-        if not all(-_UNSET < x < _UNSET for x in values):  # (NaN fails too)
+        out = np.array([results[k].min_distance for k in pairs.tolist()])
+        if out.size and not np.abs(out).max() < _UNSET:  # (NaN fails too)
             for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
                 out[i] = self.distance(int(pairs[i]))
         self._remember(pairs, out)
@@ -461,7 +454,7 @@ class CollisionAvoidanceTask(InequalityTask):
         self._active: list[int] = []
         self._active_distances = np.zeros(0)
         self._active_key: Any = None
-        self._active_poses: list[bytes | None] = []
+        self._active_poses: list[pin.SE3 | None] = []
         self._capacity = 0
         self._free_key: tuple[int, float] | None = None
         self._free: tuple[np.ndarray, ...] = ()
@@ -540,8 +533,7 @@ class CollisionAvoidanceTask(InequalityTask):
             and self._scene is not None
             # Same configuration: the obstacles may still have moved.
             and all(
-                o.placement.homogeneous.tobytes() == p
-                for o, p in zip(self.obstacles, self._active_poses, strict=True)
+                o.placement == p for o, p in zip(self.obstacles, self._active_poses, strict=True)
             )
         ):
             return self._active
