@@ -209,6 +209,9 @@ class _Scene:
         # References into the GeometryData's results (coal writes them in place): a list
         # reads faster than the bound vector.
         self.results = list(self.data.distanceResults)
+        # Each result's normal is exposed as a view of its memory (coal rewrites it in
+        # place; the results are never reallocated): held once, read without a call.
+        self.normals = [res.normal for res in self.results]
         self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
         # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
         # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
@@ -610,15 +613,18 @@ class CollisionAvoidanceTask(InequalityTask):
         # p₁ × n = p₂ × n: both sides share one row w = [n; p₁ × n], and with J^W read
         # from data.J (world-axes Jacobian of every joint, computed with the kinematics)
         # the rate is (w J) masked by the second side's support minus the first's.
-        # coal's results, read once: (m, 2, 3) of the normal and the first nearest point.
-        results = [scene.results[pair] for pair in within]
-        read = np.concatenate([x for r in results for x in (r.normal, r.getNearestPoint1())])
-        read = read.reshape(m, 2, 3)
+        # coal's results: the normals (held views) and the first nearest points.
+        normals = scene.normals
+        results = scene.results
+        read = np.concatenate(
+            [normals[pair] for pair in within]
+            + [results[pair].getNearestPoint1() for pair in within]
+        ).reshape(2, m, 3)
         w = np.empty((m, 6))
-        w[:, :3] = read[:, 0]
+        w[:, :3] = read[0]
         # p × n, componentwise (np.cross costs ~20 µs in its checks at this size)
         ahead, behind = read[:, :, _NEXT], read[:, :, _PREVIOUS]
-        w[:, 3:] = ahead[:, 1] * behind[:, 0] - behind[:, 1] * ahead[:, 0]
+        w[:, 3:] = ahead[1] * behind[0] - behind[1] * ahead[0]
         A[:m] = (w @ data.J) * scene.support_difference[k]
         lower[:m] = -xi * (d - ds) / (di - ds)  # eq-damper
         return InequalityRows(A, lower, upper, cost, self.name)
