@@ -327,6 +327,24 @@ def test_damper_rate_of_self_pairs_matches_finite_differences(chain, panda, rng)
     assert _check_rate(task, cfg, rng) >= 1
 
 
+def test_rows_after_a_report_at_another_configuration_are_this_configurations(panda) -> None:
+    """A distance report rewrites coal's results; rows asked again at the first
+    configuration must not be built from the report's witnesses."""
+    near = tq.Configuration(panda, np.array([0.0, 0.2, 0.0, -2.6, 0.0, 2.9, 0.8]))
+    far = tq.Configuration(panda)
+    task = tq.CollisionAvoidanceTask(influence_distance=0.15, gain=0.5)
+    first = task.compute_bounds(near, DT)
+    assert np.isfinite(first.lower).any()
+    task.pair_distances(far)
+    task.min_distance(far)
+    again = task.compute_bounds(near, DT)
+    # Recomputed from scratch by a fresh task at the same configuration.
+    fresh = tq.CollisionAvoidanceTask(influence_distance=0.15, gain=0.5).compute_bounds(near, DT)
+    m = int(np.isfinite(fresh.lower).sum())
+    np.testing.assert_allclose(again.A[:m], fresh.A[:m], atol=1e-9)
+    np.testing.assert_allclose(again.lower[:m], fresh.lower[:m], atol=1e-9)
+
+
 def test_rows_grow_to_the_most_pairs_seen_and_padding_rows_are_free(chain) -> None:
     cfg = tq.Configuration(chain)
     ball = tq.Sphere(tip_position(cfg) + np.array([0.0, 0.12, 0.0]), 0.05)

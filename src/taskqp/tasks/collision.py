@@ -17,14 +17,15 @@ to the second (``p₂ = p₁ + d n``), the rate is (eq-damper-rate)
 where ``Jᵢ(p)`` is the Jacobian of the point ``p`` carried by shape i's joint
 (zero for an obstacle). From Pinocchio's world-axes joint Jacobian
 ``J^W = [J_v; J_ω]`` (the twist at the world origin), a point ``p`` moves at
-``J_v v + (J_ω v) × p``, so each side's row is ``[n; p × n]ᵀ J^W``.
+``J_v v + (J_ω v) × p``, so each side's row is ``[n; p × n]ᵀ J^W``; since
+``p₂ − p₁ = d n`` is parallel to ``n``, ``p₁ × n = p₂ × n`` and both sides share it.
 
 Pairs: the robot's self-collision pairs (:attr:`taskqp.Robot.collision_model`)
 and every robot geometry against every obstacle. Meshes are replaced by their
 convex hulls (:func:`taskqp.collision_geometry.convex_collision_model`). A
-broad phase bounds each pair's distance from below (bounding balls, and the
-last exact distance less the shapes' motion since); pairs whose bound exceeds
-``dᵢ`` get no distance query and no row.
+broad phase bounds each pair's distance from below (bounding balls, a
+half-space's plane, and the last known bound less the shapes' motion since);
+pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
 
 The first rows are the pairs inside ``dᵢ``; the block is padded with free
 rows (``−inf ≤ 0·v ≤ inf``) up to the most pairs seen inside ``dᵢ`` at once, so
