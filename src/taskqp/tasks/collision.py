@@ -457,6 +457,7 @@ class CollisionAvoidanceTask(InequalityTask):
         self._scene: _Scene | None = None
         self._active: list[int] = []
         self._active_distances = np.zeros(0)
+        self._active_index = np.zeros(0, dtype=np.int64)
         self._active_key: Any = None
         self._active_poses: list[pin.SE3 | None] = []
         self._capacity = 0
@@ -546,7 +547,8 @@ class CollisionAvoidanceTask(InequalityTask):
         candidates = scene.candidates(di)
         distances = scene.distances(candidates)
         inside = distances < di
-        out = candidates[inside].tolist()
+        self._active_index = candidates[inside]
+        out = self._active_index.tolist()
         #: Distance queries the last step needed (pairs the broad phase could not rule out).
         self.queries = int(candidates.size)
         self._active, self._active_key = out, key
@@ -608,7 +610,7 @@ class CollisionAvoidanceTask(InequalityTask):
         if m == 0:
             return InequalityRows(A, lower, upper, cost, self.name)
         data = cast(Configuration, configuration).data
-        k = np.array(within)
+        k = self._active_index
         d = self._active_distances
         # eq-damper-rate: [n; p × n]ᵀ J^W on each side. p₂ − p₁ = d n is parallel to n, so
         # p₁ × n = p₂ × n: both sides share one row w = [n; p₁ × n], and with J^W read
@@ -626,7 +628,7 @@ class CollisionAvoidanceTask(InequalityTask):
         # p × n, componentwise (np.cross costs ~20 µs in its checks at this size)
         ahead, behind = read[:, :, _NEXT], read[:, :, _PREVIOUS]
         w[:, 3:] = ahead[1] * behind[0] - behind[1] * ahead[0]
-        A[:m] = (w @ data.J) * scene.support_difference[k]
+        np.multiply(w @ data.J, scene.support_difference[k], out=A[:m])
         lower[:m] = -xi * (d - ds) / (di - ds)  # eq-damper
         return InequalityRows(A, lower, upper, cost, self.name)
 
