@@ -206,6 +206,21 @@ def test_distances_to_each_obstacle_match_closed_forms(q: list[float]) -> None:
         assert got == pytest.approx(expected - TIP_RADIUS, abs=1e-6), obstacle
 
 
+def test_half_space_plane_in_world_follows_its_pose(rng) -> None:
+    """Points of the posed plane (moved there by the pose) satisfy n · x = offset, and
+    the solid side is n · x < offset."""
+    for _ in range(5):
+        normal = rng.standard_normal(3)
+        pose = pin.SE3(pin.exp3(rng.standard_normal(3)), rng.standard_normal(3))
+        plane = tq.HalfSpace(normal, offset=0.3, pose=pose)
+        n_world, offset_world = plane.plane_in_world()
+        n_local = normal / np.linalg.norm(normal)
+        on_plane = pose.act(0.3 * n_local + np.cross(n_local, rng.standard_normal(3)))
+        inside = pose.act(0.3 * n_local - 0.2 * n_local)
+        assert n_world @ on_plane == pytest.approx(offset_world, abs=1e-12)
+        assert n_world @ inside - offset_world == pytest.approx(-0.2, abs=1e-12)
+
+
 def test_moving_an_obstacle_changes_the_distance(chain: tq.Robot) -> None:
     cfg = tq.Configuration(chain)
     ball = tq.Sphere(tip_position(cfg) + np.array([0.0, 0.3, 0.0]), 0.1)
