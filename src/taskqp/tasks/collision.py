@@ -17,14 +17,15 @@ to the second (``p₂ = p₁ + d n``), the rate is (eq-damper-rate)
 where ``Jᵢ(p)`` is the Jacobian of the point ``p`` carried by shape i's joint
 (zero for an obstacle). From Pinocchio's world-axes joint Jacobian
 ``J^W = [J_v; J_ω]`` (the twist at the world origin), a point ``p`` moves at
-``J_v v + (J_ω v) × p``, so each side's row is ``[n; p × n]ᵀ J^W``.
+``J_v v + (J_ω v) × p``, so each side's row is ``[n; p × n]ᵀ J^W``; since
+``p₂ − p₁ = d n`` is parallel to ``n``, ``p₁ × n = p₂ × n`` and both sides share it.
 
 Pairs: the robot's self-collision pairs (:attr:`taskqp.Robot.collision_model`)
 and every robot geometry against every obstacle. Meshes are replaced by their
 convex hulls (:func:`taskqp.collision_geometry.convex_collision_model`). A
-broad phase bounds each pair's distance from below (bounding balls, and the
-last exact distance less the shapes' motion since); pairs whose bound exceeds
-``dᵢ`` get no distance query and no row.
+broad phase bounds each pair's distance from below (bounding balls, a
+half-space's plane, and the last known bound less the shapes' motion since);
+pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
 
 The first rows are the pairs inside ``dᵢ``; the block is padded with free
 rows (``−inf ≤ 0·v ≤ inf``) up to the most pairs seen inside ``dᵢ`` at once, so
@@ -50,7 +51,7 @@ from ..exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
-from ..obstacles import Obstacle
+from ..obstacles import HalfSpace, Obstacle
 from .task import InequalityRows, InequalityTask
 
 
@@ -92,15 +93,12 @@ def _ball_radius(shape: Any) -> float:
     return float(shape.aabb_radius)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``a × b`` of (k, 3) arrays (``np.cross`` costs ~20 µs in its checks)."""
-    ax, ay, az = a.T
-    bx, by, bz = b.T
-    out = np.empty_like(a)
-    out[:, 0] = ay * bz - az * by
-    out[:, 1] = az * bx - ax * bz
-    out[:, 2] = ax * by - ay * bx
-    return out
+#: Component orders for a row-wise cross product: (a × b)ᵢ = a₍ᵢ₊₁₎ b₍ᵢ₊₂₎ − a₍ᵢ₊₂₎ b₍ᵢ₊₁₎.
+_NEXT = np.array([1, 2, 0])
+_PREVIOUS = np.array([2, 0, 1])
+#: The rotation block's entries in a flattened 4x4 homogeneous matrix.
+_ROTATION_ENTRIES = np.zeros(16)
+_ROTATION_ENTRIES[[0, 1, 2, 4, 5, 6, 8, 9, 10]] = 1.0
 
 
 class _Scene:
@@ -190,6 +188,14 @@ class _Scene:
         self.first = np.array([a for a, _ in pairs], dtype=np.int64)
         self.second = np.array([b for _, b in pairs], dtype=np.int64)
         self.obstacle_of = np.where(self.second >= n_robot, self.second - n_robot, -1)
+        # Each side's joint (0, the universe, for an obstacle), for the rows.
+        self.joint_first = self.joint_of[self.first]
+        self.joint_second = np.where(
+            self.obstacle_of < 0, self.joint_of[np.minimum(self.second, n_robot - 1)], 0
+        )
+        # Per pair, +1 on the velocity columns moving the second shape only, −1 on those
+        # moving the first only (the rate's mask, eq-damper-rate).
+        self.support_difference = self.support[self.joint_second] - self.support[self.joint_first]
         self.self_pairs = np.flatnonzero(self.obstacle_of < 0)
         self.obstacle_pairs = [np.flatnonzero(self.obstacle_of == k) for k in range(len(obstacles))]
         self.data = pin.GeometryData(self.geom)
@@ -204,83 +210,139 @@ class _Scene:
         # References into the GeometryData's results (coal writes them in place): a list
         # reads faster than the bound vector.
         self.results = list(self.data.distanceResults)
+        # Each result's normal is exposed as a view of its memory (coal rewrites it in
+        # place; the results are never reallocated): held once, read without a call.
+        self.normals = [res.normal for res in self.results]
         self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
-        self.plane_pairs = [
-            k
+        # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
+        # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
+        self.planes = [
+            (k, int(self.obstacle_pairs[k][0]), int(self.obstacle_pairs[k][-1]) + 1)
             for k, o in enumerate(self.obstacles)
             if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
         ]
-        self.centres = np.zeros((n_robot, 3))
+        self.plane_in_world: dict[int, tuple[np.ndarray, float]] = {}
+        # Ball centres (world, m) of every geometry, obstacles after the robot's; radii
+        # likewise (+inf for a half-space: its pairs use the plane instead).
+        self.centres = np.zeros((self.geom.ngeoms, 3))
+        self.radii_all = np.concatenate(
+            [self.radii, [o.bounding_ball()[1] for o in self.obstacles]]
+        )
+        self.pair_radius = self.radii_all[self.first] + self.radii_all[self.second]
+        # Bounding-ball centres as homogeneous points in their joint's frame, for one
+        # batched product with the joints' placements.
+        self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))]).T
+        # In that (4·joints, geometries) product, geometry g's centre is rows
+        # 4·slot(g) + (0, 1, 2) of column g: flat indices, (geometries, 3).
+        rows_of = 4 * self.slot_of[:, None] + np.arange(3)
+        self.centre_index = rows_of * n_robot + np.arange(n_robot)[:, None]
         # Temporal bound: each shape's accumulated motion (how far any of its points
-        # can have moved, m) and, per pair, the last exact distance with the motion
-        # of both shapes then. A pair is at least d_known − (motion since) apart.
-        self.rotations_joint = np.array(
-            [objects[g].placement.rotation for g in range(n_robot)]
-        ).reshape(-1, 3, 3)
-        self.rotations = np.zeros((n_robot, 3, 3))
+        # can have moved, m), per pair the sum of both shapes' (pair_motion), and per
+        # pair a budget: a lower bound of its distance known earlier (an exact distance,
+        # or a bounding-ball bound) plus the pair's motion then. A pair is at least
+        # budget − pair_motion apart (its known distance less the motion since).
+        self.placements = np.zeros((self.joints_used.size, 4, 4))
         self.motion = np.zeros(self.geom.ngeoms)
-        self.obstacle_poses: list[np.ndarray | None] = [None] * len(self.obstacles)
-        self.d_known = np.full(self.n_pairs, -np.inf)
-        self.motion_known = np.zeros(self.n_pairs)
+        self.pair_motion = np.zeros(self.n_pairs)
+        # Each obstacle's pose when last placed (a copy: a pose may change in place).
+        self.obstacle_poses: list[pin.SE3 | None] = [None] * len(self.obstacles)
+        self.budget = np.full(self.n_pairs, -np.inf)
         self.placed = False
+        # References into a pin.Data's joint placements (updated in place by the
+        # kinematics): reading ``.homogeneous`` from held references costs half as much
+        # as indexing ``data.oMi`` every step.
+        self._kinematics: Any = None
+        self._placements: list[Any] = []
 
     @property
     def n_pairs(self) -> int:
         return int(self.first.size)
 
+    def _joint_placements(self, data: Any) -> np.ndarray:
+        """``(len(joints_used), 4, 4)`` world placements of the joints carrying geometry."""
+        if data is not self._kinematics:
+            placements = list(data.oMi)
+            self._placements = [placements[j] for j in self.joints_used.tolist()]
+            self._kinematics = data
+        return np.array([m.homogeneous for m in self._placements])
+
     def update(self, configuration: Any) -> None:
         """Geometry placements at ``configuration`` (joint placements already computed)."""
-        objects = self.geom.geometryObjects
+        n = self.n_robot
         for k, obstacle in enumerate(self.obstacles):
-            objects[self.n_robot + k].placement = obstacle.placement
+            pose = obstacle.placement
+            seen = self.obstacle_poses[k]
+            if seen is None or pose != seen:  # (pin.SE3 compares exactly, in C++)
+                self.geom.geometryObjects[n + k].placement = obstacle.placement
+                centre, radius = obstacle.bounding_ball()
+                self.centres[n + k] = centre
+                if radius != self.radii_all[n + k]:
+                    self.radii_all[n + k] = radius
+                    pairs = self.obstacle_pairs[k]
+                    self.pair_radius[pairs] = self.radii_all[self.first[pairs]] + radius
+                if isinstance(obstacle, HalfSpace):
+                    self.plane_in_world[k] = obstacle.plane_in_world()
+                self.budget[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
+                self.obstacle_poses[k] = pose.copy()
         data = configuration.data
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
-        oMi = data.oMi
-        H = np.array([oMi[j].homogeneous for j in self.joints_used.tolist()])[self.slot_of]
-        # (batched matmul and plain sums: np.einsum's dispatch costs more at these sizes)
-        R_joint = H[:, :3, :3]
-        centres = (R_joint @ self.centres_joint[:, :, None])[:, :, 0] + H[:, :3, 3]
-        rotations = R_joint @ self.rotations_joint
-        n = self.n_robot
+        H = self._joint_placements(data)
+        # Ball centres: every joint's placement times every centre (homogeneous) in one
+        # product, then each geometry's own joint picked out.
+        centres = np.take(H.reshape(-1, 4) @ self.centres_joint_h, self.centre_index)
         if self.placed:
-            # A point at most r from the centre moves at most |Δc| + r·θ (θ: rotation angle).
-            cos = ((self.rotations * rotations).sum(axis=(1, 2)) - 1.0) / 2.0
-            shift = centres - self.centres
-            self.motion[:n] += np.sqrt((shift * shift).sum(axis=1)) + self.radii * (
-                np.arccos(np.minimum(np.maximum(cos, -1.0), 1.0))
+            # A point at most r from the centre moves at most |Δc| + r·‖R' − R‖ (spectral
+            # norm: 2 sin(θ/2) = √(3 − tr RᵀR'), θ the rotation angle), and a geometry
+            # turns with its joint, so the trace is the joint's: the sum of the rotation
+            # entries of H_before ∘ H.
+            trace = (self.placements * H).reshape(-1, 16) @ _ROTATION_ENTRIES
+            turn = np.sqrt(np.maximum(3.0 - trace, 0.0))
+            shift = centres - self.centres[:n]
+            self.motion[:n] += (
+                np.sqrt((shift * shift).sum(axis=1)) + self.radii * turn[self.slot_of]
             )
-        self.centres, self.rotations, self.placed = centres, rotations, True
-        for k, obstacle in enumerate(self.obstacles):
-            pose = obstacle.placement.homogeneous
-            seen = self.obstacle_poses[k]
-            if seen is not None and not np.array_equal(seen, pose):
-                self.d_known[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
-            self.obstacle_poses[k] = pose.copy()
+            self.pair_motion = self.motion[self.first] + self.motion[self.second]
+        self.centres[:n], self.placements, self.placed = centres, H, True
+        for k, lo, hi in self.planes:
+            # A half-space bounds its pairs exactly for balls: into their budgets, so the
+            # temporal test rules them out (their ball bound is −inf).
+            g = self.first[lo:hi]
+            plane = self.plane_in_world.get(k)
+            if plane is None:
+                bound = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+            else:
+                bound = centres[g] @ plane[0] - plane[1] - self.radii[g]
+            np.maximum(self.budget[lo:hi], bound + self.pair_motion[lo:hi], out=self.budget[lo:hi])
+
+    def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
+        """Bounding-ball lower bounds (m) of ``pairs``' distances (−inf for a half-space)."""
+        centres = self.centres
+        diff = centres[self.first[pairs]] - centres[self.second[pairs]]
+        return np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
 
     def lower_bounds(self) -> np.ndarray:
         """A lower bound of every pair's distance (m), from bounding balls.
 
-        Obstacles count by their own ball, a half-space by its plane (exact for a ball).
+        Obstacles count by their own ball, a half-space by its plane (exact for a ball,
+        refreshed into the pair budgets at every update).
         """
-        centres, radii = self.centres, self.radii
-        if self.obstacles:
-            balls = [o.bounding_ball() for o in self.obstacles]
-            centres = np.vstack([centres, np.array([c for c, _ in balls])])
-            radii = np.concatenate([radii, [r for _, r in balls]])
-        a, b = self.first, self.second
-        diff = centres[a] - centres[b]
-        bound = np.sqrt((diff * diff).sum(axis=1)) - radii[a] - radii[b]
-        for k in self.plane_pairs:
-            pairs = self.obstacle_pairs[k]
-            g = self.first[pairs]
-            bound[pairs] = self.obstacles[k].lower_bound_distance(centres[g], radii[g])
-        moved = self.motion[a] + self.motion[b] - self.motion_known
-        return np.maximum(bound, self.d_known - moved)
+        return np.maximum(self._ball_bounds(slice(None)), self.budget - self.pair_motion)
+
+    def candidates(self, limit: float) -> np.ndarray:
+        """Pairs whose lower bound is below ``limit`` (m): those that need a query.
+
+        The temporal bound goes first (no geometry); only pairs it cannot rule out get
+        a ball bound, and that bound is remembered like an exact distance (it decays
+        with the motion from now on; a pair queried now gets its exact distance).
+        """
+        maybe = (self.budget - self.pair_motion < limit).nonzero()[0]
+        bound = self._ball_bounds(maybe)
+        self.budget[maybe] = bound + self.pair_motion[maybe]
+        return maybe[bound < limit]
 
     def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
         """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
-        self.d_known[pairs] = distances
-        self.motion_known[pairs] = self.motion[self.first[pairs]] + self.motion[self.second[pairs]]
+        self.budget[pairs] = distances + self.pair_motion[pairs]
 
     def distances(self, pairs: np.ndarray) -> np.ndarray:
         """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
@@ -291,8 +353,9 @@ class _Scene:
         pin.computeDistances(self.geom, self.data)
         results = self.results
         out = np.array([results[k].min_distance for k in pairs.tolist()])
-        for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
-            out[i] = self.distance(int(pairs[i]))
+        if out.size and not np.abs(out).max() < _UNSET:  # (NaN fails too)
+            for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
+                out[i] = self.distance(int(pairs[i]))
         self._remember(pairs, out)
         return out
 
@@ -393,9 +456,13 @@ class CollisionAvoidanceTask(InequalityTask):
         self.set_gain(gain)
         self._scene: _Scene | None = None
         self._active: list[int] = []
+        self._active_distances = np.zeros(0)
+        self._active_index = np.zeros(0, dtype=np.int64)
         self._active_key: Any = None
-        self._active_poses: list[np.ndarray] = []
+        self._active_poses: list[pin.SE3 | None] = []
         self._capacity = 0
+        self._free_key: tuple[int, float] | None = None
+        self._free: tuple[np.ndarray, ...] = ()
         self.queries = 0
 
     # ---------------------------------------------------------- parameters
@@ -438,6 +505,8 @@ class CollisionAvoidanceTask(InequalityTask):
         return scene
 
     def _update(self, configuration: AnyConfiguration) -> _Scene:
+        # The scene's results are rewritten: the rows' cache no longer matches them.
+        self._active_key = None
         scene = self._scene_for(configuration)
         scene.update(configuration)
         return scene
@@ -469,19 +538,22 @@ class CollisionAvoidanceTask(InequalityTask):
             and self._scene is not None
             # Same configuration: the obstacles may still have moved.
             and all(
-                np.array_equal(o.placement.homogeneous, p)
-                for o, p in zip(self.obstacles, self._active_poses, strict=True)
+                o.placement == p for o, p in zip(self.obstacles, self._active_poses, strict=True)
             )
         ):
             return self._active
         scene = self._update(configuration)
         di = self.influence_distance
-        candidates = np.flatnonzero(scene.lower_bounds() < di)
-        out = candidates[scene.distances(candidates) < di].tolist()
+        candidates = scene.candidates(di)
+        distances = scene.distances(candidates)
+        inside = distances < di
+        self._active_index = candidates[inside]
+        out = self._active_index.tolist()
         #: Distance queries the last step needed (pairs the broad phase could not rule out).
         self.queries = int(candidates.size)
         self._active, self._active_key = out, key
-        self._active_poses = [o.placement.homogeneous.copy() for o in self.obstacles]
+        self._active_distances = distances[inside]
+        self._active_poses = list(scene.obstacle_poses)  # the poses just placed
         return out
 
     # ------------------------------------------------------------- reports
@@ -529,39 +601,34 @@ class CollisionAvoidanceTask(InequalityTask):
         # Rows are padded to the most pairs seen so far with free rows (−inf ≤ 0 v ≤ inf):
         # a compiled solver then lays its problem out again only when that number grows.
         self._capacity = rows = max(self._capacity, m)
+        key = (rows, float(self.cost))
+        if key != self._free_key:  # free rows to copy (np.full costs more every step)
+            self._free_key = key
+            self._free = (np.full(rows, -np.inf), np.full(rows, np.inf), np.full(rows, key[1]))
         A = np.zeros((rows, nv))
-        lower = np.full(rows, -np.inf)
-        upper = np.full(rows, np.inf)
-        cost = np.full(rows, float(self.cost))
+        lower, upper, cost = self._free[0].copy(), self._free[1].copy(), self._free[2].copy()
         if m == 0:
             return InequalityRows(A, lower, upper, cost, self.name)
         data = cast(Configuration, configuration).data
-        k = np.array(within)
-        normal, p_first, p_second, d = (
-            np.empty((m, 3)),
-            np.empty((m, 3)),
-            np.empty((m, 3)),
-            np.empty(m),
-        )
+        k = self._active_index
+        d = self._active_distances
+        # eq-damper-rate: [n; p × n]ᵀ J^W on each side. p₂ − p₁ = d n is parallel to n, so
+        # p₁ × n = p₂ × n: both sides share one row w = [n; p₁ × n], and with J^W read
+        # from data.J (world-axes Jacobian of every joint, computed with the kinematics)
+        # the rate is (w J) masked by the second side's support minus the first's.
+        # coal's results: the normals (held views) and the first nearest points.
+        normals = scene.normals
         results = scene.results
-        for i, pair in enumerate(within):
-            res = results[pair]
-            d[i] = res.min_distance
-            normal[i] = res.normal
-            p_first[i] = res.getNearestPoint1()
-            p_second[i] = res.getNearestPoint2()
-        joint_first = scene.joint_of[scene.first[k]]
-        second = scene.second[k]
-        joint_second = np.where(
-            second < scene.n_robot, scene.joint_of[np.minimum(second, scene.n_robot - 1)], 0
-        )
-        # eq-damper-rate: [n; p × n]ᵀ J^W on each side, J^W read from data.J (world-axes
-        # Jacobian of every joint, computed with the kinematics) masked by each joint's support.
-        J = data.J
-        w_second = np.hstack([normal, _cross(p_second, normal)])
-        w_first = np.hstack([normal, _cross(p_first, normal)])
-        A[:m] = (w_second @ J) * scene.support[joint_second]
-        A[:m] -= (w_first @ J) * scene.support[joint_first]
+        read = np.concatenate(
+            [normals[pair] for pair in within]
+            + [results[pair].getNearestPoint1() for pair in within]
+        ).reshape(2, m, 3)
+        w = np.empty((m, 6))
+        w[:, :3] = read[0]
+        # p × n, componentwise (np.cross costs ~20 µs in its checks at this size)
+        ahead, behind = read[:, :, _NEXT], read[:, :, _PREVIOUS]
+        w[:, 3:] = ahead[1] * behind[0] - behind[1] * ahead[0]
+        np.multiply(w @ data.J, scene.support_difference[k], out=A[:m])
         lower[:m] = -xi * (d - ds) / (di - ds)  # eq-damper
         return InequalityRows(A, lower, upper, cost, self.name)
 
