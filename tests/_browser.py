@@ -9,10 +9,12 @@ is, or why there is none, so a test can skip with that reason.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import base64
 import json
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -67,7 +69,11 @@ class HeadlessChromium:
             f"--user-data-dir={self._profile.name}",
             url,
         ]
-        self._proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # Its own process group: Chromium's helpers (renderer, GPU, crash handler) keep
+        # writing into the profile after the main process exits unless they stop too.
+        self._proc = subprocess.Popen(
+            args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+        )
         self._loop = asyncio.new_event_loop()
         self._next_id = 0
         self._ws: Any = None
@@ -155,15 +161,27 @@ class HeadlessChromium:
         """Stop the browser and remove its profile."""
         if self._ws is not None:
             self._ws.close()
-        if self._proc.poll() is None:
-            self._proc.terminate()
-            try:
-                self._proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self._proc.kill()
-                self._proc.wait()
+        self._stop_group(signal.SIGTERM)
+        try:
+            self._proc.wait(10)
+        except subprocess.TimeoutExpired:
+            self._stop_group(signal.SIGKILL)
+            self._proc.wait()
+        self._stop_group(signal.SIGKILL)  # helpers that outlived the main process
         self._loop.close()
-        self._profile.cleanup()
+        # A helper may still be flushing its last file: retry, then leave what remains
+        # (a temporary folder) rather than fail a test that has already passed.
+        for _ in range(20):
+            shutil.rmtree(self._profile.name, ignore_errors=True)
+            if not os.path.exists(self._profile.name):
+                break
+            time.sleep(0.1)
+        with contextlib.suppress(OSError):
+            self._profile.cleanup()
+
+    def _stop_group(self, sig: int) -> None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):  # the group is gone
+            os.killpg(self._proc.pid, sig)
 
     def __enter__(self) -> HeadlessChromium:
         return self
