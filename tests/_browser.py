@@ -9,8 +9,8 @@ is, or why there is none, so a test can skip with that reason.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import base64
+import contextlib
 import json
 import os
 import shutil
