@@ -1,0 +1,349 @@
+"""The collision scene behind CollisionAvoidanceTask: shapes, broad phase, signed distances.
+
+The robot's convex geometry (:func:`taskqp.collision_geometry.convex_collision_model`)
+and the obstacles live in one ``pin.GeometryModel``. Each step the scene places
+them, bounds every pair's distance from below without a query (bounding balls,
+a half-space's plane, and the last known bound less how far the shapes can
+have moved since), asks coal for the exact signed distance of the pairs whose
+bound is inside the influence distance only, and hands back their distances,
+nearest points and normals (:class:`PairDistance`). The damper's rows are the
+task's (:mod:`taskqp.tasks.collision`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .collision_geometry import convex_collision_model
+from .exceptions import InvalidInputError, SolverError
+from .obstacles import HalfSpace, Obstacle
+
+
+@dataclass(frozen=True)
+class PairDistance:
+    """The signed distance of one pair and where it is reached (world frame, m).
+
+    ``point_second = point_first + distance · normal``; ``distance < 0`` when the
+    shapes penetrate.
+    """
+
+    first: str
+    second: str
+    distance: float
+    point_first: np.ndarray
+    point_second: np.ndarray
+    normal: np.ndarray
+
+
+#: Convergence tolerance (m) of coal's GJK for every distance query.
+GJK_TOLERANCE = 1e-10
+#: coal reports ±DBL_MAX for a distance it could not compute.
+_UNSET = 1e300
+
+
+def _ball_radius(shape: Any) -> float:
+    """Radius (m) of a ball about the shape's AABB centre that holds it.
+
+    For a hull, the farthest vertex (tighter than the AABB's half diagonal).
+    """
+    points = getattr(shape, "points", None)
+    if callable(points):
+        pts = np.asarray(points(), dtype=float).reshape(-1, 3)
+        if pts.size:
+            centre = np.asarray(shape.aabb_center, dtype=float)
+            return float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
+    return float(shape.aabb_radius)
+
+
+#: The rotation block's entries in a flattened 4x4 homogeneous matrix.
+_ROTATION_ENTRIES = np.zeros(16)
+_ROTATION_ENTRIES[[0, 1, 2, 4, 5, 6, 8, 9, 10]] = 1.0
+
+
+class CollisionScene:
+    """The robot's convex geometry and the obstacles in one ``pin.GeometryModel``.
+
+    Robot geometries keep their indices; obstacles follow, on the universe joint
+    (their placement is their pose, copied in at every step).
+    """
+
+    def __init__(
+        self,
+        robot: Any,
+        obstacles: Sequence[Obstacle],
+        self_collision: bool,
+        geometries: Sequence[str] | None,
+        ignore: Sequence[tuple[str, str]],
+    ) -> None:
+        model = robot.model
+        self.model = model
+        source = robot.collision_model
+        self.geom = convex_collision_model(source)
+        n_robot = self.geom.ngeoms
+        self.n_robot = n_robot
+        objects = self.geom.geometryObjects
+        names = [obj.name for obj in objects]
+        self.joint_of = np.array([obj.parentJoint for obj in objects], dtype=np.int64)
+        # Broad phase: each geometry's bounding ball, its centre in its joint's frame.
+        self.joints_used = np.unique(self.joint_of)
+        self.slot_of = np.searchsorted(self.joints_used, self.joint_of)
+        self.centres_joint = np.array(
+            [
+                obj.placement.act(np.asarray(obj.geometry.aabb_center, dtype=float))
+                for obj in objects
+            ]
+        ).reshape(-1, 3)
+        self.radii = np.array([_ball_radius(obj.geometry) for obj in objects])
+        # Velocity columns that move each joint (its supporting joints), for the rows.
+        self.support = np.zeros((model.njoints, model.nv))
+        for j in range(1, model.njoints):
+            for i in model.supports[j]:
+                if i:
+                    joint = model.joints[i]
+                    self.support[j, joint.idx_v : joint.idx_v + joint.nv] = 1.0
+        self.obstacles = list(obstacles)
+        frame_names = [model.frames[obj.parentFrame].name for obj in objects]
+        for obstacle in self.obstacles:
+            obj = pin.GeometryObject(
+                f"obstacle:{obstacle.name}", 0, 0, obstacle.placement, obstacle.geometry
+            )
+            self.geom.addGeometryObject(obj)
+            names.append(obj.name)
+        self.names = names
+        ignored = {frozenset(pair) for pair in ignore}
+
+        def ignored_pair(a: int, b: int) -> bool:
+            keys_a = {names[a], frame_names[a] if a < n_robot else names[a]}
+            keys_b = {names[b], frame_names[b] if b < n_robot else names[b]}
+            keys_a |= {n.removeprefix("obstacle:") for n in keys_a}
+            keys_b |= {n.removeprefix("obstacle:") for n in keys_b}
+            return any(frozenset((x, y)) in ignored for x in keys_a for y in keys_b)
+
+        pairs: list[tuple[int, int]] = []
+        if self_collision:
+            pairs += [(p.first, p.second) for p in source.collisionPairs]
+        self.n_self = len(pairs)
+        if geometries is None:
+            movable = [g for g in range(n_robot) if self.joint_of[g] != 0]
+        else:
+            wanted = set(geometries)
+            unknown = wanted - set(names[:n_robot]) - set(frame_names)
+            if unknown:
+                raise InvalidInputError(
+                    f"geometries {sorted(unknown)} are neither collision geometries nor links "
+                    f"of robot {robot.name!r}; known geometries: {names[:n_robot]}"
+                )
+            movable = [
+                g
+                for g in range(n_robot)
+                if (names[g] in wanted or frame_names[g] in wanted) and self.joint_of[g] != 0
+            ]
+        for k in range(len(self.obstacles)):
+            pairs += [(g, n_robot + k) for g in movable]
+        pairs = [(a, b) for a, b in pairs if not ignored_pair(a, b)]
+        self.geom.removeAllCollisionPairs()
+        for a, b in pairs:
+            self.geom.addCollisionPair(pin.CollisionPair(a, b))
+        self.first = np.array([a for a, _ in pairs], dtype=np.int64)
+        self.second = np.array([b for _, b in pairs], dtype=np.int64)
+        self.obstacle_of = np.where(self.second >= n_robot, self.second - n_robot, -1)
+        # Each side's joint (0, the universe, for an obstacle), for the rows.
+        self.joint_first = self.joint_of[self.first]
+        self.joint_second = np.where(
+            self.obstacle_of < 0, self.joint_of[np.minimum(self.second, n_robot - 1)], 0
+        )
+        # Per pair, +1 on the velocity columns moving the second shape only, −1 on those
+        # moving the first only (the rate's mask, eq-damper-rate).
+        self.support_difference = self.support[self.joint_second] - self.support[self.joint_first]
+        self.self_pairs = np.flatnonzero(self.obstacle_of < 0)
+        self.obstacle_pairs = [np.flatnonzero(self.obstacle_of == k) for k in range(len(obstacles))]
+        self.data = pin.GeometryData(self.geom)
+        for req in self.data.distanceRequests:
+            req.enable_signed_distance = True
+            # coal's default 1e-6 m leaves ~1e-8 m of noise between queries: too coarse for
+            # a rate read over one step, and for finite differences.
+            req.gjk_tolerance = GJK_TOLERANCE
+            # EPA (penetration depth) keeps coal's tolerance: at 1e-10 m it fails to converge
+            # on deep hull overlaps and reports -DBL_MAX.
+            req.epa_max_iterations = 256
+        # References into the GeometryData's results (coal writes them in place): a list
+        # reads faster than the bound vector.
+        self.results = list(self.data.distanceResults)
+        # Each result's normal is exposed as a view of its memory (coal rewrites it in
+        # place; the results are never reallocated): held once, read without a call.
+        self.normals = [res.normal for res in self.results]
+        self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
+        # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
+        # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
+        self.planes = [
+            (k, int(self.obstacle_pairs[k][0]), int(self.obstacle_pairs[k][-1]) + 1)
+            for k, o in enumerate(self.obstacles)
+            if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
+        ]
+        self.plane_in_world: dict[int, tuple[np.ndarray, float]] = {}
+        # Ball centres (world, m) of every geometry, obstacles after the robot's; radii
+        # likewise (+inf for a half-space: its pairs use the plane instead).
+        self.centres = np.zeros((self.geom.ngeoms, 3))
+        self.radii_all = np.concatenate(
+            [self.radii, [o.bounding_ball()[1] for o in self.obstacles]]
+        )
+        self.pair_radius = self.radii_all[self.first] + self.radii_all[self.second]
+        # Bounding-ball centres as homogeneous points in their joint's frame, for one
+        # batched product with the joints' placements.
+        self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))]).T
+        # In that (4·joints, geometries) product, geometry g's centre is rows
+        # 4·slot(g) + (0, 1, 2) of column g: flat indices, (geometries, 3).
+        rows_of = 4 * self.slot_of[:, None] + np.arange(3)
+        self.centre_index = rows_of * n_robot + np.arange(n_robot)[:, None]
+        # Temporal bound: each shape's accumulated motion (how far any of its points
+        # can have moved, m), per pair the sum of both shapes' (pair_motion), and per
+        # pair a budget: a lower bound of its distance known earlier (an exact distance,
+        # or a bounding-ball bound) plus the pair's motion then. A pair is at least
+        # budget − pair_motion apart (its known distance less the motion since).
+        self.placements = np.zeros((self.joints_used.size, 4, 4))
+        self.motion = np.zeros(self.geom.ngeoms)
+        self.pair_motion = np.zeros(self.n_pairs)
+        # Each obstacle's pose when last placed (a copy: a pose may change in place).
+        self.obstacle_poses: list[pin.SE3 | None] = [None] * len(self.obstacles)
+        self.budget = np.full(self.n_pairs, -np.inf)
+        self.placed = False
+        # References into a pin.Data's joint placements (updated in place by the
+        # kinematics): reading ``.homogeneous`` from held references costs half as much
+        # as indexing ``data.oMi`` every step.
+        self._kinematics: Any = None
+        self._placements: list[Any] = []
+
+    @property
+    def n_pairs(self) -> int:
+        return int(self.first.size)
+
+    def _joint_placements(self, data: Any) -> np.ndarray:
+        """``(len(joints_used), 4, 4)`` world placements of the joints carrying geometry."""
+        if data is not self._kinematics:
+            placements = list(data.oMi)
+            self._placements = [placements[j] for j in self.joints_used.tolist()]
+            self._kinematics = data
+        return np.array([m.homogeneous for m in self._placements])
+
+    def update(self, configuration: Any) -> None:
+        """Geometry placements at ``configuration`` (joint placements already computed)."""
+        n = self.n_robot
+        for k, obstacle in enumerate(self.obstacles):
+            pose = obstacle.placement
+            seen = self.obstacle_poses[k]
+            if seen is None or pose != seen:  # (pin.SE3 compares exactly, in C++)
+                self.geom.geometryObjects[n + k].placement = obstacle.placement
+                centre, radius = obstacle.bounding_ball()
+                self.centres[n + k] = centre
+                if radius != self.radii_all[n + k]:
+                    self.radii_all[n + k] = radius
+                    pairs = self.obstacle_pairs[k]
+                    self.pair_radius[pairs] = self.radii_all[self.first[pairs]] + radius
+                if isinstance(obstacle, HalfSpace):
+                    self.plane_in_world[k] = obstacle.plane_in_world()
+                self.budget[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
+                self.obstacle_poses[k] = pose.copy()
+        data = configuration.data
+        pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
+        H = self._joint_placements(data)
+        # Ball centres: every joint's placement times every centre (homogeneous) in one
+        # product, then each geometry's own joint picked out.
+        centres = np.take(H.reshape(-1, 4) @ self.centres_joint_h, self.centre_index)
+        if self.placed:
+            # A point at most r from the centre moves at most |Δc| + r·‖R' − R‖ (spectral
+            # norm: 2 sin(θ/2) = √(3 − tr RᵀR'), θ the rotation angle), and a geometry
+            # turns with its joint, so the trace is the joint's: the sum of the rotation
+            # entries of H_before ∘ H.
+            trace = (self.placements * H).reshape(-1, 16) @ _ROTATION_ENTRIES
+            turn = np.sqrt(np.maximum(3.0 - trace, 0.0))
+            shift = centres - self.centres[:n]
+            self.motion[:n] += (
+                np.sqrt((shift * shift).sum(axis=1)) + self.radii * turn[self.slot_of]
+            )
+            self.pair_motion = self.motion[self.first] + self.motion[self.second]
+        self.centres[:n], self.placements, self.placed = centres, H, True
+        for k, lo, hi in self.planes:
+            # A half-space bounds its pairs exactly for balls: into their budgets, so the
+            # temporal test rules them out (their ball bound is −inf).
+            g = self.first[lo:hi]
+            plane = self.plane_in_world.get(k)
+            if plane is None:
+                bound = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+            else:
+                bound = centres[g] @ plane[0] - plane[1] - self.radii[g]
+            np.maximum(self.budget[lo:hi], bound + self.pair_motion[lo:hi], out=self.budget[lo:hi])
+
+    def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
+        """Bounding-ball lower bounds (m) of ``pairs``' distances (−inf for a half-space)."""
+        centres = self.centres
+        diff = centres[self.first[pairs]] - centres[self.second[pairs]]
+        return np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
+
+    def lower_bounds(self) -> np.ndarray:
+        """A lower bound of every pair's distance (m), from bounding balls.
+
+        Obstacles count by their own ball, a half-space by its plane (exact for a ball,
+        refreshed into the pair budgets at every update).
+        """
+        return np.maximum(self._ball_bounds(slice(None)), self.budget - self.pair_motion)
+
+    def candidates(self, limit: float) -> np.ndarray:
+        """Pairs whose lower bound is below ``limit`` (m): those that need a query.
+
+        The temporal bound goes first (no geometry); only pairs it cannot rule out get
+        a ball bound, and that bound is remembered like an exact distance (it decays
+        with the motion from now on; a pair queried now gets its exact distance).
+        """
+        maybe = (self.budget - self.pair_motion < limit).nonzero()[0]
+        bound = self._ball_bounds(maybe)
+        self.budget[maybe] = bound + self.pair_motion[maybe]
+        return maybe[bound < limit]
+
+    def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
+        """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
+        self.budget[pairs] = distances + self.pair_motion[pairs]
+
+    def distances(self, pairs: np.ndarray) -> np.ndarray:
+        """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
+        active = self.active_map
+        active[:] = False
+        active[self.first[pairs], self.second[pairs]] = True
+        self.data.setActiveCollisionPairs(self.geom, active, True)
+        pin.computeDistances(self.geom, self.data)
+        results = self.results
+        out = np.array([results[k].min_distance for k in pairs.tolist()])
+        if out.size and not np.abs(out).max() < _UNSET:  # (NaN fails too)
+            for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
+                out[i] = self.distance(int(pairs[i]))
+        self._remember(pairs, out)
+        return out
+
+    def distance(self, k: int) -> float:
+        """Exact signed distance (m) of pair ``k`` (coal, convex shapes)."""
+        pin.computeDistance(self.geom, self.data, k)
+        d = float(self.results[k].min_distance)
+        if not abs(d) < _UNSET:
+            raise SolverError(
+                f"coal could not compute the signed distance between {self.names[self.first[k]]!r} "
+                f"and {self.names[self.second[k]]!r} (got {d:.3g}: its penetration-depth search "
+                "did not converge; the shapes overlap deeply)"
+            )
+        self._remember(k, d)
+        return d
+
+    def witness(self, k: int) -> PairDistance:
+        """Pair ``k``'s last computed distance with its nearest points and normal."""
+        res = self.results[k]
+        return PairDistance(
+            self.names[self.first[k]],
+            self.names[self.second[k]].removeprefix("obstacle:"),
+            float(res.min_distance),
+            np.array(res.getNearestPoint1()),
+            np.array(res.getNearestPoint2()),
+            np.array(res.normal),
+        )
