@@ -186,6 +186,16 @@ def _repeated_in_level(r: SimpleNamespace):
     return tq.solve([[posture, posture]], _panda_cfg(r), DT)
 
 
+def _constraint_also_in_a_level(r: SimpleNamespace):
+    posture = _posture()
+    return tq.Solver([[tq.FrameTask("panda_hand")], [posture]], constraints=[posture])
+
+
+def _constraint_given_twice(r: SimpleNamespace):
+    feet = tq.PostureTask(name="hold")
+    return tq.Solver([[_posture()]], constraints=[feet, feet])
+
+
 def _gain_set_by_attribute(r: SimpleNamespace):
     task = _posture()
     task.gain = 1e6
@@ -507,6 +517,18 @@ CASES = [
         _repeated_in_level,
         ex.StackError,
         ["'posture'", "twice in level 1"],
+    ),
+    (
+        "constraint_also_in_a_level",
+        _constraint_also_in_a_level,
+        ex.StackError,
+        ["'posture'", "both a hard constraint and in level 2", "constraints=[...]"],
+    ),
+    (
+        "constraint_given_twice",
+        _constraint_given_twice,
+        ex.StackError,
+        ["'hold'", "twice in constraints"],
     ),
     (
         "gain_above_one",

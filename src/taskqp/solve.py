@@ -17,6 +17,7 @@ from .configuration import AnyConfiguration, as_configuration
 from .exceptions import (
     InvalidInputError,
     NonFiniteError,
+    StackError,
     UnknownMethodError,
     UnsupportedError,
 )
@@ -118,6 +119,7 @@ class Solver:
         self.solver_name = solver
         self.limits: list[Limit] = list(limits or [])
         self.constraints = list(constraints or [])
+        _check_constraints_not_in_stack(self.constraints, self.stack)
         check_limits(self.limits)
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
         self.damping = None if damping is None else _check_nonnegative_scalar(damping, "damping")
@@ -331,3 +333,20 @@ def solve(
         backend_options=backend_options,
         **options,
     ).solve(configuration, dt)
+
+
+def _check_constraints_not_in_stack(constraints: Sequence[Any], stack: Stack) -> None:
+    """A task object is a hard constraint or in a level, not both (nor twice a constraint)."""
+    levels = {id(t): level for level in stack for t in level.tasks}
+    seen: set[int] = set()
+    for task in constraints:
+        name = getattr(task, "name", type(task).__name__)
+        if id(task) in levels:
+            raise StackError(
+                f"task {name!r} is both a hard constraint and in {levels[id(task)].label}; "
+                "a task object may stand once: keep it in constraints=[...] to hold it "
+                "exactly, or in the level to trade it off there"
+            )
+        if id(task) in seen:
+            raise StackError(f"task {name!r} appears twice in constraints=[...]; give it once")
+        seen.add(id(task))
