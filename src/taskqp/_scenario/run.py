@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
 from ..configuration import Configuration
 from ..exceptions import ScenarioError, SolverError
+from ..solve import Solver
 from .model import CLOSED_FORM_METHODS, Scenario
 from .probes import Channel, task_measurements
 from .result import JointLimits, RunResult
@@ -149,9 +149,9 @@ def run_scenario(
     )
 
 
-def _limit_tolerance(ctrl: Any, limits: JointLimits) -> float:
+def _limit_tolerance(ctrl: Solver, limits: JointLimits) -> float:
     """What the run's backend may leave past a hard limit (see RunResult.limit_tolerance)."""
-    backend = getattr(ctrl, "backend", None)
+    backend = ctrl.backend
     if backend is None:
         return 0.0
     finite = limits.v_max[np.isfinite(limits.v_max)]

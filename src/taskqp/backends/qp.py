@@ -149,7 +149,7 @@ _EMPTY: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 def _check_crossed(
     lo: np.ndarray, hi: np.ndarray, what: str, backend: str, level: int | None
 ) -> None:
-    i = first_crossed(lo, hi) if lo.size else None
+    i = first_crossed(lo, hi)
     if i is None:
         return
     raise InfeasibleError(
