@@ -55,20 +55,42 @@ double Cascade::violation_at(const VectorXd& v, const RowMatrixRef* Ai, const Ve
   return worst;
 }
 
+void Cascade::drop_free_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
+                             const VectorRef& c, BoundedRows& out) {
+  out.index.clear();
+  for (Index i = 0; i < A.rows(); ++i) {
+    if (l(i) > -kInf || u(i) < kInf) out.index.push_back(i);
+  }
+  const Index k = static_cast<Index>(out.index.size());
+  out.A.resize(k, A.cols());
+  out.l.resize(k);
+  out.u.resize(k);
+  out.c.resize(k);
+  for (Index j = 0; j < k; ++j) {
+    const Index i = out.index[j];
+    out.A.row(j) = A.row(i);
+    out.l(j) = l(i);
+    out.u(j) = u(i);
+    out.c(j) = c(i);
+  }
+}
+
 // Every hard row in the coordinates x of v = v* + B x, then the level's rows
-// li ≤ Ai v − s ≤ ui with slack columns (eq-l-4). Overshoot of v* that is only
+// li ≤ Ai v − s ≤ ui with slack columns (eq-l-4; without them when with_slacks is
+// false, so that li ≤ Ai v ≤ ui is hard). Overshoot of v* that is only
 // rounding of the levels above is forgiven, so x = 0 stays feasible; rows the
 // level cannot move are dropped unless x = 0 breaks them (a real conflict).
 void Cascade::constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
-                             const VectorRef* ui) {
+                             const VectorRef* ui, bool with_slacks) {
   const Index r = B.cols();
   const Index mi = Ai ? Ai->rows() : 0;
+  const Index ns = with_slacks ? mi : 0;
   const Index nb = static_cast<Index>(bounded_.size());
   const Index m = nb + nh_ + mi;
-  w_->Cq.resize(m, r + mi);
+  w_->Cq.resize(m, r + ns);
   w_->lq.resize(m);
   w_->uq.resize(m);
-  if (mi) w_->Cq.rightCols(mi).setZero();
+  if (ns) w_->Cq.rightCols(ns).setZero();
   for (Index k = 0; k < nb; ++k) {
     const Index j = bounded_[k];
     w_->Cq.row(k).head(r) = B.row(j);
@@ -84,7 +106,7 @@ void Cascade::constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const Ve
   if (mi) {
     const Index s = nb + nh_;
     w_->Cq.block(s, 0, mi, r).noalias() = (*Ai) * B;
-    w_->Cq.block(s, r, mi, mi).diagonal().setConstant(-1.0);
+    if (ns) w_->Cq.block(s, r, mi, mi).diagonal().setConstant(-1.0);
     const VectorXd w = (*Ai) * v_;
     w_->lq.segment(s, mi) = *li - w;
     w_->uq.segment(s, mi) = *ui - w;
@@ -147,9 +169,26 @@ Cascade::Workspace& Cascade::workspace(size_t k) {
   return workspaces_[k];
 }
 
-bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
-                   const VectorRef& li, const VectorRef& ui, const VectorRef& ci,
+// A level made of inequality rows only, first without slacks: min ½ μ‖y‖² with
+// li ≤ Ai (v* + B y) ≤ ui hard. Where a y keeps every row, zero slack is the level's
+// optimum of eq-l-4 and the QP is r variables instead of r + mi; where none does,
+// the caller solves eq-l-4 with the slacks.
+bool Cascade::slack_free_qp(const RowMatrixRef& Ai, const VectorRef& li, const VectorRef& ui) {
+  const Index r = w_->B.cols();
+  const double mu = settings_.mu * std::max(w_->split.scale, 1.0);
+  w_->J0.setZero(r, r);
+  w_->J0.diagonal().setConstant(1.0 / std::sqrt(mu));
+  w_->x0.setZero(r);
+  constraints_in(w_->B, &Ai, &li, &ui, false);
+  if (solve_level_qp()) return true;
+  out_.status = QpStatus::kOptimal;  // not a failure: the slacks are needed
+  return false;
+}
+
+bool Cascade::step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows,
                    LevelOutcome& out, Index slack_start) {
+  const RowMatrixRef Ai(rows.A);
+  const VectorRef li(rows.l), ui(rows.u), ci(rows.c);
   w_ = &workspace(level_++);
   const Index r = z_identity_ ? nv_ : Z_->cols();
   const Index m = A.rows();
@@ -192,6 +231,10 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
     v_ = v_try;
   } else if (r == 0) {
     if (mi) slack = signed_violation(Ai * v_, li, ui);
+  } else if (m == 0 && mi && slack_free_qp(Ai, li, ui)) {
+    v_.noalias() += w_->B * w_->result.x;
+    out.used_qp = true;
+    ++out_.qp_calls;
   } else {
     // eq-l-4 in (y, s): H = blockdiag(H₁₁, μ I, diag(max(c², μ))), minimiser (t, 0, 0).
     const Index n = r + mi;
@@ -224,7 +267,7 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai,
     }
     nh_ += mi;
     out.slack = ci.cwiseProduct(slack).norm();
-    out_.slacks.segment(slack_start, mi) = slack;
+    for (Index i = 0; i < mi; ++i) out_.slacks(slack_start + rows.index[i]) = slack(i);
   }
   if (!(z_identity_ && p == 0)) {
     w_->Z = w_->B.rightCols(r - p);
@@ -268,10 +311,12 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
   for (const LevelRows& level : levels) total += level.Ai.rows();
   out_.slacks.setZero(total);
   Index slack_start = 0;
+  if (bounded_rows_.size() < levels.size() + 1) bounded_rows_.resize(levels.size() + 1);
   if (hard.E.rows() || hard.C.rows()) {
     LevelOutcome o;
     const VectorXd ones = VectorXd::Ones(hard.C.rows());
-    if (!step(hard.E, hard.d, hard.C, hard.l, hard.u, ones, o, 0)) {
+    drop_free_rows(hard.C, hard.l, hard.u, ones, bounded_rows_[0]);
+    if (!step(hard.E, hard.d, bounded_rows_[0], o, 0)) {
       out_.failed_level = 0;
       out_.v = v_;
       return out_;
@@ -281,11 +326,13 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
     slack_start = hard.C.rows();
   }
   const size_t first = out_.levels.size();
-  for (const LevelRows& level : levels) {
+  for (size_t k = 0; k < levels.size(); ++k) {
+    const LevelRows& level = levels[k];
     LevelOutcome o;
     const MatrixXd A = level.w.asDiagonal() * level.A;  // diag(w) A, w ∘ b
     const VectorXd b = level.w.cwiseProduct(level.b);
-    if (!step(A, b, level.Ai, level.li, level.ui, level.ci, o, slack_start)) {
+    drop_free_rows(level.Ai, level.li, level.ui, level.ci, bounded_rows_[k + 1]);
+    if (!step(A, b, bounded_rows_[k + 1], o, slack_start)) {
       out_.failed_level = static_cast<int>(out_.levels.size());
       out_.v = v_;
       return out_;

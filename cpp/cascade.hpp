@@ -80,11 +80,21 @@ class Cascade {
   void reset(const HardRows& hard);
   double violation_at(const VectorXd& v, const RowMatrixRef* Ai, const VectorRef* li,
                       const VectorRef* ui) const;
-  bool step(const MatrixXd& A, const VectorXd& b, const RowMatrixRef& Ai, const VectorRef& li,
-            const VectorRef& ui, const VectorRef& ci, LevelOutcome& out, Index slack_start);
+  // A block of inequality rows less its free rows (−∞ ≤ a v ≤ ∞), which bind nothing
+  // and keep a zero slack; `index` gives each kept row's place in the block.
+  struct BoundedRows {
+    RowMatrixXd A;
+    VectorXd l, u, c;
+    std::vector<Index> index;
+  };
+  static void drop_free_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
+                             const VectorRef& c, BoundedRows& out);
+  bool step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows, LevelOutcome& out,
+            Index slack_start);
   void constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
-                      const VectorRef* ui);
+                      const VectorRef* ui, bool with_slacks = true);
   bool solve_level_qp();
+  bool slack_free_qp(const RowMatrixRef& Ai, const VectorRef& li, const VectorRef& ui);
   bool minimum_norm();
 
   // What one level works in, kept per level so that the sizes (and the memory)
@@ -111,6 +121,7 @@ class Cascade {
   const MatrixXd* Z_ = nullptr;  // the freedom left so far (a workspace's Z), or identity
   bool z_identity_ = true;
   std::deque<Workspace> workspaces_;  // a deque: growing it keeps Z_ valid
+  std::vector<BoundedRows> bounded_rows_;  // per level (the hard level first)
   Workspace* w_ = nullptr;  // the level being solved
   size_t level_ = 0;
   // The box, its bounded entries, and the hard inequality rows gathered so far.

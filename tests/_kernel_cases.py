@@ -582,8 +582,10 @@ def joint_problem(
     two-sided rows), ``"mixed"`` (a LinearTask and a LinearInequalityTask in one
     level), ``"posture"`` (a PostureTask towards a random target: rows change with q).
     ``hard``: ``"none"``, ``"eq"`` (a LinearTask row with b = 0), ``"ineq"`` (a
-    LinearInequalityTask around 0) or ``"both"``. The box: velocity limits of about
-    ``v_max`` and position limits of a range q lies inside, so v = 0 is feasible.
+    LinearInequalityTask around 0), ``"both"``, or ``"ineq_away"`` (inequality rows that
+    v = 0 breaks, around a velocity v₀ inside the box: the hard level must move). The
+    box: velocity limits of about ``v_max`` and position limits of a range q lies
+    inside, so v = 0 keeps everything but ``"ineq_away"``'s rows.
     """
     rng = np.random.default_rng(seed)
 
@@ -638,6 +640,19 @@ def joint_problem(
                 [-rng.uniform(0.01, 0.2), -np.inf],
                 [rng.uniform(0.01, 0.2), rng.uniform(0.0, 0.1)],
                 name="hard_ineq",
+            )
+        )
+    if hard == "ineq_away":
+        # v₀ well inside the box (and the position limits' velocity bounds, ≥ 5 rad/s at
+        # DT = 0.01 s); row 0 asks C₀v ≥ C₀v₀/2 > 0, row 1 a band around C₁v₀.
+        v0 = rng.uniform(-0.5, 0.5, nv) * np.minimum(limits[1].v_max, 1.0)
+        C = rng.standard_normal((2, nv))
+        C[0] *= np.sign(C[0] @ v0) or 1.0
+        c0 = C @ v0
+        width = rng.uniform(0.01, 0.1)
+        constraints.append(
+            tq.LinearInequalityTask(
+                C, [0.5 * c0[0], c0[1] - width], [np.inf, c0[1] + width], name="hard_away"
             )
         )
     return JointProblem(

@@ -306,7 +306,7 @@ LEVEL_KINDS = st.lists(
     seed=st.integers(0, 2**32 - 1),
     nv=st.integers(2, 10),
     kinds=LEVEL_KINDS,
-    hard=st.sampled_from(["none", "eq", "ineq", "both"]),
+    hard=st.sampled_from(["none", "eq", "ineq", "both", "ineq_away"]),
     v_max=st.sampled_from([0.05, 0.3, 100.0]),
 )
 def test_cascade_matches_reference_on_joint_stacks(seed, nv, kinds, hard, v_max):
