@@ -36,7 +36,9 @@ nanobind_add_module(
   cpp/cascade.cpp
   cpp/weighted.cpp
   cpp/se3.cpp
-  cpp/frame_rows.cpp)
+  cpp/frame_rows.cpp
+  cpp/broad_phase.cpp
+  cpp/damper_rows.cpp)
 target_include_directories(_kernel SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
 target_include_directories(_kernel PRIVATE cpp)
 # Small dense matrices: Eigen's run-time debug checks off, and by default the

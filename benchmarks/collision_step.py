@@ -104,21 +104,22 @@ def run(scene, method: str, solver: str, steps: int, with_collision: bool) -> di
     control = tq.Solver(
         tq.Stack(levels), method=method, solver=solver, limits=limits, constraints=constraints
     )
-    times, rows, candidates, closest = [], [], [], np.inf
+    times, cpu, rows, candidates, closest = [], [], [], [], np.inf
     for k in range(steps):
         update(k * DT)
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time_ns(), time.perf_counter_ns()
         v = control.solve(cfg, DT)
-        times.append(time.perf_counter() - t0)
+        times.append(time.perf_counter_ns() - t0)
+        cpu.append(time.thread_time_ns() - c0)
         if with_collision:
             rows.append(len(collision._active))
             candidates.append(collision.queries)
         cfg.integrate_inplace(v, DT)
         closest = min(closest, collision.min_distance(cfg))
-    t = np.array(times[10:]) * 1e6  # the first steps compile layouts and load meshes
+    wall = np.array(times[10:]) * 1e-3  # µs; the first steps compile layouts and load meshes
     return {
-        "mean": float(t.mean()),
-        "median": float(np.median(t)),
+        "wall": wall,
+        "cpu": np.array(cpu[10:]) * 1e-3,
         "rows": float(np.mean(rows)) if rows else 0.0,
         "candidates": float(np.mean(candidates)) if candidates else 0.0,
         "pairs": collision._scene.n_pairs if collision._scene else 0,
@@ -129,20 +130,37 @@ def run(scene, method: str, solver: str, steps: int, with_collision: bool) -> di
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved runs with and without")
     parser.add_argument("--solver", default="kernel")
     parser.add_argument("--methods", nargs="+", default=["lexicographic", "weighted"])
+    parser.add_argument("--scenes", nargs="+", default=["panda", "talos"])
     args = parser.parse_args()
-    for name, scene in (("panda", panda_scene), ("talos", talos_scene)):
+    scenes = {"panda": panda_scene, "talos": talos_scene}
+    for name in args.scenes:
         for method in args.methods:
-            off = run(scene, method, args.solver, args.steps, False)
-            on = run(scene, method, args.solver, args.steps, True)
+            rounds = [
+                (
+                    run(scenes[name], method, args.solver, args.steps, False),
+                    run(scenes[name], method, args.solver, args.steps, True),
+                )
+                for _ in range(args.rounds)
+            ]
+            on = rounds[-1][1]
+
+            def stat(side: int, clock: str, q: float, rounds: list = rounds) -> float:
+                # The median over rounds of each round's quantile (rounds spread by load).
+                return float(np.median([np.percentile(r[side][clock], q) for r in rounds]))
+
+            added = {q: stat(1, "wall", q) - stat(0, "wall", q) for q in (50, 95, 99)}
+            added_cpu = stat(1, "cpu", 50) - stat(0, "cpu", 50)
+            spread = [np.median(r[1]["wall"]) - np.median(r[0]["wall"]) for r in rounds]
             print(
-                f"{name} {method} {args.solver}: step {off['mean']:.0f} → {on['mean']:.0f} µs mean "
-                f"(+{on['mean'] - off['mean']:.0f}), median {off['median']:.0f} → "
-                f"{on['median']:.0f} µs (+{on['median'] - off['median']:.0f}); "
-                f"{on['pairs']} pairs, {on['candidates']:.1f} distance queries, "
-                f"{on['rows']:.1f} inside dᵢ; closest {on['closest'] * 1e3:.1f} mm with, "
-                f"{off['closest'] * 1e3:.1f} mm without"
+                f"{name} {method} {args.solver}: median step {stat(0, 'wall', 50):.0f} → "
+                f"{stat(1, 'wall', 50):.0f} µs (+{added[50]:.0f}; CPU time +{added_cpu:.0f}; "
+                f"rounds +{min(spread):.0f}..+{max(spread):.0f}), p95 +{added[95]:.0f}, "
+                f"p99 +{added[99]:.0f}; {on['pairs']} pairs, {on['candidates']:.1f} distance "
+                f"queries, {on['rows']:.1f} inside dᵢ; closest {on['closest'] * 1e3:.1f} mm "
+                f"with, {rounds[-1][0]['closest'] * 1e3:.1f} mm without"
             )
 
 

@@ -3,13 +3,16 @@
 #include <nanobind/nanobind.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
 #include <nanobind/ndarray.h>
 
 #include <memory>
 #include <vector>
 
+#include "broad_phase.hpp"
 #include "cascade.hpp"
+#include "damper_rows.hpp"
 #include "frame_rows.hpp"
 #include "qp.hpp"
 #include "weighted.hpp"
@@ -182,6 +185,40 @@ taskqp::Vector6 log6_of(const Eigen::Matrix4d& M) {
   return taskqp::log6(M.topLeftCorner<3, 3>(), M.topRightCorner<3, 1>());
 }
 
+// A vector of pair indices handed to Python as a numpy array it owns (no copy).
+nb::ndarray<nb::numpy, int64_t, nb::ndim<1>> index_array(std::vector<int64_t>&& values) {
+  auto* owned = new std::vector<int64_t>(std::move(values));
+  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<int64_t>*>(p); });
+  return {owned->data(), {owned->size()}, owner};
+}
+
+std::vector<int64_t> as_indices(const InIdx& a) { return {a.data(), a.data() + a.shape(0)}; }
+
+void damper_rows_of(const nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>& normals,
+                    const nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>& points,
+                    const CMat& J_world, const In2& support_difference, const InIdx& pairs,
+                    const In1& distances, double ds, double di, double xi, Out2 A, Out1 lower) {
+  const size_t m = pairs.shape(0);
+  const int64_t n_pairs = static_cast<int64_t>(support_difference.shape(0));
+  if (normals.shape(0) != m || points.shape(0) != m || normals.shape(1) != 3 ||
+      points.shape(1) != 3 || distances.shape(0) != m || J_world.rows() != 6 ||
+      static_cast<int64_t>(support_difference.shape(1)) != J_world.cols() ||
+      static_cast<int64_t>(A.shape(1)) != J_world.cols() || A.shape(0) < m ||
+      lower.shape(0) < m) {
+    throw nb::value_error("taskqp kernel: damper_rows arrays of the wrong size");
+  }
+  for (size_t i = 0; i < m; ++i) {
+    if (pairs.data()[i] < 0 || pairs.data()[i] >= n_pairs) {
+      throw nb::value_error("taskqp kernel: damper_rows pair index out of range");
+    }
+  }
+  using PointMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>;
+  const taskqp::DamperRows in{PointMap(normals.data(), static_cast<Eigen::Index>(m), 3),
+                              PointMap(points.data(), static_cast<Eigen::Index>(m), 3), J_world,
+                              as_rows(support_difference), pairs.data(), distances.data()};
+  taskqp::damper_rows(in, ds, di, xi, A.data(), lower.data());
+}
+
 }  // namespace
 
 NB_MODULE(_kernel, m) {
@@ -314,4 +351,47 @@ NB_MODULE(_kernel, m) {
           "Bind the layout's buffers (kept alive) and the velocity solve() writes into.")
       .def("solve", &BoundWeighted::solve,
            "Solve on the bound buffers: (status, used_qp, violation, equality violation).");
+
+  nb::class_<taskqp::BroadPhase>(m, "BroadPhase")
+      .def(
+          "__init__",
+          [](taskqp::BroadPhase* self, InIdx first, InIdx second, InIdx slot_of,
+             const taskqp::BroadPhase::Points& centres_joint, const CVec& radii) {
+            new (self) taskqp::BroadPhase(as_indices(first), as_indices(second),
+                                          as_indices(slot_of), centres_joint, radii);
+          },
+          "first"_a, "second"_a, "slot_of"_a, "centres_joint"_a, "radii"_a)
+      .def("set_obstacle", &taskqp::BroadPhase::set_obstacle, "k"_a, "centre"_a, "radius"_a,
+           "Obstacle k's ball (world centre, radius in m); its pairs' known bounds are dropped.")
+      .def(
+          "place",
+          [](taskqp::BroadPhase& self,
+             const nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>& H) {
+            if (H.shape(1) != 4 || H.shape(2) != 4) {
+              throw nb::value_error("taskqp kernel: placements must be (joints, 4, 4)");
+            }
+            self.place(H.data(), static_cast<Eigen::Index>(H.shape(0)));
+          },
+          "placements"_a, "The joints' world placements (joints, 4, 4): ball centres and motion.")
+      .def("raise_budget", &taskqp::BroadPhase::raise_budget, "lo"_a, "hi"_a, "bound"_a,
+           "Pairs lo..hi-1 are at least bound apart now (m).")
+      .def(
+          "candidates",
+          [](taskqp::BroadPhase& self, double limit) { return index_array(self.candidates(limit)); },
+          "limit"_a, "Pairs whose lower bound is below limit (m), in increasing order.")
+      .def(
+          "remember",
+          [](taskqp::BroadPhase& self, const InIdx& pairs, const CVec& distances) {
+            self.remember(as_indices(pairs), distances);
+          },
+          "pairs"_a, "distances"_a, "Exact distances of some pairs now (m).")
+      .def("lower_bounds", &taskqp::BroadPhase::lower_bounds,
+           "A lower bound of every pair's distance (m).")
+      .def_prop_ro("centres", [](const taskqp::BroadPhase& self) {
+        return taskqp::BroadPhase::Points(self.centres());
+      }, "Every shape's ball centre in the world (m), a copy.");
+
+  m.def("damper_rows", &damper_rows_of, "normals"_a, "points"_a, "J_world"_a,
+        "support_difference"_a, "pairs"_a, "distances"_a, "ds"_a, "di"_a, "xi"_a, "A"_a,
+        "lower"_a, "Write the velocity damper's rows of the given pairs into A and lower.");
 }

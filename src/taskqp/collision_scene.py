@@ -4,8 +4,9 @@ The robot's convex geometry (:func:`taskqp.collision_geometry.convex_collision_m
 and the obstacles live in one ``pin.GeometryModel``. Each step the scene places
 them, bounds every pair's distance from below without a query (bounding balls,
 a half-space's plane, and the last known bound less how far the shapes can
-have moved since), asks coal for the exact signed distance of the pairs whose
-bound is inside the influence distance only, and hands back their distances,
+have moved since: :mod:`taskqp.broad_phase`), asks coal for the exact signed
+distance of the pairs whose bound is inside the influence distance only, and
+hands back their distances,
 nearest points and normals (:class:`PairDistance`). The damper's rows are the
 task's (:mod:`taskqp.tasks.collision`).
 """
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from .broad_phase import make_broad_phase
 from .collision_geometry import convex_collision_model
 from .exceptions import InvalidInputError, SolverError
 from .obstacles import HalfSpace, Obstacle
@@ -58,11 +60,6 @@ def _ball_radius(shape: Any) -> float:
             centre = np.asarray(shape.aabb_center, dtype=float)
             return float(np.sqrt(((pts - centre) ** 2).sum(axis=1).max()))
     return float(shape.aabb_radius)
-
-
-#: The rotation block's entries in a flattened 4x4 homogeneous matrix.
-_ROTATION_ENTRIES = np.zeros(16)
-_ROTATION_ENTRIES[[0, 1, 2, 4, 5, 6, 8, 9, 10]] = 1.0
 
 
 class CollisionScene:
@@ -186,32 +183,14 @@ class CollisionScene:
             if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
         ]
         self.plane_in_world: dict[int, tuple[np.ndarray, float]] = {}
-        # Ball centres (world, m) of every geometry, obstacles after the robot's; radii
-        # likewise (+inf for a half-space: its pairs use the plane instead).
-        self.centres = np.zeros((self.geom.ngeoms, 3))
-        self.radii_all = np.concatenate(
-            [self.radii, [o.bounding_ball()[1] for o in self.obstacles]]
+        # Ball radii of every geometry, obstacles after the robot's (+inf for a
+        # half-space: its pairs use the plane instead).
+        radii_all = np.concatenate([self.radii, [o.bounding_ball()[1] for o in self.obstacles]])
+        self.broad = make_broad_phase(
+            self.first, self.second, self.slot_of, self.centres_joint, radii_all
         )
-        self.pair_radius = self.radii_all[self.first] + self.radii_all[self.second]
-        # Bounding-ball centres as homogeneous points in their joint's frame, for one
-        # batched product with the joints' placements.
-        self.centres_joint_h = np.hstack([self.centres_joint, np.ones((n_robot, 1))]).T
-        # In that (4·joints, geometries) product, geometry g's centre is rows
-        # 4·slot(g) + (0, 1, 2) of column g: flat indices, (geometries, 3).
-        rows_of = 4 * self.slot_of[:, None] + np.arange(3)
-        self.centre_index = rows_of * n_robot + np.arange(n_robot)[:, None]
-        # Temporal bound: each shape's accumulated motion (how far any of its points
-        # can have moved, m), per pair the sum of both shapes' (pair_motion), and per
-        # pair a budget: a lower bound of its distance known earlier (an exact distance,
-        # or a bounding-ball bound) plus the pair's motion then. A pair is at least
-        # budget − pair_motion apart (its known distance less the motion since).
-        self.placements = np.zeros((self.joints_used.size, 4, 4))
-        self.motion = np.zeros(self.geom.ngeoms)
-        self.pair_motion = np.zeros(self.n_pairs)
         # Each obstacle's pose when last placed (a copy: a pose may change in place).
         self.obstacle_poses: list[pin.SE3 | None] = [None] * len(self.obstacles)
-        self.budget = np.full(self.n_pairs, -np.inf)
-        self.placed = False
         # References into a pin.Data's joint placements (updated in place by the
         # kinematics): reading ``.homogeneous`` from held references costs half as much
         # as indexing ``data.oMi`` every step.
@@ -233,80 +212,48 @@ class CollisionScene:
     def update(self, configuration: Any) -> None:
         """Geometry placements at ``configuration`` (joint placements already computed)."""
         n = self.n_robot
+        broad = self.broad
         for k, obstacle in enumerate(self.obstacles):
             pose = obstacle.placement
             seen = self.obstacle_poses[k]
             if seen is None or pose != seen:  # (pin.SE3 compares exactly, in C++)
                 self.geom.geometryObjects[n + k].placement = obstacle.placement
                 centre, radius = obstacle.bounding_ball()
-                self.centres[n + k] = centre
-                if radius != self.radii_all[n + k]:
-                    self.radii_all[n + k] = radius
-                    pairs = self.obstacle_pairs[k]
-                    self.pair_radius[pairs] = self.radii_all[self.first[pairs]] + radius
+                broad.set_obstacle(k, np.asarray(centre, dtype=float), float(radius))
                 if isinstance(obstacle, HalfSpace):
                     self.plane_in_world[k] = obstacle.plane_in_world()
-                self.budget[self.obstacle_pairs[k]] = -np.inf  # moved: measure again
                 self.obstacle_poses[k] = pose.copy()
         data = configuration.data
         pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
-        H = self._joint_placements(data)
-        # Ball centres: every joint's placement times every centre (homogeneous) in one
-        # product, then each geometry's own joint picked out.
-        centres = np.take(H.reshape(-1, 4) @ self.centres_joint_h, self.centre_index)
-        if self.placed:
-            # A point at most r from the centre moves at most |Δc| + r·‖R' − R‖ (spectral
-            # norm: 2 sin(θ/2) = √(3 − tr RᵀR'), θ the rotation angle), and a geometry
-            # turns with its joint, so the trace is the joint's: the sum of the rotation
-            # entries of H_before ∘ H.
-            trace = (self.placements * H).reshape(-1, 16) @ _ROTATION_ENTRIES
-            turn = np.sqrt(np.maximum(3.0 - trace, 0.0))
-            shift = centres - self.centres[:n]
-            self.motion[:n] += (
-                np.sqrt((shift * shift).sum(axis=1)) + self.radii * turn[self.slot_of]
-            )
-            self.pair_motion = self.motion[self.first] + self.motion[self.second]
-        self.centres[:n], self.placements, self.placed = centres, H, True
-        for k, lo, hi in self.planes:
-            # A half-space bounds its pairs exactly for balls: into their budgets, so the
-            # temporal test rules them out (their ball bound is −inf).
-            g = self.first[lo:hi]
-            plane = self.plane_in_world.get(k)
-            if plane is None:
-                bound = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
-            else:
-                bound = centres[g] @ plane[0] - plane[1] - self.radii[g]
-            np.maximum(self.budget[lo:hi], bound + self.pair_motion[lo:hi], out=self.budget[lo:hi])
-
-    def _ball_bounds(self, pairs: np.ndarray | slice) -> np.ndarray:
-        """Bounding-ball lower bounds (m) of ``pairs``' distances (−inf for a half-space)."""
-        centres = self.centres
-        diff = centres[self.first[pairs]] - centres[self.second[pairs]]
-        return np.sqrt((diff * diff).sum(axis=1)) - self.pair_radius[pairs]
+        broad.place(self._joint_placements(data))
+        if self.planes:
+            centres = broad.centres
+            for k, lo, hi in self.planes:
+                # A half-space bounds its pairs exactly for balls: into their budgets, so
+                # the temporal test rules them out (their ball bound is −inf).
+                g = self.first[lo:hi]
+                plane = self.plane_in_world.get(k)
+                if plane is None:
+                    bound = self.obstacles[k].lower_bound_distance(centres[g], self.radii[g])
+                else:
+                    bound = centres[g] @ plane[0] - plane[1] - self.radii[g]
+                broad.raise_budget(lo, hi, np.ascontiguousarray(bound, dtype=float))
 
     def lower_bounds(self) -> np.ndarray:
-        """A lower bound of every pair's distance (m), from bounding balls.
+        """A lower bound of every pair's distance (m), from the broad phase.
 
         Obstacles count by their own ball, a half-space by its plane (exact for a ball,
         refreshed into the pair budgets at every update).
         """
-        return np.maximum(self._ball_bounds(slice(None)), self.budget - self.pair_motion)
+        return np.asarray(self.broad.lower_bounds())
 
     def candidates(self, limit: float) -> np.ndarray:
-        """Pairs whose lower bound is below ``limit`` (m): those that need a query.
+        """Pairs whose lower bound is below ``limit`` (m): those that need a query."""
+        return np.asarray(self.broad.candidates(limit))
 
-        The temporal bound goes first (no geometry); only pairs it cannot rule out get
-        a ball bound, and that bound is remembered like an exact distance (it decays
-        with the motion from now on; a pair queried now gets its exact distance).
-        """
-        maybe = (self.budget - self.pair_motion < limit).nonzero()[0]
-        bound = self._ball_bounds(maybe)
-        self.budget[maybe] = bound + self.pair_motion[maybe]
-        return maybe[bound < limit]
-
-    def _remember(self, pairs: np.ndarray | int, distances: np.ndarray | float) -> None:
+    def _remember(self, pairs: np.ndarray, distances: np.ndarray) -> None:
         """Exact distances of ``pairs`` now, for the temporal bound of later steps."""
-        self.budget[pairs] = distances + self.pair_motion[pairs]
+        self.broad.remember(pairs, distances)
 
     def distances(self, pairs: np.ndarray) -> np.ndarray:
         """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
@@ -333,7 +280,7 @@ class CollisionScene:
                 f"and {self.names[self.second[k]]!r} (got {d:.3g}: its penetration-depth search "
                 "did not converge; the shapes overlap deeply)"
             )
-        self._remember(k, d)
+        self._remember(np.array([k], dtype=np.int64), np.array([d]))
         return d
 
     def witness(self, k: int) -> PairDistance:
