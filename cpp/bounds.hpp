@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "qp.hpp"
@@ -20,6 +21,31 @@ inline double margin(const VectorXd& w, const VectorRef& lo, const VectorRef& hi
   double m = std::numeric_limits<double>::infinity();
   for (Index i = 0; i < w.size(); ++i) m = std::min({m, w(i) - lo(i), hi(i) - w(i)});
   return m;
+}
+
+// True if every v in the box lb ≤ v ≤ ub keeps l ≤ a v ≤ u, with room to spare:
+// over the box a v spans [Σ min(a_j lb_j, a_j ub_j), Σ max(a_j lb_j, a_j ub_j)],
+// zero entries skipped (an unbounded column the row does not use leaves it bounded).
+// Such a row binds nothing that the box does not already bind.
+template <typename Row>
+bool implied_by_box(const Row& a, double l, double u, const VectorRef& lb, const VectorRef& ub) {
+  double low = 0.0, high = 0.0;
+  for (Index j = 0; j < a.size(); ++j) {
+    const double aj = a(j);
+    if (aj > 0.0) {
+      low += aj * lb(j);
+      high += aj * ub(j);
+    } else if (aj < 0.0) {
+      low += aj * ub(j);
+      high += aj * lb(j);
+    }
+  }
+  constexpr double kRoom = 1e-9;  // relative: rounding of a v never reaches a side
+  const bool lower_held = l == -std::numeric_limits<double>::infinity() ||
+                          low - l >= kRoom * (1.0 + std::abs(l));
+  const bool upper_held = u == std::numeric_limits<double>::infinity() ||
+                          u - high >= kRoom * (1.0 + std::abs(u));
+  return lower_held && upper_held;
 }
 
 }  // namespace taskqp

@@ -55,11 +55,14 @@ double Cascade::violation_at(const VectorXd& v, const RowMatrixRef* Ai, const Ve
   return worst;
 }
 
-void Cascade::drop_free_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
-                             const VectorRef& c, BoundedRows& out) {
+void Cascade::drop_unbinding_rows(const RowMatrixRef& A, const VectorRef& l,
+                                  const VectorRef& u, const VectorRef& c,
+                                  BoundedRows& out) const {
   out.index.clear();
+  const VectorRef lb(lb_), ub(ub_);
   for (Index i = 0; i < A.rows(); ++i) {
-    if (l(i) > -kInf || u(i) < kInf) out.index.push_back(i);
+    const bool free = l(i) == -kInf && u(i) == kInf;
+    if (!free && !implied_by_box(A.row(i), l(i), u(i), lb, ub)) out.index.push_back(i);
   }
   const Index k = static_cast<Index>(out.index.size());
   out.A.resize(k, A.cols());
@@ -169,6 +172,23 @@ Cascade::Workspace& Cascade::workspace(size_t k) {
   return workspaces_[k];
 }
 
+// Lower levels keep a level's optimal slacks: li + s ≤ Ai v ≤ ui + s.
+void Cascade::keep_rows(const BoundedRows& rows, const VectorXd& slack) {
+  const Index mi = rows.A.rows();
+  if (Ch_.rows() < nh_ + mi || Ch_.cols() != nv_) {
+    Ch_.conservativeResize(std::max<Index>(2 * (nh_ + mi), 16), nv_);
+    lh_.conservativeResize(Ch_.rows());
+    uh_.conservativeResize(Ch_.rows());
+  }
+  Ch_.middleRows(nh_, mi) = rows.A;
+  for (Index i = 0; i < mi; ++i) {
+    const double pad = 1e-10 * (1.0 + std::abs(slack(i)));
+    lh_(nh_ + i) = rows.l(i) > -kInf ? rows.l(i) + slack(i) - pad : -kInf;
+    uh_(nh_ + i) = rows.u(i) < kInf ? rows.u(i) + slack(i) + pad : kInf;
+  }
+  nh_ += mi;
+}
+
 // A level made of inequality rows only, first without slacks: min ½ μ‖y‖² with
 // li ≤ Ai (v* + B y) ≤ ui hard. Where a y keeps every row, zero slack is the level's
 // optimum of eq-l-4 and the QP is r variables instead of r + mi; where none does,
@@ -253,19 +273,7 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows
     ++out_.qp_calls;
   }
   if (mi) {
-    // Lower levels keep this level's optimal slacks: li + s ≤ Ai v ≤ ui + s.
-    if (Ch_.rows() < nh_ + mi || Ch_.cols() != nv_) {
-      Ch_.conservativeResize(std::max<Index>(2 * (nh_ + mi), 16), nv_);
-      lh_.conservativeResize(Ch_.rows());
-      uh_.conservativeResize(Ch_.rows());
-    }
-    Ch_.middleRows(nh_, mi) = Ai;
-    for (Index i = 0; i < mi; ++i) {
-      const double pad = 1e-10 * (1.0 + std::abs(slack(i)));
-      lh_(nh_ + i) = li(i) > -kInf ? li(i) + slack(i) - pad : -kInf;
-      uh_(nh_ + i) = ui(i) < kInf ? ui(i) + slack(i) + pad : kInf;
-    }
-    nh_ += mi;
+    keep_rows(rows, slack);
     out.slack = ci.cwiseProduct(slack).norm();
     for (Index i = 0; i < mi; ++i) out_.slacks(slack_start + rows.index[i]) = slack(i);
   }
@@ -300,7 +308,22 @@ bool Cascade::minimum_norm() {
   return true;
 }
 
+// Hard inequality rows with no hard equalities are most often feasible, and then
+// the hard level's least slack is zero: the rows can go straight into the rows every
+// level keeps, with no QP of their own. The cascade is run so first; if a level's
+// QP then fails or the answer breaks a hard row, the rows may conflict, and the
+// cascade runs again with the hard level solved first (its slacks, eq-l-4).
 const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<LevelRows>& levels) {
+  if (hard.E.rows() == 0 && hard.C.rows() > 0) {
+    run(hard, levels, false);
+    const double scale = 1.0 + (out_.v.size() ? out_.v.cwiseAbs().maxCoeff() : 0.0);
+    if (out_.failed_level < 0 && out_.violation <= settings_.tolerance * scale) return out_;
+  }
+  run(hard, levels, true);
+  return out_;
+}
+
+void Cascade::run(const HardRows& hard, const std::vector<LevelRows>& levels, bool hard_first) {
   reset(hard);
   out_.levels.clear();
   out_.qp_calls = 0;
@@ -315,11 +338,14 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
   if (hard.E.rows() || hard.C.rows()) {
     LevelOutcome o;
     const VectorXd ones = VectorXd::Ones(hard.C.rows());
-    drop_free_rows(hard.C, hard.l, hard.u, ones, bounded_rows_[0]);
-    if (!step(hard.E, hard.d, bounded_rows_[0], o, 0)) {
+    drop_unbinding_rows(hard.C, hard.l, hard.u, ones, bounded_rows_[0]);
+    if (!hard_first) {
+      keep_rows(bounded_rows_[0], VectorXd::Zero(bounded_rows_[0].A.rows()));
+      o.freedom = static_cast<int>(nv_);
+    } else if (!step(hard.E, hard.d, bounded_rows_[0], o, 0)) {
       out_.failed_level = 0;
       out_.v = v_;
-      return out_;
+      return;
     }
     o.residual = (hard.E * v_ - hard.d).norm();
     out_.levels.push_back(o);
@@ -331,11 +357,11 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
     LevelOutcome o;
     const MatrixXd A = level.w.asDiagonal() * level.A;  // diag(w) A, w ∘ b
     const VectorXd b = level.w.cwiseProduct(level.b);
-    drop_free_rows(level.Ai, level.li, level.ui, level.ci, bounded_rows_[k + 1]);
+    drop_unbinding_rows(level.Ai, level.li, level.ui, level.ci, bounded_rows_[k + 1]);
     if (!step(A, b, bounded_rows_[k + 1], o, slack_start)) {
       out_.failed_level = static_cast<int>(out_.levels.size());
       out_.v = v_;
-      return out_;
+      return;
     }
     slack_start += level.Ai.rows();
     out_.levels.push_back(o);
@@ -343,7 +369,7 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
   if (!minimum_norm()) {
     out_.failed_level = static_cast<int>(out_.levels.size());
     out_.v = v_;
-    return out_;
+    return;
   }
   for (size_t k = 0; k < levels.size(); ++k) {
     const LevelRows& level = levels[k];
@@ -354,7 +380,6 @@ const CascadeOutcome& Cascade::solve(const HardRows& hard, const std::vector<Lev
   if (hard.C.rows()) worst = std::max(worst, excess(hard.C * v_, hard.l, hard.u));
   out_.violation = worst;
   out_.v = v_;
-  return out_;
 }
 
 }  // namespace taskqp

@@ -80,15 +80,20 @@ class Cascade {
   void reset(const HardRows& hard);
   double violation_at(const VectorXd& v, const RowMatrixRef* Ai, const VectorRef* li,
                       const VectorRef* ui) const;
-  // A block of inequality rows less its free rows (−∞ ≤ a v ≤ ∞), which bind nothing
-  // and keep a zero slack; `index` gives each kept row's place in the block.
+  // A block of inequality rows less those that bind nothing: free rows (−∞ ≤ a v ≤ ∞)
+  // and rows every velocity in the box keeps. Their slack is zero at any answer, so
+  // they are left out of every QP; `index` gives each kept row's place in the block.
   struct BoundedRows {
     RowMatrixXd A;
     VectorXd l, u, c;
     std::vector<Index> index;
   };
-  static void drop_free_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
-                             const VectorRef& c, BoundedRows& out);
+  void drop_unbinding_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
+                           const VectorRef& c, BoundedRows& out) const;
+  // One pass of the cascade; hard_first: the hard level is solved (its slacks) first,
+  // else its inequality rows are kept with zero slack from the start (see solve()).
+  void run(const HardRows& hard, const std::vector<LevelRows>& levels, bool hard_first);
+  void keep_rows(const BoundedRows& rows, const VectorXd& slack);
   bool step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows, LevelOutcome& out,
             Index slack_start);
   void constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,

@@ -175,6 +175,8 @@ class CollisionScene:
         # place; the results are never reallocated): held once, read without a call.
         self.normals = [res.normal for res in self.results]
         self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
+        empty = np.zeros(0, dtype=np.int64)
+        self._marked: tuple[np.ndarray, np.ndarray] = (empty, empty)
         # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
         # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
         self.planes = [
@@ -258,13 +260,14 @@ class CollisionScene:
     def distances(self, pairs: np.ndarray) -> np.ndarray:
         """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
         active = self.active_map
-        active[:] = False
-        active[self.first[pairs], self.second[pairs]] = True
+        active[self._marked] = False  # only the last call's pairs are marked
+        self._marked = (self.first[pairs], self.second[pairs])
+        active[self._marked] = True
         self.data.setActiveCollisionPairs(self.geom, active, True)
         pin.computeDistances(self.geom, self.data)
         results = self.results
         out = np.array([results[k].min_distance for k in pairs.tolist()])
-        if out.size and not np.abs(out).max() < _UNSET:  # (NaN fails too)
+        if out.size and not (-_UNSET < out.min() and out.max() < _UNSET):  # (NaN fails too)
             for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
                 out[i] = self.distance(int(pairs[i]))
         self._remember(pairs, out)

@@ -28,8 +28,9 @@ half-space's plane, and the last known bound less the shapes' motion since);
 pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
 
 The first rows are the pairs inside ``dᵢ``; the block is padded with free
-rows (``−inf ≤ 0·v ≤ inf``) up to the most pairs seen inside ``dᵢ`` at once, so
-its size only grows and a compiled solver lays its problem out again only then.
+rows (``−inf ≤ 0·v ≤ inf``) up to a capacity that grows by half whenever more
+pairs than it come inside ``dᵢ``, so its size changes seldom and a compiled
+solver lays its problem out again only then.
 """
 
 from __future__ import annotations
@@ -273,9 +274,13 @@ class CollisionAvoidanceTask(InequalityTask):
         assert scene is not None
         m = len(within)
         nv = configuration.nv
-        # Rows are padded to the most pairs seen so far with free rows (−inf ≤ 0 v ≤ inf):
-        # a compiled solver then lays its problem out again only when that number grows.
-        self._capacity = rows = max(self._capacity, m)
+        # Rows are padded with free rows (−inf ≤ 0 v ≤ inf) to a capacity that grows by
+        # half when more pairs come inside dᵢ: a compiled solver lays its problem out
+        # again only then (a few times as a scene closes in, not once per new pair), and
+        # the solvers drop free rows before they solve.
+        if m > self._capacity:
+            self._capacity = max(m, -(-3 * self._capacity // 2))
+        rows = self._capacity
         key = (rows, float(self.cost))
         if key != self._free_key:  # free rows to copy (np.full costs more every step)
             self._free_key = key
