@@ -55,3 +55,40 @@ if(TASKQP_NATIVE)
   endif()
 endif()
 install(TARGETS _kernel LIBRARY DESTINATION taskqp)
+
+# The compiled collision scene (cpp/collision/): a module of its own, linked to coal,
+# built when the build environment has coal's C++ library (the libcoal wheel, a build
+# requirement). At run time taskqp uses it only if the coal it imports is the version
+# it was built against (taskqp/collision_kernel.py); else the scene queries coal
+# through pinocchio.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+    "import os, sys; print(next((os.path.join(p, 'cmeel.prefix') for p in sys.path if os.path.isfile(os.path.join(p, 'cmeel.prefix', 'lib', 'cmake', 'coal', 'coalConfig.cmake'))), ''))"
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE TASKQP_CMEEL_PREFIX)
+if(NOT TASKQP_CMEEL_PREFIX STREQUAL "")
+  list(APPEND CMAKE_PREFIX_PATH "${TASKQP_CMEEL_PREFIX}")
+  set(BOOST_ROOT "${TASKQP_CMEEL_PREFIX}")
+  find_package(coal CONFIG QUIET)
+endif()
+if(coal_FOUND)
+  message(STATUS "taskqp: compiled collision scene against coal ${coal_VERSION} (${TASKQP_CMEEL_PREFIX})")
+  nanobind_add_module(
+    _collision NB_STATIC
+    cpp/collision/bindings.cpp
+    cpp/collision/coal_scene.cpp
+    cpp/broad_phase.cpp
+    cpp/damper_rows.cpp)
+  target_include_directories(_collision SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
+  target_include_directories(_collision PRIVATE cpp)
+  target_link_libraries(_collision PRIVATE coal::coal)
+  target_compile_definitions(_collision PRIVATE EIGEN_NO_DEBUG)
+  target_compile_options(_collision PRIVATE -O3)
+  if(TASKQP_NATIVE AND TASKQP_HAS_MARCH_NATIVE)
+    target_compile_options(_collision PRIVATE -march=native)
+  endif()
+  # libcoal.so sits in site-packages/cmeel.prefix/lib, next to the taskqp package.
+  set_target_properties(_collision PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+  install(TARGETS _collision LIBRARY DESTINATION taskqp)
+else()
+  message(STATUS "taskqp: no coal C++ library in the build environment; the collision scene queries coal through pinocchio")
+endif()

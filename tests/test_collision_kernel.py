@@ -1,5 +1,8 @@
 """The collision scene's compiled parts against their Python references.
 
+The compiled scene (``taskqp._collision``, coal in C++) against the queries through
+pinocchio, on every obstacle type.
+
 The broad phase (``taskqp._kernel.BroadPhase`` against :class:`taskqp.broad_phase.BroadPhase`)
 along a random walk with moving obstacles and a half-space, and the damper rows
 (``taskqp._kernel.damper_rows`` against :func:`taskqp.tasks.collision.damper_rows`)
@@ -13,10 +16,10 @@ import pinocchio as pin
 import pytest
 
 import taskqp as tq
-from taskqp import kernel
+from taskqp import collision_kernel, kernel
 from taskqp.broad_phase import make_broad_phase
 from taskqp.collision_scene import CollisionScene
-from taskqp.tasks.collision import damper_rows
+from taskqp.damper_rows import damper_rows
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="the kernel is not built here")
 
@@ -42,8 +45,8 @@ def test_compiled_broad_phase_gives_the_references_candidates_and_bounds(panda, 
     cfg = tq.Configuration(panda)
     obstacles = _obstacles(cfg)
     scenes = [
-        _with_broad_phase(CollisionScene(panda, obstacles, True, None, []), compiled)
-        for compiled in (True, False)
+        _with_broad_phase(CollisionScene(panda, obstacles, True, None, [], compiled=False), kind)
+        for kind in (True, False)
     ]
     assert type(scenes[0].broad) is not type(scenes[1].broad)
     q = panda.q0.copy()
@@ -123,9 +126,86 @@ def test_task_rows_are_the_same_with_either_broad_phase(panda, rng) -> None:
     for compiled in (True, False):
         task = tq.CollisionAvoidanceTask(obstacles=_obstacles(cfg), influence_distance=0.15)
         task._scene = _with_broad_phase(
-            CollisionScene(panda, task.obstacles, True, None, []), compiled
+            CollisionScene(panda, task.obstacles, True, None, [], compiled=False), compiled
         )
         rows.append(task.compute_bounds(cfg, DT))
     assert rows[0].A.shape[0] > 0
     np.testing.assert_allclose(rows[0].A, rows[1].A, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(rows[0].lower, rows[1].lower)
+
+
+# ------------------------------------------------- the compiled scene (coal in C++)
+def _every_obstacle(cfg: tq.Configuration) -> list:
+    hand = cfg.get_transform_frame_to_world(HAND).translation
+    turn = pin.utils.rotate("x", 0.5) @ pin.utils.rotate("z", 0.3)
+    return [
+        tq.Sphere(hand + np.array([0.1, 0.0, 0.0]), 0.05, name="sphere"),
+        tq.Box(pin.SE3(turn, hand + np.array([0.0, 0.15, 0.0])), [0.1, 0.05, 0.08], name="box"),
+        tq.Capsule(pin.SE3(turn, hand + np.array([0.0, -0.15, 0.05])), 0.03, 0.2, name="capsule"),
+        tq.Cylinder(pin.SE3(turn, hand + np.array([-0.1, 0.0, 0.1])), 0.04, 0.15, name="cylinder"),
+        tq.HalfSpace(offset=0.05, name="floor"),
+        tq.ConvexMesh(
+            np.random.default_rng(3).uniform(-0.06, 0.06, (16, 3)),
+            pin.SE3(turn, hand + np.array([0.0, 0.0, 0.15])),
+            name="mesh",
+        ),
+    ]
+
+
+@pytest.mark.skipif(not collision_kernel.available(), reason=collision_kernel.REASON or "n/a")
+def test_compiled_scene_gives_the_distances_and_rows_of_the_queries_through_pinocchio(
+    panda, rng
+) -> None:
+    """Every obstacle type and the Panda's hulls, along a random walk with moving obstacles:
+    the same pairs queried, the same distances (GJK's tolerance), and the same witnesses and
+    rows wherever the nearest points are unique (parallel faces have many)."""
+    cfg = tq.Configuration(panda)
+    obstacles = _every_obstacle(cfg)
+    compiled = CollisionScene(panda, obstacles, True, None, [], compiled=True)
+    queried = CollisionScene(panda, obstacles, True, None, [], compiled=False)
+    assert compiled.compiled is not None and queried.compiled is None
+    q = panda.q0.copy()
+    rows_compared = 0
+    for k in range(60):
+        q = pin.integrate(panda.model, q, 0.05 * rng.standard_normal(panda.nv))
+        cfg.update(q)
+        if k % 7 == 2:
+            obstacles[k % len(obstacles)].pose = pin.SE3(
+                pin.utils.rotate("y", rng.uniform(-1, 1)),
+                cfg.get_transform_frame_to_world(HAND).translation + rng.uniform(-0.2, 0.2, 3),
+            )
+        out = []
+        for scene in (compiled, queried):
+            scene.update(cfg)
+            pairs = scene.candidates(0.1)
+            distances = scene.distances(pairs)
+            A, lower = np.zeros((pairs.size, cfg.nv)), np.zeros(pairs.size)
+            scene.damper_rows(pairs, distances, cfg.data.J, 0.01, 0.1, 0.5, A, lower)
+            out.append((pairs, distances, A, lower, [scene.witness(int(p)) for p in pairs]))
+        (p0, d0, A0, l0, w0), (p1, d1, A1, l1, w1) = out
+        np.testing.assert_array_equal(p0, p1)
+        np.testing.assert_allclose(d0, d1, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(l0, l1, rtol=0, atol=1e-6)
+        for i, (a, b) in enumerate(zip(w0, w1, strict=True)):
+            assert (a.first, a.second) == (b.first, b.second)
+            # GJK stops within 1e-10 m of the distance: on a curved side (capsule, cylinder,
+            # sphere) the nearest points are then known to ~√(1e-10 m · radius), a few µm.
+            if np.abs(a.point_first - b.point_first).max() < 1e-5:
+                assert np.abs(a.normal - b.normal).max() < 1e-4, (a, b)
+                np.testing.assert_allclose(A0[i], A1[i], rtol=0, atol=1e-4)
+                rows_compared += 1
+        # the broad phases remembered the same distances
+        np.testing.assert_allclose(compiled.lower_bounds(), queried.lower_bounds(), atol=1e-8)
+    assert rows_compared > 100
+
+
+def test_shapes_the_compiled_scene_does_not_build_are_queried_through_pinocchio(panda) -> None:
+    ball = tq.Sphere([0.5, 0.0, 0.5], 0.05)
+    ball.geometry.setSweptSphereRadius(0.01)  # not a shape the compiled scene builds
+    assert collision_kernel.shape_spec(ball.geometry, keep_triangles=False) is None
+    scene = CollisionScene(panda, [ball], True, None, [])
+    assert scene.compiled is None
+    cfg = tq.Configuration(panda)
+    scene.update(cfg)
+    pairs = scene.candidates(np.inf)
+    assert pairs.size == scene.n_pairs and np.all(np.isfinite(scene.distances(pairs)))

@@ -20,8 +20,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from . import collision_kernel
 from .broad_phase import make_broad_phase
 from .collision_geometry import convex_collision_model
+from .damper_rows import write_damper_rows
 from .exceptions import InvalidInputError, SolverError
 from .obstacles import HalfSpace, Obstacle
 
@@ -44,6 +46,9 @@ class PairDistance:
 
 #: Convergence tolerance (m) of coal's GJK for every distance query.
 GJK_TOLERANCE = 1e-10
+#: EPA's iteration budget (penetration depth; its tolerance stays coal's: at 1e-10 m
+#: it fails to converge on deep hull overlaps and reports -DBL_MAX).
+EPA_MAX_ITERATIONS = 256
 #: coal reports ±DBL_MAX for a distance it could not compute.
 _UNSET = 1e300
 
@@ -76,6 +81,7 @@ class CollisionScene:
         self_collision: bool,
         geometries: Sequence[str] | None,
         ignore: Sequence[tuple[str, str]],
+        compiled: bool | None = None,
     ) -> None:
         model = robot.model
         self.model = model
@@ -165,18 +171,19 @@ class CollisionScene:
             # coal's default 1e-6 m leaves ~1e-8 m of noise between queries: too coarse for
             # a rate read over one step, and for finite differences.
             req.gjk_tolerance = GJK_TOLERANCE
-            # EPA (penetration depth) keeps coal's tolerance: at 1e-10 m it fails to converge
-            # on deep hull overlaps and reports -DBL_MAX.
-            req.epa_max_iterations = 256
+            req.epa_max_iterations = EPA_MAX_ITERATIONS
         # References into the GeometryData's results (coal writes them in place): a list
         # reads faster than the bound vector.
         self.results = list(self.data.distanceResults)
         # Each result's normal is exposed as a view of its memory (coal rewrites it in
         # place; the results are never reallocated): held once, read without a call.
         self.normals = [res.normal for res in self.results]
+        # The pairs to query, marked in a (geometries, geometries) map for pinocchio: each
+        # pair's cell in the flattened map, and the cells the last query marked.
         self.active_map = np.zeros((self.geom.ngeoms, self.geom.ngeoms), dtype=bool)
-        empty = np.zeros(0, dtype=np.int64)
-        self._marked: tuple[np.ndarray, np.ndarray] = (empty, empty)
+        self._active_flat = self.active_map.reshape(-1)  # a view
+        self.pair_cell = self.first * self.geom.ngeoms + self.second
+        self._marked = np.zeros(0, dtype=np.int64)
         # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
         # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
         self.planes = [
@@ -188,7 +195,12 @@ class CollisionScene:
         # Ball radii of every geometry, obstacles after the robot's (+inf for a
         # half-space: its pairs use the plane instead).
         radii_all = np.concatenate([self.radii, [o.bounding_ball()[1] for o in self.obstacles]])
-        self.broad = make_broad_phase(
+        # The compiled scene (coal in C++, taskqp.collision_kernel) when this install has
+        # it and it builds every shape; else queries through pinocchio and the broad phase.
+        if compiled is None:
+            compiled = collision_kernel.available()
+        self.compiled = self._compiled_scene(radii_all) if compiled else None
+        self.broad = self.compiled or make_broad_phase(
             self.first, self.second, self.slot_of, self.centres_joint, radii_all
         )
         # Each obstacle's pose when last placed (a copy: a pose may change in place).
@@ -198,6 +210,29 @@ class CollisionScene:
         # as indexing ``data.oMi`` every step.
         self._kinematics: Any = None
         self._placements: list[Any] = []
+
+    def _compiled_scene(self, radii_all: np.ndarray) -> Any:
+        """The compiled scene of these shapes and pairs, or None if a shape is not one it builds."""
+        specs = []
+        for g, obj in enumerate(self.geom.geometryObjects):
+            # Robot hulls were built keeping qhull's triangles, obstacle meshes not.
+            spec = collision_kernel.shape_spec(obj.geometry, keep_triangles=g < self.n_robot)
+            if spec is None:
+                return None
+            specs.append(spec)
+        robot_objects = list(self.geom.geometryObjects)[: self.n_robot]
+        local = np.array([obj.placement.homogeneous for obj in robot_objects]).reshape(-1, 4, 4)
+        return collision_kernel.module().CoalScene(
+            specs,
+            np.ascontiguousarray(self.slot_of, dtype=np.int64),
+            np.ascontiguousarray(local),
+            self.first,
+            self.second,
+            np.ascontiguousarray(self.centres_joint, dtype=float).reshape(-1, 3),
+            np.ascontiguousarray(radii_all, dtype=float),
+            GJK_TOLERANCE,
+            EPA_MAX_ITERATIONS,
+        )
 
     @property
     def n_pairs(self) -> int:
@@ -221,12 +256,17 @@ class CollisionScene:
             if seen is None or pose != seen:  # (pin.SE3 compares exactly, in C++)
                 self.geom.geometryObjects[n + k].placement = obstacle.placement
                 centre, radius = obstacle.bounding_ball()
-                broad.set_obstacle(k, np.asarray(centre, dtype=float), float(radius))
+                centre = np.asarray(centre, dtype=float)
+                if self.compiled is not None:
+                    self.compiled.set_obstacle(k, pose.homogeneous, centre, float(radius))
+                else:
+                    broad.set_obstacle(k, centre, float(radius))
                 if isinstance(obstacle, HalfSpace):
                     self.plane_in_world[k] = obstacle.plane_in_world()
                 self.obstacle_poses[k] = pose.copy()
         data = configuration.data
-        pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
+        if self.compiled is None:  # (the compiled scene places its own shapes)
+            pin.updateGeometryPlacements(self.model, data, self.geom, self.data)
         broad.place(self._joint_placements(data))
         if self.planes:
             centres = broad.centres
@@ -259,15 +299,22 @@ class CollisionScene:
 
     def distances(self, pairs: np.ndarray) -> np.ndarray:
         """Exact signed distances (m) of ``pairs``, in one call looping in C++."""
-        active = self.active_map
-        active[self._marked] = False  # only the last call's pairs are marked
-        self._marked = (self.first[pairs], self.second[pairs])
-        active[self._marked] = True
-        self.data.setActiveCollisionPairs(self.geom, active, True)
+        if self.compiled is not None:
+            out = np.asarray(self.compiled.distances(pairs))
+            if out.size and not (-_UNSET < out.min() and out.max() < _UNSET):  # (NaN too)
+                bad = int(np.flatnonzero(~(np.abs(out) < _UNSET))[0])
+                raise self._unset_error(int(pairs[bad]), float(out[bad]))
+            return out
+        flat = self._active_flat
+        flat[self._marked] = False  # only the last call's pairs are marked
+        self._marked = self.pair_cell[pairs]
+        flat[self._marked] = True
+        self.data.setActiveCollisionPairs(self.geom, self.active_map, True)
         pin.computeDistances(self.geom, self.data)
         results = self.results
-        out = np.array([results[k].min_distance for k in pairs.tolist()])
-        if out.size and not (-_UNSET < out.min() and out.max() < _UNSET):  # (NaN fails too)
+        values = [results[k].min_distance for k in pairs.tolist()]
+        out = np.array(values)
+        if values and not (-_UNSET < min(values) and max(values) < _UNSET):  # (NaN fails too)
             for i in np.flatnonzero(~(np.abs(out) < _UNSET)):
                 out[i] = self.distance(int(pairs[i]))
         self._remember(pairs, out)
@@ -275,25 +322,64 @@ class CollisionScene:
 
     def distance(self, k: int) -> float:
         """Exact signed distance (m) of pair ``k`` (coal, convex shapes)."""
+        if self.compiled is not None:
+            return float(self.distances(np.array([k], dtype=np.int64))[0])
         pin.computeDistance(self.geom, self.data, k)
         d = float(self.results[k].min_distance)
         if not abs(d) < _UNSET:
-            raise SolverError(
-                f"coal could not compute the signed distance between {self.names[self.first[k]]!r} "
-                f"and {self.names[self.second[k]]!r} (got {d:.3g}: its penetration-depth search "
-                "did not converge; the shapes overlap deeply)"
-            )
+            raise self._unset_error(k, d)
         self._remember(np.array([k], dtype=np.int64), np.array([d]))
         return d
 
+    def _unset_error(self, k: int, d: float) -> SolverError:
+        return SolverError(
+            f"coal could not compute the signed distance between {self.names[self.first[k]]!r} "
+            f"and {self.names[self.second[k]]!r} (got {d:.3g}: its penetration-depth search "
+            "did not converge; the shapes overlap deeply)"
+        )
+
     def witness(self, k: int) -> PairDistance:
         """Pair ``k``'s last computed distance with its nearest points and normal."""
-        res = self.results[k]
+        if self.compiled is not None:
+            d, p1, p2, n = self.compiled.witness(k)
+        else:
+            res = self.results[k]
+            p1, p2 = res.getNearestPoint1(), res.getNearestPoint2()
+            d, n = res.min_distance, res.normal
         return PairDistance(
             self.names[self.first[k]],
             self.names[self.second[k]].removeprefix("obstacle:"),
-            float(res.min_distance),
-            np.array(res.getNearestPoint1()),
-            np.array(res.getNearestPoint2()),
-            np.array(res.normal),
+            float(d),
+            np.array(p1, dtype=float),
+            np.array(p2, dtype=float),
+            np.array(n, dtype=float),
         )
+
+    def damper_rows(
+        self,
+        pairs: np.ndarray,
+        distances: np.ndarray,
+        J_world: np.ndarray,
+        ds: float,
+        di: float,
+        xi: float,
+        A: np.ndarray,
+        lower: np.ndarray,
+    ) -> None:
+        """The damper rows (eq-damper) of ``pairs``, just queried, into ``A`` and ``lower``.
+
+        ``distances`` are their distances (m), ``J_world`` Pinocchio's world-axes joint
+        Jacobian (``data.J``), ``ds``, ``di`` (m) and ``xi`` (m/s) the damper's.
+        """
+        if self.compiled is not None:
+            self.compiled.damper_rows(pairs, J_world, self.support_difference, ds, di, xi, A, lower)
+            return
+        # coal's results: the normals (held views) and the first nearest points.
+        m = len(pairs)
+        ks = pairs.tolist()
+        normals, results = self.normals, self.results
+        read = np.concatenate(
+            [normals[k] for k in ks] + [results[k].getNearestPoint1() for k in ks]
+        ).reshape(2, m, 3)
+        sd = self.support_difference
+        write_damper_rows(read[0], read[1], J_world, sd, pairs, distances, ds, di, xi, A, lower)

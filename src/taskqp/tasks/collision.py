@@ -41,7 +41,6 @@ from typing import Any, cast
 import numpy as np
 import pinocchio as pin
 
-from .. import kernel
 from .._validation import check_nonnegative
 from ..collision_scene import CollisionScene, PairDistance
 from ..configuration import AnyConfiguration, Configuration
@@ -55,10 +54,6 @@ from .task import InequalityRows, InequalityTask
 
 #: With ``gain=None``, the fraction of the gap to ``dₛ`` one step may close.
 DEFAULT_GAIN_FRACTION = 0.75
-
-#: Component orders for a row-wise cross product: (a × b)ᵢ = a₍ᵢ₊₁₎ b₍ᵢ₊₂₎ − a₍ᵢ₊₂₎ b₍ᵢ₊₁₎.
-_NEXT = np.array([1, 2, 0])
-_PREVIOUS = np.array([2, 0, 1])
 
 
 class CollisionAvoidanceTask(InequalityTask):
@@ -290,26 +285,7 @@ class CollisionAvoidanceTask(InequalityTask):
         if m == 0:
             return InequalityRows(A, lower, upper, cost, self.name)
         data = cast(Configuration, configuration).data
-        # coal's results: the normals (held views) and the first nearest points.
-        normals = scene.normals
-        results = scene.results
-        read = np.concatenate(
-            [normals[pair] for pair in within]
-            + [results[pair].getNearestPoint1() for pair in within]
-        ).reshape(2, m, 3)
-        _damper_rows(
-            read[0],
-            read[1],
-            data.J,
-            scene.support_difference,
-            self._active_index,
-            self._active_distances,
-            ds,
-            di,
-            xi,
-            A,
-            lower,
-        )
+        scene.damper_rows(self._active_index, self._active_distances, data.J, ds, di, xi, A, lower)
         return InequalityRows(A, lower, upper, cost, self.name)
 
     def __repr__(self) -> str:
@@ -318,40 +294,3 @@ class CollisionAvoidanceTask(InequalityTask):
             f"self_collision={self.self_collision}, safety_distance={self.safety_distance}, "
             f"influence_distance={self.influence_distance}, gain={self.gain})"
         )
-
-
-def damper_rows(
-    normals: np.ndarray,
-    points: np.ndarray,
-    J_world: np.ndarray,
-    support_difference: np.ndarray,
-    pairs: np.ndarray,
-    distances: np.ndarray,
-    ds: float,
-    di: float,
-    xi: float,
-    A: np.ndarray,
-    lower: np.ndarray,
-) -> None:
-    """Write the damper rows of ``pairs`` into ``A[:m]`` and ``lower[:m]`` (eq-damper).
-
-    ``normals`` and ``points`` (m x 3) are coal's unit normals and first nearest
-    points, ``J_world`` Pinocchio's world-axes joint Jacobian (``data.J``, 6 x nv)
-    and ``support_difference`` the scene's ±1/0 column mask per pair. This is the
-    readable reference; the compiled kernel's ``damper_rows`` (the one the task
-    uses when the kernel is built) is held to it by the tests.
-    """
-    m = len(pairs)
-    # eq-damper-rate: [n; p × n]ᵀ J^W on each side. p₂ − p₁ = d n is parallel to n, so
-    # p₁ × n = p₂ × n: both sides share one row w = [n; p₁ × n], and the rate is
-    # (w J^W) masked by the second side's support minus the first's.
-    w = np.empty((m, 6))
-    w[:, :3] = normals
-    # p × n, componentwise (np.cross costs ~20 µs in its checks at this size)
-    w[:, 3:] = points[:, _NEXT] * normals[:, _PREVIOUS] - points[:, _PREVIOUS] * normals[:, _NEXT]
-    np.multiply(w @ J_world, support_difference[pairs], out=A[:m])
-    lower[:m] = -xi * (distances - ds) / (di - ds)  # eq-damper
-
-
-#: The rows as the task writes them: the kernel's when it is built, else the reference.
-_damper_rows = kernel.module().damper_rows if kernel.available() else damper_rows
