@@ -572,3 +572,76 @@ def test_panda_obstacle_scenario_keeps_the_safety_distance_and_passes_through_wi
         closest[on] = min(distances)
     assert closest[True] >= 0.02 - 1e-3
     assert closest[False] < 0.0
+
+
+# ------------------------------------------------------ moving obstacles
+def _moved(obstacle: tq.Obstacle, pose: pin.SE3, h: float) -> pin.SE3:
+    """``pose`` carried ``h`` seconds along the obstacle's twist (origin velocity, world ω)."""
+    linear, angular = obstacle.velocity
+    return pin.SE3(pin.exp3(h * angular) @ pose.rotation, pose.translation + h * linear)
+
+
+@pytest.mark.parametrize("kind", ["sphere", "box"])
+def test_a_moving_obstacles_speed_enters_the_rate_as_finite_differences_show(
+    kind, chain, rng
+) -> None:
+    """With the obstacle moving too, the distance changes at A v + nᵀ ṗ₂: the rows' lower
+    sides fall by nᵀ ṗ₂ (the approach speed), checked against central differences of the
+    distance with both the chain and the obstacle moved."""
+    q = np.array([0.9, 0.3, -0.2, 0.1])
+    cfg = tq.Configuration(chain, q)
+    pose = pin.SE3(pin.utils.rotate("z", 0.4), tip_position(cfg) + np.array([0.05, 0.25, 0.0]))
+    obstacle = (
+        tq.Sphere(pose.translation, 0.1)
+        if kind == "sphere"
+        else tq.Box(pose, [0.15, 0.1, 0.2], name="box")
+    )
+    task = _tip_task(obstacle)
+    still = task.compute_bounds(cfg, DT)
+    obstacle.set_velocity(rng.uniform(-0.3, 0.3, 3), rng.uniform(-1.0, 1.0, 3))
+    moving = task.compute_bounds(cfg, DT)
+    np.testing.assert_array_equal(moving.A, still.A)
+    (pair,) = task.active_pairs(cfg)
+    approach = pair.normal @ obstacle.point_velocity(pair.point_second)[0]
+    assert abs(approach) > 1e-3
+    assert moving.lower[0] == pytest.approx(still.lower[0] - approach, abs=1e-12)
+    h = 1e-6
+    v = rng.standard_normal(cfg.nv)
+    distances = []
+    for sign in (1.0, -1.0):
+        obstacle.set_pose(_moved(obstacle, pose, sign * h))
+        distances.append(task.min_distance(tq.Configuration(chain, q + sign * h * v)))
+    obstacle.set_pose(pose)
+    rate = (distances[0] - distances[1]) / (2 * h)
+    assert moving.A[0] @ v + (still.lower[0] - moving.lower[0]) == pytest.approx(rate, rel=1e-4)
+
+
+def test_the_arm_gives_way_to_an_approaching_ball_only_when_told_its_speed(chain) -> None:
+    """A ball driven at the resting chain's tip at 0.3 m/s: with its velocity fed forward the
+    tip keeps the safety distance; told nothing, the damper sees the gap only once it has
+    shrunk and the ball comes closer."""
+    ds, di = 0.02, 0.2
+    closest = {}
+    for told in (True, False):
+        cfg = tq.Configuration(chain, np.array([0.3, 0.4, 0.3, 0.2]))
+        start = tip_position(cfg) + np.array([0.0, 0.4, 0.0])
+        ball = tq.Sphere(start, 0.05)
+        speed = np.array([0.0, -0.3, 0.0])
+        if told:
+            ball.set_velocity(speed)
+        task = tq.CollisionAvoidanceTask(
+            obstacles=[ball], self_collision=False, safety_distance=ds, influence_distance=di,
+            gain=0.5,
+        )  # fmt: skip
+        posture = tq.PostureTask(cost=1.0, gain=0.5)
+        posture.set_target(cfg.q)
+        limits = [tq.VelocityLimit(v_max=3.0)]
+        solver = tq.Solver(tq.Stack([[posture]]), limits=limits, constraints=[task])
+        closest[told] = np.inf
+        for k in range(120):
+            ball.set_center(start + speed * DT * k)
+            cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+            ball.set_center(start + speed * DT * (k + 1))
+            closest[told] = min(closest[told], task.min_distance(cfg))
+    assert closest[True] >= ds - 1e-3
+    assert closest[False] < closest[True] - 5e-3

@@ -65,6 +65,8 @@ class Obstacle(ABC):
         self.geometry.computeLocalAABB()
         self._aabb_centre = np.asarray(self.geometry.aabb_center, dtype=float).copy()
         self._aabb_radius = float(self.geometry.aabb_radius)
+        self._linear = np.zeros(3)
+        self._angular = np.zeros(3)
 
     @abstractmethod
     def _make_geometry(self) -> Any:
@@ -82,6 +84,40 @@ class Obstacle(ABC):
     def set_pose(self, pose: Any) -> None:
         """Move the obstacle: ``pose`` is ``transform_obstacle_to_world``."""
         self._pose = _as_pose(pose, self.name)
+
+    @property
+    def velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(linear (m/s), angular (rad/s))``: the obstacle's twist in world axes.
+
+        The linear part is the velocity of the obstacle's origin (``pose.translation``),
+        so a point ``p`` of it moves at ``linear + angular × (p − pose.translation)``.
+        Zero unless set with :meth:`set_velocity`; moving the pose does not change it.
+        """
+        return self._linear.copy(), self._angular.copy()
+
+    def set_velocity(self, linear: Any, angular: Any = None) -> None:
+        """Say how fast the obstacle moves (world axes; see :attr:`velocity`).
+
+        Args:
+            linear: Velocity of the obstacle's origin (3, m/s).
+            angular: Angular velocity (3, rad/s; default zero).
+        """
+        self._linear = as_finite_vector(linear, f"the linear velocity of {self.name}", 3)
+        self._angular = (
+            np.zeros(3)
+            if angular is None
+            else as_finite_vector(angular, f"the angular velocity of {self.name}", 3)
+        )
+
+    @property
+    def moving(self) -> bool:
+        """True if :meth:`set_velocity` gave a non-zero twist."""
+        return bool(self._linear.any() or self._angular.any())
+
+    def point_velocity(self, points: np.ndarray) -> np.ndarray:
+        """Velocities (m/s) of ``points`` (n x 3, world, m) carried by the obstacle."""
+        arm = np.asarray(points, dtype=float).reshape(-1, 3) - self._pose.translation
+        return self._linear + np.cross(self._angular, arm)
 
     @property
     def placement(self) -> pin.SE3:

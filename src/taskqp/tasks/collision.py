@@ -286,7 +286,25 @@ class CollisionAvoidanceTask(InequalityTask):
             return InequalityRows(A, lower, upper, cost, self.name)
         data = cast(Configuration, configuration).data
         scene.damper_rows(self._active_index, self._active_distances, data.J, ds, di, xi, A, lower)
+        if any(o.moving for o in self.obstacles):
+            self._feed_forward(scene, lower)
         return InequalityRows(A, lower, upper, cost, self.name)
+
+    def _feed_forward(self, scene: CollisionScene, lower: np.ndarray) -> None:
+        """Moving obstacles' approach speeds into the rows' lower sides (eq-damper-moving).
+
+        With the obstacle second in its pairs, ḋ = nᵀ(J₂ − J₁)v + nᵀ ṗ₂, ṗ₂ the obstacle's
+        velocity at its nearest point: the row ``nᵀ(J₂ − J₁)v ≥ −ξ (d − dₛ)/(dᵢ − dₛ)``
+        becomes ``… ≥ −ξ (d − dₛ)/(dᵢ − dₛ) − nᵀ ṗ₂``.
+        """
+        obstacle_of = scene.obstacle_of
+        for row, pair in enumerate(self._active):
+            k = int(obstacle_of[pair])
+            if k < 0 or not self.obstacles[k].moving:
+                continue
+            witness = scene.witness(pair)
+            approach = witness.normal @ self.obstacles[k].point_velocity(witness.point_second)[0]
+            lower[row] -= approach
 
     def __repr__(self) -> str:
         return (
