@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "bounds.hpp"
 
@@ -11,6 +12,17 @@ namespace taskqp {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Indices of the rows of l ≤ A v ≤ u that can bind within the box lb ≤ v ≤ ub.
+std::vector<Index> binding_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
+                                const VectorRef& lb, const VectorRef& ub) {
+  std::vector<Index> kept;
+  for (Index i = 0; i < A.rows(); ++i) {
+    const bool free = l(i) == -kInf && u(i) == kInf;
+    if (!free && !implied_by_box(A.row(i), l(i), u(i), lb, ub)) kept.push_back(i);
+  }
+  return kept;
+}
 
 }  // namespace
 
@@ -63,12 +75,19 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
       out_.status = QpStatus::kNotConvex;
       return out_;
     }
-    const Index n = nv + mi;
+    // Rows that bind nothing (free, or kept by every v in the box) are left out; an
+    // inequality row left out keeps a zero slack, so its slack variable goes too.
+    const std::vector<Index> hard_kept = binding_rows(hard.C, hard.l, hard.u, hard.lb, hard.ub);
+    const std::vector<Index> kept = binding_rows(rows.Ai, rows.li, rows.ui, hard.lb, hard.ub);
+    const Index mc = static_cast<Index>(hard_kept.size());
+    const Index ms = static_cast<Index>(kept.size());
+    const Index n = nv + ms;
     J0_.setZero(n, n);
     J0_.topLeftCorner(nv, nv).setIdentity();
     llt_.matrixU().solveInPlace(J0_.topLeftCorner(nv, nv));
-    for (Index i = 0; i < mi; ++i) {
-      J0_(nv + i, nv + i) = 1.0 / std::sqrt(std::max(rows.ci(i) * rows.ci(i), damping_));
+    for (Index k = 0; k < ms; ++k) {
+      const double c = rows.ci(kept[k]);
+      J0_(nv + k, nv + k) = 1.0 / std::sqrt(std::max(c * c, damping_));
     }
     x0_.setZero(n);
     x0_.head(nv) = -llt_.solve(g_);
@@ -77,16 +96,19 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
     ub.head(nv) = hard.ub;
     MatrixXd E = MatrixXd::Zero(hard.E.rows(), n);
     E.leftCols(nv) = hard.E;
-    const Index mc = hard.C.rows();
-    MatrixXd C = MatrixXd::Zero(mc + mi, n);
-    VectorXd l(mc + mi), u(mc + mi);
-    C.topLeftCorner(mc, nv) = hard.C;
-    l.head(mc) = hard.l;
-    u.head(mc) = hard.u;
-    C.bottomLeftCorner(mi, nv) = rows.Ai;
-    C.bottomRightCorner(mi, mi).diagonal().setConstant(-1.0);
-    l.tail(mi) = rows.li;
-    u.tail(mi) = rows.ui;
+    MatrixXd C = MatrixXd::Zero(mc + ms, n);
+    VectorXd l(mc + ms), u(mc + ms);
+    for (Index k = 0; k < mc; ++k) {
+      C.row(k).head(nv) = hard.C.row(hard_kept[k]);
+      l(k) = hard.l(hard_kept[k]);
+      u(k) = hard.u(hard_kept[k]);
+    }
+    for (Index k = 0; k < ms; ++k) {
+      C.row(mc + k).head(nv) = rows.Ai.row(kept[k]);
+      C(mc + k, nv + k) = -1.0;
+      l(mc + k) = rows.li(kept[k]);
+      u(mc + k) = rows.ui(kept[k]);
+    }
     const MatrixXd none(0, 0);
     const VectorXd empty(0);
     QpData qp{none, empty, E, hard.d, C, l, u, lb, ub, false};
