@@ -72,6 +72,16 @@ class CollisionScene:
 
     Robot geometries keep their indices; obstacles follow, on the universe joint
     (their placement is their pose, copied in at every step).
+
+    Args:
+        robot: The robot (its ``collision_model`` is read).
+        obstacles: The obstacles, each paired with every robot geometry in ``geometries``.
+        self_collision: Include the robot's self-collision pairs.
+        geometries: Robot geometries (or links) paired with the obstacles (None: all).
+        ignore: Pairs of names to leave out.
+        compiled: Step the scene in C++ (:mod:`taskqp.collision_kernel`): None (default)
+            when this install can, False to query coal through pinocchio. It falls
+            back to pinocchio for a shape the compiled scene does not build.
     """
 
     def __init__(
