@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include "qp.hpp"
 
@@ -46,6 +47,21 @@ bool implied_by_box(const Row& a, double l, double u, const VectorRef& lb, const
   const bool upper_held = u == std::numeric_limits<double>::infinity() ||
                           u - high >= kRoom * (1.0 + std::abs(u));
   return lower_held && upper_held;
+}
+
+// Indices of the rows of l ≤ A v ≤ u that can bind within the box lb ≤ v ≤ ub: not
+// free (−∞ ≤ a v ≤ ∞) and not kept by every v in the box. The others keep a zero slack
+// at any answer, so the QPs leave them out.
+template <typename Rows>
+std::vector<Index> binding_rows(const Rows& A, const VectorRef& l, const VectorRef& u,
+                                const VectorRef& lb, const VectorRef& ub) {
+  std::vector<Index> kept;
+  for (Index i = 0; i < A.rows(); ++i) {
+    const bool free = l(i) == -std::numeric_limits<double>::infinity() &&
+                      u(i) == std::numeric_limits<double>::infinity();
+    if (!free && !implied_by_box(A.row(i), l(i), u(i), lb, ub)) kept.push_back(i);
+  }
+  return kept;
 }
 
 }  // namespace taskqp

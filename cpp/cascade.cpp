@@ -58,12 +58,7 @@ double Cascade::violation_at(const VectorXd& v, const RowMatrixRef* Ai, const Ve
 void Cascade::drop_unbinding_rows(const RowMatrixRef& A, const VectorRef& l,
                                   const VectorRef& u, const VectorRef& c,
                                   BoundedRows& out) const {
-  out.index.clear();
-  const VectorRef lb(lb_), ub(ub_);
-  for (Index i = 0; i < A.rows(); ++i) {
-    const bool free = l(i) == -kInf && u(i) == kInf;
-    if (!free && !implied_by_box(A.row(i), l(i), u(i), lb, ub)) out.index.push_back(i);
-  }
+  out.index = binding_rows(A, l, u, lb_, ub_);
   const Index k = static_cast<Index>(out.index.size());
   out.A.resize(k, A.cols());
   out.l.resize(k);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <vector>
 
 #include "bounds.hpp"
 
@@ -12,17 +11,6 @@ namespace taskqp {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-// Indices of the rows of l ≤ A v ≤ u that can bind within the box lb ≤ v ≤ ub.
-std::vector<Index> binding_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
-                                const VectorRef& lb, const VectorRef& ub) {
-  std::vector<Index> kept;
-  for (Index i = 0; i < A.rows(); ++i) {
-    const bool free = l(i) == -kInf && u(i) == kInf;
-    if (!free && !implied_by_box(A.row(i), l(i), u(i), lb, ub)) kept.push_back(i);
-  }
-  return kept;
-}
 
 }  // namespace
 
@@ -75,8 +63,8 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
       out_.status = QpStatus::kNotConvex;
       return out_;
     }
-    // Rows that bind nothing (free, or kept by every v in the box) are left out; an
-    // inequality row left out keeps a zero slack, so its slack variable goes too.
+    // Rows that bind nothing are left out (binding_rows); an inequality row left out
+    // keeps a zero slack, so its slack variable goes too.
     const std::vector<Index> hard_kept = binding_rows(hard.C, hard.l, hard.u, hard.lb, hard.ub);
     const std::vector<Index> kept = binding_rows(rows.Ai, rows.li, rows.ui, hard.lb, hard.ub);
     const Index mc = static_cast<Index>(hard_kept.size());
