@@ -14,6 +14,7 @@
 #include "cascade.hpp"
 #include "damper_rows.hpp"
 #include "frame_rows.hpp"
+#include "index_arrays.hpp"
 #include "qp.hpp"
 #include "weighted.hpp"
 
@@ -49,7 +50,7 @@ nb::tuple solve_qp(const CMat& H, const CVec& g, const CMat& A_eq, const CVec& b
 // argument costs ~0.4 µs to check and map).
 using In1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
-using InIdx = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using InIdx = taskqp::IndexArray;
 using Out1 = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Out2 = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
@@ -185,15 +186,6 @@ taskqp::Vector6 log6_of(const Eigen::Matrix4d& M) {
   return taskqp::log6(M.topLeftCorner<3, 3>(), M.topRightCorner<3, 1>());
 }
 
-// A vector of pair indices handed to Python as a numpy array it owns (no copy).
-nb::ndarray<nb::numpy, int64_t, nb::ndim<1>> index_array(std::vector<int64_t>&& values) {
-  auto* owned = new std::vector<int64_t>(std::move(values));
-  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<int64_t>*>(p); });
-  return {owned->data(), {owned->size()}, owner};
-}
-
-std::vector<int64_t> as_indices(const InIdx& a) { return {a.data(), a.data() + a.shape(0)}; }
-
 void damper_rows_of(const nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>& normals,
                     const nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>& points,
                     const CMat& J_world, const In2& support_difference, const InIdx& pairs,
@@ -207,11 +199,7 @@ void damper_rows_of(const nb::ndarray<const double, nb::ndim<2>, nb::c_contig, n
       lower.shape(0) < m) {
     throw nb::value_error("taskqp kernel: damper_rows arrays of the wrong size");
   }
-  for (size_t i = 0; i < m; ++i) {
-    if (pairs.data()[i] < 0 || pairs.data()[i] >= n_pairs) {
-      throw nb::value_error("taskqp kernel: damper_rows pair index out of range");
-    }
-  }
+  taskqp::check_indices(pairs, n_pairs, "taskqp kernel: damper_rows");
   using PointMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>;
   const taskqp::DamperRows in{PointMap(normals.data(), static_cast<Eigen::Index>(m), 3),
                               PointMap(points.data(), static_cast<Eigen::Index>(m), 3), J_world,
@@ -357,8 +345,8 @@ NB_MODULE(_kernel, m) {
           "__init__",
           [](taskqp::BroadPhase* self, InIdx first, InIdx second, InIdx slot_of,
              const taskqp::BroadPhase::Points& centres_joint, const CVec& radii) {
-            new (self) taskqp::BroadPhase(as_indices(first), as_indices(second),
-                                          as_indices(slot_of), centres_joint, radii);
+            new (self) taskqp::BroadPhase(taskqp::indices(first), taskqp::indices(second),
+                                          taskqp::indices(slot_of), centres_joint, radii);
           },
           "first"_a, "second"_a, "slot_of"_a, "centres_joint"_a, "radii"_a)
       .def("set_obstacle", &taskqp::BroadPhase::set_obstacle, "k"_a, "centre"_a, "radius"_a,
@@ -377,12 +365,12 @@ NB_MODULE(_kernel, m) {
            "Pairs lo..hi-1 are at least bound apart now (m).")
       .def(
           "candidates",
-          [](taskqp::BroadPhase& self, double limit) { return index_array(self.candidates(limit)); },
+          [](taskqp::BroadPhase& self, double limit) { return taskqp::index_array(self.candidates(limit)); },
           "limit"_a, "Pairs whose lower bound is below limit (m), in increasing order.")
       .def(
           "remember",
           [](taskqp::BroadPhase& self, const InIdx& pairs, const CVec& distances) {
-            self.remember(as_indices(pairs), distances);
+            self.remember(taskqp::indices(pairs), distances);
           },
           "pairs"_a, "distances"_a, "Exact distances of some pairs now (m).")
       .def("lower_bounds", &taskqp::BroadPhase::lower_bounds,

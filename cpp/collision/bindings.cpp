@@ -11,6 +11,7 @@
 #include <memory>
 #include <vector>
 
+#include "../index_arrays.hpp"
 #include "coal_scene.hpp"
 
 namespace nb = nanobind;
@@ -22,18 +23,13 @@ using taskqp::CoalScene;
 using In1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using In3 = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
-using InIdx = nb::ndarray<const int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using InIdx = taskqp::IndexArray;
 using Out1 = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Out2 = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using CMat = Eigen::Ref<const Eigen::MatrixXd>;
 
-std::vector<int64_t> indices(const InIdx& a) { return {a.data(), a.data() + a.shape(0)}; }
-
-nb::ndarray<nb::numpy, int64_t, nb::ndim<1>> index_array(std::vector<int64_t>&& values) {
-  auto* owned = new std::vector<int64_t>(std::move(values));
-  nb::capsule owner(owned, [](void* p) noexcept { delete static_cast<std::vector<int64_t>*>(p); });
-  return {owned->data(), {owned->size()}, owner};
-}
+using taskqp::index_array;
+using taskqp::indices;
 
 // shapes: (kind, params, points) per shape, robot shapes first (see ShapeSpec).
 using Shapes = std::vector<std::tuple<int, std::vector<double>, CoalScene::Points>>;
@@ -106,10 +102,8 @@ NB_MODULE(_collision, m) {
                 lower.shape(0) < m) {
               throw nb::value_error("taskqp collision: damper_rows arrays of the wrong size");
             }
+            taskqp::check_indices(pairs, self.pairs(), "taskqp collision: damper_rows");
             const std::vector<int64_t> p = indices(pairs);
-            for (int64_t k : p) {
-              if (k < 0 || k >= self.pairs()) throw nb::value_error("taskqp collision: pair index");
-            }
             const Eigen::Map<const CoalScene::RowMatrix> sd(
                 support.data(), static_cast<Eigen::Index>(support.shape(0)),
                 static_cast<Eigen::Index>(support.shape(1)));
