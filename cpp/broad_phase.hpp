@@ -49,6 +49,9 @@ class BroadPhase {
 
   const Points& centres() const { return centres_; }
   Index pairs() const { return static_cast<Index>(first_.size()); }
+  const std::vector<int64_t>& first() const { return first_; }
+  const std::vector<int64_t>& second() const { return second_; }
+  const std::vector<int64_t>& slot_of() const { return slot_of_; }
 
  private:
   double ball_bound(Index p) const;

@@ -61,12 +61,9 @@ CoalScene::CoalScene(const std::vector<ShapeSpec>& shapes, std::vector<int64_t> 
                      const std::vector<Eigen::Matrix4d>& local, std::vector<int64_t> first,
                      std::vector<int64_t> second, Points centres_joint, Eigen::VectorXd radii,
                      double gjk_tolerance, int epa_max_iterations)
-    : slot_of_(slot_of),
-      first_(first),
-      second_(second),
-      broad_(std::move(first), std::move(second), std::move(slot_of), std::move(centres_joint),
+    : broad_(std::move(first), std::move(second), std::move(slot_of), std::move(centres_joint),
              std::move(radii)) {
-  if (local.size() != slot_of_.size() || shapes.size() < local.size()) {
+  if (local.size() != broad_.slot_of().size() || shapes.size() < local.size()) {
     throw std::invalid_argument("CoalScene: one local placement per robot shape");
   }
   for (const ShapeSpec& spec : shapes) {
@@ -75,17 +72,18 @@ CoalScene::CoalScene(const std::vector<ShapeSpec>& shapes, std::vector<int64_t> 
   }
   for (const Eigen::Matrix4d& H : local) local_.push_back(transform_of(H));
   world_.assign(shapes_.size(), coal::Transform3s::Identity());
-  queries_.reserve(first_.size());
-  for (size_t p = 0; p < first_.size(); ++p) {
-    queries_.emplace_back(shapes_[first_[p]].get(), shapes_[second_[p]].get());
+  const Index np = broad_.pairs();
+  queries_.reserve(static_cast<size_t>(np));
+  for (Index p = 0; p < np; ++p) {
+    queries_.emplace_back(shapes_[broad_.first()[p]].get(), shapes_[broad_.second()[p]].get());
   }
   coal::DistanceRequest request;
   request.enable_signed_distance = true;
   request.gjk_tolerance = gjk_tolerance;
   request.epa_max_iterations = static_cast<size_t>(epa_max_iterations);
   request.gjk_initial_guess = coal::GJKInitialGuess::CachedGuess;
-  requests_.assign(first_.size(), request);
-  results_.resize(first_.size());
+  requests_.assign(static_cast<size_t>(np), request);
+  results_.resize(static_cast<size_t>(np));
 }
 
 void CoalScene::set_obstacle(Index k, const Eigen::Matrix4d& pose, const Eigen::Vector3d& centre,
@@ -100,8 +98,9 @@ void CoalScene::set_obstacle(Index k, const Eigen::Matrix4d& pose, const Eigen::
 
 void CoalScene::place(const double* placements, Index joints) {
   broad_.place(placements, joints);
+  const std::vector<int64_t>& slot_of = broad_.slot_of();
   for (size_t g = 0; g < local_.size(); ++g) {
-    const Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> H(placements + 16 * slot_of_[g]);
+    const Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>> H(placements + 16 * slot_of[g]);
     world_[g] = transform_of(H) * local_[g];  // the shape in the world: joint ∘ local
   }
 }
@@ -114,7 +113,7 @@ Eigen::VectorXd CoalScene::distances(const std::vector<int64_t>& pairs_now) {
     coal::DistanceResult& result = results_[p];
     result.clear();
     out(static_cast<Index>(i)) =
-        queries_[p](world_[first_[p]], world_[second_[p]], requests_[p], result);
+        queries_[p](world_[broad_.first()[p]], world_[broad_.second()[p]], requests_[p], result);
     requests_[p].updateGuess(result);  // the next step starts GJK where this one ended
   }
   broad_.remember(pairs_now, out);

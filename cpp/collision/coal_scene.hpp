@@ -72,17 +72,16 @@ class CoalScene {
                    const Eigen::Ref<const RowMatrix>& support_difference, double ds, double di,
                    double xi, double* A, double* lower) const;
 
-  Index pairs() const { return static_cast<Index>(first_.size()); }
+  Index pairs() const { return broad_.pairs(); }
 
  private:
+  BroadPhase broad_;  // also holds the pairs and each robot shape's joint slot
   std::vector<std::shared_ptr<coal::CollisionGeometry>> shapes_;
   std::vector<coal::Transform3s> local_;  // robot shapes, in their joint's frame
   std::vector<coal::Transform3s> world_;  // every shape
-  std::vector<int64_t> slot_of_, first_, second_;
   std::vector<coal::ComputeDistance> queries_;  // per pair
   std::vector<coal::DistanceRequest> requests_;
   std::vector<coal::DistanceResult> results_;
-  BroadPhase broad_;
 };
 
 }  // namespace taskqp
