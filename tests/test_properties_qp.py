@@ -148,10 +148,10 @@ def build_draw(n: int, n_levels: int, where: str, seed: int, with_inequalities: 
 
 @st.composite
 def draws(draw, with_inequalities: bool = True) -> Draw:
-    n = draw(st.integers(2, 12), label="links")
-    n_levels = draw(st.integers(1, 4), label="levels")
-    where = draw(st.sampled_from(["inside", "on", "outside"]), label="state")
-    seed = draw(st.integers(0, 2**31 - 1), label="seed")
+    n = draw(st.integers(2, 12))
+    n_levels = draw(st.integers(1, 4))
+    where = draw(st.sampled_from(["inside", "on", "outside"]))
+    seed = draw(st.integers(0, 2**31 - 1))
     return build_draw(n, n_levels, where, seed, with_inequalities)
 
 
