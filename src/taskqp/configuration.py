@@ -14,7 +14,7 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from ._validation import as_finite_vector, check_dt
+from ._validation import as_finite_vector, check_dt, plain
 from .exceptions import (
     ConfigurationError,
     FrameNotFoundError,
@@ -26,11 +26,33 @@ from .robot import Robot
 _QUAT_TOL = 1e-6
 _STAMPS = itertools.count(1)
 
+#: How far past a revolute joint's limit (rad) a ``q`` entry is refused: one turn. A
+#: start slightly outside the limits is legitimate (ConfigurationLimit steers it
+#: back); a full turn past a limit is where no joint can be, most often degrees.
+TURN = 2.0 * np.pi
+#: Revolute joints with one q entry (continuous joints store (cos, sin) and have no limits).
+_REVOLUTE = frozenset(
+    {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+)
+#: Slack (rad, half a degree) when asking whether ``np.deg2rad(q)`` is within the limits:
+#: degrees written to a few digits may round just past a limit.
+_DEGREE_SLACK = np.deg2rad(0.5)
+
 
 def _read_only_copy(q: np.ndarray) -> np.ndarray:
     out = q.copy()
     out.setflags(write=False)
     return out
+
+
+def _pink_call(q: Any, extra: tuple[Any, ...]) -> str | None:
+    """The message for Pink's ``Configuration(model, data, q)``, or None."""
+    if isinstance(q, pin.Data) or extra:
+        return (
+            "Configuration takes (robot, q), not Pink's (model, data, q): taskqp makes its "
+            "own pin.Data. Write tq.Configuration(model, q) (or tq.Configuration(robot, q))"
+        )
+    return None
 
 
 def _foreign(value: Any) -> str | None:
@@ -49,14 +71,21 @@ class Configuration:
 
     Args:
         robot: The robot (or a bare ``pin.Model``).
-        q: Configuration (size nq). Defaults to the robot's reference posture ``q0``.
+        q: Configuration (size nq; rad for revolute joints, m for prismatic ones).
+            Defaults to the robot's reference posture ``q0``.
 
     Raises:
-        ConfigurationError: ``q`` has the wrong size, holds NaN/inf, or a
-            free-flyer quaternion that is not of unit norm.
+        ConfigurationError: ``q`` has the wrong size, holds NaN/inf, a
+            free-flyer quaternion that is not of unit norm, or a revolute joint
+            more than a turn (2π) outside its limits (degrees, most often).
+        WrongTypeError: Pink's ``Configuration(model, data, q)``; write
+            ``Configuration(model, q)``.
     """
 
-    def __init__(self, robot: Robot | pin.Model, q: Any = None) -> None:
+    def __init__(self, robot: Robot | pin.Model, q: Any = None, *pink: Any) -> None:
+        pink_call = _pink_call(q, pink)
+        if pink_call is not None:
+            raise WrongTypeError(pink_call)
         if isinstance(robot, pin.Model):
             robot = Robot(robot)
         foreign = _foreign(robot)
@@ -77,6 +106,8 @@ class Configuration:
         self._com_jacobian = np.zeros((3, self.nv))
         self._frame_ids: dict[str, int] = {}
         self._unit_slices = self._unit_norm_slices()
+        self._revolute_q, self._revolute_names = self._revolute_entries()
+        self._turn_lo, self._turn_hi = self._turn_bounds()
         self.update(robot.q0 if q is None else q)
 
     # ----------------------------------------------------------------- state
@@ -109,21 +140,95 @@ class Configuration:
                 out.append((self.model.names[j], joint.idx_q, 2))
         return out
 
-    def check_q(self, q: Any) -> np.ndarray:
-        """Validate ``q`` for this model and return it as a float array."""
+    def _revolute_entries(self) -> tuple[np.ndarray, list[str]]:
+        """q indices and names of the revolute joints (one q entry each)."""
+        idx, names = [], []
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            if joint.shortname() in _REVOLUTE and joint.nq == 1:
+                idx.append(joint.idx_q)
+                names.append(str(self.model.names[j]))
+        return np.array(idx, dtype=int), names
+
+    def _turn_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per q entry, the range beyond which :meth:`check_turns` refuses (±inf: never).
+
+        Made once from the model's limits at construction (the check is on every
+        :meth:`update`): a limit edited afterwards is not seen by this check.
+        """
+        lo, hi = np.full(self.nq, -np.inf), np.full(self.nq, np.inf)
+        idx = self._revolute_q
+        lo[idx] = self.model.lowerPositionLimit[idx] - TURN
+        hi[idx] = self.model.upperPositionLimit[idx] + TURN
+        return lo, hi
+
+    def check_q(self, q: Any, name: str = "q") -> np.ndarray:
+        """Validate ``q`` for this model and return it as a float array.
+
+        ``name`` is what messages call the vector (``"q"``, ``"the target of
+        PostureTask 'rest'"``...).
+        """
         try:
-            q = as_finite_vector(q, "q", self.nq)
+            q = as_finite_vector(q, name, self.nq)
         except Exception as exc:
             raise ConfigurationError(f"{exc} (robot {self.robot.name!r} has nq={self.nq})") from exc
-        for name, i, n in self._unit_slices:
+        for joint, i, n in self._unit_slices:
             norm = float(np.sqrt(q[i : i + n] @ q[i : i + n]))
             if abs(norm - 1.0) > _QUAT_TOL:
                 what = "quaternion" if n == 4 else "(cos, sin) pair"
                 raise ConfigurationError(
-                    f"the {what} of joint {name!r} (q[{i}:{i + n}]) has norm {norm:.6g}, "
-                    "not 1; normalise it (pin.normalize) before use"
+                    f"the {what} of joint {joint!r} ({name}[{i}:{i + n}]) has norm "
+                    f"{norm:.6g}, not 1; normalise it (pin.normalize) before use"
                 )
+        self.check_turns(q, name)
         return q
+
+    def check_turns(self, q: np.ndarray, name: str = "q") -> None:
+        """Refuse a revolute joint of ``q`` (size nq, rad) more than a turn outside its limits.
+
+        The limits are the model's when the configuration was made; Pinocchio's
+        "no limit" (±max double) never trips it.
+
+        Raises:
+            ConfigurationError: naming the joint, how far out it is, and the
+                ``np.deg2rad`` hint when ``q`` looks like degrees.
+        """
+        # On every update: two comparisons (count_nonzero is cheaper than .any() here).
+        if np.count_nonzero(np.less(q, self._turn_lo)) or np.count_nonzero(
+            np.greater(q, self._turn_hi)
+        ):
+            raise ConfigurationError(self._turns_message(q, name))
+
+    def _turns_message(self, q: np.ndarray, name: str) -> str:
+        """The message of :meth:`check_turns` for a ``q`` it refuses."""
+        idx = self._revolute_q
+        lo = self._turn_lo[idx] + TURN
+        hi = self._turn_hi[idx] - TURN
+        qr = q[idx]
+        far = np.flatnonzero((qr < lo - TURN) | (qr > hi + TURN))
+        k = int(far[0])
+        below = bool(qr[k] < lo[k])
+        limit = lo[k] if below else hi[k]
+        side = "below its lower" if below else "above its upper"
+        others = f" (and {far.size - 1} more joint(s))" if far.size > 1 else ""
+        in_rad = np.deg2rad(qr)
+        if np.all((in_rad >= lo - _DEGREE_SLACK) & (in_rad <= hi + _DEGREE_SLACK)):
+            what = "it" if idx.size == self.nq else "its revolute entries"
+            hint = (
+                "it looks like degrees (converted with np.deg2rad, every revolute joint is "
+                f"within its limits): convert {what} with np.deg2rad"
+            )
+        else:
+            hint = (
+                "if it is in degrees, convert it with np.deg2rad; if not, check that its "
+                "entries follow the model's joint order (robot.model.names)"
+            )
+        return (
+            f"{name}[{int(idx[k])}] (joint {self._revolute_names[k]!r}) is {plain(qr[k])} rad, "
+            f"{plain(abs(qr[k] - limit))} rad {side} limit {plain(limit)}{others}: more than "
+            f"a turn (2π) outside, where no joint can be. taskqp takes radians; {hint}. "
+            "(If the limits are wrong, fix them in robot.model before making the Configuration.)"
+        )
 
     def update(self, q: Any) -> None:
         """Move to ``q`` and recompute joint Jacobians and frame placements once."""
@@ -358,11 +463,22 @@ class AnyConfiguration(Protocol):
 
 
 def as_configuration(cfg: Any) -> AnyConfiguration:
-    """Accept a :class:`Configuration` or a plain array ``q`` (joint space)."""
+    """Accept a :class:`Configuration` or a plain array ``q`` (joint space).
+
+    Raises:
+        WrongTypeError: a :class:`Robot` (it has no current ``q``: solving at its
+            reference posture would hide a forgotten configuration), a
+            ``pin.Model`` or a Pink configuration, each with the spelling to use.
+    """
     if isinstance(cfg, (Configuration, JointSpaceConfiguration)):
         return cfg
-    if isinstance(cfg, Robot):
-        return Configuration(cfg)
+    if isinstance(cfg, (Robot, pin.Model)):
+        what = f"the Robot {cfg.name!r}" if isinstance(cfg, Robot) else "a pin.Model"
+        raise WrongTypeError(
+            f"expected a configuration (where the robot is now), got {what}; pass "
+            "tq.Configuration(robot, q), or tq.Configuration(robot) for its reference "
+            "posture q0"
+        )
     foreign = _foreign(cfg)
     if foreign is not None:
         raise WrongTypeError(f"expected a taskqp Configuration or a joint vector q; {foreign}")

@@ -21,6 +21,11 @@ class WrongTypeError(InvalidInputError, TypeError):
     """An argument is of the wrong kind (e.g. a string where a ``pin.Model`` is expected)."""
 
 
+class WrongAttributeError(TaskqpError, AttributeError):
+    """Another library's attribute name (e.g. Pink's ``transform_target_to_world``) was
+    read or set on a taskqp object; the message gives taskqp's spelling."""
+
+
 class ShapeError(InvalidInputError):
     """An array does not have the size the model or the task needs."""
 

@@ -65,6 +65,8 @@ class JointLimitCost(Cost):
         center = self.q_center if self.q_center is not None else 0.5 * (lo + hi)
         if center.size != nq:
             raise LimitError(f"JointLimitCost: q_center has {center.size} entries, nq={nq}")
+        if self.q_center is not None and isinstance(configuration, Configuration):
+            configuration.check_turns(center, "q_center")  # degrees, most often
         iq, iv, _ = one_dof_indices(configuration)
         span = hi[iq] - lo[iq]
         finite = np.isfinite(span) & (span > 0) & (np.abs(span) < 1e100)

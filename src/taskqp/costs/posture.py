@@ -50,6 +50,8 @@ class PostureCost(Cost):
                 raise ShapeError(
                     f"PostureCost: q_ref has {self.q_ref.size} entries, nq={configuration.nq}"
                 )
+            if isinstance(configuration, Configuration):
+                configuration.check_turns(self.q_ref, "q_ref")  # degrees, most often
             return self.q_ref
         if isinstance(configuration, Configuration):
             return configuration.robot.q0

@@ -7,6 +7,7 @@ import numpy as np
 from .._validation import as_finite_vector, keyword_only
 from ..configuration import AnyConfiguration
 from ..exceptions import TaskDefinitionError
+from ._pink_names import PinkName
 from .task import Task
 
 
@@ -23,6 +24,9 @@ class ComTask(Task):
     Every argument is keyword-only: Pink's ``ComTask(cost)`` takes the cost
     first, which here would be read as the target.
     """
+
+    #: Pink's name of :attr:`target`; refused with the taskqp spelling.
+    target_com = PinkName("target", "set_target(position)")
 
     @keyword_only(
         0,

@@ -9,6 +9,7 @@ from .. import kernel
 from .._validation import as_finite_vector, check_nonnegative, keyword_only
 from ..configuration import AnyConfiguration
 from ..exceptions import InvalidInputError, ShapeError, TaskDefinitionError, WrongTypeError
+from ._pink_names import PinkName
 from .task import Task
 
 
@@ -68,6 +69,9 @@ class FrameTask(Task):
     ``FrameTask(frame, position_cost, orientation_cost)`` puts the costs where
     this class has the target (a number there is refused with the spelling).
     """
+
+    #: Pink's name of :attr:`target`; refused with the taskqp spelling.
+    transform_target_to_world = PinkName("target", "set_target(pose)")
 
     @keyword_only(
         2,

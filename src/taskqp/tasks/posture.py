@@ -8,6 +8,7 @@ import pinocchio as pin
 from .._validation import as_finite_vector, keyword_only
 from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import ConfigurationError
+from ._pink_names import PinkName
 from .task import Task
 
 
@@ -22,11 +23,17 @@ class PostureTask(Task):
     cost first, which here would be read as the target.
 
     Args:
-        target: Target configuration (nq), default the robot's reference ``q0``.
+        target: Target configuration (nq; rad for revolute joints), default the
+            robot's reference ``q0``. Checked against the robot at first use: a
+            revolute joint more than a turn outside its limits (degrees, most
+            often) is refused.
         cost: Cost per row, a scalar or one per actuated velocity index.
         gain: Fraction of the error removed per step, in [0, 1].
         include_floating_base: Also pull the free-flyer toward the target.
     """
+
+    #: Pink's name of :attr:`target`; refused with the taskqp spelling.
+    target_q = PinkName("target", "set_target(q)")
 
     @keyword_only(
         0,
@@ -87,11 +94,11 @@ class PostureTask(Task):
         checked = self._checked
         if checked is None or checked[0] is not configuration.model or checked[1] is not target:
             try:
-                configuration.check_q(target)
+                configuration.check_q(target, "target")
             except ConfigurationError as exc:
                 raise ConfigurationError(
                     f"PostureTask {self.name!r}: its target does not fit the robot: {exc}; "
-                    "set it with PostureTask(target=q) or set_target(q), q of size nq"
+                    "set it with PostureTask(target=q) or set_target(q), q of size nq in rad"
                 ) from exc
             self._checked = (configuration.model, target)
         return target

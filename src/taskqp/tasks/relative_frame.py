@@ -7,6 +7,7 @@ import pinocchio as pin
 
 from .._validation import keyword_only
 from ..configuration import AnyConfiguration
+from ._pink_names import PinkName
 from .frame import FrameTask, _jlog6, _log6
 
 
@@ -29,6 +30,9 @@ class RelativeFrameTask(FrameTask):
         target: ``transform_target_to_root`` (``pin.SE3``), or None until set.
         position_cost, orientation_cost, gain, lm_damping: As for :class:`FrameTask`.
     """
+
+    #: Pink's name of :attr:`target`; refused with the taskqp spelling.
+    transform_target_to_root = PinkName("target", "set_target(pose)")
 
     @keyword_only(
         3,
