@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
 import numpy as np
@@ -75,6 +75,20 @@ def keyword_only(positional: int, pink: str, spelling: str) -> Callable[[_F], _F
         return wrapper  # type: ignore[return-value]
 
     return decorate
+
+
+def as_list(value: Any) -> list[Any]:
+    """``limits=`` / ``constraints=`` as a list: None is empty, one object is one item.
+
+    A limit or a task is never a sequence, so ``limits=VelocityLimit()`` can only mean
+    the one-element list (Pink and mink fail on it with a bare ``TypeError``); a string
+    counts as one (wrong) object, which the caller's own check then names.
+    """
+    if value is None:
+        return []
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        return [value]
+    return list(value)
 
 
 def as_float_array(x: Any) -> np.ndarray:

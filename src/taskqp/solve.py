@@ -12,20 +12,27 @@ from typing import Any
 import numpy as np
 
 from . import kernel
-from ._validation import all_finite, check_dt, plain
-from .configuration import AnyConfiguration, as_configuration
+from ._validation import all_finite, as_list, check_dt, plain
+from .configuration import (
+    AnyConfiguration,
+    Configuration,
+    JointSpaceConfiguration,
+    as_configuration,
+)
 from .exceptions import (
     InvalidInputError,
     NonFiniteError,
     StackError,
     UnknownMethodError,
     UnsupportedError,
+    WrongTypeError,
 )
 from .limits.box import check_limits
 from .limits.configuration import OutsideLimitsWarning
 from .limits.limit import Limit
 from .linalg import DEFAULT_EPS
 from .stack import Stack, as_stack
+from .tasks.task import BaseTask
 
 #: Formulation names accepted by ``method=``.
 METHODS = ("lexicographic", "weighted", "nullspace", "nullspace_successive")
@@ -89,8 +96,9 @@ class Solver:
             cascade / weighted QP. Any backend name (see
             :func:`taskqp.available_solvers`) runs the Python formulation with that
             backend's level QPs.
-        limits: Hard limits (``ConfigurationLimit``, ``VelocityLimit``...).
-        constraints: Tasks held as hard equalities/inequalities.
+        limits: Hard limits (``ConfigurationLimit``, ``VelocityLimit``...): a list,
+            or one limit.
+        constraints: Tasks held as hard equalities/inequalities: a list, or one task.
         eps: Singular-value truncation threshold of the closed form and of
             the lexicographic null-space bases.
         damping: Closed form and lexicographic QP: the damped inverse's λ (each level
@@ -106,19 +114,21 @@ class Solver:
         stack: Stack | Sequence,
         method: str = "lexicographic",
         solver: str | None = None,
-        limits: Sequence[Any] | None = None,
-        constraints: Sequence[Any] | None = None,
+        limits: Sequence[Any] | Limit | None = None,
+        constraints: Sequence[Any] | BaseTask | None = None,
         eps: float = DEFAULT_EPS,
         damping: float | None = None,
         backend_options: dict[str, Any] | None = None,
         **options: Any,
     ) -> None:
+        _check_not_pink_order(stack, "tq.Solver", "tq.Solver(stack, ...).solve(configuration, dt)")
         self.stack = as_stack(stack)
         self.backend_options = dict(backend_options or {})
         self.method = _check_method(method)
         self.solver_name = solver
-        self.limits: list[Limit] = list(limits or [])
-        self.constraints = list(constraints or [])
+        # One limit or one task is the one-element list (it cannot mean anything else).
+        self.limits: list[Limit] = as_list(limits)
+        self.constraints = as_list(constraints)
         _check_constraints_not_in_stack(self.constraints, self.stack)
         check_limits(self.limits)
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
@@ -310,8 +320,8 @@ def solve(
     dt: float,
     method: str = "lexicographic",
     solver: str | None = None,
-    limits: Sequence[Any] | None = None,
-    constraints: Sequence[Any] | None = None,
+    limits: Sequence[Any] | Limit | None = None,
+    constraints: Sequence[Any] | BaseTask | None = None,
     eps: float = DEFAULT_EPS,
     damping: float | None = None,
     backend_options: dict[str, Any] | None = None,
@@ -321,7 +331,10 @@ def solve(
 
     ``dt`` is the control period (s). Returns the joint velocity ``v`` (nv;
     rad/s or m/s, a floating base's first six entries its twist in its own axes).
+    The stack comes first, then the configuration (Pink's ``solve_ik`` takes the
+    configuration first; that order is refused with this one).
     """
+    _check_not_pink_order(stack, "tq.solve", "tq.solve(stack, configuration, dt)")
     return Solver(
         stack,
         method=method,
@@ -333,6 +346,16 @@ def solve(
         backend_options=backend_options,
         **options,
     ).solve(configuration, dt)
+
+
+def _check_not_pink_order(stack: Any, call: str, spelling: str) -> None:
+    """Refuse a configuration where the stack goes (Pink's ``solve_ik(configuration, tasks)``)."""
+    if isinstance(stack, (Configuration, JointSpaceConfiguration)):
+        raise WrongTypeError(
+            f"{call} got a configuration where the stack goes: it takes the stack first, "
+            f"then the configuration (Pink's solve_ik(configuration, tasks, dt) is the other "
+            f"way round). Write {spelling}"
+        )
 
 
 def _check_constraints_not_in_stack(constraints: Sequence[Any], stack: Stack) -> None:

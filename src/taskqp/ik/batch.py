@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import as_list
 from ..configuration import Configuration
 from ..exceptions import InvalidInputError, ShapeError, UnsupportedError
 from ..robot import Robot
@@ -240,7 +241,7 @@ def solve_batch(
     if seed is None:
         fresh = np.random.SeedSequence().entropy
         seed = int(fresh) % 2**63  # type: ignore[arg-type]  # drawn once, the same everywhere
-    problem = Problem(robot, stack, list(constraints or []), dict(options))
+    problem = Problem(robot, stack, as_list(constraints), dict(options))
     try:
         payload = pickle.dumps(problem)
     except (pickle.PicklingError, TypeError, AttributeError) as exc:

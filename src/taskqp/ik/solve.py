@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from .._validation import as_list
 from ..configuration import Configuration
 from ..exceptions import InvalidInputError, SolverError, WrongTypeError
 from ..limits import ConfigurationLimit, VelocityLimit
@@ -97,6 +98,11 @@ def as_robot(robot: Any) -> Robot:
         return robot
     if isinstance(robot, pin.Model):
         return Robot(robot)
+    if isinstance(robot, Configuration):
+        raise WrongTypeError(
+            "ik.solve takes the robot and a start, not a configuration: write "
+            "tq.ik.solve(cfg.robot, stack, q_init=cfg.q)"
+        )
     raise WrongTypeError(
         f"ik.solve expects a taskqp.Robot (or a pin.Model), got {type(robot).__name__}; "
         "load one with tq.Robot.from_example(...), from_urdf(...) or Robot.planar(...)"
@@ -210,7 +216,7 @@ def solve(
     """
     robot = as_robot(robot)
     stack = as_stack(stack)
-    constraints = list(constraints or [])
+    constraints = as_list(constraints)
     max_iterations = _check_count(max_iterations, "max_iterations", 1)
     max_restarts = _check_count(max_restarts, "max_restarts", 0)
     stall_iterations = _check_count(stall_iterations, "stall_iterations", 1)
@@ -221,7 +227,7 @@ def solve(
     if limits is None:
         limits = default_limits(dt, max_step, limit_gain)
     elif max_step is not None:
-        limits = [*limits, VelocityLimit(v_max=max_step / dt)]
+        limits = [*as_list(limits), VelocityLimit(v_max=max_step / dt)]
     rng = np.random.default_rng(seed)
     cfg = Configuration(robot, q_init)  # raises on a bad q_init
     q_ref = cfg.q

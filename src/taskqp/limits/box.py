@@ -150,6 +150,11 @@ def check_limits(limits: Sequence[Limit]) -> None:
                 "(ConfigurationLimit, VelocityLimit, AccelerationLimit). Hold a task as a hard "
                 f"constraint with constraints=[{limit.name}] or put it in a level of the stack"
             )
+        if isinstance(limit, type) and issubclass(limit, Limit):
+            raise LimitError(
+                f"limits[{index}] is the class {limit.__name__}, not a limit; pass an "
+                f"instance: {limit.__name__}(...)"
+            )
         if not isinstance(limit, Limit):
             raise LimitError(
                 f"limits[{index}] is {limit!r}, not a limit; pass objects such as "

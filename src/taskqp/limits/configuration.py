@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,24 @@ def _limit_array(value: Any, what: str) -> np.ndarray:
     return arr
 
 
+_KEYWORDS = ("gain", "q_min", "q_max")
+
+
+def _unknown_keywords(given: dict[str, Any]) -> str:
+    """Why ``ConfigurationLimit(**given)`` is refused: Pink's spelling, or the nearest name."""
+    names = ", ".join(repr(k) for k in sorted(given))
+    if "config_limit_gain" in given:
+        return (
+            "ConfigurationLimit takes no model and no config_limit_gain (Pink's "
+            "ConfigurationLimit(model, config_limit_gain)): taskqp's limits read the model "
+            "from the configuration at each solve, and the gain is gain=. Write "
+            f"ConfigurationLimit(gain={plain(given['config_limit_gain'])})"
+        )
+    near = [m for k in given for m in difflib.get_close_matches(k, _KEYWORDS, n=1)]
+    hint = f"; did you mean {', '.join(repr(n) for n in near)}?" if near else ""
+    return f"ConfigurationLimit got unknown keyword(s) {names}; it takes gain, q_min, q_max{hint}"
+
+
 class ConfigurationLimit(Limit):
     """``gain (q_min − q)/dt ≤ v ≤ gain (q_max − q)/dt`` on one-DoF joints (rad/s or m/s).
 
@@ -50,10 +69,11 @@ class ConfigurationLimit(Limit):
 
     There is no model argument (Pink's ``ConfigurationLimit(model,
     config_limit_gain)``): the model comes from the configuration, and a model
-    passed first is refused with the spelling to use.
+    passed first, or Pink's ``config_limit_gain=``, is refused with the spelling to use.
 
     Raises:
-        LimitError: gain outside (0, 1], NaN in a limit, or q_min > q_max.
+        LimitError: gain outside (0, 1], NaN in a limit, q_min > q_max, or a
+            keyword other than gain, q_min and q_max.
     """
 
     name = "configuration"
@@ -61,7 +81,11 @@ class ConfigurationLimit(Limit):
     #: compute_bounds returns new float64 arrays every call (the box keeps them).
     fresh_bounds = True
 
-    def __init__(self, gain: float = 0.5, q_min: Any = None, q_max: Any = None) -> None:
+    def __init__(
+        self, gain: float = 0.5, q_min: Any = None, q_max: Any = None, **pink: Any
+    ) -> None:
+        if pink:
+            raise LimitError(_unknown_keywords(pink))
         reject_model(gain, "ConfigurationLimit", "ConfigurationLimit(gain=0.5)")
         try:
             value = float(gain)
