@@ -119,6 +119,31 @@ def _near(name: str, names: Iterable[str], n: int = 5) -> str:
     return ", ".join(repr(x) for x in near)
 
 
+#: How many URDF files a "this is a folder" message lists.
+_LISTED = 8
+
+
+def _directory_message(path: Path) -> str:
+    """Why a folder is not a URDF file, and the URDF files it holds.
+
+    Looks two folders deep (a package's ``urdf/`` folder, example-robot-data's
+    ``robots/<robot>/urdf/``), not further: the folder may be a large tree.
+    """
+    patterns = ("*.urdf", "*/*.urdf", "*/*/*.urdf")
+    found = sorted(p for pattern in patterns for p in path.glob(pattern) if p.is_file())
+    if not found:
+        return (
+            f"{str(path)!r} is a directory, not a URDF file, and holds no .urdf file; "
+            "pass the path of the robot's .urdf file"
+        )
+    shown = ", ".join(str(p.relative_to(path)) for p in found[:_LISTED])
+    more = f" and {len(found) - _LISTED} more" if len(found) > _LISTED else ""
+    return (
+        f"{str(path)!r} is a directory, not a URDF file; pass one of the .urdf files it "
+        f"holds: {shown}{more} (e.g. Robot.from_urdf({str(found[0])!r}))"
+    )
+
+
 @dataclass(frozen=True)
 class CollisionSource:
     """Where a robot's collision geometry is read from when first needed."""
@@ -224,7 +249,7 @@ class Robot:
         """Load a URDF (kinematics only).
 
         Args:
-            path: URDF file.
+            path: URDF file (a folder is refused, with the .urdf files it holds listed).
             floating_base: Add a free-flyer root joint (nq += 7, nv += 6).
             package_dirs: Folders holding the packages named by ``package://``
                 mesh URIs; only read when the collision geometry is first used
@@ -235,6 +260,8 @@ class Robot:
             locked_joints: Joints to lock at ``q0`` (e.g. fingers).
         """
         path = Path(path)
+        if path.is_dir():
+            raise RobotNotFoundError(_directory_message(path))
         if not path.is_file():
             raise RobotNotFoundError(f"URDF file {str(path)!r} does not exist")
         if floating_base:

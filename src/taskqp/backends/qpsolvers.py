@@ -95,10 +95,11 @@ class QpsolversBackend(Backend):
 
     def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
         if solver not in installed():
-            from .registry import install_hint
+            from .registry import did_you_mean, install_hint
 
+            near = did_you_mean(solver, qpsolvers_only=True)
             raise UnknownSolverError(
-                f"qpsolvers solver {solver!r} is not installed; installed: "
+                f"qpsolvers solver {solver!r} is not installed{near}; installed: "
                 + (", ".join(installed()) or "none (pip install qpsolvers and a solver)")
                 + install_hint(solver)
             )

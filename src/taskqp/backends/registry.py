@@ -25,6 +25,7 @@ without one gets 100.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -289,9 +290,25 @@ def get_backend(name: str | Backend | None = None, **options: Any) -> Backend:
     if key in _wrapped()[0]:
         return QpsolversBackend(key, **options)
     raise UnknownSolverError(
-        f"unknown or uninstalled solver {name!r}; installed: {', '.join(available_solvers())}"
-        + install_hint(name)
+        f"unknown or uninstalled solver {name!r}{did_you_mean(key)}; installed: "
+        f"{', '.join(available_solvers())}" + install_hint(name)
     )
+
+
+def did_you_mean(key: str, qpsolvers_only: bool = False) -> str:
+    """``" (did you mean 'daqp'?)"`` for the backend names nearest ``key`` (difflib), or ``""``.
+
+    Every name a user could mean: registered ones (installed or not) and their
+    aliases, qpsolvers' installed solvers, and the solvers taskqp knows a pip
+    package for (with ``qpsolvers_only``, only the last two).
+    """
+    names = {*_wrapped()[0], *PIP_PACKAGES}
+    if not qpsolvers_only:
+        names |= {*_ENTRIES, *_ALIASES}
+    key = key.lower()
+    names.discard(key)  # a known but uninstalled name gets the install hint instead
+    near = difflib.get_close_matches(key, sorted(names), n=3, cutoff=0.6)
+    return f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""
 
 
 def load_builtin() -> None:

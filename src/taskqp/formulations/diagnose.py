@@ -2,10 +2,23 @@
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Sequence
 from itertools import combinations
 from typing import Any
 
 from ..configuration import AnyConfiguration
+
+
+def constraint_labels(constraints: Sequence[Any]) -> list[str]:
+    """Each constraint's name, with its place ``(constraints[i])`` when another shares it.
+
+    Two tasks built alike share their default name (``frame:panda_hand``); a message
+    saying "frame:panda_hand vs frame:panda_hand" would not tell them apart.
+    """
+    names = [getattr(c, "name", type(c).__name__) for c in constraints]
+    counts = Counter(names)
+    return [n if counts[n] == 1 else f"{n} (constraints[{i}])" for i, n in enumerate(names)]
 
 
 def conflicting_constraints(
@@ -21,12 +34,13 @@ def conflicting_constraints(
         return bool(formulation.constraints_hold(configuration, dt, subset))
 
     constraints = list(formulation.owner.constraints)
-    alone = [c.name for c in constraints if not holds([c])]
+    labels = constraint_labels(constraints)
+    alone = [label for c, label in zip(constraints, labels, strict=True) if not holds([c])]
     if alone:
         return [f"{n} (cannot hold within the limits)" for n in alone]
     pairs = []
     if len(constraints) <= 8:
-        for a, b in combinations(constraints, 2):
+        for (a, la), (b, lb) in combinations(zip(constraints, labels, strict=True), 2):
             if not holds([a, b]):
-                pairs.append(f"{a.name} vs {b.name}")
+                pairs.append(f"{la} vs {lb}")
     return pairs

@@ -22,6 +22,7 @@ from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError
+from .diagnose import constraint_labels
 from .hard import HardSet, gather_hard, row_violation
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
@@ -110,7 +111,7 @@ class WeightedQP:
             except InfeasibleError as exc:
                 raise InfeasibleError(
                     f"{exc} — the hard constraints "
-                    f"({', '.join(sorted(set(hard.eq_names + hard.ineq_names))) or 'limits'}) "
+                    f"({', '.join(constraint_labels(self.owner.constraints)) or 'limits'}) "
                     "cannot all hold within the limits",
                     backend=exc.backend,
                     status=exc.status,
