@@ -9,9 +9,8 @@ singular values above ``eps``.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dgesvd as _dgesvd
-from scipy.linalg.lapack import dgesvd_lwork as _dgesvd_lwork
 
+from ._lapack import lapack
 from ._validation import plain
 from .exceptions import InvalidInputError
 
@@ -42,11 +41,12 @@ def svd(J: np.ndarray, full_matrices: bool = False) -> tuple[np.ndarray, np.ndar
     if min(n, m) <= _GESVD_MAX_SIDE and max(n, m) <= _GESVD_MAX_LONG_SIDE:
         full = int(bool(full_matrices))
         key = (n, m, full)
+        lapack_ = lapack()
         lwork = _LWORK.get(key)
         if lwork is None:
-            query = _dgesvd_lwork(n, m, compute_uv=1, full_matrices=full)
+            query = lapack_.dgesvd_lwork(n, m, compute_uv=1, full_matrices=full)
             lwork = _LWORK[key] = max(1, int(query[0]))
-        V, S, Ut, info = _dgesvd(J.T, full_matrices=full, lwork=lwork)
+        V, S, Ut, info = lapack_.dgesvd(J.T, full_matrices=full, lwork=lwork)
         if info == 0:
             return Ut.T, S, V
     U, S, Vt = np.linalg.svd(J, full_matrices=bool(full_matrices))

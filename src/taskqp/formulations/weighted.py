@@ -14,10 +14,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.linalg import LinAlgError
-from scipy.linalg.lapack import dpotrf as _dpotrf
-from scipy.linalg.lapack import dpotrs as _dpotrs
 
+from .._lapack import lapack
 from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
@@ -141,10 +139,11 @@ class WeightedQP:
         """Unconstrained (or equality-constrained) minimiser; None if the KKT system is singular."""
         try:
             if hard.E.shape[0] == 0:
-                L, info = _dpotrf(H, lower=1, clean=0)
+                lapack_ = lapack()
+                L, info = lapack_.dpotrf(H, lower=1, clean=0)
                 if info != 0:
                     return None
-                x, info = _dpotrs(L, -g, lower=1)
+                x, info = lapack_.dpotrs(L, -g, lower=1)
                 return x if info == 0 else None
             me = hard.E.shape[0]
             K = np.block([[H, hard.E.T], [hard.E, np.zeros((me, me))]])
@@ -153,5 +152,5 @@ class WeightedQP:
             if np.linalg.norm(hard.E @ v - hard.d) > 1e-9 * (1 + np.linalg.norm(hard.d)):
                 return None
             return v
-        except (np.linalg.LinAlgError, LinAlgError):
+        except np.linalg.LinAlgError:  # scipy.linalg's is the same class
             return None
