@@ -33,20 +33,23 @@ from .qp import QP, DenseQP
 from .registry import register_backend
 from .solution import QPSolution
 
-try:
-    import osqp as _osqp
-    from scipy import sparse as _sparse
-except ImportError:  # pragma: no cover - osqp (and scipy, its dependency) are dependencies
-    _osqp = None
-    _sparse = None
-
 _INF = 1e30
 
 
 def _require() -> Any:
-    if _osqp is None:
-        raise UnknownSolverError("backend 'osqp' needs osqp: `pip install osqp`")
-    return _osqp
+    """The ``osqp`` module, imported on first use: it brings scipy.sparse (~0.2 s)."""
+    try:
+        import osqp
+    except ImportError as exc:  # pragma: no cover - osqp is a dependency
+        raise UnknownSolverError("backend 'osqp' needs osqp: `pip install osqp`") from exc
+    return osqp
+
+
+def _csc(a: Any) -> Any:
+    """``scipy.sparse.csc_matrix(a)`` (scipy comes with osqp)."""
+    from scipy import sparse
+
+    return sparse.csc_matrix(a)
 
 
 # Used when OSQP reports "primal infeasible" on constraints DAQP finds feasible.
@@ -126,13 +129,9 @@ class OsqpBackend(Backend):
 
     @staticmethod
     def _matrices(qp: DenseQP) -> tuple[Any, Any, np.ndarray, np.ndarray]:
-        P = _sparse.csc_matrix(np.triu(qp.H))
+        P = _csc(np.triu(qp.H))
         blocks = [qp.A_eq, qp.C] + ([np.eye(qp.n)] if qp.has_bounds else [])
-        A = (
-            _sparse.csc_matrix(np.vstack(blocks))
-            if qp.n_eq + qp.n_in or qp.has_bounds
-            else (_sparse.csc_matrix((0, qp.n)))
-        )
+        A = _csc(np.vstack(blocks)) if qp.n_eq + qp.n_in or qp.has_bounds else _csc((0, qp.n))
         lower = [qp.b_eq, qp.l] + ([qp.lb] if qp.has_bounds else [])
         upper = [qp.b_eq, qp.u] + ([qp.ub] if qp.has_bounds else [])
         lo = np.clip(np.concatenate(lower), -_INF, _INF)

@@ -24,19 +24,19 @@ from .qp import QP, DenseQP
 from .registry import register_backend
 from .solution import QPSolution
 
-try:
-    from proxsuite import proxqp as _proxqp
-except ImportError:  # pragma: no cover - proxsuite is a dependency
-    _proxqp = None
-
 # ProxQP takes ±inf in l/u, but large finite values keep its scaling sane.
 _INF = 1e20
 
 
 def _require() -> Any:
-    if _proxqp is None:
-        raise UnknownSolverError("backend 'proxqp' needs proxsuite: `pip install proxsuite`")
-    return _proxqp
+    """``proxsuite.proxqp``, imported on first use (not with taskqp)."""
+    try:
+        from proxsuite import proxqp
+    except ImportError as exc:  # pragma: no cover - proxsuite is a dependency
+        raise UnknownSolverError(
+            "backend 'proxqp' needs proxsuite: `pip install proxsuite`"
+        ) from exc
+    return proxqp
 
 
 class ProxqpBackend(Backend):

@@ -30,12 +30,6 @@ from .errors import failure
 from .qp import QP, DenseQP
 from .solution import QPSolution
 
-_qpsolvers: Any
-try:
-    import qpsolvers as _qpsolvers
-except ImportError:  # pragma: no cover - qpsolvers is a dependency
-    _qpsolvers = None
-
 #: Active-set solvers: exact to rounding.
 EXACT_SOLVERS = frozenset({"quadprog", "daqp", "qpoases"})
 
@@ -66,9 +60,23 @@ TOLERANCES: dict[str, float] = {
 _DEFAULT_TOLERANCE = 1e-5
 
 
+def _qpsolvers() -> Any:
+    """The ``qpsolvers`` module, or None when it is not installed.
+
+    Imported on first use, not with taskqp: it loads scipy.sparse and every
+    solver it wraps (a third of a second).
+    """
+    try:
+        import qpsolvers
+    except ImportError:  # pragma: no cover - qpsolvers is a dependency
+        return None
+    return qpsolvers
+
+
 def installed() -> list[str]:
     """Solver names qpsolvers can use here."""
-    return [] if _qpsolvers is None else sorted(_qpsolvers.available_solvers)
+    qpsolvers = _qpsolvers()
+    return [] if qpsolvers is None else sorted(qpsolvers.available_solvers)
 
 
 def _pinned(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -114,9 +122,8 @@ class QpsolversBackend(Backend):
         if tolerance is not None:
             check_settings(self.name, {"tolerance": tolerance}, {"tolerance": REAL})
         self.settings = {**TIGHT_SETTINGS.get(solver, {}), **settings}
-        self._sparse = (
-            solver in _qpsolvers.sparse_solvers and solver not in _qpsolvers.dense_solvers
-        )
+        qpsolvers = _qpsolvers()
+        self._sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
         self._previous: dict[Hashable, np.ndarray] = {}
 
     def reset(self) -> None:
@@ -158,7 +165,7 @@ class QpsolversBackend(Backend):
             from scipy import sparse
 
             matrices = {k: None if v is None else sparse.csc_matrix(v) for k, v in matrices.items()}
-        return _qpsolvers.Problem(
+        return _qpsolvers().Problem(
             matrices["P"],
             qp.g,
             matrices["G"],
@@ -184,7 +191,7 @@ class QpsolversBackend(Backend):
             warnings.simplefilter("always")
             try:
                 with self._quiet():
-                    solution = _qpsolvers.solve_problem(
+                    solution = _qpsolvers().solve_problem(
                         self._problem(dense), self.solver, initvals=previous, **self.settings
                     )
             except Exception as exc:  # qpsolvers and solvers raise many types
