@@ -15,25 +15,34 @@ through pinocchio; both give the same answers (the tests hold them together).
 
 from __future__ import annotations
 
+from importlib import import_module
 from types import ModuleType
 from typing import Any
 
 import coal
 import numpy as np
 
+from .kernel import import_failure
+
+#: Why the compiled scene is not in use (``""`` when it is); :func:`reason` says the same.
+REASON: str
+#: coal version the compiled scene was built against (``""`` when it did not import).
+BUILT_WITH_COAL = ""
+
+_extension: ModuleType | None = None
 try:
-    from . import _collision as _extension  # type: ignore[attr-defined]  # compiled, no stub
+    _collision = import_module(f"{__package__}._collision")  # compiled, no stub
 except ImportError as _exc:  # pragma: no cover - depends on how taskqp was installed
-    _extension = None
-    REASON = f"not built ({_exc})"
+    REASON = import_failure(f"{__package__}._collision", _exc)
 else:
-    if _extension.COAL_VERSION != coal.__version__:  # pragma: no cover - a mismatched install
+    BUILT_WITH_COAL = str(_collision.COAL_VERSION)
+    if BUILT_WITH_COAL != coal.__version__:  # pragma: no cover - a mismatched install
         REASON = (
-            f"built against coal {_extension.COAL_VERSION}, but coal {coal.__version__} is "
+            f"built against coal {BUILT_WITH_COAL}, but coal {coal.__version__} is "
             "installed; reinstall taskqp to rebuild it"
         )
-        _extension = None
     else:
+        _extension = _collision
         REASON = ""
 
 #: Shape kinds of the compiled scene (``cpp/collision/coal_scene.hpp``, ShapeSpec).
@@ -43,6 +52,11 @@ _HULL, _SPHERE, _BOX, _CAPSULE, _CYLINDER, _HALFSPACE = range(6)
 def available() -> bool:
     """True if the compiled collision scene can be used with the installed coal."""
     return _extension is not None
+
+
+def reason() -> str:
+    """Why the compiled collision scene is not in use, in words; ``""`` when it is."""
+    return "" if available() else REASON or "disabled in this process"
 
 
 def module() -> ModuleType:

@@ -10,17 +10,40 @@ raises :class:`~taskqp.exceptions.UnsupportedError` saying how to build it.
 from __future__ import annotations
 
 import warnings
+from importlib.util import find_spec
 from types import ModuleType
 
 from .exceptions import UnsupportedError
+
+
+def import_failure(module: str, exc: ImportError) -> str:
+    """Why a compiled module did not import: absent from this install, or present but broken.
+
+    Args:
+        module: Its full name (``"taskqp._kernel"``).
+        exc: The ImportError its import raised.
+    """
+    try:
+        present = find_spec(module) is not None
+    except (ImportError, ValueError):  # pragma: no cover - a broken package layout
+        present = False
+    if not present:
+        return f"not built ({module} is not in this install)"
+    return f"built, but it does not load ({exc})"
+
+
+#: Why the compiled kernel is not in use (``""`` when it is); :func:`reason` says the same.
+REASON: str
 
 try:
     from . import _kernel as _extension  # type: ignore[attr-defined]  # compiled, no stub
 except ImportError as _exc:  # pragma: no cover - depends on how taskqp was installed
     _extension = None
     _REASON = str(_exc)
+    REASON = import_failure(f"{__package__}._kernel", _exc)
 else:
     _REASON = ""
+    REASON = ""
 
 #: Name of the compiled path in ``solver=`` and in reports.
 NAME = "kernel"
@@ -33,6 +56,11 @@ class KernelMissingWarning(RuntimeWarning):
 def available() -> bool:
     """True if the compiled kernel is importable."""
     return _extension is not None
+
+
+def reason() -> str:
+    """Why the compiled kernel is not in use, in words; ``""`` when it is."""
+    return "" if available() else REASON or "disabled in this process"
 
 
 def module() -> ModuleType:
