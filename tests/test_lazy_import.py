@@ -80,9 +80,7 @@ def test_import_taskqp_imports_no_other_module_of_its_own_nor_pinocchio():
 
 
 def test_the_core_names_load_without_scipy_plots_ik_or_optional_solvers():
-    loaded = _loaded_after(
-        "import taskqp as tq\n" + "".join(f"tq.{name}\n" for name in CORE_NAMES)
-    )
+    loaded = _loaded_after("import taskqp as tq\n" + "".join(f"tq.{name}\n" for name in CORE_NAMES))
     assert {"taskqp.solve", "taskqp.robot", "pinocchio"} <= loaded  # the names did load
     assert _heavy(loaded) == []
 

@@ -3,7 +3,8 @@
     taskqp demo [--plot demo.png]                      the default scenario (ships in the package)
     taskqp run SCENARIO [--method M] [--solver S] [--steps N] [--plot F.png] [--record F.npz]
     taskqp compare SCENARIO [--solver S] [--steps N] [--plot F.png]
-    taskqp solvers                                     installed QP backends
+    taskqp solvers [--require-compiled]                installed QP backends, compiled paths
+    taskqp info [--require-compiled]                   versions, compiled paths in use or why not
     taskqp scenarios                                   built-in scenarios
     taskqp view F.npz [--dry-run]                      replay a recording (extra: viewer)
     taskqp reach ROBOT|SCENARIO --frame F --grid x=A:B:N z=A:B:N [--workers N] [--ray ADDR]
@@ -24,7 +25,8 @@ from typing import Any
 #: Runs at least this long show a progress bar.
 PROGRESS_MIN_STEPS = 100
 EXIT_USAGE = 2
-#: ``--check``: a metric missed its tolerance, a limit was broken or the solver failed.
+#: ``--check``: a metric missed its tolerance, a limit was broken or the solver failed;
+#: ``--require-compiled``: a compiled path is not in use.
 EXIT_CHECK_FAILED = 1
 
 
@@ -172,11 +174,12 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def _solvers() -> int:
+def _solvers(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     from .backends import DEFAULT_BACKEND
     from .backends.registry import backend_entry
+    from .compiled_status import versions
 
     table = Table(title="QP backends installed here (use with --solver)", title_justify="left")
     table.add_column("name")
@@ -187,7 +190,39 @@ def _solvers() -> int:
         if name == DEFAULT_BACKEND:
             note = "default when the kernel is not built"
         table.add_row(name, note)
-    _console().print(table)
+    out = _console()
+    out.print(table)
+    code = _compiled_report(out, args.require_compiled)
+    line = ", ".join(f"{name} {version}" for name, version in versions().items())
+    out.print(f"versions: {line}", markup=False, highlight=False)
+    return code
+
+
+def _info(args: argparse.Namespace) -> int:
+    from .compiled_status import versions
+
+    out = _console()
+    for name, version in versions().items():
+        out.print(f"{name}: {version}", markup=False, highlight=False)
+    return _compiled_report(out, args.require_compiled)
+
+
+def _compiled_report(out: Any, require: bool) -> int:
+    """Say whether each compiled path is in use and why not; ``require``: fail if one is not."""
+    from .compiled_status import compiled_paths, describe
+
+    paths = compiled_paths()
+    out.print("compiled paths:")
+    for path in paths:
+        out.print(f"  {describe(path)}", markup=False, highlight=False)
+    missing = [describe(p) for p in paths if not p.in_use]
+    if require and missing:
+        print(
+            f"taskqp: error: --require-compiled: {'; '.join(missing)}. Reinstall taskqp "
+            "(`python -m pip install .`, needs a C++17 compiler) to build them",
+            file=sys.stderr,
+        )
+        return EXIT_CHECK_FAILED
     return 0
 
 
@@ -338,7 +373,26 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="argument of the scenario's build(), e.g. --param radius=0.1 (repeatable)",
     )
-    sub.add_parser("solvers", help="list the installed QP backends")
+    def require_compiled(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--require-compiled",
+            action="store_true",
+            help="exit 1, with the reasons, unless both compiled paths are in use (for CI)",
+        )
+
+    solvers = sub.add_parser(
+        "solvers",
+        help="list the installed QP backends and whether the compiled paths are in use",
+        description="The QP backends --solver accepts here, then whether the compiled step "
+        "(taskqp._kernel) and collision scene (taskqp._collision) are in use and why not, "
+        "and the versions of the libraries they depend on.",
+    )
+    require_compiled(solvers)
+    info = sub.add_parser(
+        "info",
+        help="versions (taskqp, numpy, pin, coal) and whether the compiled paths are in use",
+    )
+    require_compiled(info)
     sub.add_parser("scenarios", help="list the built-in scenarios")
     view = sub.add_parser("view", help="replay a recording in the browser (extra: viewer)")
     view.add_argument("recording", metavar="FILE.npz")
@@ -394,7 +448,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "compare":
             return _compare(args)
         if args.command == "solvers":
-            return _solvers()
+            return _solvers(args)
+        if args.command == "info":
+            return _info(args)
         if args.command == "scenarios":
             return _scenarios()
         if args.command == "view":
