@@ -373,6 +373,7 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="argument of the scenario's build(), e.g. --param radius=0.1 (repeatable)",
     )
+
     def require_compiled(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--require-compiled",
