@@ -7,9 +7,12 @@ import re
 from pathlib import Path
 
 import pytest
+from _snippets import Block, markdown_blocks, run_alone
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+
+README_BLOCKS = markdown_blocks(README, "README.md")
 
 #: Words of the development process that a user has no use for.
 INTERNAL_WORDS = (
@@ -131,3 +134,24 @@ def test_docs_cite_the_textbooks_not_the_project_notes():
     theory = (ROOT / "docs" / "theory.rst").read_text()
     for author in ("Liégeois", "Siciliano", "Yoshikawa"):
         assert author in theory
+
+
+def test_python_blocks_are_found():
+    """The block tests below are not vacuous: the README has Python blocks, each found."""
+    assert len(README_BLOCKS) == README.count("```python")
+    assert len(README_BLOCKS) >= 4
+    assert all("import taskqp as tq" in block.code for block in README_BLOCKS)
+
+
+def test_python_block_finder_reads_indented_blocks():
+    text = "x\n\n  ```python\n  import os\n  print(os.sep)\n  ```\n\n```bash\nls\n```\n"
+    assert markdown_blocks(text, "t.md") == [Block("t.md:3", "import os\nprint(os.sep)\n")]
+
+
+@pytest.mark.parametrize("block", README_BLOCKS, ids=[b.where for b in README_BLOCKS])
+def test_python_block_runs_on_its_own(block: Block, tmp_path: Path) -> None:
+    """Each ```python block runs as written, alone, in a fresh interpreter.
+
+    Every block must run with the ``test`` extra installed; none is skipped.
+    """
+    run_alone(block, tmp_path)
