@@ -209,7 +209,9 @@ def test_joint_legend_names_the_joints_near_a_limit():
     try:
         ax = _joint_panel(fig)
         legend = {t.get_text() for t in ax.get_legend().get_texts()}
-        assert legend - {"lexicographic", "nullspace"} == expected
+        # three joints: every one is named (a robot with more than MAX_NAMED_JOINTS names
+        # only the near ones: test_plot_legibility.py)
+        assert legend - {"lexicographic", "nullspace"} == set(results[0].joint_limits.names)
         # the joints' curves (one point per sample) are never in the limit lines' red
         joint_lines = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 151]
         assert len(joint_lines) == 2 * 3
