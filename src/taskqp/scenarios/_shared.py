@@ -88,9 +88,9 @@ def hard_limits(configuration_gain: float = 0.5, v_max: np.ndarray | None = None
         configuration_gain: Fraction of the distance to a position limit one step may cover.
         v_max: Velocity limits (nv, rad/s), default the model's.
     """
-    import taskqp as tq
+    from ..limits import ConfigurationLimit, VelocityLimit
 
-    return [tq.ConfigurationLimit(gain=configuration_gain), tq.VelocityLimit(v_max=v_max)]
+    return [ConfigurationLimit(gain=configuration_gain), VelocityLimit(v_max=v_max)]
 
 
 def frame_drift_metrics(
