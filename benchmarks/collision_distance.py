@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 import taskqp as tq
-from taskqp.collision_geometry import convex_collision_model
+from taskqp.collision.geometry import convex_collision_model
 
 
 def _configurations(robot: tq.Robot, count: int, rng: np.random.Generator) -> list[np.ndarray]:

@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 import taskqp as tq
-from taskqp.collision_geometry import convex_collision_model
+from taskqp.collision.geometry import convex_collision_model
 
 DT = 0.01
 D_MIN = 0.02

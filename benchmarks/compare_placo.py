@@ -279,9 +279,9 @@ def runners(problem: Problem) -> list[Runner]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    import compare_pink
+    import contest
 
-    compare_pink.against_taskqp("placo", __doc__, available, runners, argv)
+    contest.against_taskqp("placo", __doc__, available, runners, argv)
 
 
 if __name__ == "__main__":

@@ -39,13 +39,12 @@ from runners import (
     taskqp_solvers,
 )
 from split import measure_split, shim_qpsolvers
-from summary import Summary, summarise
+from summary import RunRecord, Summary, summarise
 from timing import (
     Q_TOL,
     RUN_BUDGET_S,
     V_RTOL,
     LimitChecker,
-    RunRecord,
     Tracker,
     alternate,
     guarded_run,

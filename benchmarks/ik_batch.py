@@ -104,7 +104,8 @@ def main() -> None:
         "workers share; with other jobs holding the cores, wall time cannot halve. "
         f"{info['date_utc']} UTC. Command: "
         f"`python benchmarks/ik_batch.py --targets {args.targets} --rounds {args.rounds}"
-        + (" --ray" if args.ray else "") + "`.",
+        + (" --ray" if args.ray else "")
+        + "`.",
         "",
     ]
     if not args.no_write:

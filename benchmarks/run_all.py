@@ -25,6 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import compare_pink
+import contest
 import harness
 import problems as pb
 import report
@@ -93,8 +94,8 @@ def targets(results: list[dict], scale: dict | None) -> list[dict]:
         if res is None:
             return None
         summaries = [_S(s) for s in res["summaries"]]
-        ref = compare_pink.best(summaries, family, ref_method)
-        mine = compare_pink.best(summaries, "taskqp", method)
+        ref = contest.best(summaries, family, ref_method)
+        mine = contest.best(summaries, "taskqp", method)
         if ref is None or mine is None:
             return None
         return mine.median_us / ref.median_us
@@ -162,7 +163,7 @@ def targets(results: list[dict], scale: dict | None) -> list[dict]:
 
 
 class _S:
-    """Attribute view of a summary dict (for :func:`compare_pink.best`)."""
+    """Attribute view of a summary dict (for :func:`contest.best`)."""
 
     def __init__(self, d: dict) -> None:
         self.__dict__.update(d)
@@ -186,10 +187,10 @@ def headline_markdown(results: list[dict]) -> str:
     ]
     for res in results:
         ss = [_S(s) for s in res["summaries"]]
-        pink = compare_pink.best(ss, "pink")
+        pink = contest.best(ss, "pink")
 
         def cell(method: str, family: str = "taskqp", ss=ss, pink=pink) -> str:
-            s = compare_pink.best(ss, family, method)
+            s = contest.best(ss, family, method)
             if s is None:
                 return "—"
             if pink is None or family != "taskqp" or method == "nullspace":

@@ -1,4 +1,4 @@
-"""Pooled statistics of a contender over its timed rounds (median, tails, checks)."""
+"""What a timed run measured, and the pooled statistics of a contender over its rounds."""
 
 from __future__ import annotations
 
@@ -9,7 +9,24 @@ import numpy as np
 
 if TYPE_CHECKING:
     from runners import Runner
-    from timing import RunRecord
+
+
+@dataclass
+class RunRecord:
+    """What one timed run measured (times in µs)."""
+
+    label: str
+    times_us: np.ndarray
+    failures: int = 0
+    failure_messages: list[str] = field(default_factory=list)
+    q_violations: int = 0  # steps with a joint beyond its position limit (> Q_TOL)
+    v_violations: int = 0  # steps with a joint velocity beyond its limit
+    max_q_violation: float = 0.0
+    max_v_violation: float = 0.0
+    track_err_mean_mm: float = 0.0
+    track_err_max_mm: float = 0.0
+    timed_out: bool = False  # killed after the wall-clock budget (see isolated)
+    steps_done: int = 0
 
 
 @dataclass

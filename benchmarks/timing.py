@@ -13,35 +13,16 @@ from __future__ import annotations
 import gc
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from problems import Problem, load_robot
 from runners import Runner
-from summary import Summary, summarise
+from summary import RunRecord, Summary, summarise
 
 # Limits are checked with the same tolerance as Pink's own check (rad or m).
 Q_TOL = 1e-6
 V_RTOL = 1e-6
-
-
-@dataclass
-class RunRecord:
-    """What one timed run measured (times in µs)."""
-
-    label: str
-    times_us: np.ndarray
-    failures: int = 0
-    failure_messages: list[str] = field(default_factory=list)
-    q_violations: int = 0  # steps with a joint beyond its position limit (> Q_TOL)
-    v_violations: int = 0  # steps with a joint velocity beyond its limit
-    max_q_violation: float = 0.0
-    max_v_violation: float = 0.0
-    track_err_mean_mm: float = 0.0
-    track_err_max_mm: float = 0.0
-    timed_out: bool = False  # killed after the wall-clock budget (see isolated)
-    steps_done: int = 0
 
 
 class LimitChecker:

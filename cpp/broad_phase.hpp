@@ -10,7 +10,7 @@
 //
 // The state is a budget per pair, b = d_known + (m_a + m_b) at the time it was
 // known, so the temporal bound is b − (m_a + m_b) now. This is the compiled twin
-// of taskqp/broad_phase.py, which stays the readable reference; the tests assert
+// of taskqp/collision/broad_phase.py, which stays the readable reference; the tests assert
 // that the two agree.
 #pragma once
 

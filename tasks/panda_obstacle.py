@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 import taskqp as tq
-from taskqp.scenarios import hard_limits
+from taskqp.scenario.helpers import hard_limits
 
 HAND = "panda_hand_tcp"
 #: The distance between shapes may go at most this far below the safety distance (m).

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 import taskqp as tq
-from taskqp.scenarios import circle_point, hard_limits, track_point
+from taskqp.scenario.helpers import circle_point, hard_limits, track_point
 
 HAND = "panda_hand_tcp"
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 import taskqp as tq
-from taskqp.scenarios import hard_limits
+from taskqp.scenario.helpers import hard_limits
 
 SOLES = ("left_sole_link", "right_sole_link")
 HANDS = ("gripper_left_base_link", "gripper_right_base_link")

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 import taskqp as tq
-from taskqp.scenarios import (
+from taskqp.scenario.helpers import (
     circle_point,
     com_box_metric,
     frame_drift_metrics,

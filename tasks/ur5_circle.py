@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 import taskqp as tq
-from taskqp.scenarios import hard_limits, track_point
+from taskqp.scenario.helpers import hard_limits, track_point
 
 TOOL = "tool0"
 ELBOW = "elbow_joint"

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from taskqp.cli import main
-from taskqp.recording import load_recording
+from taskqp.scenario.recording import load_recording
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -177,13 +177,13 @@ def test_param_reaches_the_scenario_build(tmp_path, capsys):
     ],
 )
 def test_quantities_carry_their_units(value, unit, text):
-    from taskqp.reporting import format_quantity
+    from taskqp.cli.reporting import format_quantity
 
     assert format_quantity(value, unit) == text
 
 
 def test_summary_marks_a_violated_limit_as_failed():
-    from taskqp.reporting import summary_rows
+    from taskqp.cli.reporting import summary_rows
     from taskqp.scenario import load_scenario, run_scenario
 
     closed = run_scenario(load_scenario("joint_limits"), "nullspace")
@@ -195,7 +195,7 @@ def test_summary_marks_a_violated_limit_as_failed():
 
 
 def test_an_overshoot_within_a_first_order_backends_tolerance_holds_but_is_shown():
-    from taskqp.reporting import margin_text
+    from taskqp.cli.reporting import margin_text
 
     text, ok = margin_text(-8e-8, "joint6", "rad/s", tolerance=3.6e-6)
     assert ok and "past by" in text and "tolerance" in text and "joint6" in text

@@ -17,11 +17,11 @@ import pytest
 import taskqp as tq
 from taskqp.backends import PIP_PACKAGES, available_solvers, install_hint
 from taskqp.cli import _parser, main
+from taskqp.cli.plotting import LIMIT_COLOR, joints_near_limits, runs_figure
+from taskqp.cli.reporting import STARTS_AT_LIMIT, summary_rows
 from taskqp.exceptions import UnknownSolverError
-from taskqp.plotting import LIMIT_COLOR, joints_near_limits, runs_figure
-from taskqp.reporting import STARTS_AT_LIMIT, summary_rows
 from taskqp.scenario import Channel, Scenario, load_scenario, run_scenario
-from taskqp.scenarios import joint_limits
+from taskqp.scenario.builtin import joint_limits
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -87,7 +87,7 @@ def test_unknown_param_lists_what_build_accepts(capsys):
 def test_build_with_keyword_catch_all_takes_any_param(tmp_path):
     path = tmp_path / "anything.py"
     path.write_text(
-        "from taskqp.scenarios.joint_limits import build as _b\n"
+        "from taskqp.scenario.builtin.joint_limits import build as _b\n"
         "def build(**kwargs):\n"
         "    return _b(steps=kwargs.get('steps', 5))\n"
     )

@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import taskqp as tq
-from taskqp.collision_geometry import convex_collision_model
+from taskqp.collision.geometry import convex_collision_model
 from taskqp.exceptions import (
     InvalidInputError,
     ShapeError,

@@ -3,10 +3,11 @@
 The compiled scene (``taskqp._collision``, coal in C++) against the queries through
 pinocchio, on every obstacle type.
 
-The broad phase (``taskqp._kernel.BroadPhase`` against :class:`taskqp.broad_phase.BroadPhase`)
-along a random walk with moving obstacles and a half-space, and the damper rows
-(``taskqp._kernel.damper_rows`` against :func:`taskqp.tasks.collision.damper_rows`)
-on random pairs; then one task run each way gives the same rows.
+The broad phase (``taskqp._kernel.BroadPhase`` against
+:class:`taskqp.collision.broad_phase.BroadPhase`) along a random walk with moving
+obstacles and a half-space, and the damper rows (``taskqp._kernel.damper_rows``
+against :func:`taskqp.collision.damper_rows.damper_rows`) on random
+pairs; then one task run each way gives the same rows.
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ import pinocchio as pin
 import pytest
 
 import taskqp as tq
-from taskqp import collision_kernel, kernel
-from taskqp.broad_phase import make_broad_phase
-from taskqp.collision_scene import CollisionScene
-from taskqp.damper_rows import damper_rows
+from taskqp import kernel
+from taskqp.collision.broad_phase import make_broad_phase
+from taskqp.collision.damper_rows import damper_rows
+from taskqp.collision.scene import CollisionScene
+from taskqp.kernel import collision as collision_kernel
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="the kernel is not built here")
 

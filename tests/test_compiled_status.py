@@ -12,9 +12,10 @@ import numpy as np
 import pinocchio
 import pytest
 
-from taskqp import collision_kernel, kernel
+from taskqp import kernel
 from taskqp.cli import EXIT_CHECK_FAILED, main
-from taskqp.compiled_status import compiled_paths, versions
+from taskqp.kernel import collision as collision_kernel
+from taskqp.kernel.status import compiled_paths, versions
 
 KERNEL_WHY = "not built (libboost_serialization.so.1.90.0: cannot open shared object file)"
 SCENE_WHY = "built against coal 0.0.1, but coal 3.0.3 is installed; reinstall taskqp to rebuild it"

@@ -20,14 +20,8 @@ from _import_graph import (
     upward,
 )
 
-#: Cycles still present, each as its set of modules; emptied as they are removed.
-KNOWN_CYCLES = [
-    {"taskqp.backends", "taskqp.backends.qpsolvers", "taskqp.backends.registry"},
-    {"benchmarks.summary", "benchmarks.timing"},
-    {"benchmarks.compare_mink", "benchmarks.compare_pink", "benchmarks.compare_placo"},
-    {"taskqp.ik.batch", "taskqp.ik.ray_engine"},
-    {"taskqp._scenario.loading", "taskqp._scenario.model"},
-]
+#: Cycles still present, each as its set of modules (none: keep it so).
+KNOWN_CYCLES: list[set[str]] = []
 
 #: Packages whose modules sit in more than one layer: ``formulations/hard.py`` and
 #: ``rows.py`` gather the rows the layout (``problem``) reads, below the formulations.

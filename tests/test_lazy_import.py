@@ -34,7 +34,7 @@ HEAVY = (
     "multiprocessing",
     "taskqp.testing",
     "taskqp.ik",
-    "taskqp.plotting",
+    "taskqp.cli.plotting",
     "taskqp.viewer",
 )
 

@@ -321,7 +321,7 @@ def _key(pink_cell: str) -> str:
 def test_every_row_is_checked() -> None:
     keys = [_key(p) for p, _ in table_rows()]
     assert len(keys) == len(set(keys))
-    assert set(keys) == set(CHECKS), (set(keys) ^ set(CHECKS))
+    assert set(keys) == set(CHECKS), set(keys) ^ set(CHECKS)
 
 
 @pytest.mark.parametrize("row", table_rows(), ids=lambda row: _key(row[0]) if row else "")

@@ -1,6 +1,6 @@
 """A run's figure can be read without its code: every curve named, no legend on a curve.
 
-Checked on the matplotlib objects of :func:`taskqp.plotting.runs_figure`, drawn with
+Checked on the matplotlib objects of :func:`taskqp.cli.plotting.runs_figure`, drawn with
 the Agg renderer: the legends' and tick labels' boxes are the ones written to the PNG.
 """
 
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import taskqp as tq
-from taskqp.plotting import LIMIT_COLOR, MAX_NAMED_JOINTS, OTHER_JOINTS_COLOR, runs_figure
+from taskqp.cli.plotting import LIMIT_COLOR, MAX_NAMED_JOINTS, OTHER_JOINTS_COLOR, runs_figure
 from taskqp.scenario import Scenario, load_scenario, run_scenario
 
 

@@ -11,10 +11,10 @@ import pinocchio as pin
 import pytest
 
 import taskqp as tq
-from taskqp.compare import closed_form_along
+from taskqp.cli.compare import closed_form_along
 from taskqp.exceptions import ScenarioError
-from taskqp.recording import load_recording, save_recording
 from taskqp.scenario import Scenario, builtin_scenarios, load_scenario, run_scenario
+from taskqp.scenario.recording import load_recording, save_recording
 
 TASKS = Path(__file__).resolve().parents[1] / "tasks"
 SCENARIO_FILES = sorted(TASKS.glob("*.py"))

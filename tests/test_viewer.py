@@ -13,8 +13,8 @@ import pytest
 import taskqp as tq
 from taskqp.cli import main
 from taskqp.exceptions import ScenarioError
-from taskqp.recording import save_recording
 from taskqp.scenario import load_scenario, run_scenario
+from taskqp.scenario.recording import save_recording
 from taskqp.viewer import check_replay, replay, stick_figure
 
 

@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 from _browser import HeadlessChromium, find_chromium
 
-from taskqp.recording import save_recording
 from taskqp.scenario import load_scenario, run_scenario
+from taskqp.scenario.recording import save_recording
 from taskqp.viewer import show
 
 pytest.importorskip("meshcat", reason="meshcat (extra 'viewer') is not installed")

@@ -10,7 +10,7 @@
 // next query's starting guess (coal's CachedGuess): between control steps the
 // shapes move little, so GJK starts near its answer.
 //
-// The compiled twin of taskqp/collision_scene.py's queries through pinocchio;
+// The compiled twin of taskqp/collision/scene.py's queries through pinocchio;
 // the tests hold the two to the same distances, witnesses and rows.
 #pragma once
 

@@ -40,7 +40,7 @@ _HOMES: dict[str, str] = {
     ),
     **dict.fromkeys(
         ("Box", "Capsule", "ConvexMesh", "Cylinder", "HalfSpace", "Obstacle", "Sphere"),
-        ".obstacles",
+        ".collision.obstacles",
     ),
     **dict.fromkeys(("EXAMPLE_ROBOTS", "Robot"), ".robot"),
     **dict.fromkeys(
@@ -78,6 +78,7 @@ _SUBMODULES = frozenset({"exceptions", "ik", "linalg", "problem", "testing"})
 if TYPE_CHECKING:  # what the names are, for mypy and editors; at run time __getattr__ loads them
     from . import exceptions, ik, linalg, problem, testing
     from .backends import available_solvers, get_backend
+    from .collision.obstacles import Box, Capsule, ConvexMesh, Cylinder, HalfSpace, Obstacle, Sphere
     from .configuration import Configuration, JointSpaceConfiguration
     from .costs import Cost, JointLimitCost, ManipulabilityCost, PostureCost
     from .formulations.result import LevelReport, SolveResult
@@ -89,7 +90,6 @@ if TYPE_CHECKING:  # what the names are, for mypy and editors; at run time __get
         nullspace_projector_svd,
         truncated_pinv,
     )
-    from .obstacles import Box, Capsule, ConvexMesh, Cylinder, HalfSpace, Obstacle, Sphere
     from .robot import EXAMPLE_ROBOTS, Robot
     from .scenario import Metric, RunResult, Scenario, load_scenario, run_scenario
     from .solve import METHODS, Solver, solve

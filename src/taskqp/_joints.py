@@ -1,8 +1,8 @@
-"""Which configuration and tangent entries belong to one-DoF joints.
+"""Which configuration and tangent entries belong to one-DoF joints, and their limits.
 
 Limits, costs and the scenario runner all act on the same joints (revolute and
 prismatic: one ``q`` entry and one ``v`` entry); this module is the one place
-that finds them.
+that finds them, and that reads Pinocchio's "no limit" as infinity.
 """
 
 from __future__ import annotations
@@ -10,6 +10,17 @@ from __future__ import annotations
 import numpy as np
 
 from .configuration import AnyConfiguration
+
+# Pinocchio stores "no limit" as ±max double; anything this large is treated as no limit.
+UNLIMITED = 1e10
+
+
+def finite_or_inf(values: np.ndarray) -> np.ndarray:
+    """Replace Pinocchio's ±max-double "no limit" by ±inf."""
+    out = np.array(values, dtype=float)
+    out[out >= UNLIMITED] = np.inf
+    out[out <= -UNLIMITED] = -np.inf
+    return out
 
 
 def one_dof_indices(configuration: AnyConfiguration) -> tuple[np.ndarray, np.ndarray, list[str]]:

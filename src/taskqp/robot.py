@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .collision_geometry import load_collision_model
+from .collision.geometry import load_collision_model
 from .exceptions import (
     JointNotFoundError,
     RobotNotFoundError,
@@ -201,7 +201,7 @@ class Robot:
         """Collision geometry with its self-collision pairs, loaded on first use.
 
         Meshes as the URDF gives them; pairs disabled by the SRDF, and pairs that
-        cannot move apart, are removed (:mod:`taskqp.collision_geometry`).
+        cannot move apart, are removed (:mod:`taskqp.collision.geometry`).
 
         Raises:
             UnsupportedError: the robot was built in code without collision geometry.

@@ -44,11 +44,10 @@ n = 7 is taskqp's validation, not DAQP (≈ 4 µs).
 from __future__ import annotations
 
 from .backend import Backend
+from .hints import ALL_EXTRA_SOLVERS, PIP_PACKAGES
 from .qp import QP, DenseQP
 from .registry import (
-    ALL_EXTRA_SOLVERS,
     DEFAULT_BACKEND,
-    PIP_PACKAGES,
     available_solvers,
     fallback_backends,
     get_backend,
@@ -56,8 +55,18 @@ from .registry import (
     register_backend,
     unregister_backend,
 )
-from .registry import load_builtin as _load_builtin
 from .solution import QPSolution
+
+
+def _load_builtin() -> None:
+    """Import every public module of this package: each backend module registers."""
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.iter_modules(__path__):
+        if not info.name.startswith("_"):
+            importlib.import_module(f"{__name__}.{info.name}")
+
 
 _load_builtin()  # every backend module registers its backend when imported
 

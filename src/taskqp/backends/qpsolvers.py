@@ -27,6 +27,7 @@ from ._settings import REAL, check_settings, qpsolvers_settings
 from .backend import Backend
 from .checks import is_feasible
 from .errors import failure
+from .hints import PIP_PACKAGES, nearest_names, pip_hint
 from .qp import QP, DenseQP
 from .solution import QPSolution
 
@@ -103,13 +104,11 @@ class QpsolversBackend(Backend):
 
     def __init__(self, solver: str, tolerance: float | None = None, **settings: Any) -> None:
         if solver not in installed():
-            from .registry import did_you_mean, install_hint
-
-            near = did_you_mean(solver, qpsolvers_only=True)
+            near = nearest_names(solver, {*installed(), *PIP_PACKAGES})
             raise UnknownSolverError(
                 f"qpsolvers solver {solver!r} is not installed{near}; installed: "
                 + (", ".join(installed()) or "none (pip install qpsolvers and a solver)")
-                + install_hint(solver)
+                + pip_hint(solver.lower())
             )
         self.solver = solver
         self.name = f"qpsolvers:{solver}"

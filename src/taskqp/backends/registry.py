@@ -25,13 +25,13 @@ without one gets 100.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from ..exceptions import BackendDefinitionError, UnknownSolverError
 from .backend import Backend
+from .hints import PIP_PACKAGES, nearest_names, pip_hint
 
 #: Backend used when ``solver=None`` (for the Python formulations).
 DEFAULT_BACKEND = "daqp"
@@ -40,25 +40,6 @@ DEFAULT_BACKEND = "daqp"
 QPSOLVERS_PREFERENCE = 50
 #: Preference of a backend registered without one: after the built-in ones.
 DEFAULT_PREFERENCE = 100
-
-#: pip package that brings each solver qpsolvers can drive (name as qpsolvers spells it).
-PIP_PACKAGES = {
-    "clarabel": "clarabel",
-    "piqp": "piqp",
-    "highs": "highspy",
-    "cvxopt": "cvxopt",
-    "ecos": "ecos",
-    "scs": "scs",
-    "qpalm": "qpalm",
-    "gurobi": "gurobipy",
-    "mosek": "mosek",
-    "daqp": "daqp",
-    "proxqp": "proxsuite",
-    "osqp": "osqp",
-    "quadprog": "quadprog",
-}
-#: Solvers that ``pip install "taskqp[all]"`` brings beyond the default dependencies.
-ALL_EXTRA_SOLVERS = frozenset({"clarabel", "piqp", "highs"})
 
 
 @dataclass(frozen=True)
@@ -233,14 +214,13 @@ def is_backend_name(name: str) -> bool:
 
 
 def install_hint(name: str) -> str:
-    """``"; install it with `pip install clarabel` (or `taskqp[all]`)"``, or ``""``."""
+    """``"; install it with `pip install clarabel` (or `taskqp[all]`)"``, or ``""``.
+
+    Args:
+        name: A backend's name, an alias or ``"qpsolvers:<solver>"``.
+    """
     key = name.lower()
-    key = _ALIASES.get(key, key).removeprefix("qpsolvers:")
-    package = PIP_PACKAGES.get(key)
-    if package is None:
-        return ""
-    extra = ' (or `pip install "taskqp[all]"`)' if key in ALL_EXTRA_SOLVERS else ""
-    return f"; install it with `pip install {package}`{extra}"
+    return pip_hint(_ALIASES.get(key, key).removeprefix("qpsolvers:"))
 
 
 def get_backend(name: str | Backend | None = None, **options: Any) -> Backend:
@@ -305,19 +285,4 @@ def did_you_mean(key: str, qpsolvers_only: bool = False) -> str:
     names = {*_wrapped()[0], *PIP_PACKAGES}
     if not qpsolvers_only:
         names |= {*_ENTRIES, *_ALIASES}
-    key = key.lower()
-    names.discard(key)  # a known but uninstalled name gets the install hint instead
-    near = difflib.get_close_matches(key, sorted(names), n=3, cutoff=0.6)
-    return f" (did you mean {' or '.join(repr(n) for n in near)}?)" if near else ""
-
-
-def load_builtin() -> None:
-    """Import every public module of :mod:`taskqp.backends`: each backend module registers."""
-    import importlib
-    import pkgutil
-
-    from .. import backends
-
-    for info in pkgutil.iter_modules(backends.__path__):
-        if not info.name.startswith("_"):
-            importlib.import_module(f"{backends.__name__}.{info.name}")
+    return nearest_names(key, names)

@@ -218,7 +218,7 @@ class ManipulabilityCost(Cost):
         else:
             J = as_finite_matrix(
                 self.jacobian_fn(configuration.q),  # type: ignore[misc]  # set without a frame
-                f"Jacobian returned by {self.name}'s function"
+                f"Jacobian returned by {self.name}'s function",
             )
         J = self._select(np.asarray(J, dtype=float))
         if J.shape[1] != configuration.nv:

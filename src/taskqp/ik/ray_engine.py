@@ -89,7 +89,7 @@ def connect(address: str | None, workers: int) -> Any:
 
 
 def _solve_chunk(payload: bytes, units: Sequence[Any]) -> list[tuple[int, list[Any]]]:
-    from .batch import solve_units
+    from .units import solve_units
 
     key = hashlib.blake2b(payload, digest_size=16).hexdigest()
     problem = _PROBLEMS.get(key)

@@ -126,6 +126,7 @@ class ReachMap:
         import matplotlib.pyplot as plt
 
         fig, (ax_ok, ax_m) = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+
         def edges(values: np.ndarray) -> tuple[float, float]:
             half = (values[-1] - values[0]) / (2 * (values.size - 1)) if values.size > 1 else 0.5
             return values[0] - half, values[-1] + half  # cells centred on the grid points

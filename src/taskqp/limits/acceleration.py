@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from .._joints import one_dof_indices
 from .._validation import as_finite_vector, check_dt
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
-from ._joints import one_dof_indices
 from .limit import Limit
 from .velocity import positive_limits
 

@@ -7,10 +7,10 @@ from typing import Any
 
 import numpy as np
 
+from .._joints import finite_or_inf, one_dof_indices
 from .._validation import check_dt, first_crossed, plain
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
-from ._joints import finite_or_inf, one_dof_indices
 from .limit import Limit, reject_model
 
 #: How far past a limit (rad or m) a joint must be to count as outside: integration

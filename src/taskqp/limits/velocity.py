@@ -6,10 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from .._joints import finite_or_inf, one_dof_indices
 from .._validation import plain
 from ..configuration import AnyConfiguration
 from ..exceptions import LimitError
-from ._joints import finite_or_inf, one_dof_indices
 from .limit import Limit, reject_model
 
 

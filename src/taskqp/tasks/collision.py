@@ -22,7 +22,7 @@ where ``Jᵢ(p)`` is the Jacobian of the point ``p`` carried by shape i's joint
 
 Pairs: the robot's self-collision pairs (:attr:`taskqp.Robot.collision_model`)
 and every robot geometry against every obstacle. Meshes are replaced by their
-convex hulls (:func:`taskqp.collision_geometry.convex_collision_model`). A
+convex hulls (:func:`taskqp.collision.geometry.convex_collision_model`). A
 broad phase bounds each pair's distance from below (bounding balls, a
 half-space's plane, and the last known bound less the shapes' motion since);
 pairs whose bound exceeds ``dᵢ`` get no distance query and no row.
@@ -42,14 +42,14 @@ import numpy as np
 import pinocchio as pin
 
 from .._validation import check_nonnegative
-from ..collision_scene import CollisionScene, PairDistance
+from ..collision.obstacles import Obstacle
+from ..collision.scene import CollisionScene, PairDistance
 from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import (
     TaskDefinitionError,
     UnsupportedError,
     WrongTypeError,
 )
-from ..obstacles import Obstacle
 from .task import InequalityRows, InequalityTask
 
 #: With ``gain=None``, the fraction of the gap to ``dₛ`` one step may close.
@@ -66,7 +66,7 @@ class CollisionAvoidanceTask(InequalityTask):
     slacks weighted by ``cost``). The closed-form methods cannot hold it.
 
     Args:
-        obstacles: :class:`~taskqp.obstacles.Obstacle` objects (their poses are read
+        obstacles: :class:`~taskqp.collision.obstacles.Obstacle` objects (their poses are read
             at every step).
         self_collision: Include the robot's self-collision pairs.
         safety_distance: ``dₛ`` (m): the distance the damper keeps (may be 0 or < 0).

@@ -349,9 +349,7 @@ class InequalityTask(BaseTask):
     def compute_inequality(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
         """Rows and bounds at the configuration (rows in 1/s of the task's unit per v)."""
 
-    def _inequality_from_bounds(
-        self, configuration: AnyConfiguration, dt: float
-    ) -> InequalityRows:
+    def _inequality_from_bounds(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:
         return self.compute_bounds(configuration, dt)
 
     def compute_bounds(self, configuration: AnyConfiguration, dt: float) -> InequalityRows:

@@ -9,7 +9,7 @@ joints' placements and gets rows back.
 It is used only when the coal that Python imports is the version it was built
 against: coal's C++ library carries no version in its file name, so another
 version would load and then disagree on memory layouts. Otherwise, or for a shape
-it cannot build, :class:`~taskqp.collision_scene.CollisionScene` queries coal
+it cannot build, :class:`~taskqp.collision.scene.CollisionScene` queries coal
 through pinocchio; both give the same answers (the tests hold them together).
 """
 
@@ -22,7 +22,7 @@ from typing import Any
 import coal
 import numpy as np
 
-from .kernel import import_failure
+from . import import_failure
 
 #: Why the compiled scene is not in use (``""`` when it is); :func:`reason` says the same.
 REASON: str
@@ -31,9 +31,9 @@ BUILT_WITH_COAL = ""
 
 _extension: ModuleType | None = None
 try:
-    _collision = import_module(f"{__package__}._collision")  # compiled, no stub
+    _collision = import_module(".._collision", __package__)  # compiled, no stub
 except ImportError as _exc:  # pragma: no cover - depends on how taskqp was installed
-    REASON = import_failure(f"{__package__}._collision", _exc)
+    REASON = import_failure("taskqp._collision", _exc)
 else:
     BUILT_WITH_COAL = str(_collision.COAL_VERSION)
     if BUILT_WITH_COAL != coal.__version__:  # pragma: no cover - a mismatched install

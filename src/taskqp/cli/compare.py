@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from .configuration import Configuration
-from .exceptions import UnsupportedError
+from ..configuration import Configuration
+from ..exceptions import UnsupportedError
+from ..scenario import CLOSED_FORM_METHODS, RunResult, Scenario, load_scenario, run_scenario
 from .reporting import VIOLATION_TOLERANCE, format_quantity
-from .scenario import CLOSED_FORM_METHODS, RunResult, Scenario, load_scenario, run_scenario
 
 #: Velocities closer than this times max(1, ‖v_closed‖ in rad/s) count as the same.
 AGREE_TOLERANCE = 1e-6

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..configuration import Configuration
-from ..costs import JointLimitCost, PostureCost
-from ..robot import Robot
-from ..scenario import Scenario
-from ..tasks import FrameTask, GradientTask
-from ._shared import circle_point, hard_limits, track_point
+from ...configuration import Configuration
+from ...costs import JointLimitCost, PostureCost
+from ...robot import Robot
+from ...tasks import FrameTask, GradientTask
+from ..helpers import circle_point, hard_limits, track_point
+from ..model import Scenario
 
 
 def build(

@@ -13,7 +13,7 @@ import warnings
 from importlib.util import find_spec
 from types import ModuleType
 
-from .exceptions import UnsupportedError
+from ..exceptions import UnsupportedError
 
 
 def import_failure(module: str, exc: ImportError) -> str:
@@ -36,11 +36,11 @@ def import_failure(module: str, exc: ImportError) -> str:
 REASON: str
 
 try:
-    from . import _kernel as _extension  # type: ignore[attr-defined]  # compiled, no stub
+    from .. import _kernel as _extension  # type: ignore[attr-defined]  # compiled, no stub
 except ImportError as _exc:  # pragma: no cover - depends on how taskqp was installed
     _extension = None
     _REASON = str(_exc)
-    REASON = import_failure(f"{__package__}._kernel", _exc)
+    REASON = import_failure("taskqp._kernel", _exc)
 else:
     _REASON = ""
     REASON = ""

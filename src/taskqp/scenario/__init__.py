@@ -18,29 +18,31 @@ The loop at step k (time ``t_k = k·dt``):
 ``update`` must therefore set targets as functions of ``t`` (calling it twice
 with the same ``t`` changes nothing).
 
-This module is the public face of the ``taskqp._scenario`` package, whose
-modules do one job each: ``model`` (what a scenario declares), ``loading``
-(files and built-in names), ``probes`` (what is measured of each task type),
-``run`` (the loop) and ``result`` (what a run recorded).
+The package's modules do one job each: ``model`` (what a scenario declares,
+and :func:`load_scenario`), ``loading`` (finding files and built-in names),
+``probes`` (what is measured of each task type), ``run`` (the loop),
+``result`` (what a run recorded), ``recording`` (a run saved to and read from
+a file), ``helpers`` (pieces that scenario files share) and ``builtin`` (the
+scenarios shipped with taskqp).
 """
 
-from ._scenario.loading import (
+from .loading import (
     BUILTIN_PACKAGE,
     DEFAULT_SCENARIO,
     build_parameters,
     builtin_scenarios,
-    load_scenario,
 )
-from ._scenario.model import (
+from .model import (
     CLOSED_FORM_METHODS,
     CLOSED_FORM_OPTIONS,
     Metric,
     Scenario,
     UnusedOptionsWarning,
+    load_scenario,
 )
-from ._scenario.probes import Channel, Measurement, task_measurements
-from ._scenario.result import JointLimits, RunResult
-from ._scenario.run import run_scenario
+from .probes import Channel, Measurement, task_measurements
+from .result import JointLimits, RunResult
+from .run import run_scenario
 
 __all__ = [
     "BUILTIN_PACKAGE",

@@ -17,7 +17,7 @@ meshes for example-robot-data models when they load, otherwise a stick figure
 made from the kinematic tree alone (a capsule per link), which works for any
 model, including the planar chains built in code.
 
-Targets and obstacles are drawn beside the robot (:mod:`taskqp.viewer_targets`).
+Targets and obstacles are drawn beside the robot (:mod:`taskqp.viewer.targets`).
 
 ``meshcat`` is imported only when a browser replay is asked for: ``import
 taskqp`` and ``replay(..., dry_run=True)`` never need it.
@@ -34,11 +34,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ScenarioError, UnsupportedError
-from .recording import load_recording
-from .robot import EXAMPLE_ROBOTS, Robot, example_robot_data_dir
-from .scenario import RunResult, Scenario, load_scenario
-from .viewer_targets import (
+from ..exceptions import ScenarioError, UnsupportedError
+from ..robot import EXAMPLE_ROBOTS, Robot, example_robot_data_dir
+from ..scenario import RunResult, Scenario, load_scenario
+from ..scenario.recording import load_recording
+from .targets import (
     TARGETS_NODE,
     TargetTracks,
     draw_targets,
@@ -196,8 +196,9 @@ def show(
     runs (or ``viewer`` lives); :func:`replay` waits for Ctrl-C.
 
     Args:
-        recording: A ``.npz`` written by ``--record`` / :func:`~taskqp.recording.save_recording`,
-            or a :class:`~taskqp.scenario.RunResult`.
+        recording: A ``.npz`` written by ``--record`` /
+            :func:`~taskqp.scenario.recording.save_recording`, or a
+            :class:`~taskqp.scenario.RunResult`.
         speed: Playback speed (1 = real time); the page's "timeScale" changes it too.
         viewer: An existing ``meshcat.Visualizer`` to draw in (default: start a server).
         sticks: Draw the stick figure even when the URDF's meshes are available
@@ -286,8 +287,9 @@ def replay(
     """Replay a recording in the browser until Ctrl-C; return the number of frames.
 
     Args:
-        recording: A ``.npz`` written by ``--record`` / :func:`~taskqp.recording.save_recording`,
-            or a :class:`~taskqp.scenario.RunResult`.
+        recording: A ``.npz`` written by ``--record`` /
+            :func:`~taskqp.scenario.recording.save_recording`, or a
+            :class:`~taskqp.scenario.RunResult`.
         dry_run: Rebuild the robot, its geometry and the targets and place them at
             every frame, without meshcat or a browser.
         speed: Playback speed (1 = real time).

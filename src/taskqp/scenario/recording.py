@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ScenarioError
-from .scenario import Channel, JointLimits, RunResult
+from ..exceptions import ScenarioError
+from .probes import Channel
+from .result import JointLimits, RunResult
 
 #: Bumped when the layout changes; older files are refused with a clear message.
 FORMAT_VERSION = 1

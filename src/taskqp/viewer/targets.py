@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .configuration import Configuration
-from .exceptions import UnsupportedError
-from .obstacles import Box, Capsule, ConvexMesh, Cylinder, HalfSpace, Obstacle, Sphere
-from .scenario import RunResult, Scenario
-from .tasks import CollisionAvoidanceTask, ComBoxTask, ComTask, FrameTask
+from ..collision.obstacles import Box, Capsule, ConvexMesh, Cylinder, HalfSpace, Obstacle, Sphere
+from ..configuration import Configuration
+from ..exceptions import UnsupportedError
+from ..scenario import RunResult, Scenario
+from ..tasks import CollisionAvoidanceTask, ComBoxTask, ComTask, FrameTask
 
 #: Length of a target triad's axes (m).
 TRIAD_SCALE = 0.08

@@ -10,17 +10,16 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ScenarioError, TaskqpError
-from .model import Scenario
 
 #: Package holding the scenarios that ship with taskqp (the default among them).
-BUILTIN_PACKAGE = "taskqp.scenarios"
+BUILTIN_PACKAGE = "taskqp.scenario.builtin"
 #: Scenario run by ``taskqp demo``.
 DEFAULT_SCENARIO = "planar_arm"
 
 
 def builtin_scenarios() -> list[str]:
     """Names of the scenarios shipped inside the package."""
-    folder = Path(__file__).resolve().parents[1] / "scenarios"
+    folder = Path(__file__).resolve().parent / "builtin"
     return sorted(p.stem for p in folder.glob("*.py") if not p.stem.startswith("_"))
 
 
@@ -93,19 +92,21 @@ def _check_params(build: Callable[..., Any], params: dict[str, Any], source: str
         )
 
 
-def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
-    """Load and build a scenario.
+def build_from(ref: str | Path | None, params: dict[str, Any]) -> tuple[Any, str]:
+    """What the ``build()`` of scenario ``ref`` returns, and where it came from.
+
+    :func:`~taskqp.load_scenario` (next to :class:`~taskqp.Scenario`, whose
+    ``rebuild`` calls it) checks that a scenario came back: this module knows no
+    scenario type, so the model imports it and not the other way round.
 
     Args:
-        ref: A path to a ``.py`` file, a built-in name (see :func:`builtin_scenarios`),
-            or a name found as ``tasks/<name>.py`` in the current folder.
-            None loads the default scenario.
-        params: Keyword arguments passed to the file's ``build()``.
+        ref: A path to a ``.py`` file, a built-in name, ``tasks/<name>.py``'s name,
+            or None (the default scenario).
+        params: Keyword arguments for ``build()``.
 
     Raises:
-        ScenarioError: the file is missing, fails to import, has no ``build()``,
-            ``params`` names a parameter ``build()`` does not have (the message
-            lists those it has), or ``build()`` does not return a :class:`Scenario`.
+        ScenarioError: the file is missing or fails to import, has no ``build()``,
+            or ``params`` names a parameter ``build()`` does not have.
     """
     ref = DEFAULT_SCENARIO if ref is None else str(ref)
     module, source = _resolve(ref)
@@ -117,18 +118,8 @@ def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
         )
     _check_params(build, params, source)
     try:
-        scenario = build(**params)
+        return build(**params), source
     except TaskqpError:
         raise
     except TypeError as exc:
         raise ScenarioError(f"scenario {source!r}: build({params or ''}) failed: {exc}") from exc
-    if not isinstance(scenario, Scenario):
-        raise ScenarioError(
-            f"build() of scenario {source!r} returned {type(scenario).__name__}, "
-            "not a taskqp.Scenario"
-        )
-    scenario.source = source
-    scenario.build_params = dict(params)
-    return scenario
-
-

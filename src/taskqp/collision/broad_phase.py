@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from . import kernel
+from .. import kernel
 
 #: The rotation block's entries in a flattened 4x4 homogeneous matrix.
 _ROTATION_ENTRIES = np.zeros(16)

@@ -35,7 +35,7 @@ class _UsageError(Exception):
 
 
 def _version() -> str:
-    from . import __version__
+    from .. import __version__
 
     return __version__
 
@@ -47,13 +47,13 @@ def _console(stderr: bool = False) -> Any:
 
 
 def _solver_names() -> list[str]:
-    from .backends import available_solvers
+    from ..backends import available_solvers
 
     return available_solvers()
 
 
 def _check_method(method: str | None) -> None:
-    from .solve import METHODS
+    from ..solve import METHODS
 
     if method is not None and method not in METHODS:
         raise _UsageError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
@@ -62,12 +62,12 @@ def _check_method(method: str | None) -> None:
 def _check_solver(solver: str | None) -> None:
     if solver is None:
         return
-    from .backends.registry import backend_entry
+    from ..backends.registry import backend_entry
 
     names = _solver_names()
     entry = backend_entry(solver)  # also finds aliases ("proxsuite")
     if solver.lower() not in names and (entry is None or not entry.installed()):
-        from .backends import install_hint
+        from ..backends import install_hint
 
         raise _UsageError(
             f"unknown or uninstalled solver {solver!r}; installed: {', '.join(names)} "
@@ -102,8 +102,8 @@ def _params(items: Sequence[str] | None) -> dict[str, Any]:
 
 
 def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
+    from ..scenario import CLOSED_FORM_METHODS, load_scenario, run_scenario
     from .reporting import print_summary
-    from .scenario import CLOSED_FORM_METHODS, load_scenario, run_scenario
 
     _check_method(args.method)
     _check_solver(args.solver)
@@ -133,7 +133,7 @@ def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
         plot_run(result, args.plot)
         out.print(f"plot written to {args.plot}")
     if args.record:
-        from .recording import save_recording
+        from ..scenario.recording import save_recording
 
         save_recording(result, args.record)
         out.print(f"recording written to {args.record} (replay: taskqp view {args.record})")
@@ -177,9 +177,9 @@ def _compare(args: argparse.Namespace) -> int:
 def _solvers(args: argparse.Namespace) -> int:
     from rich.table import Table
 
-    from .backends import DEFAULT_BACKEND
-    from .backends.registry import backend_entry
-    from .compiled_status import versions
+    from ..backends import DEFAULT_BACKEND
+    from ..backends.registry import backend_entry
+    from ..kernel.status import versions
 
     table = Table(title="QP backends installed here (use with --solver)", title_justify="left")
     table.add_column("name")
@@ -199,7 +199,7 @@ def _solvers(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .compiled_status import versions
+    from ..kernel.status import versions
 
     out = _console()
     for name, version in versions().items():
@@ -209,7 +209,7 @@ def _info(args: argparse.Namespace) -> int:
 
 def _compiled_report(out: Any, require: bool) -> int:
     """Say whether each compiled path is in use and why not; ``require``: fail if one is not."""
-    from .compiled_status import compiled_paths, describe
+    from ..kernel.status import compiled_paths, describe
 
     paths = compiled_paths()
     out.print("compiled paths:")
@@ -227,7 +227,7 @@ def _compiled_report(out: Any, require: bool) -> int:
 
 
 def _scenarios() -> int:
-    from .scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
+    from ..scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
 
     out = _console()
     for name in builtin_scenarios():
@@ -242,7 +242,7 @@ def _scenarios() -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from .viewer import replay
+    from ..viewer import replay
 
     frames = replay(args.recording, dry_run=args.dry_run, speed=args.speed, sticks=args.sticks)
     if args.dry_run:
@@ -251,7 +251,7 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _reach(args: argparse.Namespace) -> int:
-    from .ik.reach import GridAxis, reach_setup, reachability_map
+    from ..ik.reach import GridAxis, reach_setup, reachability_map
 
     _check_output(args.out, ".npz")
     _check_output(args.plot, ".png")
@@ -277,7 +277,7 @@ def _reach(args: argparse.Namespace) -> int:
     if args.restarts is not None:
         options["max_restarts"] = args.restarts
     if args.tolerance is not None:
-        from .ik.goals import DEFAULT_TOLERANCE
+        from ..ik.goals import DEFAULT_TOLERANCE
 
         options["tolerance"] = (args.tolerance, DEFAULT_TOLERANCE[1])
     out = _console()
@@ -410,17 +410,31 @@ def _parser() -> argparse.ArgumentParser:
     reach.add_argument("target", help="robot name (example-robot-data, planar, planar:N), "
                        "scenario file or built-in scenario")  # fmt: skip
     reach.add_argument("--frame", required=True, help="the frame that reaches")
-    reach.add_argument("--grid", nargs=2, required=True, metavar="AXIS=LO:HI:N",
-                       help="two world axes of the slice (m), e.g. x=-0.8:0.8:41 z=0:1.2:31")
-    reach.add_argument("--at", metavar="AXIS=VALUE",
-                       help="the third axis' value (m); default the frame's at the start")
-    reach.add_argument("--orientation", action="store_true",
-                       help="keep the frame's start orientation (default: position only)")
+    reach.add_argument(
+        "--grid",
+        nargs=2,
+        required=True,
+        metavar="AXIS=LO:HI:N",
+        help="two world axes of the slice (m), e.g. x=-0.8:0.8:41 z=0:1.2:31",
+    )
+    reach.add_argument(
+        "--at",
+        metavar="AXIS=VALUE",
+        help="the third axis' value (m); default the frame's at the start",
+    )
+    reach.add_argument(
+        "--orientation",
+        action="store_true",
+        help="keep the frame's start orientation (default: position only)",
+    )
     reach.add_argument("--out", default="reach.npz", metavar="FILE.npz")
     reach.add_argument("--plot", default="reach.png", metavar="FILE.png")
     reach.add_argument("--workers", type=int, default=1, help="local processes (default 1)")
-    reach.add_argument("--ray", metavar="ADDRESS",
-                       help="run on Ray: 'local' starts it here, else ray://HOST:PORT or auto")
+    reach.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        help="run on Ray: 'local' starts it here, else ray://HOST:PORT or auto",
+    )
     reach.add_argument("--seed", type=int, default=0, help="seed of the random restarts")
     reach.add_argument("--iterations", type=int, help="IK iteration budget per point")
     reach.add_argument("--restarts", type=int, help="random restarts per point")
@@ -430,7 +444,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``taskqp`` console script; returns the exit status."""
-    from .exceptions import TaskqpError
+    from ..exceptions import TaskqpError
 
     parser = _parser()
     args = parser.parse_args(argv)

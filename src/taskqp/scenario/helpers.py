@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..configuration import Configuration
-from ..scenario import Metric
 from ..tasks import FrameTask
+from .model import Metric
 
 
 def circle_point(

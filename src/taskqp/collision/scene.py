@@ -1,10 +1,10 @@
 """The collision scene behind CollisionAvoidanceTask: shapes, broad phase, signed distances.
 
-The robot's convex geometry (:func:`taskqp.collision_geometry.convex_collision_model`)
+The robot's convex geometry (:func:`taskqp.collision.geometry.convex_collision_model`)
 and the obstacles live in one ``pin.GeometryModel``. Each step the scene places
 them, bounds every pair's distance from below without a query (bounding balls,
 a half-space's plane, and the last known bound less how far the shapes can
-have moved since: :mod:`taskqp.broad_phase`), asks coal for the exact signed
+have moved since: :mod:`taskqp.collision.broad_phase`), asks coal for the exact signed
 distance of the pairs whose bound is inside the influence distance only, and
 hands back their distances,
 nearest points and normals (:class:`PairDistance`). The damper's rows are the
@@ -20,11 +20,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from . import collision_kernel
+from ..exceptions import InvalidInputError, SolverError
+from ..kernel import collision as collision_kernel
 from .broad_phase import make_broad_phase
-from .collision_geometry import convex_collision_model
 from .damper_rows import write_damper_rows
-from .exceptions import InvalidInputError, SolverError
+from .geometry import convex_collision_model
 from .obstacles import HalfSpace, Obstacle
 
 
@@ -79,7 +79,7 @@ class CollisionScene:
         self_collision: Include the robot's self-collision pairs.
         geometries: Robot geometries (or links) paired with the obstacles (None: all).
         ignore: Pairs of names to leave out.
-        compiled: Step the scene in C++ (:mod:`taskqp.collision_kernel`): None (default)
+        compiled: Step the scene in C++ (:mod:`taskqp.kernel.collision`): None (default)
             when this install can, False to query coal through pinocchio. It falls
             back to pinocchio for a shape the compiled scene does not build.
     """
@@ -205,7 +205,7 @@ class CollisionScene:
         # Ball radii of every geometry, obstacles after the robot's (+inf for a
         # half-space: its pairs use the plane instead).
         radii_all = np.concatenate([self.radii, [o.bounding_ball()[1] for o in self.obstacles]])
-        # The compiled scene (coal in C++, taskqp.collision_kernel) when this install has
+        # The compiled scene (coal in C++, taskqp.kernel.collision) when this install has
         # it and it builds every shape; else queries through pinocchio and the broad phase.
         if compiled is None:
             compiled = collision_kernel.available()

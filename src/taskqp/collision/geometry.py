@@ -25,7 +25,7 @@ from typing import Any
 
 import pinocchio as pin
 
-from .exceptions import RobotNotFoundError
+from ..exceptions import RobotNotFoundError
 
 
 def load_collision_model(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,6 +16,7 @@ from ..robot import Robot
 from ..solve import METHODS, Solver
 from ..stack import Stack
 from ..tasks.task import BaseTask
+from .loading import build_from
 
 #: Closed-form methods: they ignore hard limits, and constraints become their top level.
 CLOSED_FORM_METHODS = ("nullspace", "nullspace_successive")
@@ -151,8 +153,6 @@ class Scenario:
                 f"scenario {self.name!r} was not loaded with load_scenario(); "
                 "build a fresh one yourself"
             )
-        from .loading import load_scenario
-
         return load_scenario(self.source, **self.build_params)
 
     def make_solver(self, method: str, solver: str | None = None, damping: bool = True) -> Solver:
@@ -198,3 +198,26 @@ class Scenario:
         )
 
 
+def load_scenario(ref: str | Path | None = None, **params: Any) -> Scenario:
+    """Load and build a scenario.
+
+    Args:
+        ref: A path to a ``.py`` file, a built-in name (see
+            :func:`~taskqp.scenario.builtin_scenarios`), or a name found as
+            ``tasks/<name>.py`` in the current folder. None loads the default scenario.
+        params: Keyword arguments passed to the file's ``build()``.
+
+    Raises:
+        ScenarioError: the file is missing, fails to import, has no ``build()``,
+            ``params`` names a parameter ``build()`` does not have (the message
+            lists those it has), or ``build()`` does not return a :class:`Scenario`.
+    """
+    scenario, source = build_from(ref, params)
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(
+            f"build() of scenario {source!r} returned {type(scenario).__name__}, "
+            "not a taskqp.Scenario"
+        )
+    scenario.source = source
+    scenario.build_params = dict(params)
+    return scenario

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..configuration import Configuration
-from ..costs import JointLimitCost
-from ..robot import Robot
-from ..scenario import Scenario
-from ..tasks import FrameTask, GradientTask
-from ._shared import hard_limits, track_point
+from ...configuration import Configuration
+from ...costs import JointLimitCost
+from ...robot import Robot
+from ...tasks import FrameTask, GradientTask
+from ..helpers import hard_limits, track_point
+from ..model import Scenario
 
 #: Joint range of the arm (rad).
 Q_LIMIT = 1.2

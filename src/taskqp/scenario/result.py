@@ -151,5 +151,3 @@ def _worst(margins: np.ndarray, names: list[str]) -> tuple[float, str]:
         return float("inf"), ""
     flat = int(np.argmin(margins))
     return float(margins.flat[flat]), names[flat % margins.shape[1]]
-
-

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import InvalidInputError
-from .scenario import RunResult
+from ..exceptions import InvalidInputError
+from ..scenario import RunResult
 
 _FLOOR = 1e-12  # smallest value a log axis is asked to show
 #: A joint is named in the legend when it comes this close to a limit (fraction of its range).

@@ -26,8 +26,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from ._validation import as_finite_vector
-from .exceptions import InvalidInputError, ShapeError
+from .._validation import as_finite_vector
+from ..exceptions import InvalidInputError, ShapeError
 
 
 def _as_pose(pose: Any, what: str) -> pin.SE3:

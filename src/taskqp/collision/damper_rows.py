@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kernel
+from .. import kernel
 
 #: Component orders for a row-wise cross product: (a × b)ᵢ = a₍ᵢ₊₁₎ b₍ᵢ₊₂₎ − a₍ᵢ₊₂₎ b₍ᵢ₊₁₎.
 _NEXT = np.array([1, 2, 0])

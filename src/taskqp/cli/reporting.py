@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import RunResult
+from ..scenario import RunResult
 
 _PREFIXES = ((1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n"))
 #: Width of the tables when the output is neither a terminal nor sized by ``COLUMNS``

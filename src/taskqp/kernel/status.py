@@ -5,7 +5,7 @@ same results when it cannot be used:
 
 * the step (``taskqp._kernel``, :mod:`taskqp.kernel`): the cascade, the
   weighted QP, frame rows, the broad phase;
-* the collision scene (``taskqp._collision``, :mod:`taskqp.collision_kernel`):
+* the collision scene (``taskqp._collision``, :mod:`taskqp.kernel.collision`):
   coal distances and damper rows in C++, only with the coal it was built against.
 
 ``taskqp solvers`` and ``taskqp info`` print :func:`compiled_paths` and
@@ -33,7 +33,8 @@ class CompiledPath:
 
 def compiled_paths() -> list[CompiledPath]:
     """The step kernel and the collision scene, in that order."""
-    from . import collision_kernel, kernel
+    from .. import kernel
+    from . import collision as collision_kernel
 
     return [
         CompiledPath("step", "taskqp._kernel", kernel.available(), kernel.reason()),
@@ -56,7 +57,8 @@ def versions() -> dict[str, str]:
     import numpy
     import pinocchio
 
-    from . import __version__, collision_kernel
+    from .. import __version__
+    from . import collision as collision_kernel
 
     out = {
         "taskqp": __version__,

@@ -1,1 +1,0 @@
-"""The modules behind :mod:`taskqp.scenario` (import from there)."""
