@@ -81,7 +81,7 @@ def test_import_taskqp_imports_no_other_module_of_its_own_nor_pinocchio():
 
 def test_the_core_names_load_without_scipy_plots_ik_or_optional_solvers():
     loaded = _loaded_after("import taskqp as tq\n" + "".join(f"tq.{name}\n" for name in CORE_NAMES))
-    assert {"taskqp.solve", "taskqp.robot", "pinocchio"} <= loaded  # the names did load
+    assert {"taskqp.solver", "taskqp.robot", "pinocchio"} <= loaded  # the names did load
     assert _heavy(loaded) == []
 
 
@@ -99,7 +99,7 @@ def test_version_and_help_import_neither_pinocchio_nor_the_solvers(argv):
         assert out.getvalue().strip(), "nothing printed"
         """
     )
-    assert "pinocchio" not in loaded and "taskqp.solve" not in loaded
+    assert "pinocchio" not in loaded and "taskqp.solver" not in loaded
     assert _heavy(loaded) == []
 
 
@@ -132,11 +132,11 @@ def test_import_taskqp_testing_works_first_and_binds_the_attribute():
 
 
 def test_solve_stays_the_function_when_its_module_is_imported_first():
-    """``tq.Solver`` imports the submodule ``taskqp.solve``; ``tq.solve`` is still the function."""
+    """``tq.Solver`` imports the submodule ``taskqp.solver``; ``tq.solve`` is the function."""
     _loaded_after(
         """
         import types
-        from taskqp.solve import Solver
+        from taskqp.solver import Solver
         import taskqp as tq
         assert tq.Solver is Solver
         assert isinstance(tq.solve, types.FunctionType), tq.solve

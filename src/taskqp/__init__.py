@@ -12,8 +12,6 @@ part do not pay for pinocchio, scipy, the QP solvers or the IK engines.
 from __future__ import annotations
 
 import importlib
-import sys
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.2.0"
@@ -46,7 +44,7 @@ _HOMES: dict[str, str] = {
     **dict.fromkeys(
         ("Metric", "RunResult", "Scenario", "load_scenario", "run_scenario"), ".scenario"
     ),
-    **dict.fromkeys(("METHODS", "Solver", "solve"), ".solve"),
+    **dict.fromkeys(("METHODS", "Solver", "solve"), ".solver"),
     **dict.fromkeys(("Level", "Stack"), ".stack"),
     **dict.fromkeys(
         (
@@ -92,7 +90,7 @@ if TYPE_CHECKING:  # what the names are, for mypy and editors; at run time __get
     )
     from .robot import EXAMPLE_ROBOTS, Robot
     from .scenario import Metric, RunResult, Scenario, load_scenario, run_scenario
-    from .solve import METHODS, Solver, solve
+    from .solver import METHODS, Solver, solve
     from .stack import Level, Stack
     from .tasks import (
         BaseTask,
@@ -139,23 +137,6 @@ if not TYPE_CHECKING:  # hidden from mypy, which would otherwise accept any `tq.
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
-
-class _Package(ModuleType):
-    """This package's module type: ``tq.solve`` stays the function.
-
-    Importing the submodule ``taskqp.solve`` (``tq.Solver`` does) makes the
-    import system bind the module as this package's attribute ``solve``; with
-    the names loaded lazily that would hide the function, so that one binding
-    is dropped (the module stays in ``sys.modules``, where imports find it).
-    """
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name == "solve" and isinstance(value, ModuleType):
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package
 
 __all__ = [
     "EXAMPLE_ROBOTS",

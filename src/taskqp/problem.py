@@ -39,7 +39,7 @@ from .exceptions import StackError
 from .formulations.hard import HardSet
 from .formulations.rows import rows_of
 from .frame_rows import FrameBatch, batchable
-from .limits.box import Box, combine_limits, precedence_order
+from .limits.box import VelocityBox, combine_limits, precedence_order
 from .stack import Stack
 from .tasks.frame import FrameTask
 from .tasks.task import (
@@ -144,7 +144,7 @@ class ProblemLayout:
         self.limits = list(limits)
         self._order = precedence_order(self.limits)
         self.nv = int(configuration.nv)
-        self.box: Box | None = None
+        self.box: VelocityBox | None = None
         self._compile(configuration, dt)
 
     # ------------------------------------------------------------ compile

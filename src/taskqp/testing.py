@@ -129,7 +129,7 @@ def compare(
             works with inequality tasks, limits and hard inequality constraints.
     """
     from .exceptions import UnsupportedError
-    from .solve import Solver
+    from .solver import Solver
 
     stack = as_stack(stack)
     cfg = as_configuration(configuration)

@@ -53,7 +53,7 @@ def _solver_names() -> list[str]:
 
 
 def _check_method(method: str | None) -> None:
-    from ..solve import METHODS
+    from ..solver import METHODS
 
     if method is not None and method not in METHODS:
         raise _UsageError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")

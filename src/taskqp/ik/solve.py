@@ -28,7 +28,7 @@ from ..configuration import Configuration
 from ..exceptions import InvalidInputError, SolverError, WrongTypeError
 from ..limits import ConfigurationLimit, VelocityLimit
 from ..robot import Robot
-from ..solve import Solver
+from ..solver import Solver
 from ..stack import Stack, as_stack
 from ..tasks.task import BaseTask
 from .goals import DEFAULT_TOLERANCE, Goal, Tolerance, level_residuals, select_goals

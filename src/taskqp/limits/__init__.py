@@ -6,17 +6,17 @@ configuration (see :mod:`taskqp.limits.box`).
 """
 
 from .acceleration import AccelerationLimit
-from .box import Box, velocity_box
+from .box import VelocityBox, velocity_box
 from .configuration import ConfigurationLimit, OutsideLimitsWarning
 from .limit import Limit
 from .velocity import VelocityLimit
 
 __all__ = [
     "AccelerationLimit",
-    "Box",
     "ConfigurationLimit",
     "Limit",
     "OutsideLimitsWarning",
+    "VelocityBox",
     "VelocityLimit",
     "velocity_box",
 ]

@@ -40,7 +40,7 @@ class _Sources(Sequence):
     """Read-only sequence: the name of the limit that set each side of the box (None if free).
 
     Stores the winning limit's position per index; names are only made when
-    someone reads them (messages, :meth:`Box.active`), not on every step.
+    someone reads them (messages, :meth:`VelocityBox.active`), not on every step.
     """
 
     def __init__(self, winner: np.ndarray, limits: Sequence[Limit]) -> None:
@@ -66,7 +66,7 @@ class _Sources(Sequence):
 
 
 @dataclass
-class Box:
+class VelocityBox:
     """``lower ≤ v ≤ upper`` (size nv, ±inf where free) and which limit set each side.
 
     Attributes:
@@ -125,8 +125,10 @@ def _name(limit: Limit, index: int) -> str:
     return limit.name or f"{type(limit).__name__}#{index}"
 
 
-def velocity_box(limits: Iterable[Limit], configuration: AnyConfiguration, dt: float) -> Box:
-    """Combine ``limits`` at ``configuration`` into one :class:`Box` (see the module rule).
+def velocity_box(
+    limits: Iterable[Limit], configuration: AnyConfiguration, dt: float
+) -> VelocityBox:
+    """Combine ``limits`` at ``configuration`` into one :class:`VelocityBox` (see the module rule).
 
     Raises:
         LimitError: a limit returned bounds of the wrong size, NaN, or lower > upper.
@@ -181,7 +183,7 @@ def combine_limits(
     limits: Sequence[Limit],
     configuration: AnyConfiguration,
     dt: float,
-) -> Box:
+) -> VelocityBox:
     """:func:`velocity_box` for limits already put in order by :func:`precedence_order`."""
     nv = configuration.nv
     lower: np.ndarray | None = None
@@ -216,7 +218,7 @@ def combine_limits(
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
     elif len(parts) == 1:
         lower, upper = lower.copy(), upper.copy()  # the limit's own arrays stay in `parts`
-    return Box(lower, upper, parts, limits)
+    return VelocityBox(lower, upper, parts, limits)
 
 
 def _clip_into(

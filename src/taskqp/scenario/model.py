@@ -13,7 +13,7 @@ import numpy as np
 from ..configuration import Configuration
 from ..exceptions import ScenarioError
 from ..robot import Robot
-from ..solve import METHODS, Solver
+from ..solver import METHODS, Solver
 from ..stack import Stack
 from ..tasks.task import BaseTask
 from .loading import build_from

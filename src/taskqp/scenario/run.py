@@ -9,7 +9,7 @@ import numpy as np
 
 from ..configuration import Configuration
 from ..exceptions import ScenarioError, SolverError
-from ..solve import Solver
+from ..solver import Solver
 from .model import CLOSED_FORM_METHODS, Scenario
 from .probes import Channel, task_measurements
 from .result import JointLimits, RunResult
