@@ -9,8 +9,8 @@
 // and a pair's row is wᵀ J^W on the columns that move the second shape only, minus
 // those that move the first only (support_difference: +1, −1 or 0 per column).
 //
-// The compiled twin of the rows in taskqp/tasks/collision.py (the reference the
-// tests hold it to).
+// The compiled twin of damper_rows() in taskqp/collision/damper_rows.py (the
+// reference the tests hold it to).
 #pragma once
 
 #include <Eigen/Dense>

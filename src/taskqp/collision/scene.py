@@ -4,11 +4,11 @@ The robot's convex geometry (:func:`taskqp.collision.geometry.convex_collision_m
 and the obstacles live in one ``pin.GeometryModel``. Each step the scene places
 them, bounds every pair's distance from below without a query (bounding balls,
 a half-space's plane, and the last known bound less how far the shapes can
-have moved since: :mod:`taskqp.collision.broad_phase`), asks coal for the exact signed
-distance of the pairs whose bound is inside the influence distance only, and
-hands back their distances,
-nearest points and normals (:class:`PairDistance`). The damper's rows are the
-task's (:mod:`taskqp.tasks.collision`).
+have moved since: :mod:`taskqp.collision.broad_phase`), asks coal for the exact
+signed distance of the pairs whose bound is inside the influence distance only,
+and hands back their distances, nearest points and normals (:class:`PairDistance`).
+The damper's rows come from :mod:`taskqp.collision.damper_rows`; the task that
+uses the scene is :mod:`taskqp.tasks.collision`.
 """
 
 from __future__ import annotations
