@@ -64,25 +64,6 @@ def contenders(problem: pb.Problem, quick: bool = False, log=print) -> list[harn
     return out
 
 
-def compare(
-    problem: pb.Problem,
-    steps: int,
-    warmup: int,
-    rounds: int,
-    split_steps: int,
-    check_every: int,
-    quick: bool = False,
-    check_steps: int = 1000,
-    log=print,
-    runners: list[harness.Runner] | None = None,
-) -> dict:
-    """:func:`contest.compare` with every contender (default: :func:`contenders`)."""
-    runners = contenders(problem, quick, log) if runners is None else runners
-    return contest.compare(
-        problem, steps, warmup, rounds, split_steps, check_every, runners, check_steps, log
-    )
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
@@ -98,8 +79,14 @@ def main(argv: list[str] | None = None) -> None:
     if args.problems:
         chosen = [p for p in chosen if p.name in args.problems]
     results = [
-        compare(
-            p, args.steps, args.warmup, args.rounds, args.split_steps, args.check_every, args.quick
+        contest.compare(
+            p,
+            args.steps,
+            args.warmup,
+            args.rounds,
+            args.split_steps,
+            args.check_every,
+            contenders(p, args.quick),
         )
         for p in chosen
     ]

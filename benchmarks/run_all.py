@@ -273,14 +273,14 @@ def main(argv: list[str] | None = None) -> None:
     # OSQP's C library prints "Polishing not needed" even with verbose off; keep stdout clean.
     with harness.c_stdout_to_devnull():
         results = [
-            compare_pink.compare(
+            contest.compare(
                 p,
                 args.steps,
                 args.warmup,
                 args.rounds,
                 args.split_steps,
                 args.check_every,
-                args.quick,
+                compare_pink.contenders(p, args.quick, log),
                 args.check_steps,
                 log=log,
             )
