@@ -78,18 +78,8 @@ def main(argv: list[str] | None = None) -> None:
     chosen = pb.comparison_problems()
     if args.problems:
         chosen = [p for p in chosen if p.name in args.problems]
-    results = [
-        contest.compare(
-            p,
-            args.steps,
-            args.warmup,
-            args.rounds,
-            args.split_steps,
-            args.check_every,
-            contenders(p, args.quick),
-        )
-        for p in chosen
-    ]
+    counts = (args.steps, args.warmup, args.rounds, args.split_steps, args.check_every)
+    results = [contest.compare(p, *counts, contenders(p, args.quick)) for p in chosen]
     if args.json:
         args.json.write_text(json.dumps(results, indent=1))
     from report import comparison_markdown
