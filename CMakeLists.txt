@@ -1,7 +1,12 @@
 # The compiled kernel of taskqp: the lexicographic cascade, the weighted QP and
 # a dense Goldfarb-Idnani QP solver, in C++17 with Eigen, bound with nanobind.
 # Built by scikit-build-core from pip-only build requirements (pyproject.toml).
-cmake_minimum_required(VERSION 3.18...3.31)
+#
+# pyproject.toml keeps the build directory (build/<wheel tag>), so a second
+# `pip install` (another extra, an editable install after a plain one) only
+# recompiles what changed; see docs/guides/building.rst.
+# 3.21: file(COPY_FILE ... ONLY_IF_DIFFERENT), for the header mirrors below.
+cmake_minimum_required(VERSION 3.21...3.31)
 project(${SKBUILD_PROJECT_NAME} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -10,23 +15,96 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# ccache, when the machine has it, makes a build in a fresh clone or after
+# `git clean` cheap too. Paths are hashed relative to the source tree, so two
+# clones share the cache. -C cmake.define.TASKQP_CCACHE=OFF turns it off.
+option(TASKQP_CCACHE "Compile through ccache when it is found" ON)
+# (env, not cmake -E env: a cmake from PyPI moves with the build environment, and a
+# changed compile command would recompile everything.)
+find_program(TASKQP_CCACHE_PROGRAM ccache)
+find_program(TASKQP_ENV_PROGRAM env)
+if(TASKQP_CCACHE AND TASKQP_CCACHE_PROGRAM AND TASKQP_ENV_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER
+      "${TASKQP_ENV_PROGRAM};CCACHE_BASEDIR=${CMAKE_SOURCE_DIR};${TASKQP_CCACHE_PROGRAM}")
+  message(STATUS "taskqp: compiling through ${TASKQP_CCACHE_PROGRAM}")
+endif()
+
+# pip builds in a fresh temporary environment each time, so the headers of the
+# build requirements (Eigen, nanobind) sit at a new path with new time stamps on
+# every install, and a kept build directory would still recompile every file.
+# They are mirrored into the build directory instead: a file is rewritten only
+# when its content differs (so a new Eigen is still rebuilt against), and a file
+# gone from the source is removed from the mirror.
+function(taskqp_mirror src dst)
+  file(GLOB_RECURSE _wanted RELATIVE "${src}" "${src}/*")
+  list(FILTER _wanted EXCLUDE REGEX "__pycache__")
+  file(GLOB_RECURSE _stale RELATIVE "${dst}" "${dst}/*")
+  if(_wanted)
+    list(REMOVE_ITEM _stale ${_wanted})
+  endif()
+  foreach(_file IN LISTS _stale)
+    file(REMOVE "${dst}/${_file}")
+  endforeach()
+  foreach(_file IN LISTS _wanted)
+    get_filename_component(_dir "${dst}/${_file}" DIRECTORY)
+    file(MAKE_DIRECTORY "${_dir}")
+    file(COPY_FILE "${src}/${_file}" "${dst}/${_file}" ONLY_IF_DIFFERENT)
+  endforeach()
+endfunction()
+set(TASKQP_DEPS "${CMAKE_BINARY_DIR}/deps")
+
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 execute_process(
-  COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
-  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
+  COMMAND "${Python_EXECUTABLE}" -c "import nanobind, os; print(os.path.dirname(nanobind.__file__))"
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE _nanobind_dir COMMAND_ERROR_IS_FATAL ANY)
+taskqp_mirror("${_nanobind_dir}" "${TASKQP_DEPS}/nanobind")
+set(nanobind_DIR "${TASKQP_DEPS}/nanobind/cmake" CACHE PATH "nanobind's CMake files (mirrored)" FORCE)
 find_package(nanobind CONFIG REQUIRED)
 
 # Eigen's headers: the cmeel-eigen wheel of the build environment (a build
-# requirement), else an Eigen the system provides.
+# requirement), mirrored with its CMake files (coal's CMake package asks for
+# Eigen3 too), else an Eigen the system provides.
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c
-    "import os, sys; print(next((os.path.join(p, 'cmeel.prefix', 'include', 'eigen3') for p in sys.path if os.path.isfile(os.path.join(p, 'cmeel.prefix', 'include', 'eigen3', 'Eigen', 'Core'))), ''))"
-  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE TASKQP_EIGEN_DIR)
-if(TASKQP_EIGEN_DIR STREQUAL "")
-  find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-  get_target_property(TASKQP_EIGEN_DIR Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+    "import os, sys; print(next((os.path.join(p, 'cmeel.prefix') for p in sys.path if os.path.isfile(os.path.join(p, 'cmeel.prefix', 'include', 'eigen3', 'Eigen', 'Core'))), ''))"
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE _eigen_prefix)
+if(NOT _eigen_prefix STREQUAL "")
+  taskqp_mirror("${_eigen_prefix}/include/eigen3" "${TASKQP_DEPS}/eigen/include/eigen3")
+  taskqp_mirror("${_eigen_prefix}/share/eigen3/cmake" "${TASKQP_DEPS}/eigen/share/eigen3/cmake")
+  set(Eigen3_DIR "${TASKQP_DEPS}/eigen/share/eigen3/cmake" CACHE PATH "Eigen's CMake files (mirrored)" FORCE)
 endif()
-message(STATUS "taskqp: Eigen headers from ${TASKQP_EIGEN_DIR}")
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+get_target_property(TASKQP_EIGEN_DIR Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+message(STATUS "taskqp: Eigen ${Eigen3_VERSION} headers from ${TASKQP_EIGEN_DIR}")
+
+# Small dense matrices: Eigen's run-time debug checks off, and by default the
+# build machine's own vector instructions (3x faster products at these sizes).
+# A wheel meant for other machines is built with -C cmake.define.TASKQP_NATIVE=OFF.
+option(TASKQP_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+set(TASKQP_CXX_FLAGS -O3)
+if(TASKQP_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native TASKQP_HAS_MARCH_NATIVE)
+  if(TASKQP_HAS_MARCH_NATIVE)
+    list(APPEND TASKQP_CXX_FLAGS -march=native)
+  endif()
+endif()
+
+# Every target of ours compiles with the same flags and definitions: nanobind's
+# own -Os comes first on the line, these win.
+function(taskqp_compile_like_kernel target)
+  target_include_directories(${target} SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
+  target_include_directories(${target} PRIVATE cpp)
+  target_compile_definitions(${target} PRIVATE EIGEN_NO_DEBUG)
+  target_compile_options(${target} PRIVATE ${TASKQP_CXX_FLAGS})
+endfunction()
+
+# The broad phase and the damper rows serve both modules: compiled once.
+add_library(taskqp_geometry OBJECT cpp/broad_phase.cpp cpp/damper_rows.cpp)
+set_target_properties(taskqp_geometry PROPERTIES
+  POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+taskqp_compile_like_kernel(taskqp_geometry)
+target_compile_definitions(taskqp_geometry PRIVATE EIGEN_MPL2_ONLY)
 
 nanobind_add_module(
   _kernel NB_STATIC
@@ -36,59 +114,40 @@ nanobind_add_module(
   cpp/cascade.cpp
   cpp/weighted.cpp
   cpp/se3.cpp
-  cpp/frame_rows.cpp
-  cpp/broad_phase.cpp
-  cpp/damper_rows.cpp)
-target_include_directories(_kernel SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
-target_include_directories(_kernel PRIVATE cpp)
-# Small dense matrices: Eigen's run-time debug checks off, and by default the
-# build machine's own vector instructions (3x faster products at these sizes).
-# A wheel meant for other machines is built with -C cmake.define.TASKQP_NATIVE=OFF.
-option(TASKQP_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
-target_compile_definitions(_kernel PRIVATE EIGEN_NO_DEBUG EIGEN_MPL2_ONLY)
-target_compile_options(_kernel PRIVATE -O3)
-if(TASKQP_NATIVE)
-  include(CheckCXXCompilerFlag)
-  check_cxx_compiler_flag(-march=native TASKQP_HAS_MARCH_NATIVE)
-  if(TASKQP_HAS_MARCH_NATIVE)
-    target_compile_options(_kernel PRIVATE -march=native)
-  endif()
-endif()
+  cpp/frame_rows.cpp)
+taskqp_compile_like_kernel(_kernel)
+target_compile_definitions(_kernel PRIVATE EIGEN_MPL2_ONLY)
+target_link_libraries(_kernel PRIVATE taskqp_geometry)
 install(TARGETS _kernel LIBRARY DESTINATION taskqp)
 
-# The compiled collision scene (cpp/collision/): a module of its own, linked to coal,
-# built when the build environment has coal's C++ library (the libcoal wheel, a build
-# requirement). At run time taskqp uses it only if the coal it imports is the version
-# it was built against (taskqp/collision_kernel.py); else the scene queries coal
-# through pinocchio.
+# The compiled collision scene (cpp/collision/): a module of its own, linked to
+# coal, built when coal's C++ library (the libcoal wheel) is at hand. It is built
+# against the libcoal and Boost of the environment it is installed into when that
+# has them (build_support/cmeel_prefix.py; the backend then does not even install
+# libcoal into the build environment), else against the build environment's. At
+# run time taskqp uses it only if the coal it imports is the version it was built
+# against (taskqp/collision_kernel.py); else the scene queries coal through pinocchio.
 execute_process(
-  COMMAND "${Python_EXECUTABLE}" -c
-    "import os, sys; print(next((os.path.join(p, 'cmeel.prefix') for p in sys.path if os.path.isfile(os.path.join(p, 'cmeel.prefix', 'lib', 'cmake', 'coal', 'coalConfig.cmake'))), ''))"
-  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE TASKQP_CMEEL_PREFIX)
-if(NOT TASKQP_CMEEL_PREFIX STREQUAL "")
-  list(APPEND CMAKE_PREFIX_PATH "${TASKQP_CMEEL_PREFIX}")
+  COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/build_support/cmeel_prefix.py" coal
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE _coal_found COMMAND_ERROR_IS_FATAL ANY)
+if(NOT _coal_found STREQUAL "")
+  list(GET _coal_found 0 TASKQP_CMEEL_PREFIX)
+  list(GET _coal_found 1 _coal_from)
+  list(PREPEND CMAKE_PREFIX_PATH "${TASKQP_CMEEL_PREFIX}")
   set(BOOST_ROOT "${TASKQP_CMEEL_PREFIX}")
-  find_package(coal CONFIG QUIET)
+  find_package(coal CONFIG QUIET PATHS "${TASKQP_CMEEL_PREFIX}" NO_DEFAULT_PATH)
 endif()
 if(coal_FOUND)
-  message(STATUS "taskqp: compiled collision scene against coal ${coal_VERSION} (${TASKQP_CMEEL_PREFIX})")
+  message(STATUS "taskqp: compiled collision scene against coal ${coal_VERSION} of the ${_coal_from} environment (${TASKQP_CMEEL_PREFIX})")
   nanobind_add_module(
     _collision NB_STATIC
     cpp/collision/bindings.cpp
-    cpp/collision/coal_scene.cpp
-    cpp/broad_phase.cpp
-    cpp/damper_rows.cpp)
-  target_include_directories(_collision SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
-  target_include_directories(_collision PRIVATE cpp)
-  target_link_libraries(_collision PRIVATE coal::coal)
-  target_compile_definitions(_collision PRIVATE EIGEN_NO_DEBUG)
-  target_compile_options(_collision PRIVATE -O3)
-  if(TASKQP_NATIVE AND TASKQP_HAS_MARCH_NATIVE)
-    target_compile_options(_collision PRIVATE -march=native)
-  endif()
+    cpp/collision/coal_scene.cpp)
+  taskqp_compile_like_kernel(_collision)
+  target_link_libraries(_collision PRIVATE taskqp_geometry coal::coal)
   # libcoal.so sits in site-packages/cmeel.prefix/lib, next to the taskqp package.
   set_target_properties(_collision PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
   install(TARGETS _collision LIBRARY DESTINATION taskqp)
 else()
-  message(STATUS "taskqp: no coal C++ library in the build environment; the collision scene queries coal through pinocchio")
+  message(STATUS "taskqp: no coal C++ library in the target or build environment; the collision scene queries coal through pinocchio")
 endif()
