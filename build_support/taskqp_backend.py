@@ -2,26 +2,19 @@
 
 Two things on top of scikit-build-core (``pyproject.toml`` names this module):
 
-* A kept build directory (``build/<wheel tag>``) survives pip's build isolation.
-  scikit-build-core empties ``CMakeFiles/``, and with it every object file, whenever
-  it runs from another install of itself than last time; under pip's isolation that
-  is every ``pip install``. Its reason is the CMake cache, which holds paths into the
-  previous, deleted, build environment. Only the cache is dropped here, so CMake
-  configures afresh with the current environment's paths and ninja recompiles only
-  what a changed command line or header asks for (CMakeLists.txt mirrors the build
-  requirements' headers into the build directory, so their paths stay put).
+* The kept build directory (``build/<wheel tag>``) survives pip's build isolation
+  (kept_build_dir.py), so a second install recompiles only what changed.
 * libcoal is a build requirement only when the target environment has no coal of
   its own: the compiled collision scene is built against the target's libcoal and
-  Boost when they are there (see cmeel_prefix.py), and the build environment then
-  need not install libcoal and its ~350 MB of Boost (about 20 s of every install).
+  Boost when they are there (cmeel_prefix.py), and the build environment then need
+  not install libcoal and its ~350 MB of Boost.
 """
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
+import kept_build_dir
 import scikit_build_core
 from cmeel_prefix import target_prefix
 from scikit_build_core import build as _skbuild
@@ -41,32 +34,10 @@ def _coal() -> list[str]:
     return [] if target_prefix("coal") is not None else [COAL_REQUIREMENT]
 
 
-def adopt_kept_build_dirs(source: Path | None = None) -> list[Path]:
-    """Make the kept build directories of ``source`` this scikit-build-core's own.
-
-    For each ``build/*/.skbuild-info.json`` written by another scikit-build-core
-    install for this source tree: delete the CMake cache and record the current
-    install, so that scikit-build-core keeps the object files. Returns the build
-    directories so adopted. Anything unexpected (no such file, another layout of
-    it) leaves the directory alone, and scikit-build-core then clears it as usual.
-    """
-    source = (source or Path.cwd()).resolve()
-    ours = os.fspath(Path(scikit_build_core.__file__).parent.resolve())
-    adopted = []
-    for info_file in sorted((source / BUILD_DIRS).glob("*/.skbuild-info.json")):
-        try:
-            info = json.loads(info_file.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        if not isinstance(info, dict) or info.get("source_dir") != os.fspath(source):
-            continue
-        if not isinstance(info.get("skbuild_path"), str) or info["skbuild_path"] == ours:
-            continue
-        (info_file.parent / "CMakeCache.txt").unlink(missing_ok=True)
-        info["skbuild_path"] = ours
-        info_file.write_text(json.dumps(info, indent=2), encoding="utf-8")
-        adopted.append(info_file.parent)
-    return adopted
+def _adopt_kept_build_dirs() -> None:
+    source = Path.cwd()  # PEP 517: the hooks run in the source tree
+    ours = str(Path(scikit_build_core.__file__).parent.resolve())
+    kept_build_dir.adopt(source / BUILD_DIRS, source, ours)
 
 
 def get_requires_for_build_wheel(config_settings: ConfigSettings = None) -> list[str]:
@@ -85,7 +56,7 @@ def build_wheel(
     metadata_directory: str | None = None,
 ) -> str:
     """scikit-build-core's wheel, reusing a kept build directory."""
-    adopt_kept_build_dirs()
+    _adopt_kept_build_dirs()
     return _skbuild.build_wheel(wheel_directory, config_settings, metadata_directory)
 
 
@@ -95,5 +66,5 @@ def build_editable(
     metadata_directory: str | None = None,
 ) -> str:
     """scikit-build-core's editable wheel, reusing a kept build directory."""
-    adopt_kept_build_dirs()
+    _adopt_kept_build_dirs()
     return _skbuild.build_editable(wheel_directory, config_settings, metadata_directory)

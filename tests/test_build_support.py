@@ -1,13 +1,16 @@
-"""build_support/cmeel_prefix.py: the compiled modules link the target environment's C++ libraries.
+"""build_support/: the helpers the build backend and CMakeLists.txt run.
 
-The helper runs inside pip's isolated build, where ``sys.path`` holds the temporary
-build environment and ``sysconfig`` still names the target environment; these tests
-lay out both as directories and check which prefix it picks.
+cmeel_prefix.py runs inside pip's isolated build, where ``sys.path`` holds the
+temporary build environment and ``sysconfig`` still names the target environment;
+these tests lay out both as directories and check which prefix it picks.
+kept_build_dir.py rewrites scikit-build-core's record of a build directory; these
+tests lay out build directories and check what is dropped and what is kept.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import json
 import subprocess
 import sys
 import sysconfig
@@ -16,11 +19,12 @@ from types import ModuleType
 
 import pytest
 
-HELPER = Path(__file__).resolve().parents[1] / "build_support" / "cmeel_prefix.py"
+SUPPORT = Path(__file__).resolve().parents[1] / "build_support"
+HELPER = SUPPORT / "cmeel_prefix.py"
 
 
-def _load() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("cmeel_prefix_under_test", HELPER)
+def _load(path: Path = HELPER) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(f"{path.stem}_under_test", path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -83,3 +87,51 @@ def test_the_script_names_this_environments_coal() -> None:
         [sys.executable, str(HELPER), "coal"], check=True, capture_output=True, text=True
     ).stdout.strip()
     assert out == f"{prefix};target"
+
+
+def _build_dir(root: Path, name: str, source: Path, skbuild_path: str) -> Path:
+    """A build directory as scikit-build-core leaves it: cache, objects, its record."""
+    build = root / name
+    (build / "CMakeFiles" / "_kernel.dir").mkdir(parents=True)
+    (build / "CMakeFiles" / "_kernel.dir" / "qp.cpp.o").write_bytes(b"object")
+    (build / "CMakeCache.txt").write_text("nanobind_DIR:PATH=/tmp/gone\n")
+    info = {
+        "source_dir": str(source.resolve()),
+        "build_dir": str(build),
+        "skbuild_path": skbuild_path,
+    }
+    (build / ".skbuild-info.json").write_text(json.dumps(info))
+    return build
+
+
+def test_a_build_dir_from_another_build_environment_keeps_its_objects_not_its_cache(
+    tmp_path: Path,
+) -> None:
+    adopt = _load(SUPPORT / "kept_build_dir.py").adopt
+    source = tmp_path / "src"
+    source.mkdir()
+    build = _build_dir(tmp_path / "build", "cp311", source, "/tmp/env-1/scikit_build_core")
+    assert adopt(tmp_path / "build", source, "/tmp/env-2/scikit_build_core") == [build]
+    assert not (build / "CMakeCache.txt").exists()
+    assert (build / "CMakeFiles" / "_kernel.dir" / "qp.cpp.o").read_bytes() == b"object"
+    info = json.loads((build / ".skbuild-info.json").read_text())
+    assert info["skbuild_path"] == "/tmp/env-2/scikit_build_core"
+    assert info["source_dir"] == str(source.resolve())
+    # A second build from the same environment finds nothing to do.
+    assert adopt(tmp_path / "build", source, "/tmp/env-2/scikit_build_core") == []
+
+
+def test_build_dirs_of_the_same_environment_or_another_tree_are_left_alone(
+    tmp_path: Path,
+) -> None:
+    adopt = _load(SUPPORT / "kept_build_dir.py").adopt
+    source, other = tmp_path / "src", tmp_path / "other"
+    source.mkdir()
+    other.mkdir()
+    same = _build_dir(tmp_path / "build", "same", source, "/env/scikit_build_core")
+    foreign = _build_dir(tmp_path / "build", "foreign", other, "/old/scikit_build_core")
+    broken = _build_dir(tmp_path / "build", "broken", source, "/old/scikit_build_core")
+    (broken / ".skbuild-info.json").write_text("{not json")
+    assert adopt(tmp_path / "build", source, "/env/scikit_build_core") == []
+    for build in (same, foreign, broken):
+        assert (build / "CMakeCache.txt").is_file()
