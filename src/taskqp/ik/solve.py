@@ -130,6 +130,8 @@ class _Run:
         # reject the steps the task levels need.
         self.level_order = sorted(levels - {0}) + ([0] if 0 in levels else [])
         self.best: tuple[_Progress, np.ndarray, list[TaskError]] | None = None
+        self.model = cfg.robot.model
+        self.joints = bounded_joints(cfg.robot)
 
     def evaluate(self, q: np.ndarray) -> tuple[_Progress, list[TaskError]]:
         """Move to ``q`` (kinematics once) and measure every goal."""
@@ -140,6 +142,153 @@ class _Run:
         if self.best is None or progress.better_than(self.best[0]):
             self.best = (progress, q.copy(), errors)
         return progress, errors
+
+    def point(self, q: np.ndarray) -> _Point:
+        """``q`` measured: the run moves there."""
+        return _Point(q, *self.evaluate(q))
+
+
+@dataclass(frozen=True)
+class _Point:
+    """A configuration and how far it stands from the goals."""
+
+    q: np.ndarray
+    progress: _Progress
+    errors: list[TaskError]
+
+
+@dataclass(frozen=True)
+class _Budget:
+    """The checked iteration options of one solve."""
+
+    max_iterations: int
+    max_restarts: int
+    stall_iterations: int
+    dt: float
+    line_search: bool
+
+
+def _line_search(run: _Run, at: _Point, v: np.ndarray, dt: float, enabled: bool) -> _Point | None:
+    """The step ``q ⊕ α v dt`` for the largest ``α`` in 1, ½, ¼... that makes progress.
+
+    Disabled, the full step is taken whatever it does. None when no fraction helps;
+    the run is then back at ``at``.
+    """
+    for k in range(LINE_SEARCH_STEPS if enabled else 1):
+        trial = run.point(pin.integrate(run.model, at.q, v * (dt * 0.5**k)))
+        if not enabled or trial.progress.better_than(at.progress):
+            return trial
+    run.evaluate(at.q)  # back to the last accepted point
+    return None
+
+
+class _StallTest:
+    """Whether one attempt has stopped making progress (and should restart).
+
+    Stalled: no 5 % improvement over ``window`` iterations, or over half of it with a
+    joint pressed on one of its limits, or a step the line search could not accept.
+    """
+
+    def __init__(
+        self, start: _Progress, window: int, joints: tuple[np.ndarray, np.ndarray, np.ndarray]
+    ) -> None:
+        self.best, self.stale, self.at_limit = start, 0, 0
+        self.window = window
+        self.limit_window = max(1, (window + 1) // 2)
+        self.iq, self.q_lo, self.q_hi = joints
+
+    def rejected(self) -> None:
+        """No step was accepted: stalled at once."""
+        self.stale = self.window
+
+    def stalled(self, at: _Point) -> bool:
+        """Count the iteration that reached ``at``; True when the attempt should end."""
+        if at.progress.better_than(self.best, by=IMPROVEMENT):
+            self.best, self.stale, self.at_limit = at.progress, 0, 0
+        else:
+            self.stale += 1
+            # No progress with a joint pressed on a limit: a limit blocks the way, so
+            # restart after half the stall window instead of the whole.
+            q = at.q[self.iq]
+            near = np.minimum(q - self.q_lo, self.q_hi - q) < AT_LIMIT
+            self.at_limit = self.at_limit + 1 if near.any() else 0
+        return self.stale >= self.window or self.at_limit >= self.limit_window
+
+
+@dataclass
+class _Attempt:
+    """Where one attempt ended: its last point, and whether the velocity solve failed."""
+
+    end: _Point
+    iterations: int
+    failed: bool
+
+
+def _attempt(
+    run: _Run, velocity: Solver, start: _Point, iterations: int, budget: _Budget
+) -> _Attempt:
+    """Step from ``start`` until converged, stalled, failed or out of budget.
+
+    ``iterations`` is the count spent before this attempt; the returned count includes it.
+    """
+    at, stall = start, _StallTest(start.progress, budget.stall_iterations, run.joints)
+    while iterations < budget.max_iterations:
+        try:
+            v = velocity.solve(run.cfg, budget.dt)
+        except SolverError:
+            return _Attempt(at, iterations, failed=True)
+        iterations += 1
+        accepted = _line_search(run, at, v, budget.dt, budget.line_search)
+        if accepted is None:
+            stall.rejected()
+        else:
+            at = accepted
+        if at.progress.converged or stall.stalled(at):
+            break
+    return _Attempt(at, iterations, failed=False)
+
+
+def _stop_reason(attempt: _Attempt, restarts: int, budget: _Budget) -> StopReason | None:
+    """The restart policy: why the solve stops after ``attempt``, or None to restart."""
+    if attempt.end.progress.converged:
+        return StopReason.CONVERGED
+    if attempt.iterations >= budget.max_iterations:
+        return StopReason.MAX_ITERATIONS
+    if restarts >= budget.max_restarts:
+        return StopReason.SOLVER_FAILED if attempt.failed else StopReason.STALLED
+    return None
+
+
+def _check_budget(
+    max_iterations: Any, max_restarts: Any, stall_iterations: Any, dt: Any, line_search: bool
+) -> _Budget:
+    return _Budget(
+        max_iterations=_check_count(max_iterations, "max_iterations", 1),
+        max_restarts=_check_count(max_restarts, "max_restarts", 0),
+        stall_iterations=_check_count(stall_iterations, "stall_iterations", 1),
+        dt=_check_positive(dt, "dt"),
+        line_search=line_search,
+    )
+
+
+def _with_step_bound(
+    limits: Sequence[Any] | None, dt: float, max_step: float | None, limit_gain: float
+) -> Sequence[Any]:
+    """The velocity solve's limits: the given ones (default the joint limits), and ``max_step``."""
+    if limits is None:
+        return default_limits(dt, max_step, limit_gain)
+    if max_step is not None:
+        return [*as_list(limits), VelocityLimit(v_max=max_step / dt)]
+    return limits
+
+
+def _restart_sampler(
+    robot: Robot, q_ref: np.ndarray, sampler: Sampler | None, spread: Any
+) -> Sampler:
+    """Where a restart starts: ``sampler``, or uniform in the limits shrunk toward ``q_ref``."""
+    if not 0.0 < float(spread) <= 1.0:
+        raise InvalidInputError(f"restart_spread must be in (0, 1], got {spread!r}")
+    return sampler or (lambda g: sample_configuration(robot, g, q_ref, float(spread)))
 
 
 def solve(
@@ -217,86 +366,42 @@ def solve(
     robot = as_robot(robot)
     stack = as_stack(stack)
     constraints = as_list(constraints)
-    max_iterations = _check_count(max_iterations, "max_iterations", 1)
-    max_restarts = _check_count(max_restarts, "max_restarts", 0)
-    stall_iterations = _check_count(stall_iterations, "stall_iterations", 1)
-    dt = _check_positive(dt, "dt")
+    budget = _check_budget(max_iterations, max_restarts, stall_iterations, dt, line_search)
     if max_step is not None:
         max_step = _check_positive(max_step, "max_step")
     goals = select_goals(stack, constraints, levels, tolerance, tolerances)
-    if limits is None:
-        limits = default_limits(dt, max_step, limit_gain)
-    elif max_step is not None:
-        limits = [*as_list(limits), VelocityLimit(v_max=max_step / dt)]
+    limits = _with_step_bound(limits, budget.dt, max_step, limit_gain)
     rng = np.random.default_rng(seed)
     cfg = Configuration(robot, q_init)  # raises on a bad q_init
     q_ref = cfg.q
-    if not 0.0 < float(restart_spread) <= 1.0:
-        raise InvalidInputError(f"restart_spread must be in (0, 1], got {restart_spread!r}")
-    draw = sampler or (lambda g: sample_configuration(robot, g, q_ref, float(restart_spread)))
+    draw = _restart_sampler(robot, q_ref, sampler, restart_spread)
     velocity = Solver(
         stack, method=method, solver=solver, limits=limits, constraints=constraints,
         damping=damping, **options,
     )  # fmt: skip
-    iq, q_lo, q_hi = bounded_joints(robot)
 
     run = _Run(cfg, goals)
-    q = q_ref
-    progress, errors = run.evaluate(q)  # raises on an unknown frame or a missing target
+    at = run.point(q_ref)  # raises on an unknown frame or a missing target
     iterations = restarts = 0
-    reason: StopReason | None = StopReason.CONVERGED if progress.converged else None
+    reason: StopReason | None = StopReason.CONVERGED if at.progress.converged else None
     while reason is None:
-        best_here, stale, at_limit = progress, 0, 0
-        limit_window = max(1, (stall_iterations + 1) // 2)
-        failed = False
-        while iterations < max_iterations:
-            try:
-                v = velocity.solve(cfg, dt)
-            except SolverError:
-                failed = True
-                break
-            iterations += 1
-            accepted = None
-            for k in range(LINE_SEARCH_STEPS if line_search else 1):
-                q_try = pin.integrate(robot.model, q, v * (dt * 0.5**k))
-                trial, trial_errors = run.evaluate(q_try)
-                if not line_search or trial.better_than(progress):
-                    accepted = (q_try, trial, trial_errors)
-                    break
-            if accepted is None:
-                run.evaluate(q)  # back to the last accepted point
-                stale = stall_iterations
-            else:
-                q, progress, errors = accepted
-            if progress.converged:
-                reason = StopReason.CONVERGED
-                break
-            if progress.better_than(best_here, by=IMPROVEMENT):
-                best_here, stale, at_limit = progress, 0, 0
-            else:
-                stale += 1
-                # No progress with a joint pressed on a limit: a limit blocks the way, so
-                # restart after half the stall window instead of the whole.
-                near = np.minimum(q[iq] - q_lo, q_hi - q[iq]) < AT_LIMIT
-                at_limit = at_limit + 1 if near.any() else 0
-            if stale >= stall_iterations or at_limit >= limit_window:
-                break
-        if reason is not None:
-            break
-        if iterations >= max_iterations:
-            reason = StopReason.MAX_ITERATIONS
-        elif restarts >= max_restarts:
-            reason = StopReason.SOLVER_FAILED if failed else StopReason.STALLED
-        else:
+        attempt = _attempt(run, velocity, at, iterations, budget)
+        at, iterations = attempt.end, attempt.iterations
+        reason = _stop_reason(attempt, restarts, budget)
+        if reason is None:
             restarts += 1
             velocity.reset()
-            q = draw(rng)
-            progress, errors = run.evaluate(q)
-            if progress.converged:
+            at = run.point(draw(rng))
+            if at.progress.converged:
                 reason = StopReason.CONVERGED
+    return _result(run, at, reason, iterations, restarts)
+
+
+def _result(run: _Run, at: _Point, reason: StopReason, iterations: int, restarts: int) -> IKResult:
+    """The converged point, or else the best one of the whole run."""
     assert run.best is not None
     best_progress, q_best, errors = (
-        (progress, q, errors) if reason is StopReason.CONVERGED else run.best
+        (at.progress, at.q, at.errors) if reason is StopReason.CONVERGED else run.best
     )
     return IKResult(
         q=q_best,
