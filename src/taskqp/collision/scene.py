@@ -73,6 +73,11 @@ class CollisionScene:
     Robot geometries keep their indices; obstacles follow, on the universe joint
     (their placement is their pose, copied in at every step).
 
+    The constructor builds what stays fixed (shapes, bounding balls, pairs), then
+    starts the engines that answer the queries: the compiled scene, or coal through
+    pinocchio with the broad phase. Each step, :meth:`update` places the shapes and
+    :meth:`candidates`, :meth:`distances`, :meth:`witness` and :meth:`damper_rows` answer.
+
     Args:
         robot: The robot (its ``collision_model`` is read).
         obstacles: The obstacles, each paired with every robot geometry in ``geometries``.
@@ -93,14 +98,26 @@ class CollisionScene:
         ignore: Sequence[tuple[str, str]],
         compiled: bool | None = None,
     ) -> None:
-        model = robot.model
-        self.model = model
+        # The build: shapes, bounding balls, pairs (fixed for the scene's life) ...
+        self.model = robot.model
         source = robot.collision_model
+        self._build_robot_geometry(source)
+        self._add_obstacles(obstacles)
+        self._set_pairs(self._select_pairs(source, robot.name, self_collision, geometries, ignore))
+        self._plan_half_spaces()
+        # ... then the engines that answer the queries, and their per-step state.
+        self._prepare_pinocchio_queries()
+        self._start_engines(compiled)
+
+    # ------------------------------------------------------------------ the build
+    def _build_robot_geometry(self, source: pin.GeometryModel) -> None:
+        """The robot's convex shapes, each one's bounding ball, and the joints that move it."""
+        model = self.model
         self.geom = convex_collision_model(source)
-        n_robot = self.geom.ngeoms
-        self.n_robot = n_robot
+        self.n_robot = self.geom.ngeoms
         objects = self.geom.geometryObjects
-        names = [obj.name for obj in objects]
+        self.names = [obj.name for obj in objects]
+        self._frame_names = [model.frames[obj.parentFrame].name for obj in objects]
         self.joint_of = np.array([obj.parentJoint for obj in objects], dtype=np.int64)
         # Broad phase: each geometry's bounding ball, its centre in its joint's frame.
         self.joints_used = np.unique(self.joint_of)
@@ -119,46 +136,67 @@ class CollisionScene:
                 if i:
                     joint = model.joints[i]
                     self.support[j, joint.idx_v : joint.idx_v + joint.nv] = 1.0
+
+    def _add_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """The obstacles, after the robot's shapes, on the universe joint."""
         self.obstacles = list(obstacles)
-        frame_names = [model.frames[obj.parentFrame].name for obj in objects]
         for obstacle in self.obstacles:
             obj = pin.GeometryObject(
                 f"obstacle:{obstacle.name}", 0, 0, obstacle.placement, obstacle.geometry
             )
             self.geom.addGeometryObject(obj)
-            names.append(obj.name)
-        self.names = names
-        ignored = {frozenset(pair) for pair in ignore}
+            self.names.append(obj.name)
 
-        def ignored_pair(a: int, b: int) -> bool:
-            keys_a = {names[a], frame_names[a] if a < n_robot else names[a]}
-            keys_b = {names[b], frame_names[b] if b < n_robot else names[b]}
-            keys_a |= {n.removeprefix("obstacle:") for n in keys_a}
-            keys_b |= {n.removeprefix("obstacle:") for n in keys_b}
-            return any(frozenset((x, y)) in ignored for x in keys_a for y in keys_b)
-
+    def _select_pairs(
+        self,
+        source: pin.GeometryModel,
+        robot_name: str,
+        self_collision: bool,
+        geometries: Sequence[str] | None,
+        ignore: Sequence[tuple[str, str]],
+    ) -> list[tuple[int, int]]:
+        """The self pairs (if asked), then each obstacle with each robot shape, less ``ignore``."""
         pairs: list[tuple[int, int]] = []
         if self_collision:
             pairs += [(p.first, p.second) for p in source.collisionPairs]
         self.n_self = len(pairs)
-        if geometries is None:
-            movable = [g for g in range(n_robot) if self.joint_of[g] != 0]
-        else:
-            wanted = set(geometries)
-            unknown = wanted - set(names[:n_robot]) - set(frame_names)
-            if unknown:
-                raise InvalidInputError(
-                    f"geometries {sorted(unknown)} are neither collision geometries nor links "
-                    f"of robot {robot.name!r}; known geometries: {names[:n_robot]}"
-                )
-            movable = [
-                g
-                for g in range(n_robot)
-                if (names[g] in wanted or frame_names[g] in wanted) and self.joint_of[g] != 0
-            ]
+        movable = self._movable(geometries, robot_name)
         for k in range(len(self.obstacles)):
-            pairs += [(g, n_robot + k) for g in movable]
-        pairs = [(a, b) for a, b in pairs if not ignored_pair(a, b)]
+            pairs += [(g, self.n_robot + k) for g in movable]
+        ignored = {frozenset(pair) for pair in ignore}
+        return [(a, b) for a, b in pairs if not self._ignored(a, b, ignored)]
+
+    def _movable(self, geometries: Sequence[str] | None, robot_name: str) -> list[int]:
+        """Robot shapes paired with the obstacles: those named (or on a named link) that move."""
+        n_robot, names, frame_names = self.n_robot, self.names, self._frame_names
+        if geometries is None:
+            return [g for g in range(n_robot) if self.joint_of[g] != 0]
+        wanted = set(geometries)
+        unknown = wanted - set(names[:n_robot]) - set(frame_names)
+        if unknown:
+            raise InvalidInputError(
+                f"geometries {sorted(unknown)} are neither collision geometries nor links "
+                f"of robot {robot_name!r}; known geometries: {names[:n_robot]}"
+            )
+        return [
+            g
+            for g in range(n_robot)
+            if (names[g] in wanted or frame_names[g] in wanted) and self.joint_of[g] != 0
+        ]
+
+    def _ignored(self, a: int, b: int, ignored: set[frozenset[str]]) -> bool:
+        """Whether ``ignore`` names the pair, by geometry, link or obstacle name."""
+
+        def keys(g: int) -> set[str]:
+            out = {self.names[g], self._frame_names[g] if g < self.n_robot else self.names[g]}
+            return out | {n.removeprefix("obstacle:") for n in out}
+
+        keys_a, keys_b = keys(a), keys(b)
+        return any(frozenset((x, y)) in ignored for x in keys_a for y in keys_b)
+
+    def _set_pairs(self, pairs: list[tuple[int, int]]) -> None:
+        """The pairs into the geometry model, and each one's sides, joints and columns."""
+        n_robot = self.n_robot
         self.geom.removeAllCollisionPairs()
         for a, b in pairs:
             self.geom.addCollisionPair(pin.CollisionPair(a, b))
@@ -174,7 +212,23 @@ class CollisionScene:
         # moving the first only (the rate's mask, eq-damper-rate).
         self.support_difference = self.support[self.joint_second] - self.support[self.joint_first]
         self.self_pairs = np.flatnonzero(self.obstacle_of < 0)
-        self.obstacle_pairs = [np.flatnonzero(self.obstacle_of == k) for k in range(len(obstacles))]
+        self.obstacle_pairs = [
+            np.flatnonzero(self.obstacle_of == k) for k in range(len(self.obstacles))
+        ]
+
+    def _plan_half_spaces(self) -> None:
+        """Which pair blocks a half-space bounds by its plane (it has no bounding ball)."""
+        # An obstacle's pairs are one block of the pair list (built obstacle by obstacle).
+        self.planes = [
+            (k, int(self.obstacle_pairs[k][0]), int(self.obstacle_pairs[k][-1]) + 1)
+            for k, o in enumerate(self.obstacles)
+            if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
+        ]
+        self.plane_in_world: dict[int, tuple[np.ndarray, float]] = {}
+
+    # ---------------------------------------------------------------- the engines
+    def _prepare_pinocchio_queries(self) -> None:
+        """coal's requests and results through pinocchio, and the map of pairs to query."""
         self.data = pin.GeometryData(self.geom)
         for req in self.data.distanceRequests:
             req.enable_signed_distance = True
@@ -194,14 +248,9 @@ class CollisionScene:
         self._active_flat = self.active_map.reshape(-1)  # a view
         self.pair_cell = self.first * self.geom.ngeoms + self.second
         self._marked = np.zeros(0, dtype=np.int64)
-        # Half-spaces (no bounding ball: their pairs are bounded by the plane). An
-        # obstacle's pairs are one block of the pair list (built obstacle by obstacle).
-        self.planes = [
-            (k, int(self.obstacle_pairs[k][0]), int(self.obstacle_pairs[k][-1]) + 1)
-            for k, o in enumerate(self.obstacles)
-            if o.bounding_ball()[1] == np.inf and self.obstacle_pairs[k].size
-        ]
-        self.plane_in_world: dict[int, tuple[np.ndarray, float]] = {}
+
+    def _start_engines(self, compiled: bool | None) -> None:
+        """The compiled scene or the broad phase, and the state the steps refresh."""
         # Ball radii of every geometry, obstacles after the robot's (+inf for a
         # half-space: its pairs use the plane instead).
         radii_all = np.concatenate([self.radii, [o.bounding_ball()[1] for o in self.obstacles]])
@@ -244,6 +293,7 @@ class CollisionScene:
             EPA_MAX_ITERATIONS,
         )
 
+    # ---------------------------------------------------------------- the queries
     @property
     def n_pairs(self) -> int:
         return int(self.first.size)
