@@ -177,62 +177,104 @@ def solve_batch(
     robot = as_robot(robot)
     stack = as_stack(stack)
     workers = _check_workers(workers)
+    _check_engine(engine, address, targets, clips)
+    seed = _root_seed(seed)
+    payload = _packed(Problem(robot, stack, as_list(constraints), dict(options)))
+    groups = _groups(pickle.loads(payload), targets, clips, task)
+    starts = _starts(q_init, len(groups), robot, "clip" if clips is not None else "target")
+    units = _units(groups, starts, seed)
+    chunks = _chunks(units, chunk_size, workers)
+    total = sum(len(u.items) for u in units)
+
+    results: list[list[IKResult] | None] = [None] * len(units)
+    with _progress_bar(progress, total, "IK solves") as done:
+        for index, res in _stream(engine, payload, chunks, workers, address, done):
+            results[index] = res
+    flat = [r if clips is not None else r[0] for r in results if r is not None]
+    return BatchResult(flat, engine="serial" if engine == "process" and workers == 1 else engine,
+                       workers=workers)  # fmt: skip
+
+
+def _check_engine(engine: str, address: str | None, targets: Any, clips: Any) -> None:
     if engine not in ENGINES:
         raise UnsupportedError(f"engine={engine!r}: choose one of {', '.join(ENGINES)}")
     if address is not None and engine != "ray":
         raise InvalidInputError("address= is for engine='ray'; drop it or pass engine='ray'")
     if (targets is None) == (clips is None):
         raise InvalidInputError("pass either targets=[...] or clips=[[...], ...], not both")
+
+
+def _root_seed(seed: int | None) -> int:
+    """The root seed; None draws one, once, so every worker shares it."""
     if seed is None:
         fresh = np.random.SeedSequence().entropy
-        seed = int(fresh) % 2**63  # type: ignore[arg-type]  # drawn once, the same everywhere
-    problem = Problem(robot, stack, as_list(constraints), dict(options))
+        return int(fresh) % 2**63  # type: ignore[arg-type]
+    return seed
+
+
+def _packed(problem: Problem) -> bytes:
+    """The problem pickled once, for every worker."""
     try:
-        payload = pickle.dumps(problem)
+        return pickle.dumps(problem)
     except (pickle.PicklingError, TypeError, AttributeError) as exc:
         raise InvalidInputError(
             f"the robot, stack or options cannot be sent to workers ({exc}); a sampler or "
             "custom task must be defined at module level"
         ) from exc
-    scratch: Problem = pickle.loads(payload)  # checked here; the caller's tasks stay as they are
+
+
+def _groups(
+    scratch: Problem,
+    targets: Sequence[Any] | None,
+    clips: Sequence[Sequence[Any]] | None,
+    task: str | None,
+) -> list[list[Any]]:
+    """Each unit's items, checked on ``scratch`` (a copy: the caller's tasks stay as they are)."""
     _check_frames(scratch)
     tasks = _targets.targetable(scratch.stack, scratch.constraints)
     default = _targets.default_task(tasks, task)
     if clips is not None:
         if len(clips) == 0:
             raise InvalidInputError("clips is empty; give at least one clip")
-        groups = [_targets.normalise(c, tasks, default, f"clips[{i}]") for i, c in enumerate(clips)]
-    else:
-        assert targets is not None
-        groups = [[item] for item in _targets.normalise(targets, tasks, default, "targets")]
-    starts = _starts(q_init, len(groups), robot, "clip" if clips is not None else "target")
+        return [_targets.normalise(c, tasks, default, f"clips[{i}]") for i, c in enumerate(clips)]
+    assert targets is not None
+    return [[item] for item in _targets.normalise(targets, tasks, default, "targets")]
+
+
+def _units(groups: list[list[Any]], starts: list[np.ndarray | str | None], seed: int) -> list[Unit]:
+    """Unit ``i``: its items, its start, and child ``i`` of the root seed."""
     root = np.random.SeedSequence(seed)
-    units = [
+    return [
         Unit(i, items, start, np.random.SeedSequence(root.entropy, spawn_key=(i,)))
         for i, (items, start) in enumerate(zip(groups, starts, strict=True))
     ]
+
+
+def _chunks(units: list[Unit], chunk_size: int | None, workers: int) -> list[list[Unit]]:
+    """Units sent to a worker at a time (default about four chunks per worker)."""
     if chunk_size is None:
         chunk_size = max(1, math.ceil(len(units) / (4 * workers)))
     elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise InvalidInputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
-    chunks = [units[i : i + chunk_size] for i in range(0, len(units), chunk_size)]
-    total = sum(len(u.items) for u in units)
+    return [units[i : i + chunk_size] for i in range(0, len(units), chunk_size)]
 
-    results: list[list[IKResult] | None] = [None] * len(units)
-    with _progress_bar(progress, total, "IK solves") as done:
-        if engine == "ray":
-            from .ray_engine import run_ray
 
-            stream = run_ray(payload, chunks, workers, address, done)
-        elif workers == 1:
-            stream = _serial(pickle.loads(payload), chunks, done)
-        else:
-            stream = _run_processes(payload, chunks, workers, done)
-        for index, res in stream:
-            results[index] = res
-    flat = [r if clips is not None else r[0] for r in results if r is not None]
-    return BatchResult(flat, engine="serial" if engine == "process" and workers == 1 else engine,
-                       workers=workers)  # fmt: skip
+def _stream(
+    engine: str,
+    payload: bytes,
+    chunks: list[list[Unit]],
+    workers: int,
+    address: str | None,
+    done: Callable[[int], None],
+) -> Iterator[tuple[int, list[IKResult]]]:
+    """The results as they come: from Ray, from this process, or from local processes."""
+    if engine == "ray":
+        from .ray_engine import run_ray
+
+        return run_ray(payload, chunks, workers, address, done)
+    if workers == 1:
+        return _serial(pickle.loads(payload), chunks, done)
+    return _run_processes(payload, chunks, workers, done)
 
 
 def _serial(
