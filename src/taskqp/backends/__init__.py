@@ -44,14 +44,13 @@ n = 7 is taskqp's validation, not DAQP (≈ 4 µs).
 from __future__ import annotations
 
 from .backend import Backend
+from .factory import get_backend, install_hint
 from .hints import ALL_EXTRA_SOLVERS, PIP_PACKAGES
 from .qp import QP, DenseQP
 from .registry import (
     DEFAULT_BACKEND,
     available_solvers,
     fallback_backends,
-    get_backend,
-    install_hint,
     register_backend,
     unregister_backend,
 )

@@ -1,4 +1,6 @@
-"""The one list of selectable QP backends: register one, list them, make one by name.
+"""The one list of selectable QP backends: register one, look one up, list them.
+
+:func:`taskqp.backends.factory.get_backend` makes one by name.
 
 A backend module ends with one call::
 
@@ -27,11 +29,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from ..exceptions import BackendDefinitionError, UnknownSolverError
 from .backend import Backend
-from .hints import PIP_PACKAGES, nearest_names, pip_hint
 
 #: Backend used when ``solver=None`` (for the Python formulations).
 DEFAULT_BACKEND = "daqp"
@@ -159,7 +159,12 @@ def registered_backends(installed: bool = True) -> list[BackendEntry]:
     return [e for e in ordered if not installed or e.installed()]
 
 
-def _wrapped() -> tuple[list[str], frozenset[str]]:
+def registered_names() -> frozenset[str]:
+    """Every registered name and alias (installed or not)."""
+    return frozenset(_ENTRIES) | frozenset(_ALIASES)
+
+
+def wrapped_solvers() -> tuple[list[str], frozenset[str]]:
     """Solvers qpsolvers finds installed, and which of them are active-set (exact)."""
     from .qpsolvers import EXACT_SOLVERS, installed
 
@@ -178,11 +183,11 @@ def available_solvers(exact: bool | None = None) -> list[str]:
             ones; None (default): all.
     """
     entries = registered_backends()
-    wrapped, exact_wrapped = _wrapped()
+    wrapped, exact_wrapped = wrapped_solvers()
     if exact is not None:
         entries = [e for e in entries if e.exact == exact]
         wrapped = [s for s in wrapped if (s in exact_wrapped) == exact]
-    shadowed = set(_ENTRIES) | set(_ALIASES)
+    shadowed = registered_names()
     plain = [s for s in wrapped if s not in shadowed]
     return [e.name for e in entries] + plain + [f"qpsolvers:{s}" for s in wrapped]
 
@@ -195,8 +200,8 @@ def fallback_backends(exclude: str | None = None) -> list[str]:
     (a backend's name, plain or ``"qpsolvers:"``) is left out.
     """
     ranked = [(e.preference, e.name) for e in registered_backends() if e.exact]
-    wrapped, exact_wrapped = _wrapped()
-    shadowed = set(_ENTRIES) | set(_ALIASES)
+    wrapped, exact_wrapped = wrapped_solvers()
+    shadowed = registered_names()
     ranked += [
         (QPSOLVERS_PREFERENCE, s) for s in wrapped if s in exact_wrapped and s not in shadowed
     ]
@@ -208,81 +213,4 @@ def fallback_backends(exclude: str | None = None) -> list[str]:
 def is_backend_name(name: str) -> bool:
     """Whether ``name`` names a backend: registered (installed or not), an alias, or qpsolvers'."""
     key = name.lower()
-    return (
-        key in _ENTRIES or key in _ALIASES or key.startswith("qpsolvers:") or key in _wrapped()[0]
-    )
-
-
-def install_hint(name: str) -> str:
-    """``"; install it with `pip install clarabel` (or `taskqp[all]`)"``, or ``""``.
-
-    Args:
-        name: A backend's name, an alias or ``"qpsolvers:<solver>"``.
-    """
-    key = name.lower()
-    return pip_hint(_ALIASES.get(key, key).removeprefix("qpsolvers:"))
-
-
-def get_backend(name: str | Backend | None = None, **options: Any) -> Backend:
-    """The backend called ``name`` (None: :data:`DEFAULT_BACKEND`).
-
-    Args:
-        name: A name :func:`available_solvers` lists, an alias, or a ready
-            :class:`~taskqp.backends.backend.Backend` (returned as is).
-        **options: Backend settings (e.g. ``max_iter=...``, ``eps_abs=...``).
-
-    Raises:
-        UnknownSolverError: unknown or not installed; the message lists what is.
-    """
-    if isinstance(name, Backend):
-        if options:
-            raise UnknownSolverError("options cannot be applied to a ready Backend instance")
-        return name
-    if name is None:
-        name = DEFAULT_BACKEND
-    if not isinstance(name, str):
-        raise UnknownSolverError(f"solver must be a name or a Backend, got {type(name).__name__}")
-    from .qpsolvers import QpsolversBackend
-
-    key = name.lower()
-    if key.startswith("qpsolvers:"):
-        return QpsolversBackend(key.split(":", 1)[1], **options)
-    entry = backend_entry(key)
-    if entry is not None:
-        if not entry.installed():
-            need = f"the {entry.module!r} package" if entry.module else "something"
-            raise UnknownSolverError(
-                f"solver {name!r} needs {need}, which is not installed here; "
-                f"installed: {', '.join(available_solvers())}" + install_hint(name)
-            )
-        backend = entry.factory(**options)
-        if not isinstance(backend, Backend) or backend.exact != entry.exact:
-            raise BackendDefinitionError(
-                f"backend {entry.name!r}: its factory returned "
-                + (
-                    f"a {type(backend).__name__}, not a Backend"
-                    if not isinstance(backend, Backend)
-                    else f"a backend with exact={backend.exact}, registered with "
-                    f"exact={entry.exact}"
-                )
-            )
-        return backend
-    if key in _wrapped()[0]:
-        return QpsolversBackend(key, **options)
-    raise UnknownSolverError(
-        f"unknown or uninstalled solver {name!r}{did_you_mean(key)}; installed: "
-        f"{', '.join(available_solvers())}" + install_hint(name)
-    )
-
-
-def did_you_mean(key: str, qpsolvers_only: bool = False) -> str:
-    """``" (did you mean 'daqp'?)"`` for the backend names nearest ``key`` (difflib), or ``""``.
-
-    Every name a user could mean: registered ones (installed or not) and their
-    aliases, qpsolvers' installed solvers, and the solvers taskqp knows a pip
-    package for (with ``qpsolvers_only``, only the last two).
-    """
-    names = {*_wrapped()[0], *PIP_PACKAGES}
-    if not qpsolvers_only:
-        names |= {*_ENTRIES, *_ALIASES}
-    return nearest_names(key, names)
+    return key in registered_names() or key.startswith("qpsolvers:") or key in wrapped_solvers()[0]
