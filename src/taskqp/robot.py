@@ -27,6 +27,7 @@ from .exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
+from .planar_chain import planar_chain
 
 
 @dataclass(frozen=True)
@@ -355,38 +356,7 @@ class Robot:
             v_max: Joint velocity limits (rad/s).
             floating_base: Mount the chain on a free-flyer.
         """
-        if int(n_links) < 1:
-            raise ShapeError(f"a planar chain needs n_links >= 1, got {n_links}")
-        n = int(n_links)
-        lengths = np.broadcast_to(np.asarray(link_length, dtype=float), (n,)).copy()
-        lo = np.broadcast_to(np.asarray(q_min, dtype=float), (n,))
-        hi = np.broadcast_to(np.asarray(q_max, dtype=float), (n,))
-        vm = np.broadcast_to(np.asarray(v_max, dtype=float), (n,))
-        model = pin.Model()
-        model.name = f"planar_{n}"
-        parent = 0
-        if floating_base:
-            parent = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
-        placement = pin.SE3.Identity()
-        for i in range(n):
-            jid = model.addJoint(
-                parent,
-                pin.JointModelRZ(),
-                placement,
-                f"joint{i + 1}",
-                np.array([1e3]),
-                np.array([vm[i]]),
-                np.array([lo[i]]),
-                np.array([hi[i]]),
-            )
-            # A thin rod of unit mass along x, so the CoM is defined.
-            inertia = pin.Inertia.FromCylinder(1.0, 0.02, lengths[i])
-            rod = pin.Inertia(inertia.mass, np.array([lengths[i] / 2, 0.0, 0.0]), inertia.inertia)
-            model.appendBodyToJoint(jid, rod, pin.SE3.Identity())
-            model.addFrame(pin.Frame(f"link{i + 1}", jid, pin.SE3.Identity(), pin.FrameType.BODY))
-            placement = pin.SE3(np.eye(3), np.array([lengths[i], 0.0, 0.0]))
-            parent = jid
-        model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
+        model = planar_chain(n_links, link_length, q_min, q_max, v_max, floating_base)
         return cls(model, pin.neutral(model), name=model.name)
 
     # ----------------------------------------------------------- reductions
