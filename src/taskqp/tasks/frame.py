@@ -5,31 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .. import kernel
 from .._validation import as_finite_vector, check_nonnegative, keyword_only
 from ..configuration import AnyConfiguration
 from ..exceptions import InvalidInputError, ShapeError, TaskDefinitionError, WrongTypeError
+from ..kernel.se3 import jlog6, log6
 from ._pink_names import PinkName
 from .task import Task
-
-
-def _log6(err: pin.SE3) -> np.ndarray:
-    """``log6`` of a pose (6; m, rad), by the kernel when built (as its frame rows do)."""
-    if kernel.available():
-        return kernel.module().log6(err.homogeneous)
-    return pin.log6(err).vector
-
-
-def _jlog6(err: pin.SE3) -> np.ndarray:
-    """``Jlog6`` of a pose (6 x 6), by the kernel when built.
-
-    The kernel's is accurate to ~1e-11 at every angle; Pinocchio's (4.1, 3.8)
-    loses digits for rotation errors around 1e-4 rad (~3e-6 relative against
-    central differences), which would make the Python and compiled paths differ.
-    """
-    if kernel.available():
-        return kernel.module().jlog6(err.homogeneous)
-    return pin.Jlog6(err)
 
 
 def _axis_costs(cost: float | np.ndarray, what: str, frame: str) -> float | np.ndarray:
@@ -172,7 +153,7 @@ class FrameTask(Task):
 
     def compute_error(self, configuration: AnyConfiguration) -> np.ndarray:
         """``log6(T_target⁻¹ T_frame)`` (6; m, rad), then zeros for damping rows."""
-        error = _log6(self._error_transform(configuration))
+        error = log6(self._error_transform(configuration))
         if self.lm_damping:
             error = np.concatenate([error, np.zeros(configuration.nv)])
         return error
@@ -182,10 +163,10 @@ class FrameTask(Task):
         err = self._error_transform(configuration)
         if not self.lm_damping:
             return self._jacobian_at(err, configuration)
-        return self._damped(_log6(err), self._jacobian_at(err, configuration))[1]
+        return self._damped(log6(err), self._jacobian_at(err, configuration))[1]
 
     def _jacobian_at(self, err: pin.SE3, configuration: AnyConfiguration) -> np.ndarray:
-        return _jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
+        return jlog6(err) @ configuration.get_frame_jacobian(self.frame, pin.LOCAL)
 
     def compute_error_and_jacobian(
         self, configuration: AnyConfiguration
@@ -200,8 +181,8 @@ class FrameTask(Task):
         model, data = configuration.model, configuration.data  # type: ignore[attr-defined]
         fid = configuration.frame_id(self.frame)
         err = target.actInv(data.oMf[fid])
-        jacobian = _jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
-        return self._damped(_log6(err), jacobian)
+        jacobian = jlog6(err) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        return self._damped(log6(err), jacobian)
 
     def _damped(self, error: np.ndarray, jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(error, jacobian)`` with, under ``lm_damping``, the rows ``√μ I v ≈ 0`` appended."""

@@ -7,8 +7,9 @@ import pinocchio as pin
 
 from .._validation import keyword_only
 from ..configuration import AnyConfiguration
+from ..kernel.se3 import jlog6, log6
 from ._pink_names import PinkName
-from .frame import FrameTask, _jlog6, _log6
+from .frame import FrameTask
 
 
 class RelativeFrameTask(FrameTask):
@@ -75,13 +76,13 @@ class RelativeFrameTask(FrameTask):
         J_frame = configuration.get_frame_jacobian(self.frame, pin.LOCAL)
         J_root = configuration.get_frame_jacobian(self.root, pin.LOCAL)
         # Ad(T_rel⁻¹) maps the root's twist (root axes) into the frame's axes.
-        return _jlog6(err) @ (J_frame - relative.inverse().action @ J_root)
+        return jlog6(err) @ (J_frame - relative.inverse().action @ J_root)
 
     def compute_error_and_jacobian(
         self, configuration: AnyConfiguration
     ) -> tuple[np.ndarray, np.ndarray]:
         err = self._compute_error_transform(configuration)
-        return self._damped(_log6(err), self._jacobian_at(err, configuration))
+        return self._damped(log6(err), self._jacobian_at(err, configuration))
 
     def __repr__(self) -> str:
         return f"RelativeFrameTask({self.frame!r}, root={self.root!r}, gain={self.gain})"
