@@ -151,10 +151,13 @@ def _starts_at_limit(result: RunResult, joint: str) -> bool:
 
 
 def summary_rows(result: RunResult) -> list[Row]:
-    """Every row of a run's summary."""
-    rows = task_rows(result)
+    """Every row of a run's summary: tasks, metrics, limits, then the solver."""
+    return [*task_rows(result), *_metric_rows(result), *_limit_rows(result), *_solver_rows(result)]
+
+
+def _metric_rows(result: RunResult) -> list[Row]:
     floors = result.metric_floors or [None] * len(result.metric_names)
-    for name, unit, tol, which, values, floor in zip(
+    columns = zip(
         result.metric_names,
         result.metric_units,
         result.metric_tolerances,
@@ -162,56 +165,65 @@ def summary_rows(result: RunResult) -> list[Row]:
         result.metric_values.T,
         floors,
         strict=True,
-    ):
-        if floor is not None:  # a signed quantity kept above a floor (a distance)
-            lowest = float(np.min(values))
-            rows.append(
-                Row(
-                    "metric",
-                    name,
-                    (
-                        format_quantity(float(np.median(values)), unit),
-                        f"{format_quantity(lowest, unit)} (min, ≥ {format_quantity(floor, unit)})",
-                    ),
-                    lowest >= floor,
-                )
-            )
-            continue
-        worst = float(np.max(np.abs(values)) if which == "max" else np.min(np.abs(values)))
-        ok = None if tol is None else float(np.max(np.abs(values))) <= tol
-        limit = "" if tol is None else f" (≤ {format_quantity(tol, unit)})"
-        if which == "min":
-            limit += " (min)"
-        rows.append(
-            Row(
-                "metric",
-                name,
-                (
-                    format_quantity(float(np.median(np.abs(values))), unit),
-                    format_quantity(worst, unit) + limit,
-                ),
-                ok,
-            )
-        )
+    )
+    return [
+        _floor_row(name, unit, values, floor)
+        if floor is not None
+        else _metric_row(name, unit, tol, which, values)
+        for name, unit, tol, which, values, floor in columns
+    ]
+
+
+def _floor_row(name: str, unit: str, values: np.ndarray, floor: float) -> Row:
+    """A signed quantity kept above a floor (a distance): its median and its lowest."""
+    lowest = float(np.min(values))
+    return Row(
+        "metric",
+        name,
+        (
+            format_quantity(float(np.median(values)), unit),
+            f"{format_quantity(lowest, unit)} (min, ≥ {format_quantity(floor, unit)})",
+        ),
+        lowest >= floor,
+    )
+
+
+def _metric_row(name: str, unit: str, tol: float | None, which: str, values: np.ndarray) -> Row:
+    """A metric's median size and its worst (largest, or smallest for a ``"min"`` metric)."""
+    worst = float(np.max(np.abs(values)) if which == "max" else np.min(np.abs(values)))
+    ok = None if tol is None else float(np.max(np.abs(values))) <= tol
+    limit = "" if tol is None else f" (≤ {format_quantity(tol, unit)})"
+    if which == "min":
+        limit += " (min)"
+    return Row(
+        "metric",
+        name,
+        (
+            format_quantity(float(np.median(np.abs(values))), unit),
+            format_quantity(worst, unit) + limit,
+        ),
+        ok,
+    )
+
+
+def _limit_rows(result: RunResult) -> list[Row]:
     pos, pos_joint = result.worst_position_margin
     vel, vel_joint = result.worst_velocity_margin
     tolerance = result.limit_tolerance
     starts = _starts_at_limit(result, pos_joint)
-    text, ok = margin_text(pos, pos_joint, "rad", starts, tolerance * result.dt)
-    rows.append(Row("limits", "joint position margin (min)", ("", text), ok))
-    text, ok = margin_text(vel, vel_joint, "rad/s", tolerance=tolerance)
-    rows.append(Row("limits", "joint velocity margin (min)", ("", text), ok))
+    pos_text, pos_ok = margin_text(pos, pos_joint, "rad", starts, tolerance * result.dt)
+    vel_text, vel_ok = margin_text(vel, vel_joint, "rad/s", tolerance=tolerance)
+    return [
+        Row("limits", "joint position margin (min)", ("", pos_text), pos_ok),
+        Row("limits", "joint velocity margin (min)", ("", vel_text), vel_ok),
+    ]
+
+
+def _solver_rows(result: RunResult) -> list[Row]:
     n_fail = len(result.failures)
-    rows.append(
-        Row(
-            "solver",
-            "solver failures",
-            ("", f"{n_fail} of {result.steps} steps"),
-            n_fail == 0,
-        )
-    )
     times = result.solve_time_us
-    rows.append(
+    return [
+        Row("solver", "solver failures", ("", f"{n_fail} of {result.steps} steps"), n_fail == 0),
         Row(
             "solver",
             "solve time per step (median / p95)",
@@ -220,9 +232,8 @@ def summary_rows(result: RunResult) -> list[Row]:
                 format_quantity(float(np.percentile(times, 95)), "µs"),
             ),
             key=0,
-        )
-    )
-    return rows
+        ),
+    ]
 
 
 def _mark(ok: bool | None) -> str:
