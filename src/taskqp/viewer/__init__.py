@@ -217,7 +217,6 @@ def show(
     robot = scenario.robot
     geometry = stick_figure(robot.model) if sticks else visual_geometry(robot)
     _, MeshcatVisualizer, g = _meshcat()
-    import meshcat.animation
 
     viz = MeshcatVisualizer(robot.model, geometry, geometry)
     viz.initViewer(viewer=viewer, open=False)
@@ -225,43 +224,12 @@ def show(
     viz.display(result.q[0])  # sets each mesh's scale, which the animation keeps
 
     idx = sample_frames(result.q.shape[0], result.dt)
-    tracks = TargetTracks()
-    if targets:
-        try:
-            tracks = target_tracks(scenario, result, idx)
-        except Exception as exc:  # targets are a nicety; the robot still replays
-            warnings.warn(f"targets not drawn: {type(exc).__name__}: {exc}", stacklevel=2)
+    tracks = _target_tracks(scenario, result, idx) if targets else TargetTracks()
     target_nodes = draw_targets(viz.viewer, g, tracks)
-
-    seconds_per_frame = float(idx[1] - idx[0]) * result.dt if idx.size > 1 else result.dt
-    anim = meshcat.animation.Animation(default_framerate=speed / seconds_per_frame)
-    model, data = robot.model, robot.model.createData()
-    gdata = geometry.createData()
     robot_nodes = [
         viz.getViewerNodeName(o, pin.GeometryType.VISUAL) for o in geometry.geometryObjects
     ]
-    stride = int(idx[1] - idx[0]) if idx.size > 1 else 1
-    for i, k in enumerate(idx):
-        # in units of the stride: the last sample may sit closer to the one before it
-        frame_no = float(k - idx[0]) / stride
-        pin.forwardKinematics(model, data, result.q[k])
-        pin.updateGeometryPlacements(model, data, geometry, gdata)
-        with anim.at_frame(viz.viewer, frame_no) as frame:
-            for node, placement in zip(robot_nodes, gdata.oMg, strict=True):
-                frame[node].set_transform(placement.homogeneous)
-            for name, poses in tracks.frames.items():
-                frame[f"{TARGETS_NODE}/frame/{name}"].set_transform(poses[i])
-            for name, points in tracks.points.items():
-                frame[f"{TARGETS_NODE}/com_target/{name}"].set_transform(translation(points[i]))
-            for name, boxes in tracks.boxes.items():
-                node = frame[f"{TARGETS_NODE}/box/{name}"]
-                lower, upper = boxes[i]
-                node.set_transform(translation(0.5 * (lower + upper)))
-                node.set_property("scale", "vector3", list(np.maximum(upper - lower, 1e-4)))
-            if tracks.com is not None:
-                frame[f"{TARGETS_NODE}/com"].set_transform(translation(tracks.com[i]))
-            for name, (_, poses) in tracks.obstacles.items():
-                frame[f"{TARGETS_NODE}/obstacle/{name}"].set_transform(poses[i])
+    anim = _animation(viz.viewer, robot.model, geometry, robot_nodes, result, idx, tracks, speed)
     # an infinite repetition count: three.js loops the clip until paused
     viz.viewer.set_animation(anim, play=True, repetitions=float("inf"))
     duration = float(idx[-1] - idx[0]) * result.dt / speed
@@ -274,6 +242,61 @@ def show(
         robot_nodes=robot_nodes,
         target_nodes=target_nodes,
     )
+
+
+def _target_tracks(scenario: Scenario, result: RunResult, idx: np.ndarray) -> TargetTracks:
+    """The targets' tracks, or none (with a warning) when they cannot be worked out."""
+    try:
+        return target_tracks(scenario, result, idx)
+    except Exception as exc:  # targets are a nicety; the robot still replays
+        warnings.warn(f"targets not drawn: {type(exc).__name__}: {exc}", stacklevel=3)
+        return TargetTracks()
+
+
+def _animation(
+    viewer: Any,
+    model: pin.Model,
+    geometry: pin.GeometryModel,
+    robot_nodes: list[str],
+    result: RunResult,
+    idx: np.ndarray,
+    tracks: TargetTracks,
+    speed: float,
+) -> Any:
+    """The clip of the sampled configurations ``idx``: the robot's shapes and the targets."""
+    import meshcat.animation
+
+    seconds_per_frame = float(idx[1] - idx[0]) * result.dt if idx.size > 1 else result.dt
+    anim = meshcat.animation.Animation(default_framerate=speed / seconds_per_frame)
+    data, gdata = model.createData(), geometry.createData()
+    stride = int(idx[1] - idx[0]) if idx.size > 1 else 1
+    for i, k in enumerate(idx):
+        # in units of the stride: the last sample may sit closer to the one before it
+        frame_no = float(k - idx[0]) / stride
+        pin.forwardKinematics(model, data, result.q[k])
+        pin.updateGeometryPlacements(model, data, geometry, gdata)
+        with anim.at_frame(viewer, frame_no) as frame:
+            for node, placement in zip(robot_nodes, gdata.oMg, strict=True):
+                frame[node].set_transform(placement.homogeneous)
+            _place_targets(frame, tracks, i)
+    return anim
+
+
+def _place_targets(frame: Any, tracks: TargetTracks, i: int) -> None:
+    """The targets of sample ``i`` into one animation frame."""
+    for name, poses in tracks.frames.items():
+        frame[f"{TARGETS_NODE}/frame/{name}"].set_transform(poses[i])
+    for name, points in tracks.points.items():
+        frame[f"{TARGETS_NODE}/com_target/{name}"].set_transform(translation(points[i]))
+    for name, boxes in tracks.boxes.items():
+        node = frame[f"{TARGETS_NODE}/box/{name}"]
+        lower, upper = boxes[i]
+        node.set_transform(translation(0.5 * (lower + upper)))
+        node.set_property("scale", "vector3", list(np.maximum(upper - lower, 1e-4)))
+    if tracks.com is not None:
+        frame[f"{TARGETS_NODE}/com"].set_transform(translation(tracks.com[i]))
+    for name, (_, poses) in tracks.obstacles.items():
+        frame[f"{TARGETS_NODE}/obstacle/{name}"].set_transform(poses[i])
 
 
 def replay(
