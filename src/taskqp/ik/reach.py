@@ -26,6 +26,7 @@ from ..tasks import ComBoxTask, FrameTask
 from ..tasks.task import BaseTask, Task
 from .batch import solve_batch
 from .goals import REGULARISERS
+from .result import BatchResult
 
 AXES = "xyz"
 
@@ -223,30 +224,16 @@ def reachability_map(
     start = cfg.get_transform_frame_to_world(task.frame)  # FrameNotFoundError if unknown
     rotation = (task.target if task.target is not None else start).rotation
     fixed_name = next(a for a in AXES if a not in (grid[0].name, grid[1].name))
-    i0, i1, i2 = (AXES.index(grid[0].name), AXES.index(grid[1].name), AXES.index(fixed_name))
-    fixed_value = float(start.translation[i2] if at is None else at)
+    fixed_value = float(start.translation[AXES.index(fixed_name)] if at is None else at)
     first, second = grid[0].values, grid[1].values
-    points = np.zeros((first.size, second.size, 3))
-    points[..., i0] = first[:, None]
-    points[..., i1] = second[None, :]
-    points[..., i2] = fixed_value
+    points = _slice_points(grid, fixed_name, fixed_value)
     poses = [pin.SE3(rotation, p) for p in points.reshape(-1, 3)]
     batch = solve_batch(
         robot, stack, poses, task=task.name, constraints=constraints, q_init=q_init,
         **batch_options,
     )  # fmt: skip
     shape = (first.size, second.size)
-    err = np.zeros(len(poses))
-    manip = np.full(len(poses), np.nan)
-    fid_cfg = Configuration(robot)
-    axes = moving_axes(robot, task.frame)
-    for k, res in enumerate(batch):
-        fid_cfg.update(res.q)
-        err[k] = np.linalg.norm(
-            fid_cfg.get_transform_frame_to_world(task.frame).translation - poses[k].translation
-        )
-        if res.success:
-            manip[k] = translational_manipulability(fid_cfg, task.frame, axes, constraints)
+    err, manip = _reached(robot, task.frame, batch, poses, constraints)
     return ReachMap(
         frame=task.frame,
         axes=(grid[0].name, grid[1].name),
@@ -260,6 +247,39 @@ def reachability_map(
         iterations=batch.iterations.reshape(shape),
         q=batch.q.reshape(*shape, robot.nq),
     )
+
+
+def _slice_points(grid: Sequence[GridAxis], fixed_name: str, fixed_value: float) -> np.ndarray:
+    """``(n_first, n_second, 3)`` world points (m) of the slice, the third axis at a value."""
+    i0, i1, i2 = (AXES.index(grid[0].name), AXES.index(grid[1].name), AXES.index(fixed_name))
+    first, second = grid[0].values, grid[1].values
+    points = np.zeros((first.size, second.size, 3))
+    points[..., i0] = first[:, None]
+    points[..., i1] = second[None, :]
+    points[..., i2] = fixed_value
+    return points
+
+
+def _reached(
+    robot: Robot,
+    frame: str,
+    batch: BatchResult,
+    poses: Sequence[pin.SE3],
+    constraints: Sequence[BaseTask],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per point: how far the frame ended from it (m), and the manipulability where reached."""
+    err = np.zeros(len(poses))
+    manip = np.full(len(poses), np.nan)
+    cfg = Configuration(robot)
+    axes = moving_axes(robot, frame)
+    for k, res in enumerate(batch):
+        cfg.update(res.q)
+        err[k] = np.linalg.norm(
+            cfg.get_transform_frame_to_world(frame).translation - poses[k].translation
+        )
+        if res.success:
+            manip[k] = translational_manipulability(cfg, frame, axes, constraints)
+    return err, manip
 
 
 @dataclass
@@ -285,49 +305,59 @@ def reach_setup(ref: str, frame: str, keep_orientation: bool = False) -> ReachSe
     Without ``keep_orientation`` the orientation is left free. Floating-base robots
     restart near their start (``restart_spread=0.2``): far draws would lift their feet.
     """
-    from ..scenario import builtin_scenarios, load_scenario
+    from ..scenario import builtin_scenarios
 
     if Path(ref).exists() or ref in builtin_scenarios():
-        scenario = load_scenario(ref)
-        stack = scenario.stack
-        found = [
-            (lv.index, t)
-            for lv in stack.levels
-            for t in lv.tasks
-            if isinstance(t, FrameTask) and t.frame == frame
-        ]
-        if not found:
-            frames = sorted({t.frame for t in stack.tasks if isinstance(t, FrameTask)})
-            raise InvalidInputError(
-                f"scenario {scenario.name!r} has no frame task on {frame!r}; its frame tasks: "
-                f"{', '.join(map(repr, frames)) or 'none'}"
-            )
-        level, task = found[0]
-        # Every goal steps dead-beat: a scenario's tracking gains (0.05 on Talos' other
-        # hand) would take a hundred iterations to close a disturbance.
-        for goal in [*scenario.constraints, *(t for lv in stack.levels[:level] for t in lv.tasks)]:
-            if isinstance(goal, ComBoxTask):
-                goal.gain = 1.0
-            elif isinstance(goal, Task) and not isinstance(goal, REGULARISERS):
-                goal.set_gain(1.0)
-        if not keep_orientation:
-            task.set_orientation_cost(0.0)
-        robot = scenario.robot
-        options: dict[str, Any] = {"levels": level, "limits": list(scenario.limits)}
-        constraints = list(scenario.constraints)
-        q_init = scenario.q_init
-        source = f"scenario {scenario.name}"
+        setup = _scenario_setup(ref, frame, keep_orientation)
     else:
-        if ref == "planar" or ref.startswith("planar:"):
-            n = int(ref.partition(":")[2] or 3)
-            robot = Robot.planar(n_links=n, link_length=1.0 / n)
-        else:
-            robot = Robot.from_example(ref)  # RobotNotFoundError lists the names
-        Configuration(robot).frame_id(frame)  # FrameNotFoundError with the nearest names
-        task = FrameTask(frame, orientation_cost=1.0 if keep_orientation else 0.0, name=frame)
-        stack = Stack([[task]])
-        options, constraints, q_init = {}, [], None
-        source = f"robot {robot.name}"
-    if robot.has_floating_base:
-        options["restart_spread"] = 0.2
-    return ReachSetup(robot, stack, task, constraints, q_init, options, source)
+        setup = _robot_setup(ref, frame, keep_orientation)
+    if setup.robot.has_floating_base:
+        setup.options["restart_spread"] = 0.2
+    return setup
+
+
+def _scenario_setup(ref: str, frame: str, keep_orientation: bool) -> ReachSetup:
+    """A scenario's stack, its frame task on ``frame`` reaching, every goal at gain 1."""
+    from ..scenario import load_scenario
+
+    scenario = load_scenario(ref)
+    stack = scenario.stack
+    found = [
+        (lv.index, t)
+        for lv in stack.levels
+        for t in lv.tasks
+        if isinstance(t, FrameTask) and t.frame == frame
+    ]
+    if not found:
+        frames = sorted({t.frame for t in stack.tasks if isinstance(t, FrameTask)})
+        raise InvalidInputError(
+            f"scenario {scenario.name!r} has no frame task on {frame!r}; its frame tasks: "
+            f"{', '.join(map(repr, frames)) or 'none'}"
+        )
+    level, task = found[0]
+    # Every goal steps dead-beat: a scenario's tracking gains (0.05 on Talos' other
+    # hand) would take a hundred iterations to close a disturbance.
+    for goal in [*scenario.constraints, *(t for lv in stack.levels[:level] for t in lv.tasks)]:
+        if isinstance(goal, ComBoxTask):
+            goal.gain = 1.0
+        elif isinstance(goal, Task) and not isinstance(goal, REGULARISERS):
+            goal.set_gain(1.0)
+    if not keep_orientation:
+        task.set_orientation_cost(0.0)
+    options: dict[str, Any] = {"levels": level, "limits": list(scenario.limits)}
+    return ReachSetup(
+        scenario.robot, stack, task, list(scenario.constraints), scenario.q_init, options,
+        f"scenario {scenario.name}",
+    )  # fmt: skip
+
+
+def _robot_setup(ref: str, frame: str, keep_orientation: bool) -> ReachSetup:
+    """A robot by name (example-robot-data, ``planar`` or ``planar:N``) with one frame task."""
+    if ref == "planar" or ref.startswith("planar:"):
+        n = int(ref.partition(":")[2] or 3)
+        robot = Robot.planar(n_links=n, link_length=1.0 / n)
+    else:
+        robot = Robot.from_example(ref)  # RobotNotFoundError lists the names
+    Configuration(robot).frame_id(frame)  # FrameNotFoundError with the nearest names
+    task = FrameTask(frame, orientation_cost=1.0 if keep_orientation else 0.0, name=frame)
+    return ReachSetup(robot, Stack([[task]]), task, [], None, {}, f"robot {robot.name}")
