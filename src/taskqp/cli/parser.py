@@ -34,8 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demo(sub)
     _add_run(sub)
     _add_compare(sub)
-    _add_solvers(sub)
-    _add_info(sub)
+    _add_status_commands(sub)
     sub.add_parser("scenarios", help="list the built-in scenarios")
     _add_view(sub)
     _add_reach(sub)
@@ -117,23 +116,22 @@ def _add_require_compiled(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_solvers(sub: _Commands) -> None:
-    solvers = sub.add_parser(
-        "solvers",
-        help="list the installed QP backends and whether the compiled paths are in use",
-        description="The QP backends --solver accepts here, then whether the compiled step "
-        "(taskqp._kernel) and collision scene (taskqp._collision) are in use and why not, "
-        "and the versions of the libraries they depend on.",
-    )
-    _add_require_compiled(solvers)
-
-
-def _add_info(sub: _Commands) -> None:
-    info = sub.add_parser(
-        "info",
-        help="versions (taskqp, numpy, pin, coal) and whether the compiled paths are in use",
-    )
-    _add_require_compiled(info)
+def _add_status_commands(sub: _Commands) -> None:
+    """``solvers`` and ``info``: what this install has, each with ``--require-compiled``."""
+    texts: dict[str, tuple[str, str | None]] = {
+        "solvers": (
+            "list the installed QP backends and whether the compiled paths are in use",
+            "The QP backends --solver accepts here, then whether the compiled step "
+            "(taskqp._kernel) and collision scene (taskqp._collision) are in use and why not, "
+            "and the versions of the libraries they depend on.",
+        ),
+        "info": (
+            "versions (taskqp, numpy, pin, coal) and whether the compiled paths are in use",
+            None,
+        ),
+    }
+    for name, (help_text, description) in texts.items():
+        _add_require_compiled(sub.add_parser(name, help=help_text, description=description))
 
 
 def _add_view(sub: _Commands) -> None:
