@@ -2,34 +2,23 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ShapeError
-
 
 def planar_chain(
-    n_links: int = 3,
-    link_length: float | Sequence[float] = 1.0,
-    q_min: float | Sequence[float] = -np.pi * 0.75,
-    q_max: float | Sequence[float] = np.pi * 0.75,
-    v_max: float | Sequence[float] = 2.0,
+    lengths: np.ndarray,
+    q_min: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
     floating_base: bool = False,
 ) -> pin.Model:
-    """The ``pin.Model`` of ``n_links`` revolute joints about z, links along x at q = 0.
+    """The ``pin.Model`` of ``len(lengths)`` revolute joints about z, links along x at q = 0.
 
-    Lengths in m, joint limits in rad and rad/s, each a scalar or one per link (see
-    :meth:`taskqp.Robot.planar` for the frames it names).
+    One entry per link: its length (m), its joint's limits (rad) and velocity limit
+    (rad/s). See :meth:`taskqp.Robot.planar` for the frames it names.
     """
-    if int(n_links) < 1:
-        raise ShapeError(f"a planar chain needs n_links >= 1, got {n_links}")
-    n = int(n_links)
-    lengths = np.broadcast_to(np.asarray(link_length, dtype=float), (n,)).copy()
-    lo = np.broadcast_to(np.asarray(q_min, dtype=float), (n,))
-    hi = np.broadcast_to(np.asarray(q_max, dtype=float), (n,))
-    vm = np.broadcast_to(np.asarray(v_max, dtype=float), (n,))
+    n = len(lengths)
     model = pin.Model()
     model.name = f"planar_{n}"
     parent = 0
@@ -43,9 +32,9 @@ def planar_chain(
             placement,
             f"joint{i + 1}",
             np.array([1e3]),
-            np.array([vm[i]]),
-            np.array([lo[i]]),
-            np.array([hi[i]]),
+            np.array([v_max[i]]),
+            np.array([q_min[i]]),
+            np.array([q_max[i]]),
         )
         model.appendBodyToJoint(jid, _rod(lengths[i]), pin.SE3.Identity())
         model.addFrame(pin.Frame(f"link{i + 1}", jid, pin.SE3.Identity(), pin.FrameType.BODY))

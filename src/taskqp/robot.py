@@ -356,7 +356,14 @@ class Robot:
             v_max: Joint velocity limits (rad/s).
             floating_base: Mount the chain on a free-flyer.
         """
-        model = planar_chain(n_links, link_length, q_min, q_max, v_max, floating_base)
+        if int(n_links) < 1:
+            raise ShapeError(f"a planar chain needs n_links >= 1, got {n_links}")
+        n = int(n_links)
+        lengths, lo, hi, vm = (
+            np.broadcast_to(np.asarray(x, dtype=float), (n,))
+            for x in (link_length, q_min, q_max, v_max)
+        )
+        model = planar_chain(lengths, lo, hi, vm, floating_base)
         return cls(model, pin.neutral(model), name=model.name)
 
     # ----------------------------------------------------------- reductions
