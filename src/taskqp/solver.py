@@ -27,6 +27,7 @@ from .exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
+from .formulations.spec import FormulationSpec
 from .limits.box import check_limits
 from .limits.configuration import OutsideLimitsWarning
 from .limits.limit import Limit
@@ -134,6 +135,17 @@ class Solver:
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
         self.damping = None if damping is None else _check_nonnegative_scalar(damping, "damping")
         self.options = options
+        #: What the formulation is given (it never reads the Solver back).
+        self.spec = FormulationSpec(
+            self.stack,
+            tuple(self.limits),
+            tuple(self.constraints),
+            self.eps,
+            self.damping,
+            self.solver_name,
+            self.backend_options,
+            self.options,
+        )
         self._impl: Any = None
         self.last_velocity: np.ndarray | None = None
         self.last_result: Any = None
@@ -170,7 +182,7 @@ class Solver:
             from .formulations.compiled import CompiledLexicographic as Formulation
         else:
             from .formulations.lexicographic import LexicographicQP as Formulation
-        accepted = [p for p in inspect.signature(Formulation).parameters if p != "owner"]
+        accepted = [p for p in inspect.signature(Formulation).parameters if p != "spec"]
         unknown = sorted(set(self.options) - set(accepted))
         if unknown:
             # A bare TypeError would not say which options exist; backend settings go
@@ -183,7 +195,7 @@ class Solver:
             )
         if self.options.get("native_hierarchy"):
             self._check_native_options()
-        return Formulation(self, **self.options)
+        return Formulation(self.spec, **self.options)
 
     def _check_native_options(self) -> None:
         """DAQP's hierarchical mode reads none of the cascade's options: refuse them."""

@@ -29,6 +29,7 @@ from ..exceptions import UnsupportedError
 from ..problem import ProblemLayout
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
+from .spec import FormulationSpec
 from .weighted import DEFAULT_DAMPING
 
 #: What the kernel promises on bounds and hard rows (its QP is exact to rounding).
@@ -55,8 +56,8 @@ class _Compiled:
 
     method = ""
 
-    def __init__(self, owner: Any) -> None:
-        self.owner = owner
+    def __init__(self, spec: FormulationSpec) -> None:
+        self.spec = spec
         self.backend = _KernelBackendInfo()
         self.layout: ProblemLayout | None = None
         self.last_result: SolveResult | None = None
@@ -74,7 +75,7 @@ class _Compiled:
             or layout.model is not getattr(configuration, "model", None)
         ):
             layout = self.layout = ProblemLayout(
-                self.owner.stack, self.owner.constraints, self.owner.limits, configuration, dt
+                self.spec.stack, self.spec.constraints, self.spec.limits, configuration, dt
             )
         layout.fill(configuration, dt)
         if layout.generation != self._bound:
@@ -106,19 +107,6 @@ class _Compiled:
         self.last_result = result
 
 
-class _ReferenceOwner:
-    """The owner's settings with the fallback backend (what a reference formulation reads)."""
-
-    def __init__(self, owner: Any) -> None:
-        self.stack = owner.stack
-        self.limits = owner.limits
-        self.constraints = owner.constraints
-        self.eps = owner.eps
-        self.damping = owner.damping
-        self.solver_name = FALLBACK_BACKEND
-        self.backend_options: dict[str, Any] = {}
-
-
 class CompiledLexicographic(_Compiled):
     """``method="lexicographic"`` on the kernel (options as :class:`LexicographicQP`'s)."""
 
@@ -126,14 +114,14 @@ class CompiledLexicographic(_Compiled):
 
     def __init__(
         self,
-        owner: Any,
+        spec: FormulationSpec,
         fast_path: bool = True,
         regularization: float | None = None,
         on_infeasible: str = "raise",
         feasibility_tolerance: float = 0.0,
         native_hierarchy: bool = False,
     ) -> None:
-        super().__init__(owner)
+        super().__init__(spec)
         if native_hierarchy:
             raise UnsupportedError(
                 "native_hierarchy=True is DAQP's own hierarchy: pass solver='daqp' with it"
@@ -146,10 +134,10 @@ class CompiledLexicographic(_Compiled):
             "feasibility_tolerance": float(feasibility_tolerance),
         }
         mu = 1e-10 if regularization is None else float(regularization)
-        lam = float(owner.damping or 0.0)
+        lam = float(spec.damping or 0.0)
         self.feas_tol = float(feasibility_tolerance)
         self._cascade = kernel.module().Cascade(
-            eps=float(owner.eps),
+            eps=float(spec.eps),
             lam2=lam * lam,
             mu=mu,
             feasibility_tolerance=self.feas_tol,
@@ -160,7 +148,7 @@ class CompiledLexicographic(_Compiled):
     def _make_reference(self) -> Any:
         from .lexicographic import LexicographicQP
 
-        return LexicographicQP(_ReferenceOwner(self.owner), **self._options)
+        return LexicographicQP(self.spec.on_backend(FALLBACK_BACKEND), **self._options)
 
     def _bind(self, layout: ProblemLayout) -> None:
         self._stats = np.zeros((len(layout.labels), 5))
@@ -211,10 +199,10 @@ class CompiledWeighted(_Compiled):
 
     method = "weighted"
 
-    def __init__(self, owner: Any, fast_path: bool = True) -> None:
-        super().__init__(owner)
+    def __init__(self, spec: FormulationSpec, fast_path: bool = True) -> None:
+        super().__init__(spec)
         self.fast_path = bool(fast_path)
-        lam = owner.damping
+        lam = spec.damping
         self.damping = DEFAULT_DAMPING if lam is None else float(lam)
         self._weighted = kernel.module().Weighted(
             damping=self.damping, tolerance=KERNEL_TOLERANCE, fast_path=self.fast_path
@@ -223,7 +211,7 @@ class CompiledWeighted(_Compiled):
     def _make_reference(self) -> Any:
         from .weighted import WeightedQP
 
-        return WeightedQP(_ReferenceOwner(self.owner), fast_path=self.fast_path)
+        return WeightedQP(self.spec.on_backend(FALLBACK_BACKEND), fast_path=self.fast_path)
 
     def _bind(self, layout: ProblemLayout) -> None:
         self._residuals = np.zeros(layout.levels)

@@ -33,7 +33,7 @@ def conflicting_constraints(
     def holds(subset: list) -> bool:
         return bool(formulation.constraints_hold(configuration, dt, subset))
 
-    constraints = list(formulation.owner.constraints)
+    constraints = list(formulation.spec.constraints)
     labels = constraint_labels(constraints)
     alone = [label for c, label in zip(constraints, labels, strict=True) if not holds([c])]
     if alone:

@@ -45,6 +45,7 @@ from .level_constraints import constraints_in
 from .level_retry import DEFAULT_REGULARIZATION, LevelSolver
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
+from .spec import FormulationSpec
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.
 HARD_TOLERANCE = 1e-7
@@ -84,7 +85,7 @@ class LexicographicQP:
 
     def __init__(
         self,
-        owner: Any,
+        spec: FormulationSpec,
         fast_path: bool = True,
         regularization: float | None = None,
         on_infeasible: str = "raise",
@@ -97,15 +98,15 @@ class LexicographicQP:
         if native_hierarchy:
             from .lexicographic_daqp import DaqpHierarchy
 
-            self._native = DaqpHierarchy(owner)
+            self._native = DaqpHierarchy(spec)
 
         check_on_infeasible(on_infeasible)
-        self.owner = owner
-        self.backend = get_backend(owner.solver_name, **owner.backend_options)
+        self.spec = spec
+        self.backend = get_backend(spec.solver_name, **spec.backend_options)
         self.fast_path = bool(fast_path)
         self.mu = DEFAULT_REGULARIZATION if regularization is None else float(regularization)
         # Damped least squares per level (σ/(σ² + λ²)), as the closed form's damping.
-        self._lam2 = float(owner.damping or 0.0) ** 2
+        self._lam2 = float(spec.damping or 0.0) ** 2
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
@@ -118,9 +119,9 @@ class LexicographicQP:
             v = self._native.solve(configuration, dt)
             self.last_result = self._native.last_result
             return v
-        owner = self.owner
-        eps = owner.eps
-        hard = gather_hard(configuration, dt, owner.limits, owner.constraints)
+        spec = self.spec
+        eps = spec.eps
+        hard = gather_hard(configuration, dt, spec.limits, spec.constraints)
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         self.levels.start_step()
         state, report = self._hard_level(hard, 0, result)
@@ -128,7 +129,7 @@ class LexicographicQP:
             if not self._held(report) and self.on_infeasible == "raise":
                 self._raise_infeasible(configuration, dt, hard, report)
             result.levels.append(report)
-        for level in owner.stack:
+        for level in spec.stack:
             A, b, _ = level_equality_rows(level, configuration, dt)
             ineq = level_inequality_rows(level, configuration, dt)
             report = self._step(state, A, b, ineq, eps, level.index, level.label, result)
@@ -163,21 +164,19 @@ class LexicographicQP:
             if hard.C.shape[0]
             else []
         )
-        report = self._step(
-            state, hard.E, hard.d, ineq, self.owner.eps, slot, "constraints", result
-        )
+        report = self._step(state, hard.E, hard.d, ineq, self.spec.eps, slot, "constraints", result)
         return state, report
 
     def constraints_hold(
         self, configuration: AnyConfiguration, dt: float, constraints: Sequence[Any]
     ) -> bool:
-        """Whether ``constraints`` (some of the owner's) can hold within its limits alone.
+        """Whether ``constraints`` (some of the spec's) can hold within its limits alone.
 
         Solves the hard level of those constraints only, as :meth:`solve` does for
         all of them; what :func:`~taskqp.formulations.diagnose.conflicting_constraints`
         asks of subsets to name the culprits of an infeasible step.
         """
-        hard = gather_hard(configuration, dt, self.owner.limits, list(constraints))
+        hard = gather_hard(configuration, dt, self.spec.limits, list(constraints))
         try:
             _, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
         except (InfeasibleError, SolverError):

@@ -29,6 +29,7 @@ from ..exceptions import SolverError, UnsupportedError
 from .hard import gather_hard
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows
+from .spec import FormulationSpec
 
 #: Accuracy of DAQP's hierarchical mode as used here (hard level and residuals).
 NATIVE_TOLERANCE = 1e-6
@@ -39,16 +40,16 @@ class DaqpHierarchy:
 
     method = "lexicographic"
 
-    def __init__(self, owner: Any) -> None:
+    def __init__(self, spec: FormulationSpec) -> None:
         from ..backends.daqp import DaqpBackend
 
-        name = owner.solver_name
+        name = spec.solver_name
         if name not in (None, "daqp") and not isinstance(name, DaqpBackend):
             raise UnsupportedError(
                 f"native_hierarchy=True needs solver='daqp', got {name!r}; drop the option to "
                 "use the null-space cascade with any backend"
             )
-        self.owner = owner
+        self.spec = spec
         self.backend = DaqpBackend()
         self.backend.tolerance = NATIVE_TOLERANCE
         self.last_result: SolveResult | None = None
@@ -57,7 +58,7 @@ class DaqpHierarchy:
         from ..backends.daqp_hierarchy import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
 
         nv = configuration.nv
-        hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
+        hard = gather_hard(configuration, dt, self.spec.limits, self.spec.constraints)
         hard_rows = np.vstack([hard.E, hard.C])
         hard_level = (
             HierarchyLevel(
@@ -70,7 +71,7 @@ class DaqpHierarchy:
             else None
         )
         levels, eq_blocks = [], []
-        for level in self.owner.stack:
+        for level in self.spec.stack:
             A, b, _ = level_equality_rows(level, configuration, dt)
             eq_blocks.append((A, b))
             parts = []
@@ -101,7 +102,7 @@ class DaqpHierarchy:
         if not np.all(np.isfinite(v)):
             raise SolverError("daqp hierarchy returned a non-finite velocity", backend="daqp")
         result = SolveResult(v.copy(), self.method, "daqp (native hierarchy)", qp_calls=1)
-        for level, (A, b) in zip(self.owner.stack, eq_blocks, strict=True):
+        for level, (A, b) in zip(self.spec.stack, eq_blocks, strict=True):
             result.levels.append(
                 LevelReport(level.label, residual=float(np.linalg.norm(A @ v - b)), used_qp=True)
             )

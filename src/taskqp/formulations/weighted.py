@@ -11,8 +11,6 @@ Priority levels are ignored: every task counts by its cost alone.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from .._lapack import lapack
@@ -24,6 +22,7 @@ from .diagnose import constraint_labels
 from .hard import HardSet, gather_hard, row_violation
 from .result import LevelReport, SolveResult
 from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
+from .spec import FormulationSpec
 
 #: Default λ of the ``½ λ‖v‖²`` regulariser (keeps the QP strictly convex).
 DEFAULT_DAMPING = 1e-9
@@ -40,26 +39,26 @@ class WeightedQP:
 
     method = "weighted"
 
-    def __init__(self, owner: Any, fast_path: bool = True) -> None:
+    def __init__(self, spec: FormulationSpec, fast_path: bool = True) -> None:
         from ..backends import get_backend
 
-        self.owner = owner
-        self.backend = get_backend(owner.solver_name, **owner.backend_options)
+        self.spec = spec
+        self.backend = get_backend(spec.solver_name, **spec.backend_options)
         self.fast_path = bool(fast_path)
         self._try_closed_form = self.fast_path
         self.last_result: SolveResult | None = None
 
     @property
     def damping(self) -> float:
-        lam = self.owner.damping
+        lam = self.spec.damping
         return DEFAULT_DAMPING if lam is None else float(lam)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         nv = configuration.nv
-        hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
+        hard = gather_hard(configuration, dt, self.spec.limits, self.spec.constraints)
         blocks_A, blocks_b = [], []
         ineq = []
-        for level in self.owner.stack:
+        for level in self.spec.stack:
             A, b, _ = level_equality_rows(level, configuration, dt)
             blocks_A.append(A)
             blocks_b.append(b)
@@ -109,7 +108,7 @@ class WeightedQP:
             except InfeasibleError as exc:
                 raise InfeasibleError(
                     f"{exc} — the hard constraints "
-                    f"({', '.join(constraint_labels(self.owner.constraints)) or 'limits'}) "
+                    f"({', '.join(constraint_labels(self.spec.constraints)) or 'limits'}) "
                     "cannot all hold within the limits",
                     backend=exc.backend,
                     status=exc.status,
@@ -127,7 +126,7 @@ class WeightedQP:
                 v, max(1e-9, self.backend.tolerance)
             )
         result.v = v.copy()
-        for level, A_l, b_l in zip(self.owner.stack, blocks_A, blocks_b, strict=True):
+        for level, A_l, b_l in zip(self.spec.stack, blocks_A, blocks_b, strict=True):
             report = LevelReport(level.label, used_qp=result.qp_calls > 0)
             report.defer_residual(A_l, b_l, result.v)
             result.levels.append(report)
