@@ -202,7 +202,7 @@ def main() -> None:
     out.append(("ComTask.compute_rows (incl. CoM Jacobian)", us(com_rows), us(lean_com)))
 
     # 5. Whole stack rows, as the formulations gather them.
-    from taskqp.formulations.rows import level_equality_rows
+    from taskqp.problem.rows import level_equality_rows
 
     stack = pb.taskqp_stack(problem, built)
     out.append(

@@ -13,7 +13,7 @@ import pytest
 
 import taskqp as tq
 from taskqp import kernel
-from taskqp.formulations.rows import level_equality_rows
+from taskqp.problem.rows import level_equality_rows
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="the kernel is not built here")
 

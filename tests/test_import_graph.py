@@ -23,9 +23,8 @@ from _import_graph import (
 #: Cycles still present, each as its set of modules (none: keep it so).
 KNOWN_CYCLES: list[set[str]] = []
 
-#: Packages whose modules sit in more than one layer: ``formulations/hard.py`` and
-#: ``rows.py`` gather the rows the layout (``problem``) reads, below the formulations.
-SPLIT_PACKAGES = {"taskqp.formulations"}
+#: Packages whose modules sit in more than one layer (none: keep it so).
+SPLIT_PACKAGES: set[str] = set()
 
 
 @pytest.fixture(scope="module")

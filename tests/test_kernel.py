@@ -58,7 +58,7 @@ from hypothesis import strategies as st
 import taskqp as tq
 import taskqp.kernel
 from taskqp.exceptions import InfeasibleError, SolverError, UnsupportedError
-from taskqp.formulations.rows import level_equality_rows
+from taskqp.problem.rows import level_equality_rows
 from taskqp.tasks.task import InequalityRows, InequalityTask, TaskRows
 
 #: Same draws on every CI run, as the other property suites (the dev profile explores).
@@ -794,7 +794,7 @@ def test_acceleration_limit_on_the_kernel_path():
 class BufferedRowsTask(RowsTask):
     """Like RowsTask, but the cost vector is one writable buffer refilled every step.
 
-    Nothing forbids this: ``formulations/rows.py`` documents that "a writable
+    Nothing forbids this: ``problem/rows.py`` documents that "a writable
     vector a subclass supplies is looked at afresh every step", and the Python
     formulations do so.
     """

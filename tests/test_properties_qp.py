@@ -44,8 +44,8 @@ from hypothesis import strategies as st
 import taskqp as tq
 import taskqp.testing
 from taskqp.exceptions import InfeasibleError, SolverError
-from taskqp.formulations.rows import level_equality_rows, level_inequality_rows
 from taskqp.limits import ConfigurationLimit, VelocityLimit, velocity_box
+from taskqp.problem.rows import level_equality_rows, level_inequality_rows
 
 # These tests start outside the joint limits on purpose: the warning is expected there.
 pytestmark = pytest.mark.filterwarnings("ignore::taskqp.limits.configuration.OutsideLimitsWarning")

@@ -11,7 +11,7 @@ import pytest
 
 import taskqp as tq
 from taskqp.exceptions import NonFiniteError
-from taskqp.formulations.rows import level_equality_rows
+from taskqp.problem.rows import level_equality_rows
 from taskqp.stack import Level, Stack
 from taskqp.tasks.task import Task
 

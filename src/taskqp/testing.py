@@ -32,9 +32,9 @@ from .configuration import (
     as_configuration,
 )
 from .formulations.nullspace import solve_nullspace
-from .formulations.rows import level_equality_rows
 from .formulations.weighted import DEFAULT_DAMPING
 from .linalg import DEFAULT_EPS
+from .problem.rows import level_equality_rows
 from .stack import Stack, as_stack
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .hard import HardSet
+from ..problem.hard import HardSet
 
 _largest = np.maximum.reduce  # np.max's Python wrapper costs more than the reduction here
 

@@ -26,7 +26,7 @@ from .. import kernel
 from ..backends.registry import DEFAULT_BACKEND
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
-from ..problem import ProblemLayout
+from ..problem.layout import ProblemLayout
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec

@@ -37,14 +37,14 @@ import numpy as np
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
+from ..problem.hard import HardSet, gather_hard, row_violation
+from ..problem.rows import level_equality_rows, level_inequality_rows, stack_inequalities
 from ..tasks.task import InequalityRows
 from .cascade_state import CascadeState
-from .hard import HardSet, gather_hard, row_violation
 from .level_basis import LevelBasis, level_basis
 from .level_constraints import constraints_in
 from .level_retry import DEFAULT_REGULARIZATION, LevelSolver
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 from .spec import FormulationSpec
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.

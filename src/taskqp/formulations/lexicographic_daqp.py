@@ -26,9 +26,9 @@ import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import SolverError, UnsupportedError
-from .hard import gather_hard
+from ..problem.hard import gather_hard
+from ..problem.rows import level_equality_rows, level_inequality_rows
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows
 from .spec import FormulationSpec
 
 #: Accuracy of DAQP's hierarchical mode as used here (hard level and residuals).

@@ -30,8 +30,8 @@ import numpy as np
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
 from ..linalg import DEFAULT_EPS, _check_eps, damped_pinv, truncated_pinv
+from ..problem.rows import level_equality_rows
 from ..stack import Stack
-from .rows import level_equality_rows
 
 
 def _check_equalities(stack: Stack) -> None:

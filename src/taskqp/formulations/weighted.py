@@ -18,10 +18,10 @@ from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError
+from ..problem.hard import HardSet, gather_hard, row_violation
+from ..problem.rows import level_equality_rows, level_inequality_rows, stack_inequalities
 from .diagnose import constraint_labels
-from .hard import HardSet, gather_hard, row_violation
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
 from .spec import FormulationSpec
 
 #: Default λ of the ``½ λ‖v‖²`` regulariser (keeps the QP strictly convex).

@@ -50,7 +50,7 @@ class FrameTask(Task):
     in the frame's local axes; m and rad). Its Jacobian is
     ``Jlog6(T_target⁻¹ T_frame) · J_frame^LOCAL`` (6 x nv). In a compiled
     solver's layout the kernel computes both for every frame task at once
-    (:mod:`taskqp.frame_rows`).
+    (:mod:`taskqp.problem.frame_rows`).
 
     Args:
         frame: Frame name in the model.

@@ -33,16 +33,13 @@ from typing import Any, cast
 
 import numpy as np
 
-from ._validation import all_finite
-from .configuration import AnyConfiguration
-from .exceptions import StackError
-from .formulations.hard import HardSet
-from .formulations.rows import rows_of
-from .frame_rows import FrameBatch, batchable
-from .limits.box import VelocityBox, combine_limits, precedence_order
-from .stack import Stack
-from .tasks.frame import FrameTask
-from .tasks.task import (
+from .._validation import all_finite
+from ..configuration import AnyConfiguration
+from ..exceptions import StackError
+from ..limits.box import VelocityBox, combine_limits, precedence_order
+from ..stack import Stack
+from ..tasks.frame import FrameTask
+from ..tasks.task import (
     BaseTask,
     InequalityRows,
     InequalityTask,
@@ -50,6 +47,9 @@ from .tasks.task import (
     TaskRows,
     check_finite_rows,
 )
+from .frame_rows import FrameBatch, batchable
+from .hard import HardSet
+from .rows import rows_of
 
 
 def _same_rows(a: np.ndarray | None, b: np.ndarray | None) -> bool:
@@ -393,7 +393,7 @@ class ProblemLayout:
         return bool(self.E.shape[0] or self.C.shape[0])
 
     def hard_set(self, model: Any = None) -> HardSet:
-        """The hard part as a :class:`~taskqp.formulations.hard.HardSet`.
+        """The hard part as a :class:`~taskqp.problem.hard.HardSet`.
 
         Copies: the result outlives the step whose buffers the next fill overwrites.
         """

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from . import kernel
-from .tasks.frame import FrameTask
+from .. import kernel
+from ..tasks.frame import FrameTask
 
 
 def batchable(task: object, configuration: Any) -> bool:
