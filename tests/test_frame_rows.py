@@ -135,3 +135,55 @@ def test_a_target_changed_in_place_is_read(panda):
     reference = tq.Solver(stack, solver="daqp", limits=[tq.VelocityLimit()]).solve(cfg, 0.01)
     np.testing.assert_allclose(v, reference, atol=1e-10)
     assert np.abs(v).max() > 1e-3  # the edit moved the hand's target: the arm moves
+
+
+@pytest.mark.parametrize("robot_name", ["talos", "panda"])
+def test_batched_frame_rows_equal_pinocchio_rows_with_the_kernel_switched_off(
+    robot_name, rng, request, monkeypatch
+):
+    """The kernel's frame blocks against FrameTask's rows with no compiled code at all.
+
+    With the kernel built, FrameTask itself takes the kernel's log6 and Jlog6; here
+    the reference rows are computed after switching the kernel off, so they come
+    from Pinocchio alone (log6, Jlog6, the frame Jacobian), weighted in this test.
+    """
+    from taskqp import kernel as kernel_status
+
+    robot = request.getfixturevalue(robot_name)
+    frames = (
+        ["left_sole_link", "torso_2_link", "base_link"]
+        if robot_name == "talos"
+        else ["panda_hand", "panda_link4"]
+    )
+    cfg = tq.Configuration(robot)
+    tasks = []
+    for k, frame in enumerate(frames):
+        # The second task has only its orientation rows: the batch drops the others.
+        task = tq.FrameTask(frame, position_cost=0.0 if k == 1 else 2.0, orientation_cost=0.5)
+        target = cfg.get_transform_frame_to_world(frame)
+        target.translation += rng.uniform(-0.2, 0.2, 3)
+        target.rotation = target.rotation @ pin.exp3(rng.uniform(-0.5, 0.5, 3))
+        task.set_target(target)
+        tasks.append(task)
+    stack = tq.Stack([tasks])
+    solver = tq.Solver(stack)
+    dt = 0.01
+    batched = []
+    qs = []
+    for _ in range(4):
+        q = pin.randomConfiguration(robot.model, -np.ones(robot.model.nq), np.ones(robot.model.nq))
+        q = np.clip(q, robot.model.lowerPositionLimit, robot.model.upperPositionLimit)
+        cfg.update(q)
+        solver.solve(cfg, dt)
+        assert solver.layout._frames is not None  # the rows did come from the kernel
+        batched.append(tuple(x.copy() for x in solver.layout.level(0).weighted))
+        qs.append(q)
+    monkeypatch.setattr(kernel_status, "_extension", None)
+    assert not kernel_status.available()
+    for q, (A, b) in zip(qs, batched, strict=True):
+        cfg.update(q)
+        parts = [task.compute_rows(cfg, dt) for task in tasks]
+        A_ref = np.vstack([(r.A * r.cost[:, None])[r.cost != 0] for r in parts])
+        b_ref = np.concatenate([(r.b * r.cost)[r.cost != 0] for r in parts])
+        np.testing.assert_allclose(A, A_ref, atol=1e-8 * (1 + np.abs(A_ref).max()))
+        np.testing.assert_allclose(b, b_ref, atol=1e-8 * (1 + np.abs(b_ref).max()))

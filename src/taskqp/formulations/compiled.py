@@ -26,7 +26,7 @@ from .. import kernel
 from ..backends.registry import DEFAULT_BACKEND
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
-from ..problem.layout import ProblemLayout
+from ..problem.layout import ProblemLayout, fill_layout
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
@@ -68,16 +68,10 @@ class _Compiled:
         self.fallback_steps = 0
 
     def _fill(self, configuration: AnyConfiguration, dt: float) -> ProblemLayout:
-        layout = self.layout
-        if (
-            layout is None
-            or layout.nv != configuration.nv
-            or layout.model is not getattr(configuration, "model", None)
-        ):
-            layout = self.layout = ProblemLayout(
-                self.spec.stack, self.spec.constraints, self.spec.limits, configuration, dt
-            )
-        layout.fill(configuration, dt)
+        spec = self.spec
+        layout = self.layout = fill_layout(
+            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt
+        )
         if layout.generation != self._bound:
             self._v = np.zeros(layout.nv)
             self._bind(layout)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
@@ -37,7 +37,7 @@ from .._validation import all_finite
 from ..configuration import AnyConfiguration
 from ..exceptions import StackError
 from ..limits.box import VelocityBox, combine_limits, precedence_order
-from ..stack import Stack
+from ..stack import Level, Stack
 from ..tasks.frame import FrameTask
 from ..tasks.task import (
     BaseTask,
@@ -95,6 +95,7 @@ class LevelView:
     lower: np.ndarray
     upper: np.ndarray
     cost: np.ndarray
+    inequality_names: list[str] = field(default_factory=list)  # the task's name per row
 
     @property
     def weighted(self) -> tuple[np.ndarray, np.ndarray]:
@@ -121,20 +122,25 @@ class ProblemLayout:
     """A stack, its constraints and limits, laid out once for a configuration's shapes.
 
     Args:
-        stack: The priority levels.
+        stack: The priority levels (no level: only the hard part is laid out).
         constraints: Tasks held as hard constraints.
         limits: Hard limits (combined into one velocity box).
         configuration: A configuration of the robot the stack runs on.
         dt: Control period (s) used to learn the shapes.
+        kernel_rows: Let the compiled kernel write plain frame tasks' rows in one
+            call (:class:`~taskqp.problem.frame_rows.FrameBatch`). False: every task
+            writes its own rows through its Python methods, as the Python
+            formulations need to stay the kernel's independent reference.
     """
 
     def __init__(
         self,
-        stack: Stack,
+        stack: Stack | Sequence[Level],
         constraints: Sequence[BaseTask],
         limits: Sequence[Any],
         configuration: AnyConfiguration,
         dt: float,
+        kernel_rows: bool = True,
     ) -> None:
         for task in constraints:
             if not isinstance(task, BaseTask):
@@ -144,6 +150,7 @@ class ProblemLayout:
         self.limits = list(limits)
         self._order = precedence_order(self.limits)
         self.nv = int(configuration.nv)
+        self.kernel_rows = bool(kernel_rows)
         self.box: VelocityBox | None = None
         self._compile(configuration, dt)
 
@@ -186,8 +193,9 @@ class ProblemLayout:
             blk.refill = bool(blk.cost.flags.writeable)
             self._set_weights(blk)
         # Plain frame tasks: their rows come from the kernel in one call (frame_rows.py).
-        framed = [blk for blk in self._blocks if batchable(blk.task, configuration)]
-        others = [blk for blk in self._blocks if not batchable(blk.task, configuration)]
+        batched = [self.kernel_rows and batchable(blk.task, configuration) for blk in self._blocks]
+        framed = [blk for blk, yes in zip(self._blocks, batched, strict=True) if yes]
+        others = [blk for blk, yes in zip(self._blocks, batched, strict=True) if not yes]
         self._frames = (
             FrameBatch(
                 [(cast(FrameTask, blk.task), blk.start, blk.kept) for blk in framed],
@@ -360,7 +368,12 @@ class ProblemLayout:
             self.lower[i0:i1],
             self.upper[i0:i1],
             self.cost[i0:i1],
+            self.inequality_names[i0:i1],
         )
+
+    def fits(self, configuration: AnyConfiguration) -> bool:
+        """True if this layout was made for ``configuration``'s robot (same nv, same model)."""
+        return self.nv == configuration.nv and self.model is getattr(configuration, "model", None)
 
     def kernel_buffers(self) -> tuple[np.ndarray, ...]:
         """The buffers the compiled kernel is bound to, in its order.
@@ -418,3 +431,23 @@ class ProblemLayout:
             f"{self.A.shape[0]}, inequality rows={self.Ai.shape[0]}, hard rows="
             f"{self.E.shape[0]}+{self.C.shape[0]})"
         )
+
+
+def fill_layout(
+    layout: ProblemLayout | None,
+    stack: Stack | Sequence[Level],
+    constraints: Sequence[BaseTask],
+    limits: Sequence[Any],
+    configuration: AnyConfiguration,
+    dt: float,
+    kernel_rows: bool = True,
+) -> ProblemLayout:
+    """``layout`` filled at ``configuration``, or a new one if it was made for another robot.
+
+    What every formulation calls once per step (see :class:`ProblemLayout` for
+    the arguments); it keeps the result for the next step.
+    """
+    if layout is None or not layout.fits(configuration):
+        layout = ProblemLayout(stack, constraints, limits, configuration, dt, kernel_rows)
+    layout.fill(configuration, dt)
+    return layout
