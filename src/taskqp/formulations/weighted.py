@@ -11,6 +11,8 @@ Priority levels are ignored: every task counts by its cost alone.
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 
 from .._lapack import lapack
@@ -18,8 +20,8 @@ from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError
-from ..problem.hard import HardSet, gather_hard, row_violation
-from ..problem.rows import level_equality_rows, level_inequality_rows, stack_inequalities
+from ..problem.hard import HardSet, row_violation
+from ..problem.layout import ProblemLayout, fill_layout
 from .diagnose import constraint_labels
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
@@ -46,6 +48,8 @@ class WeightedQP:
         self.backend = get_backend(spec.solver_name, **spec.backend_options)
         self.fast_path = bool(fast_path)
         self._try_closed_form = self.fast_path
+        #: The rows and bounds of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
         self.last_result: SolveResult | None = None
 
     @property
@@ -55,20 +59,22 @@ class WeightedQP:
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         nv = configuration.nv
-        hard = gather_hard(configuration, dt, self.spec.limits, self.spec.constraints)
-        blocks_A, blocks_b = [], []
-        ineq = []
-        for level in self.spec.stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
-            blocks_A.append(A)
-            blocks_b.append(b)
-            ineq += level_inequality_rows(level, configuration, dt)
-        A = np.vstack(blocks_A)
-        b = np.concatenate(blocks_b)
+        spec = self.spec
+        # Every task writes its own rows (no kernel frame batch): this formulation is
+        # the kernel's reference, so its rows come from the tasks' Python methods.
+        layout = self.layout = fill_layout(
+            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt, False
+        )
+        hard = layout.hard_set(getattr(configuration, "model", None))
+        A = layout.A * layout.weights[:, None]
+        b = layout.b * layout.weights
+        offsets = list(pairwise(layout.eq_offsets.tolist()))
+        blocks_A = [A[i:j] for i, j in offsets]
+        blocks_b = [b[i:j] for i, j in offsets]
         H = A.T @ A
         H.flat[:: nv + 1] += self.damping
         g = -(A.T @ b)
-        Ai, li, ui, ci, _ = stack_inequalities(ineq, nv)
+        Ai, li, ui, ci = layout.Ai, layout.lower, layout.upper, layout.cost
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         v = self._closed_form(H, g, hard) if self._try_closed_form else None
         if v is not None:
