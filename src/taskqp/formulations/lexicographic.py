@@ -30,22 +30,32 @@ determine, so it never biases the level's own optimum when nothing is active.
 from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
-from ..problem.hard import HardSet, gather_hard, row_violation
-from ..problem.rows import level_equality_rows, level_inequality_rows, stack_inequalities
-from ..tasks.task import InequalityRows
+from ..problem.hard import HardSet, row_violation
+from ..problem.layout import ProblemLayout, fill_layout
 from .cascade_state import CascadeState
 from .level_basis import LevelBasis, level_basis
 from .level_constraints import constraints_in
 from .level_retry import DEFAULT_REGULARIZATION, LevelSolver
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
+
+
+class _Inequalities(NamedTuple):
+    """A level's inequality rows ``lower ≤ A v ≤ upper``, their slacks' costs, a name per row."""
+
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    cost: np.ndarray
+    names: list[str]
+
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.
 HARD_TOLERANCE = 1e-7
@@ -110,6 +120,8 @@ class LexicographicQP:
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
+        #: The rows and bounds of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
         #: Solves the level QPs, with exact backends standing in (formulations.level_retry).
         self.levels = LevelSolver(self.backend, self.mu)
 
@@ -121,7 +133,12 @@ class LexicographicQP:
             return v
         spec = self.spec
         eps = spec.eps
-        hard = gather_hard(configuration, dt, spec.limits, spec.constraints)
+        # Every task writes its own rows (no kernel frame batch): this formulation is
+        # the kernel's reference, so its rows come from the tasks' Python methods.
+        layout = self.layout = fill_layout(
+            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt, False
+        )
+        hard = layout.hard_set(getattr(configuration, "model", None))
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         self.levels.start_step()
         state, report = self._hard_level(hard, 0, result)
@@ -129,9 +146,17 @@ class LexicographicQP:
             if not self._held(report) and self.on_infeasible == "raise":
                 self._raise_infeasible(configuration, dt, hard, report)
             result.levels.append(report)
-        for level in spec.stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
-            ineq = level_inequality_rows(level, configuration, dt)
+        for k, level in enumerate(spec.stack):
+            rows = layout.level(k)
+            A, b = rows.weighted
+            # Copies: the level's bounds outlive this step in the lower levels' constraints.
+            ineq = _Inequalities(
+                rows.Ai.copy(),
+                rows.lower.copy(),
+                rows.upper.copy(),
+                rows.cost.copy(),
+                rows.inequality_names,
+            )
             report = self._step(state, A, b, ineq, eps, level.index, level.label, result)
             result.levels.append(report)
         self._minimum_norm(state, result)
@@ -159,11 +184,8 @@ class LexicographicQP:
         state = CascadeState(hard.nv, hard.box_only())
         if not (hard.E.shape[0] or hard.C.shape[0]):
             return state, None
-        ineq = (
-            [InequalityRows(hard.C, hard.l, hard.u, np.ones(hard.C.shape[0]), "constraints")]
-            if hard.C.shape[0]
-            else []
-        )
+        m = hard.C.shape[0]
+        ineq = _Inequalities(hard.C, hard.l, hard.u, np.ones(m), ["constraints"] * m)
         report = self._step(state, hard.E, hard.d, ineq, self.spec.eps, slot, "constraints", result)
         return state, report
 
@@ -176,7 +198,9 @@ class LexicographicQP:
         all of them; what :func:`~taskqp.formulations.diagnose.conflicting_constraints`
         asks of subsets to name the culprits of an infeasible step.
         """
-        hard = gather_hard(configuration, dt, self.spec.limits, list(constraints))
+        layout = ProblemLayout((), list(constraints), self.spec.limits, configuration, dt, False)
+        layout.fill(configuration, dt)
+        hard = layout.hard_set(getattr(configuration, "model", None))
         try:
             _, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
         except (InfeasibleError, SolverError):
@@ -194,7 +218,7 @@ class LexicographicQP:
         state: CascadeState,
         A: np.ndarray,
         b: np.ndarray,
-        ineq: list[InequalityRows],
+        ineq: _Inequalities,
         eps: float,
         slot: Hashable,
         label: str,
@@ -202,7 +226,7 @@ class LexicographicQP:
     ) -> LevelReport:
         report = LevelReport(label)
         r = state.freedom
-        Ai, li, ui, ci, names = stack_inequalities(ineq, state.v.size)
+        Ai, li, ui, ci, names = ineq
         mi = Ai.shape[0]
         if A.shape[0] and r:
             Z = state.Z
