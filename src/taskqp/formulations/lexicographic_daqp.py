@@ -26,8 +26,8 @@ import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import SolverError, UnsupportedError
-from ..problem.hard import gather_hard
-from ..problem.rows import level_equality_rows, level_inequality_rows
+from ..problem.layout import ProblemLayout, fill_layout
+from ..tasks.task import InequalityRows
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
 
@@ -53,12 +53,18 @@ class DaqpHierarchy:
         self.backend = DaqpBackend()
         self.backend.tolerance = NATIVE_TOLERANCE
         self.last_result: SolveResult | None = None
+        #: The rows and bounds of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         from ..backends.daqp_hierarchy import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
 
         nv = configuration.nv
-        hard = gather_hard(configuration, dt, self.spec.limits, self.spec.constraints)
+        spec = self.spec
+        layout = self.layout = fill_layout(
+            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt, False
+        )
+        hard = layout.hard_set(getattr(configuration, "model", None))
         hard_rows = np.vstack([hard.E, hard.C])
         hard_level = (
             HierarchyLevel(
@@ -71,11 +77,16 @@ class DaqpHierarchy:
             else None
         )
         levels, eq_blocks = [], []
-        for level in self.spec.stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
+        for k, level in enumerate(spec.stack):
+            rows = layout.level(k)
+            A, b = rows.weighted
             eq_blocks.append((A, b))
             parts = []
-            inequalities = level_inequality_rows(level, configuration, dt)
+            inequalities = (
+                [InequalityRows(rows.Ai, rows.lower, rows.upper, rows.cost, level.label)]
+                if rows.Ai.shape[0]
+                else []
+            )
             _check_weighting(level.label, A, inequalities)
             if A.shape[0]:
                 parts.append(equalize_rows(A, b))
