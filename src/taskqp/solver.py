@@ -165,6 +165,10 @@ class Solver:
                     f"{', '.join(given)}: it solves no QP. Its settings are eps= and damping=; "
                     "drop the others, or use method='lexicographic' for QP options"
                 )
+            from .formulations.nullspace import NullSpaceLaw
+
+            variant = "successive" if self.method == "nullspace_successive" else "recursive"
+            self._impl = NullSpaceLaw(self.spec, variant)
         else:
             self._impl = self._make_qp()
 
@@ -242,8 +246,7 @@ class Solver:
 
     @property
     def layout(self) -> Any:
-        """The compiled :class:`~taskqp.problem.ProblemLayout` (None before the first solve,
-        and for the Python formulations, which gather their rows afresh each step).
+        """The formulation's :class:`~taskqp.problem.ProblemLayout` (None before the first solve).
 
         ``solver.layout.level(k)`` shows level k's rows at the last configuration solved.
         """
@@ -268,16 +271,8 @@ class Solver:
         """
         dt = check_dt(dt)
         cfg = as_configuration(configuration)
-        if self.method.startswith("nullspace"):
-            from .formulations.nullspace import solve_nullspace
-
-            variant = "successive" if self.method == "nullspace_successive" else "recursive"
-            v = solve_nullspace(
-                self.stack, cfg, dt, eps=self.eps, damping=self.damping or 0.0, variant=variant
-            )
-        else:
-            v = self._impl.solve(cfg, dt)
-            self.last_result = getattr(self._impl, "last_result", None)
+        v = self._impl.solve(cfg, dt)
+        self.last_result = getattr(self._impl, "last_result", None)  # None for the closed form
         if not all_finite(v):
             raise NonFiniteError(
                 f"method {self.method!r} produced a non-finite velocity; this is a bug, "

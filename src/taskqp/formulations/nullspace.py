@@ -30,8 +30,9 @@ import numpy as np
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
 from ..linalg import DEFAULT_EPS, _check_eps, damped_pinv, truncated_pinv
-from ..problem.rows import level_equality_rows
+from ..problem.layout import ProblemLayout, fill_layout
 from ..stack import Stack
+from .spec import FormulationSpec
 
 
 def _check_equalities(stack: Stack) -> None:
@@ -64,29 +65,53 @@ def solve_nullspace(
             stay truncated.
         variant: ``"recursive"`` (reference) or ``"successive"`` (comparison only).
     """
-    eps = _check_eps(eps)
-    _check_equalities(stack)
-    nv = configuration.nv
-    v = np.zeros(nv)
-    N = np.eye(nv)
+    spec = FormulationSpec(stack, eps=eps, damping=damping)
+    return NullSpaceLaw(spec, variant).solve(configuration, dt)
 
-    if variant == "recursive":
-        for level in stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
+
+class NullSpaceLaw:
+    """The closed-form law kept by a :class:`~taskqp.Solver` (``method="nullspace"``).
+
+    Args:
+        spec: The stack (no limits, no constraints), ``eps`` and ``damping`` (None: 0).
+        variant: ``"recursive"`` (reference) or ``"successive"`` (comparison only).
+    """
+
+    def __init__(self, spec: FormulationSpec, variant: str = "recursive") -> None:
+        self.spec = spec
+        self.variant = variant
+        #: The rows of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
+
+    def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
+        """Joint velocity (nv) at ``configuration`` for control period ``dt`` (s)."""
+        spec, variant = self.spec, self.variant
+        eps = _check_eps(spec.eps)
+        damping = float(spec.damping or 0.0)
+        _check_equalities(spec.stack)
+        if variant not in ("recursive", "successive"):
+            raise UnsupportedError(
+                f"unknown null-space variant {variant!r}: 'recursive' or 'successive'"
+            )
+        # Every task writes its own rows (no kernel frame batch): the closed form is
+        # the reference of the QP formulations, independent of the compiled code.
+        layout = self.layout = fill_layout(
+            self.layout, spec.stack, (), (), configuration, dt, kernel_rows=False
+        )
+        nv = configuration.nv
+        v = np.zeros(nv)
+        N = np.eye(nv)
+        for k in range(layout.levels):
+            A, b = layout.level(k).weighted
             if A.shape[0] == 0:
                 continue
-            M = A @ N
-            Mp = truncated_pinv(M, eps)
-            v = v + (damped_pinv(M, damping) if damping > 0 else Mp) @ (b - A @ v)
-            N = N - Mp @ M
+            if variant == "recursive":
+                M = A @ N
+                Mp = truncated_pinv(M, eps)
+                v = v + (damped_pinv(M, damping) if damping > 0 else Mp) @ (b - A @ v)
+                N = N - Mp @ M
+            else:
+                Ap = truncated_pinv(A, eps)
+                v = v + N @ ((damped_pinv(A, damping) if damping > 0 else Ap) @ b)
+                N = N @ (np.eye(nv) - Ap @ A)
         return v
-    if variant == "successive":
-        for level in stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
-            if A.shape[0] == 0:
-                continue
-            Ap = truncated_pinv(A, eps)
-            v = v + N @ ((damped_pinv(A, damping) if damping > 0 else Ap) @ b)
-            N = N @ (np.eye(nv) - Ap @ A)
-        return v
-    raise UnsupportedError(f"unknown null-space variant {variant!r}: 'recursive' or 'successive'")
