@@ -34,7 +34,7 @@ from .configuration import (
 from .formulations.nullspace import solve_nullspace
 from .formulations.weighted import DEFAULT_DAMPING
 from .linalg import DEFAULT_EPS
-from .problem.rows import level_equality_rows
+from .problem.layout import fill_layout
 from .stack import Stack, as_stack
 
 
@@ -94,9 +94,10 @@ def weighted_least_squares(
     ``configuration`` may be a plain joint vector ``q`` for a stack that needs no robot.
     """
     stack, configuration = as_stack(stack), as_configuration(configuration)
-    blocks = [level_equality_rows(level, configuration, dt)[:2] for level in stack]
-    A = np.vstack([a for a, _ in blocks])
-    b = np.concatenate([y for _, y in blocks])
+    # The rows the formulations read, each task's own (no kernel frame batch).
+    layout = fill_layout(None, stack, (), (), configuration, dt, kernel_rows=False)
+    A = layout.A * layout.weights[:, None]
+    b = layout.b * layout.weights
     return np.linalg.solve(A.T @ A + damping * np.eye(configuration.nv), A.T @ b)
 
 
