@@ -201,20 +201,22 @@ def main() -> None:
 
     out.append(("ComTask.compute_rows (incl. CoM Jacobian)", us(com_rows), us(lean_com)))
 
-    # 5. Whole stack rows, as the formulations gather them.
-    from taskqp.problem.rows import level_equality_rows
+    # 5. Whole stack rows, as the Python formulations lay them out (each task's own rows).
+    from taskqp.problem.layout import ProblemLayout
 
     stack = pb.taskqp_stack(problem, built)
+    layout = ProblemLayout(stack, [], [], cfg, dt, kernel_rows=False)
     out.append(
         (
-            "level_equality_rows, all 4 Talos levels",
-            us(lambda: [level_equality_rows(lv, cfg, dt) for lv in stack], 500),
+            "ProblemLayout.fill (Python rows), all 4 Talos levels",
+            us(lambda: layout.fill(cfg, dt), 500),
             float("nan"),
         )
     )
 
     # 6. The cascade's factorisations: SVD (full) per level vs pivoted QR per level.
-    levels = [level_equality_rows(lv, cfg, dt)[:2] for lv in stack]
+    layout.fill(cfg, dt)
+    levels = [tuple(x.copy() for x in layout.level(k).weighted) for k in range(layout.levels)]
     eps = 1e-4
     ref = tq.Solver(stack, method="nullspace").solve(cfg, dt)
     assert np.max(np.abs(ref)) > 1e-2  # a real velocity, not the trivial zero

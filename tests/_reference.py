@@ -97,3 +97,23 @@ def lexicographic_reference(levels, nv, lb=None, ub=None):
             keep_l = np.concatenate([keep_l, np.where(np.isfinite(l), l + s - 1e-9, -1e10)])
             keep_u = np.concatenate([keep_u, np.where(np.isfinite(u), u + s + 1e-9, 1e10)])
     return v, values
+
+
+def level_equality_rows(level, configuration, dt):
+    """``(diag(c) A, c ∘ b)`` of a level's equality tasks, and their rows, written out.
+
+    The tests' own route to a level's rows, independent of the layout the
+    formulations read: each task's checked ``compute_rows``, rows of cost zero
+    left out (they add nothing to any objective), stacked in the level's order.
+    """
+    rows = [t.compute_rows(configuration, dt) for t in level.tasks if not t.is_inequality]
+    if not rows:
+        return np.zeros((0, configuration.nv)), np.zeros(0), rows
+    A = np.vstack([(r.A * r.cost[:, None])[r.cost != 0] for r in rows])
+    b = np.concatenate([(r.b * r.cost)[r.cost != 0] for r in rows])
+    return A, b, rows
+
+
+def level_inequality_rows(level, configuration, dt):
+    """Bounds of a level's inequality tasks, each task's own ``compute_bounds``."""
+    return [t.compute_bounds(configuration, dt) for t in level.tasks if t.is_inequality]

@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from _reference import level_equality_rows
 
 import taskqp as tq
 from taskqp import kernel
-from taskqp.problem.rows import level_equality_rows
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="the kernel is not built here")
 

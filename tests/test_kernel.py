@@ -52,13 +52,13 @@ from _kernel_cases import (
     violation,
     well_separated,
 )
+from _reference import level_equality_rows
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import taskqp as tq
 import taskqp.kernel
 from taskqp.exceptions import InfeasibleError, SolverError, UnsupportedError
-from taskqp.problem.rows import level_equality_rows
 from taskqp.tasks.task import InequalityRows, InequalityTask, TaskRows
 
 #: Same draws on every CI run, as the other property suites (the dev profile explores).

@@ -37,7 +37,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from _backends import FIRST_ORDER, REGISTERED_EXACT
-from _reference import lexicographic_reference
+from _reference import level_equality_rows, level_inequality_rows, lexicographic_reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -45,7 +45,6 @@ import taskqp as tq
 import taskqp.testing
 from taskqp.exceptions import InfeasibleError, SolverError
 from taskqp.limits import ConfigurationLimit, VelocityLimit, velocity_box
-from taskqp.problem.rows import level_equality_rows, level_inequality_rows
 
 # These tests start outside the joint limits on purpose: the warning is expected there.
 pytestmark = pytest.mark.filterwarnings("ignore::taskqp.limits.configuration.OutsideLimitsWarning")

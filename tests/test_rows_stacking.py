@@ -1,7 +1,8 @@
-"""level_equality_rows: one finiteness check per level still names the culprit; cached costs.
+"""A level's rows in the layout: one finiteness check per level still names the culprit; costs.
 
-The stacked block is compared with the per-task definition ``diag(c) A`` /
-``c ∘ b`` built from each task's own (checked) ``compute_rows``.
+The stacked block (:meth:`ProblemLayout.level`, each task's own rows, as the
+Python formulations read them) is compared with the per-task definition
+``diag(c) A`` / ``c ∘ b`` built from each task's own (checked) ``compute_rows``.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import pytest
 
 import taskqp as tq
 from taskqp.exceptions import NonFiniteError
-from taskqp.problem.rows import level_equality_rows
+from taskqp.problem import ProblemLayout
 from taskqp.stack import Level, Stack
 from taskqp.tasks.task import Task
 
@@ -32,6 +33,13 @@ def _level(*tasks) -> Level:
     return Stack([list(tasks)]).levels[0]
 
 
+def _laid_out(level: Level, cfg, dt: float = 0.01) -> ProblemLayout:
+    """One level laid out with every task writing its own rows, and filled at ``cfg``."""
+    layout = ProblemLayout([level], [], [], cfg, dt, kernel_rows=False)
+    layout.fill(cfg, dt)
+    return layout
+
+
 def test_stacked_rows_equal_the_per_task_definition() -> None:
     robot = tq.Robot.planar(n_links=5)
     cfg = tq.Configuration(robot, np.linspace(0.2, -0.4, 5))
@@ -40,18 +48,19 @@ def test_stacked_rows_equal_the_per_task_definition() -> None:
     posture = tq.PostureTask(cost=0.2, gain=0.5)
     linear = tq.LinearTask(np.arange(10.0).reshape(2, 5), np.array([1.0, -1.0]), cost=3.0)
     level = _level(frame, posture, linear)
-    A, b, rows = level_equality_rows(level, cfg, 0.01)
+    view = _laid_out(level, cfg).level(0)
+    A, b = view.weighted
     ref = [t.compute_rows(cfg, 0.01) for t in (frame, posture, linear)]
     np.testing.assert_array_equal(A, np.vstack([r.A * r.cost[:, None] for r in ref]))
     np.testing.assert_array_equal(b, np.concatenate([r.b * r.cost for r in ref]))
-    assert [r.name for r in rows] == [r.name for r in ref]
+    assert view.equality_names == [r.name for r in ref for _ in range(r.b.size)]
 
 
 def test_nan_rows_name_the_task_in_a_stacked_level() -> None:
     cfg = tq.Configuration(tq.Robot.planar(n_links=3))
     level = _level(tq.PostureTask(), _NanTask(name="broken"), tq.DampingTask())
     with pytest.raises(NonFiniteError, match="'broken' produced NaN or inf rows"):
-        level_equality_rows(level, cfg, 0.01)
+        _laid_out(level, cfg)
     with pytest.raises(NonFiniteError, match="'broken'"):
         _NanTask(name="broken").compute_rows(cfg, 0.01)  # the task's own check is kept
 
@@ -77,17 +86,19 @@ def test_rows_of_cost_zero_are_left_out_and_the_objective_is_unchanged() -> None
     frame.set_target_from_configuration(tq.Configuration(robot, np.zeros(5)))
     posture = tq.PostureTask(cost=np.array([0.5, 0.0, 1.0, 0.0, 2.0]))
     level = _level(frame, posture)
-    A, b, _ = level_equality_rows(level, cfg, 0.01)
+    layout = _laid_out(level, cfg)
+    A, b = layout.level(0).weighted
     ref = [t.compute_rows(cfg, 0.01) for t in (frame, posture)]
     A_all = np.vstack([r.A * r.cost[:, None] for r in ref])
     b_all = np.concatenate([r.b * r.cost for r in ref])
     assert A.shape[0] == 2 + 3  # frame x, z; posture joints 0, 2, 4
     np.testing.assert_allclose(A.T @ A, A_all.T @ A_all, rtol=1e-14, atol=1e-14)
     np.testing.assert_allclose(A.T @ b, A_all.T @ b_all, rtol=1e-14, atol=1e-14)
-    # A cost set afresh is seen by the next call (the row selection is not stale).
+    # A cost set afresh is seen by the next fill (the row selection is not stale).
     frame.set_orientation_cost(1.0)
     posture.set_cost(1.0)
-    assert level_equality_rows(level, cfg, 0.01)[0].shape[0] == 5 + 5  # frame y still off
+    layout.fill(cfg, 0.01)
+    assert layout.level(0).weighted[0].shape[0] == 5 + 5  # frame y still off
 
 
 def test_a_task_cost_is_changed_through_its_setter_not_in_place() -> None:

@@ -34,7 +34,7 @@ from .configuration import (
 from .formulations.nullspace import solve_nullspace
 from .formulations.weighted import DEFAULT_DAMPING
 from .linalg import DEFAULT_EPS
-from .problem.layout import fill_layout
+from .problem.layout import ProblemLayout
 from .stack import Stack, as_stack
 
 
@@ -95,7 +95,8 @@ def weighted_least_squares(
     """
     stack, configuration = as_stack(stack), as_configuration(configuration)
     # The rows the formulations read, each task's own (no kernel frame batch).
-    layout = fill_layout(None, stack, (), (), configuration, dt, kernel_rows=False)
+    layout = ProblemLayout(stack, (), (), configuration, dt, kernel_rows=False)
+    layout.fill(configuration, dt)
     A = layout.A * layout.weights[:, None]
     b = layout.b * layout.weights
     return np.linalg.solve(A.T @ A + damping * np.eye(configuration.nv), A.T @ b)

@@ -68,10 +68,7 @@ class _Compiled:
         self.fallback_steps = 0
 
     def _fill(self, configuration: AnyConfiguration, dt: float) -> ProblemLayout:
-        spec = self.spec
-        layout = self.layout = fill_layout(
-            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt
-        )
+        layout = self.layout = fill_layout(self.layout, self.spec, configuration, dt)
         if layout.generation != self._bound:
             self._v = np.zeros(layout.nv)
             self._bind(layout)

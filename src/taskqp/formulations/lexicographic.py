@@ -129,15 +129,13 @@ class LexicographicQP:
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         if self._native is not None:
             v = self._native.solve(configuration, dt)
-            self.last_result = self._native.last_result
+            self.last_result, self.layout = self._native.last_result, self._native.layout
             return v
         spec = self.spec
         eps = spec.eps
         # Every task writes its own rows (no kernel frame batch): this formulation is
         # the kernel's reference, so its rows come from the tasks' Python methods.
-        layout = self.layout = fill_layout(
-            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt, False
-        )
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
         hard = layout.hard_set(getattr(configuration, "model", None))
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         self.levels.start_step()

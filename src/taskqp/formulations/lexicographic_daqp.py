@@ -61,9 +61,7 @@ class DaqpHierarchy:
 
         nv = configuration.nv
         spec = self.spec
-        layout = self.layout = fill_layout(
-            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt, False
-        )
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
         hard = layout.hard_set(getattr(configuration, "model", None))
         hard_rows = np.vstack([hard.E, hard.C])
         hard_level = (

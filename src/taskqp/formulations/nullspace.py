@@ -95,9 +95,7 @@ class NullSpaceLaw:
             )
         # Every task writes its own rows (no kernel frame batch): the closed form is
         # the reference of the QP formulations, independent of the compiled code.
-        layout = self.layout = fill_layout(
-            self.layout, spec.stack, (), (), configuration, dt, kernel_rows=False
-        )
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
         nv = configuration.nv
         v = np.zeros(nv)
         N = np.eye(nv)

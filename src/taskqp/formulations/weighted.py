@@ -62,9 +62,7 @@ class WeightedQP:
         spec = self.spec
         # Every task writes its own rows (no kernel frame batch): this formulation is
         # the kernel's reference, so its rows come from the tasks' Python methods.
-        layout = self.layout = fill_layout(
-            self.layout, spec.stack, spec.constraints, spec.limits, configuration, dt, False
-        )
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
         hard = layout.hard_set(getattr(configuration, "model", None))
         A = layout.A * layout.weights[:, None]
         b = layout.b * layout.weights

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
-from ..configuration import AnyConfiguration
-from ..exceptions import SolverError, StackError
-from ..limits.box import velocity_box
-from ..tasks.task import BaseTask, InequalityTask, Task
+from ..exceptions import SolverError
 
 
 @dataclass
@@ -153,51 +149,6 @@ class HardSet:
             for i in np.flatnonzero((np.abs(Cv - self.l) <= tol) | (np.abs(Cv - self.u) <= tol)):
                 out.append(f"{self.ineq_names[i]} row {i}")
         return out
-
-
-def gather_hard(
-    configuration: AnyConfiguration,
-    dt: float,
-    limits: Sequence[Any],
-    constraints: Sequence[BaseTask],
-) -> HardSet:
-    """Evaluate limits and constraint tasks at the configuration.
-
-    Constraint tasks contribute their rows whose cost is positive (cost is a
-    row mask here, not a weight: a constraint holds exactly or not at all).
-    """
-    nv = configuration.nv
-    box = None
-    if limits:
-        box = velocity_box(list(limits), configuration, dt)
-        lb, ub = np.asarray(box.lower, dtype=float), np.asarray(box.upper, dtype=float)
-    else:
-        lb, ub = np.full(nv, -np.inf), np.full(nv, np.inf)
-    E_rows, d_rows, eq_names = [], [], []
-    C_rows, l_rows, u_rows, ineq_names = [], [], [], []
-    for task in constraints:
-        if not isinstance(task, BaseTask):
-            raise StackError(f"constraint {task!r} is not a taskqp task")
-        if isinstance(task, InequalityTask):
-            bounds = task.compute_bounds(configuration, dt)
-            C_rows.append(bounds.A)
-            l_rows.append(bounds.lower)
-            u_rows.append(bounds.upper)
-            ineq_names += [task.name] * bounds.A.shape[0]
-        else:
-            rows = cast(Task, task).compute_rows(configuration, dt)
-            keep = rows.cost > 0
-            E_rows.append(rows.A[keep])
-            d_rows.append(rows.b[keep])
-            eq_names += [task.name] * int(np.count_nonzero(keep))
-    E = np.vstack(E_rows) if E_rows else np.zeros((0, nv))
-    d = np.concatenate(d_rows) if d_rows else np.zeros(0)
-    C = np.vstack(C_rows) if C_rows else np.zeros((0, nv))
-    lo = np.concatenate(l_rows) if l_rows else np.zeros(0)
-    up = np.concatenate(u_rows) if u_rows else np.zeros(0)
-    hard = HardSet(lb, ub, E, d, C, lo, up, eq_names, ineq_names, box)
-    hard.model = getattr(configuration, "model", None)
-    return hard
 
 
 def row_violation(Av: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:

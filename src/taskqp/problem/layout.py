@@ -29,7 +29,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -96,6 +96,7 @@ class LevelView:
     upper: np.ndarray
     cost: np.ndarray
     inequality_names: list[str] = field(default_factory=list)  # the task's name per row
+    equality_names: list[str] = field(default_factory=list)  # ... per equality row
 
     @property
     def weighted(self) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +188,9 @@ class ProblemLayout:
         self.b = np.zeros(m)
         self.weights = np.zeros(m)
         self._blocks = [blk for blocks in self._eq for blk in blocks]
+        self.equality_names = [
+            blk.task.name for blk in self._blocks for _ in range(blk.stop - blk.start)
+        ]
         for blk in self._blocks:
             blk.A, blk.b = self.A[blk.start : blk.stop], self.b[blk.start : blk.stop]
             blk.source = blk.task.cost
@@ -369,6 +373,7 @@ class ProblemLayout:
             self.upper[i0:i1],
             self.cost[i0:i1],
             self.inequality_names[i0:i1],
+            self.equality_names[e0:e1],
         )
 
     def fits(self, configuration: AnyConfiguration) -> bool:
@@ -433,21 +438,35 @@ class ProblemLayout:
         )
 
 
+class Declared(Protocol):
+    """What a layout is made of: a stack, its constraints, its limits (a formulation's spec)."""
+
+    @property
+    def stack(self) -> Stack | Sequence[Level]: ...
+
+    @property
+    def constraints(self) -> Sequence[BaseTask]: ...
+
+    @property
+    def limits(self) -> Sequence[Any]: ...
+
+
 def fill_layout(
     layout: ProblemLayout | None,
-    stack: Stack | Sequence[Level],
-    constraints: Sequence[BaseTask],
-    limits: Sequence[Any],
+    problem: Declared,
     configuration: AnyConfiguration,
     dt: float,
     kernel_rows: bool = True,
 ) -> ProblemLayout:
-    """``layout`` filled at ``configuration``, or a new one if it was made for another robot.
+    """``layout`` filled at ``configuration``, or a new one of ``problem`` if it was made
+    for another robot (or is None).
 
-    What every formulation calls once per step (see :class:`ProblemLayout` for
-    the arguments); it keeps the result for the next step.
+    What every formulation calls once per step (``kernel_rows`` as for
+    :class:`ProblemLayout`); it keeps the result for the next step.
     """
     if layout is None or not layout.fits(configuration):
-        layout = ProblemLayout(stack, constraints, limits, configuration, dt, kernel_rows)
+        layout = ProblemLayout(
+            problem.stack, problem.constraints, problem.limits, configuration, dt, kernel_rows
+        )
     layout.fill(configuration, dt)
     return layout

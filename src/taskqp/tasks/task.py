@@ -302,7 +302,7 @@ class Task(BaseTask):
 
         For callers that check the stacked rows of many tasks at once and name
         the culprit with :func:`check_finite_rows` when that fails
-        (:func:`~taskqp.problem.rows.level_equality_rows`).
+        (:class:`~taskqp.problem.ProblemLayout`).
         """
         configuration = as_configuration(configuration)
         e, A = self.compute_error_and_jacobian(configuration)
