@@ -37,14 +37,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from _backends import FIRST_ORDER, REGISTERED_EXACT
-from _reference import lexicographic_reference
+from _reference import level_equality_rows, level_inequality_rows, lexicographic_reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import taskqp as tq
 import taskqp.testing
 from taskqp.exceptions import InfeasibleError, SolverError
-from taskqp.formulations.rows import level_equality_rows, level_inequality_rows
 from taskqp.limits import ConfigurationLimit, VelocityLimit, velocity_box
 
 # These tests start outside the joint limits on purpose: the warning is expected there.

@@ -27,6 +27,7 @@ from .exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
+from .formulations.spec import FormulationSpec
 from .limits.box import check_limits
 from .limits.configuration import OutsideLimitsWarning
 from .limits.limit import Limit
@@ -134,6 +135,17 @@ class Solver:
         self.eps = _check_nonnegative_scalar(eps, "eps (singular-value threshold)")
         self.damping = None if damping is None else _check_nonnegative_scalar(damping, "damping")
         self.options = options
+        #: What the formulation is given (it never reads the Solver back).
+        self.spec = FormulationSpec(
+            self.stack,
+            tuple(self.limits),
+            tuple(self.constraints),
+            self.eps,
+            self.damping,
+            self.solver_name,
+            self.backend_options,
+            self.options,
+        )
         self._impl: Any = None
         self.last_velocity: np.ndarray | None = None
         self.last_result: Any = None
@@ -153,6 +165,10 @@ class Solver:
                     f"{', '.join(given)}: it solves no QP. Its settings are eps= and damping=; "
                     "drop the others, or use method='lexicographic' for QP options"
                 )
+            from .formulations.nullspace import NullSpaceLaw
+
+            variant = "successive" if self.method == "nullspace_successive" else "recursive"
+            self._impl = NullSpaceLaw(self.spec, variant)
         else:
             self._impl = self._make_qp()
 
@@ -170,7 +186,7 @@ class Solver:
             from .formulations.compiled import CompiledLexicographic as Formulation
         else:
             from .formulations.lexicographic import LexicographicQP as Formulation
-        accepted = [p for p in inspect.signature(Formulation).parameters if p != "owner"]
+        accepted = [p for p in inspect.signature(Formulation).parameters if p != "spec"]
         unknown = sorted(set(self.options) - set(accepted))
         if unknown:
             # A bare TypeError would not say which options exist; backend settings go
@@ -183,7 +199,7 @@ class Solver:
             )
         if self.options.get("native_hierarchy"):
             self._check_native_options()
-        return Formulation(self, **self.options)
+        return Formulation(self.spec, **self.options)
 
     def _check_native_options(self) -> None:
         """DAQP's hierarchical mode reads none of the cascade's options: refuse them."""
@@ -230,8 +246,7 @@ class Solver:
 
     @property
     def layout(self) -> Any:
-        """The compiled :class:`~taskqp.problem.ProblemLayout` (None before the first solve,
-        and for the Python formulations, which gather their rows afresh each step).
+        """The formulation's :class:`~taskqp.problem.ProblemLayout` (None before the first solve).
 
         ``solver.layout.level(k)`` shows level k's rows at the last configuration solved.
         """
@@ -256,16 +271,8 @@ class Solver:
         """
         dt = check_dt(dt)
         cfg = as_configuration(configuration)
-        if self.method.startswith("nullspace"):
-            from .formulations.nullspace import solve_nullspace
-
-            variant = "successive" if self.method == "nullspace_successive" else "recursive"
-            v = solve_nullspace(
-                self.stack, cfg, dt, eps=self.eps, damping=self.damping or 0.0, variant=variant
-            )
-        else:
-            v = self._impl.solve(cfg, dt)
-            self.last_result = getattr(self._impl, "last_result", None)
+        v = self._impl.solve(cfg, dt)
+        self.last_result = getattr(self._impl, "last_result", None)  # None for the closed form
         if not all_finite(v):
             raise NonFiniteError(
                 f"method {self.method!r} produced a non-finite velocity; this is a bug, "

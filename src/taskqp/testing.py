@@ -32,9 +32,9 @@ from .configuration import (
     as_configuration,
 )
 from .formulations.nullspace import solve_nullspace
-from .formulations.rows import level_equality_rows
 from .formulations.weighted import DEFAULT_DAMPING
 from .linalg import DEFAULT_EPS
+from .problem.layout import ProblemLayout
 from .stack import Stack, as_stack
 
 
@@ -94,9 +94,11 @@ def weighted_least_squares(
     ``configuration`` may be a plain joint vector ``q`` for a stack that needs no robot.
     """
     stack, configuration = as_stack(stack), as_configuration(configuration)
-    blocks = [level_equality_rows(level, configuration, dt)[:2] for level in stack]
-    A = np.vstack([a for a, _ in blocks])
-    b = np.concatenate([y for _, y in blocks])
+    # The rows the formulations read, each task's own (no kernel frame batch).
+    layout = ProblemLayout(stack, (), (), configuration, dt, kernel_rows=False)
+    layout.fill(configuration, dt)
+    A = layout.A * layout.weights[:, None]
+    b = layout.b * layout.weights
     return np.linalg.solve(A.T @ A + damping * np.eye(configuration.nv), A.T @ b)
 
 

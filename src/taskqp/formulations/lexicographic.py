@@ -30,21 +30,32 @@ determine, so it never biases the level's own optimum when nothing is active.
 from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
-from ..tasks.task import InequalityRows
+from ..problem.hard import HardSet, row_violation
+from ..problem.layout import ProblemLayout, fill_layout
 from .cascade_state import CascadeState
-from .hard import HardSet, gather_hard, row_violation
 from .level_basis import LevelBasis, level_basis
 from .level_constraints import constraints_in
 from .level_retry import DEFAULT_REGULARIZATION, LevelSolver
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
+from .spec import FormulationSpec
+
+
+class _Inequalities(NamedTuple):
+    """A level's inequality rows ``lower ≤ A v ≤ upper``, their slacks' costs, a name per row."""
+
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    cost: np.ndarray
+    names: list[str]
+
 
 #: Absolute slack (in the rows' units) under which a hard constraint counts as held.
 HARD_TOLERANCE = 1e-7
@@ -84,7 +95,7 @@ class LexicographicQP:
 
     def __init__(
         self,
-        owner: Any,
+        spec: FormulationSpec,
         fast_path: bool = True,
         regularization: float | None = None,
         on_infeasible: str = "raise",
@@ -97,18 +108,20 @@ class LexicographicQP:
         if native_hierarchy:
             from .lexicographic_daqp import DaqpHierarchy
 
-            self._native = DaqpHierarchy(owner)
+            self._native = DaqpHierarchy(spec)
 
         check_on_infeasible(on_infeasible)
-        self.owner = owner
-        self.backend = get_backend(owner.solver_name, **owner.backend_options)
+        self.spec = spec
+        self.backend = get_backend(spec.solver_name, **spec.backend_options)
         self.fast_path = bool(fast_path)
         self.mu = DEFAULT_REGULARIZATION if regularization is None else float(regularization)
         # Damped least squares per level (σ/(σ² + λ²)), as the closed form's damping.
-        self._lam2 = float(owner.damping or 0.0) ** 2
+        self._lam2 = float(spec.damping or 0.0) ** 2
         self.on_infeasible = on_infeasible
         self.feas_tol = float(feasibility_tolerance)
         self.last_result: SolveResult | None = None
+        #: The rows and bounds of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
         #: Solves the level QPs, with exact backends standing in (formulations.level_retry).
         self.levels = LevelSolver(self.backend, self.mu)
 
@@ -116,11 +129,14 @@ class LexicographicQP:
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         if self._native is not None:
             v = self._native.solve(configuration, dt)
-            self.last_result = self._native.last_result
+            self.last_result, self.layout = self._native.last_result, self._native.layout
             return v
-        owner = self.owner
-        eps = owner.eps
-        hard = gather_hard(configuration, dt, owner.limits, owner.constraints)
+        spec = self.spec
+        eps = spec.eps
+        # Every task writes its own rows (no kernel frame batch): this formulation is
+        # the kernel's reference, so its rows come from the tasks' Python methods.
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
+        hard = layout.hard_set(getattr(configuration, "model", None))
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         self.levels.start_step()
         state, report = self._hard_level(hard, 0, result)
@@ -128,9 +144,17 @@ class LexicographicQP:
             if not self._held(report) and self.on_infeasible == "raise":
                 self._raise_infeasible(configuration, dt, hard, report)
             result.levels.append(report)
-        for level in owner.stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
-            ineq = level_inequality_rows(level, configuration, dt)
+        for k, level in enumerate(spec.stack):
+            rows = layout.level(k)
+            A, b = rows.weighted
+            # Copies: the level's bounds outlive this step in the lower levels' constraints.
+            ineq = _Inequalities(
+                rows.Ai.copy(),
+                rows.lower.copy(),
+                rows.upper.copy(),
+                rows.cost.copy(),
+                rows.inequality_names,
+            )
             report = self._step(state, A, b, ineq, eps, level.index, level.label, result)
             result.levels.append(report)
         self._minimum_norm(state, result)
@@ -158,26 +182,23 @@ class LexicographicQP:
         state = CascadeState(hard.nv, hard.box_only())
         if not (hard.E.shape[0] or hard.C.shape[0]):
             return state, None
-        ineq = (
-            [InequalityRows(hard.C, hard.l, hard.u, np.ones(hard.C.shape[0]), "constraints")]
-            if hard.C.shape[0]
-            else []
-        )
-        report = self._step(
-            state, hard.E, hard.d, ineq, self.owner.eps, slot, "constraints", result
-        )
+        m = hard.C.shape[0]
+        ineq = _Inequalities(hard.C, hard.l, hard.u, np.ones(m), ["constraints"] * m)
+        report = self._step(state, hard.E, hard.d, ineq, self.spec.eps, slot, "constraints", result)
         return state, report
 
     def constraints_hold(
         self, configuration: AnyConfiguration, dt: float, constraints: Sequence[Any]
     ) -> bool:
-        """Whether ``constraints`` (some of the owner's) can hold within its limits alone.
+        """Whether ``constraints`` (some of the spec's) can hold within its limits alone.
 
         Solves the hard level of those constraints only, as :meth:`solve` does for
         all of them; what :func:`~taskqp.formulations.diagnose.conflicting_constraints`
         asks of subsets to name the culprits of an infeasible step.
         """
-        hard = gather_hard(configuration, dt, self.owner.limits, list(constraints))
+        layout = ProblemLayout((), list(constraints), self.spec.limits, configuration, dt, False)
+        layout.fill(configuration, dt)
+        hard = layout.hard_set(getattr(configuration, "model", None))
         try:
             _, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
         except (InfeasibleError, SolverError):
@@ -195,7 +216,7 @@ class LexicographicQP:
         state: CascadeState,
         A: np.ndarray,
         b: np.ndarray,
-        ineq: list[InequalityRows],
+        ineq: _Inequalities,
         eps: float,
         slot: Hashable,
         label: str,
@@ -203,7 +224,7 @@ class LexicographicQP:
     ) -> LevelReport:
         report = LevelReport(label)
         r = state.freedom
-        Ai, li, ui, ci, names = stack_inequalities(ineq, state.v.size)
+        Ai, li, ui, ci, names = ineq
         mi = Ai.shape[0]
         if A.shape[0] and r:
             Z = state.Z

@@ -26,9 +26,10 @@ import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import SolverError, UnsupportedError
-from .hard import gather_hard
+from ..problem.layout import ProblemLayout, fill_layout
+from ..tasks.task import InequalityRows
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows
+from .spec import FormulationSpec
 
 #: Accuracy of DAQP's hierarchical mode as used here (hard level and residuals).
 NATIVE_TOLERANCE = 1e-6
@@ -39,25 +40,29 @@ class DaqpHierarchy:
 
     method = "lexicographic"
 
-    def __init__(self, owner: Any) -> None:
+    def __init__(self, spec: FormulationSpec) -> None:
         from ..backends.daqp import DaqpBackend
 
-        name = owner.solver_name
+        name = spec.solver_name
         if name not in (None, "daqp") and not isinstance(name, DaqpBackend):
             raise UnsupportedError(
                 f"native_hierarchy=True needs solver='daqp', got {name!r}; drop the option to "
                 "use the null-space cascade with any backend"
             )
-        self.owner = owner
+        self.spec = spec
         self.backend = DaqpBackend()
         self.backend.tolerance = NATIVE_TOLERANCE
         self.last_result: SolveResult | None = None
+        #: The rows and bounds of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         from ..backends.daqp_hierarchy import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
 
         nv = configuration.nv
-        hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
+        spec = self.spec
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
+        hard = layout.hard_set(getattr(configuration, "model", None))
         hard_rows = np.vstack([hard.E, hard.C])
         hard_level = (
             HierarchyLevel(
@@ -70,11 +75,16 @@ class DaqpHierarchy:
             else None
         )
         levels, eq_blocks = [], []
-        for level in self.owner.stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
+        for k, level in enumerate(spec.stack):
+            rows = layout.level(k)
+            A, b = rows.weighted
             eq_blocks.append((A, b))
             parts = []
-            inequalities = level_inequality_rows(level, configuration, dt)
+            inequalities = (
+                [InequalityRows(rows.Ai, rows.lower, rows.upper, rows.cost, level.label)]
+                if rows.Ai.shape[0]
+                else []
+            )
             _check_weighting(level.label, A, inequalities)
             if A.shape[0]:
                 parts.append(equalize_rows(A, b))
@@ -101,7 +111,7 @@ class DaqpHierarchy:
         if not np.all(np.isfinite(v)):
             raise SolverError("daqp hierarchy returned a non-finite velocity", backend="daqp")
         result = SolveResult(v.copy(), self.method, "daqp (native hierarchy)", qp_calls=1)
-        for level, (A, b) in zip(self.owner.stack, eq_blocks, strict=True):
+        for level, (A, b) in zip(self.spec.stack, eq_blocks, strict=True):
             result.levels.append(
                 LevelReport(level.label, residual=float(np.linalg.norm(A @ v - b)), used_qp=True)
             )

@@ -11,7 +11,7 @@ Priority levels are ignored: every task counts by its cost alone.
 
 from __future__ import annotations
 
-from typing import Any
+from itertools import pairwise
 
 import numpy as np
 
@@ -20,10 +20,11 @@ from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError
+from ..problem.hard import HardSet, row_violation
+from ..problem.layout import ProblemLayout, fill_layout
 from .diagnose import constraint_labels
-from .hard import HardSet, gather_hard, row_violation
 from .result import LevelReport, SolveResult
-from .rows import level_equality_rows, level_inequality_rows, stack_inequalities
+from .spec import FormulationSpec
 
 #: Default λ of the ``½ λ‖v‖²`` regulariser (keeps the QP strictly convex).
 DEFAULT_DAMPING = 1e-9
@@ -40,36 +41,38 @@ class WeightedQP:
 
     method = "weighted"
 
-    def __init__(self, owner: Any, fast_path: bool = True) -> None:
+    def __init__(self, spec: FormulationSpec, fast_path: bool = True) -> None:
         from ..backends import get_backend
 
-        self.owner = owner
-        self.backend = get_backend(owner.solver_name, **owner.backend_options)
+        self.spec = spec
+        self.backend = get_backend(spec.solver_name, **spec.backend_options)
         self.fast_path = bool(fast_path)
         self._try_closed_form = self.fast_path
+        #: The rows and bounds of the last step (made at the first solve).
+        self.layout: ProblemLayout | None = None
         self.last_result: SolveResult | None = None
 
     @property
     def damping(self) -> float:
-        lam = self.owner.damping
+        lam = self.spec.damping
         return DEFAULT_DAMPING if lam is None else float(lam)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         nv = configuration.nv
-        hard = gather_hard(configuration, dt, self.owner.limits, self.owner.constraints)
-        blocks_A, blocks_b = [], []
-        ineq = []
-        for level in self.owner.stack:
-            A, b, _ = level_equality_rows(level, configuration, dt)
-            blocks_A.append(A)
-            blocks_b.append(b)
-            ineq += level_inequality_rows(level, configuration, dt)
-        A = np.vstack(blocks_A)
-        b = np.concatenate(blocks_b)
+        spec = self.spec
+        # Every task writes its own rows (no kernel frame batch): this formulation is
+        # the kernel's reference, so its rows come from the tasks' Python methods.
+        layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
+        hard = layout.hard_set(getattr(configuration, "model", None))
+        A = layout.A * layout.weights[:, None]
+        b = layout.b * layout.weights
+        offsets = list(pairwise(layout.eq_offsets.tolist()))
+        blocks_A = [A[i:j] for i, j in offsets]
+        blocks_b = [b[i:j] for i, j in offsets]
         H = A.T @ A
         H.flat[:: nv + 1] += self.damping
         g = -(A.T @ b)
-        Ai, li, ui, ci, _ = stack_inequalities(ineq, nv)
+        Ai, li, ui, ci = layout.Ai, layout.lower, layout.upper, layout.cost
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         v = self._closed_form(H, g, hard) if self._try_closed_form else None
         if v is not None:
@@ -109,7 +112,7 @@ class WeightedQP:
             except InfeasibleError as exc:
                 raise InfeasibleError(
                     f"{exc} — the hard constraints "
-                    f"({', '.join(constraint_labels(self.owner.constraints)) or 'limits'}) "
+                    f"({', '.join(constraint_labels(self.spec.constraints)) or 'limits'}) "
                     "cannot all hold within the limits",
                     backend=exc.backend,
                     status=exc.status,
@@ -127,7 +130,7 @@ class WeightedQP:
                 v, max(1e-9, self.backend.tolerance)
             )
         result.v = v.copy()
-        for level, A_l, b_l in zip(self.owner.stack, blocks_A, blocks_b, strict=True):
+        for level, A_l, b_l in zip(self.spec.stack, blocks_A, blocks_b, strict=True):
             report = LevelReport(level.label, used_qp=result.qp_calls > 0)
             report.defer_residual(A_l, b_l, result.v)
             result.levels.append(report)

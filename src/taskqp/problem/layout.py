@@ -28,21 +28,18 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, cast
+from dataclasses import dataclass, field
+from typing import Any, Protocol, cast
 
 import numpy as np
 
-from ._validation import all_finite
-from .configuration import AnyConfiguration
-from .exceptions import StackError
-from .formulations.hard import HardSet
-from .formulations.rows import rows_of
-from .frame_rows import FrameBatch, batchable
-from .limits.box import VelocityBox, combine_limits, precedence_order
-from .stack import Stack
-from .tasks.frame import FrameTask
-from .tasks.task import (
+from .._validation import all_finite
+from ..configuration import AnyConfiguration
+from ..exceptions import StackError
+from ..limits.box import VelocityBox, combine_limits, precedence_order
+from ..stack import Level, Stack
+from ..tasks.frame import FrameTask
+from ..tasks.task import (
     BaseTask,
     InequalityRows,
     InequalityTask,
@@ -50,6 +47,9 @@ from .tasks.task import (
     TaskRows,
     check_finite_rows,
 )
+from .frame_rows import FrameBatch, batchable
+from .hard import HardSet
+from .rows import rows_of
 
 
 def _same_rows(a: np.ndarray | None, b: np.ndarray | None) -> bool:
@@ -95,6 +95,8 @@ class LevelView:
     lower: np.ndarray
     upper: np.ndarray
     cost: np.ndarray
+    inequality_names: list[str] = field(default_factory=list)  # the task's name per row
+    equality_names: list[str] = field(default_factory=list)  # ... per equality row
 
     @property
     def weighted(self) -> tuple[np.ndarray, np.ndarray]:
@@ -121,20 +123,25 @@ class ProblemLayout:
     """A stack, its constraints and limits, laid out once for a configuration's shapes.
 
     Args:
-        stack: The priority levels.
+        stack: The priority levels (no level: only the hard part is laid out).
         constraints: Tasks held as hard constraints.
         limits: Hard limits (combined into one velocity box).
         configuration: A configuration of the robot the stack runs on.
         dt: Control period (s) used to learn the shapes.
+        kernel_rows: Let the compiled kernel write plain frame tasks' rows in one
+            call (:class:`~taskqp.problem.frame_rows.FrameBatch`). False: every task
+            writes its own rows through its Python methods, as the Python
+            formulations need to stay the kernel's independent reference.
     """
 
     def __init__(
         self,
-        stack: Stack,
+        stack: Stack | Sequence[Level],
         constraints: Sequence[BaseTask],
         limits: Sequence[Any],
         configuration: AnyConfiguration,
         dt: float,
+        kernel_rows: bool = True,
     ) -> None:
         for task in constraints:
             if not isinstance(task, BaseTask):
@@ -144,6 +151,7 @@ class ProblemLayout:
         self.limits = list(limits)
         self._order = precedence_order(self.limits)
         self.nv = int(configuration.nv)
+        self.kernel_rows = bool(kernel_rows)
         self.box: VelocityBox | None = None
         self._compile(configuration, dt)
 
@@ -180,14 +188,18 @@ class ProblemLayout:
         self.b = np.zeros(m)
         self.weights = np.zeros(m)
         self._blocks = [blk for blocks in self._eq for blk in blocks]
+        self.equality_names = [
+            blk.task.name for blk in self._blocks for _ in range(blk.stop - blk.start)
+        ]
         for blk in self._blocks:
             blk.A, blk.b = self.A[blk.start : blk.stop], self.b[blk.start : blk.stop]
             blk.source = blk.task.cost
             blk.refill = bool(blk.cost.flags.writeable)
             self._set_weights(blk)
         # Plain frame tasks: their rows come from the kernel in one call (frame_rows.py).
-        framed = [blk for blk in self._blocks if batchable(blk.task, configuration)]
-        others = [blk for blk in self._blocks if not batchable(blk.task, configuration)]
+        batched = [self.kernel_rows and batchable(blk.task, configuration) for blk in self._blocks]
+        framed = [blk for blk, yes in zip(self._blocks, batched, strict=True) if yes]
+        others = [blk for blk, yes in zip(self._blocks, batched, strict=True) if not yes]
         self._frames = (
             FrameBatch(
                 [(cast(FrameTask, blk.task), blk.start, blk.kept) for blk in framed],
@@ -360,7 +372,13 @@ class ProblemLayout:
             self.lower[i0:i1],
             self.upper[i0:i1],
             self.cost[i0:i1],
+            self.inequality_names[i0:i1],
+            self.equality_names[e0:e1],
         )
+
+    def fits(self, configuration: AnyConfiguration) -> bool:
+        """True if this layout was made for ``configuration``'s robot (same nv, same model)."""
+        return self.nv == configuration.nv and self.model is getattr(configuration, "model", None)
 
     def kernel_buffers(self) -> tuple[np.ndarray, ...]:
         """The buffers the compiled kernel is bound to, in its order.
@@ -393,7 +411,7 @@ class ProblemLayout:
         return bool(self.E.shape[0] or self.C.shape[0])
 
     def hard_set(self, model: Any = None) -> HardSet:
-        """The hard part as a :class:`~taskqp.formulations.hard.HardSet`.
+        """The hard part as a :class:`~taskqp.problem.hard.HardSet`.
 
         Copies: the result outlives the step whose buffers the next fill overwrites.
         """
@@ -418,3 +436,37 @@ class ProblemLayout:
             f"{self.A.shape[0]}, inequality rows={self.Ai.shape[0]}, hard rows="
             f"{self.E.shape[0]}+{self.C.shape[0]})"
         )
+
+
+class Declared(Protocol):
+    """What a layout is made of: a stack, its constraints, its limits (a formulation's spec)."""
+
+    @property
+    def stack(self) -> Stack | Sequence[Level]: ...
+
+    @property
+    def constraints(self) -> Sequence[BaseTask]: ...
+
+    @property
+    def limits(self) -> Sequence[Any]: ...
+
+
+def fill_layout(
+    layout: ProblemLayout | None,
+    problem: Declared,
+    configuration: AnyConfiguration,
+    dt: float,
+    kernel_rows: bool = True,
+) -> ProblemLayout:
+    """``layout`` filled at ``configuration``, or a new one of ``problem`` if it was made
+    for another robot (or is None).
+
+    What every formulation calls once per step (``kernel_rows`` as for
+    :class:`ProblemLayout`); it keeps the result for the next step.
+    """
+    if layout is None or not layout.fits(configuration):
+        layout = ProblemLayout(
+            problem.stack, problem.constraints, problem.limits, configuration, dt, kernel_rows
+        )
+    layout.fill(configuration, dt)
+    return layout
