@@ -85,6 +85,15 @@ def test_the_core_names_load_without_scipy_plots_ik_or_optional_solvers():
     assert _heavy(loaded) == []
 
 
+def test_a_closed_form_solver_pays_for_scipy_when_made_not_at_its_first_step():
+    made = "import numpy as np\nimport taskqp as tq\n" + (
+        "s = tq.Solver([[tq.LinearTask(np.eye(2), [1.0, 2.0])]], method='nullspace')\n"
+    )
+    assert "scipy.linalg" in _loaded_after(made)
+    # and a lexicographic Solver made the same way does not need it
+    assert "scipy" not in _loaded_after(made.replace("'nullspace'", "'lexicographic'"))
+
+
 @pytest.mark.parametrize("argv", [["--version"], ["--help"]])
 def test_version_and_help_import_neither_pinocchio_nor_the_solvers(argv):
     loaded = _loaded_after(

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._lapack import lapack
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
 from ..linalg import DEFAULT_EPS, _check_eps, damped_pinv, truncated_pinv
@@ -82,6 +83,10 @@ class NullSpaceLaw:
         self.variant = variant
         #: The rows of the last step (made at the first solve).
         self.layout: ProblemLayout | None = None
+        # The law's SVDs use scipy's LAPACK, imported lazily (``import taskqp`` stays
+        # light): pay that import (~0.3 s) here, with the rest of the set-up, rather
+        # than in the first control step.
+        lapack()
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         """Joint velocity (nv) at ``configuration`` for control period ``dt`` (s)."""
