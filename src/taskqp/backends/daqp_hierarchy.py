@@ -140,56 +140,12 @@ def solve_hierarchy_daqp(
     """
     daqp = daqp_arrays.require()
     blocks = ([hard] if hard is not None else []) + list(levels)
-    if n is None:
-        sizes = [blk.A.shape[1] for blk in blocks if blk.A.ndim == 2]
-        sizes += [np.size(v) for v in (lb, ub) if v is not None]
-        if not sizes:
-            raise ShapeError("solve_hierarchy_daqp: pass n, bounds or at least one level")
-        n = int(sizes[0])
+    n = _variable_count(blocks, lb, ub) if n is None else n
     if n == 0:
         return np.zeros(0)
     has_box = lb is not None or ub is not None
-    lb_arr = np.full(n, -np.inf) if lb is None else np.asarray(lb, dtype=float).reshape(-1)
-    ub_arr = np.full(n, np.inf) if ub is None else np.asarray(ub, dtype=float).reshape(-1)
-    if lb_arr.size != n or ub_arr.size != n:
-        raise ShapeError(f"solve_hierarchy_daqp: lb and ub must have n={n} entries")
-    i = first_crossed(lb_arr, ub_arr)
-    if i is not None:
-        raise InfeasibleError(
-            f"daqp hierarchy: bound on x[{i}] has lower {lb_arr[i]:.6g} > upper {ub_arr[i]:.6g}",
-            backend="daqp",
-            status="crossed bounds",
-            level=0,
-            conflicting=[f"x[{i}]"],
-        )
-    rows, upper, lower, breaks = [], [], [], []
-    count = n if has_box else 0
-    if has_box:
-        upper.append(ub_arr)
-        lower.append(lb_arr)
-    if hard is None:
-        breaks.append(count)
-    for k, blk in enumerate(blocks):
-        A = np.atleast_2d(np.asarray(blk.A, dtype=float))
-        if A.shape[1] != n and A.size:
-            raise ShapeError(f"hierarchy level {blk.name or k} has {A.shape[1]} columns, not {n}")
-        A = A.reshape(-1, n)
-        lo = np.asarray(blk.lower, dtype=float).reshape(-1)
-        hi = np.asarray(blk.upper, dtype=float).reshape(-1)
-        if lo.size != A.shape[0] or hi.size != A.shape[0]:
-            raise ShapeError(f"hierarchy level {blk.name or k}: bounds do not match its rows")
-        if np.any(np.isnan(A)) or np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
-            raise SolverError(f"hierarchy level {blk.name or k} holds NaN", backend="daqp")
-        rows.append(A)
-        upper.append(hi)
-        lower.append(lo)
-        count += A.shape[0]
-        breaks.append(count)
-    # Drop empty levels: DAQP's loop would see a zero-width level.
-    bp = np.array(sorted(set(b for b in breaks if b > 0)), dtype=np.intc)
-    A_all = np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, n))
-    bu = daqp_arrays.clip_inf(np.concatenate(upper)) if upper else np.zeros(0)
-    bl = daqp_arrays.clip_inf(np.concatenate(lower)) if lower else np.zeros(0)
+    lb_arr, ub_arr = _hard_bounds(n, lb, ub)
+    A_all, bu, bl, bp = _stack_levels(blocks, n, (lb_arr, ub_arr) if has_box else None, hard)
     if bu.size == 0:
         return np.zeros(n)
     sense = np.zeros(bu.size, dtype=np.intc)
@@ -204,21 +160,115 @@ def solve_hierarchy_daqp(
     # The hard level (bounds + hard rows) is soft inside DAQP: check it held.
     m_hard = hard.A.shape[0] if hard is not None else 0
     n_box = n if has_box else 0
-    if n_box + m_hard:
-        values = np.concatenate([x[:n_box], A_all[:m_hard] @ x])
-        lo, hi = bl[: n_box + m_hard], bu[: n_box + m_hard]
-        viol = np.maximum(lo - values, values - hi)
-        finite = np.abs(np.concatenate([lo, hi]))
-        scale = 1.0 + float(np.max(finite[finite < daqp_arrays.INF], initial=0.0))
-        if viol.max() > tolerance * scale:
-            i = int(np.argmax(viol))
-            what = f"x[{i}]" if i < n_box else f"hard row {i - n_box}"
-            raise InfeasibleError(
-                f"daqp hierarchy: the hard level cannot hold ({what} violated by "
-                f"{viol[i]:.3g}); relax the hard constraints or move them to a priority level",
-                backend="daqp",
-                status="hard level violated",
-                level=0,
-                conflicting=[what],
-            )
+    _check_hard_level(
+        x, A_all[:m_hard], bl[: n_box + m_hard], bu[: n_box + m_hard], n_box, tolerance
+    )
     return x
+
+
+def _variable_count(blocks: Sequence[HierarchyLevel], lb: Any, ub: Any) -> int:
+    """n from the first level with 2-D rows, else from the bounds."""
+    sizes = [blk.A.shape[1] for blk in blocks if blk.A.ndim == 2]
+    sizes += [np.size(v) for v in (lb, ub) if v is not None]
+    if not sizes:
+        raise ShapeError("solve_hierarchy_daqp: pass n, bounds or at least one level")
+    return int(sizes[0])
+
+
+def _hard_bounds(n: int, lb: Any, ub: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``lb`` and ``ub`` as n-vectors (±inf where None), checked for size and crossing."""
+    lb_arr = np.full(n, -np.inf) if lb is None else np.asarray(lb, dtype=float).reshape(-1)
+    ub_arr = np.full(n, np.inf) if ub is None else np.asarray(ub, dtype=float).reshape(-1)
+    if lb_arr.size != n or ub_arr.size != n:
+        raise ShapeError(f"solve_hierarchy_daqp: lb and ub must have n={n} entries")
+    i = first_crossed(lb_arr, ub_arr)
+    if i is not None:
+        raise InfeasibleError(
+            f"daqp hierarchy: bound on x[{i}] has lower {lb_arr[i]:.6g} > upper {ub_arr[i]:.6g}",
+            backend="daqp",
+            status="crossed bounds",
+            level=0,
+            conflicting=[f"x[{i}]"],
+        )
+    return lb_arr, ub_arr
+
+
+def _stack_levels(
+    blocks: Sequence[HierarchyLevel],
+    n: int,
+    box: tuple[np.ndarray, np.ndarray] | None,
+    hard: HierarchyLevel | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """DAQP's hierarchical input: rows ``A``, upper and lower sides, and break points.
+
+    DAQP reads the first n entries of the sides as bounds on x, so the box goes
+    first; ``blocks`` starts with ``hard`` when there is one.
+    """
+    rows, upper, lower, breaks = [], [], [], []
+    count = n if box is not None else 0
+    if box is not None:
+        upper.append(box[1])
+        lower.append(box[0])
+    if hard is None:
+        # The box alone is level 0; with hard rows, level 0 ends after them instead.
+        breaks.append(count)
+    for k, blk in enumerate(blocks):
+        A, lo, hi = _level_rows(blk, k, n)
+        rows.append(A)
+        upper.append(hi)
+        lower.append(lo)
+        count += A.shape[0]
+        breaks.append(count)
+    # Drop empty levels: DAQP's loop would see a zero-width level.
+    bp = np.array(sorted(set(b for b in breaks if b > 0)), dtype=np.intc)
+    A_all = np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, n))
+    bu = daqp_arrays.clip_inf(np.concatenate(upper)) if upper else np.zeros(0)
+    bl = daqp_arrays.clip_inf(np.concatenate(lower)) if lower else np.zeros(0)
+    return A_all, bu, bl, bp
+
+
+def _level_rows(blk: HierarchyLevel, k: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Level ``k``'s rows and both sides as float arrays, checked against n and for NaN."""
+    A = np.atleast_2d(np.asarray(blk.A, dtype=float))
+    if A.shape[1] != n and A.size:
+        raise ShapeError(f"hierarchy level {blk.name or k} has {A.shape[1]} columns, not {n}")
+    A = A.reshape(-1, n)
+    lo = np.asarray(blk.lower, dtype=float).reshape(-1)
+    hi = np.asarray(blk.upper, dtype=float).reshape(-1)
+    if lo.size != A.shape[0] or hi.size != A.shape[0]:
+        raise ShapeError(f"hierarchy level {blk.name or k}: bounds do not match its rows")
+    if np.any(np.isnan(A)) or np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+        raise SolverError(f"hierarchy level {blk.name or k} holds NaN", backend="daqp")
+    return A, lo, hi
+
+
+def _check_hard_level(
+    x: np.ndarray,
+    A_hard: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    n_box: int,
+    tolerance: float,
+) -> None:
+    """Raise InfeasibleError when the box (first n_box of x) or hard rows are violated.
+
+    ``tolerance`` is relative to 1 + the largest finite side, so rounding on
+    large right-hand sides does not count as a violation.
+    """
+    if not lo.size:
+        return
+    values = np.concatenate([x[:n_box], A_hard @ x])
+    viol = np.maximum(lo - values, values - hi)
+    finite = np.abs(np.concatenate([lo, hi]))
+    scale = 1.0 + float(np.max(finite[finite < daqp_arrays.INF], initial=0.0))
+    if viol.max() > tolerance * scale:
+        i = int(np.argmax(viol))
+        what = f"x[{i}]" if i < n_box else f"hard row {i - n_box}"
+        raise InfeasibleError(
+            f"daqp hierarchy: the hard level cannot hold ({what} violated by "
+            f"{viol[i]:.3g}); relax the hard constraints or move them to a priority level",
+            backend="daqp",
+            status="hard level violated",
+            level=0,
+            conflicting=[what],
+        )
