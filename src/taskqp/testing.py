@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +36,9 @@ from .formulations.weighted import DEFAULT_DAMPING
 from .linalg import DEFAULT_EPS
 from .problem.layout import ProblemLayout
 from .stack import Stack, as_stack
+
+if TYPE_CHECKING:
+    from .solver import Solver
 
 
 @dataclass
@@ -130,72 +133,98 @@ def compare(
             compared with that backend's answer to the same problem, which also
             works with inequality tasks, limits and hard inequality constraints.
     """
-    from .exceptions import UnsupportedError
     from .solver import Solver
 
     stack = as_stack(stack)
     cfg = as_configuration(configuration)
     constraints = list(constraints or [])
-    levels = ([list(constraints)] if constraints else []) + [list(lv.tasks) for lv in stack]
+    _require_closed_form_possible(stack, constraints, reference)
+
+    def qp_solver(method: str, name: str | None) -> Solver:
+        # fast_path=False: the backend must solve every level, not return the closed-form step.
+        return Solver(
+            stack,
+            method=method,
+            solver=name,
+            limits=limits,
+            constraints=constraints,
+            eps=eps,
+            damping=damping,
+            fast_path=False,
+        )
+
     out = Comparison()
+    for method in methods:
+        if reference == "closed_form":
+            reference_v = _closed_form(method, stack, constraints, cfg, dt, eps, damping)
+        else:
+            reference_v = qp_solver(method, reference).solve(cfg, dt)
+        for name in solvers:
+            out.runs.append(_agreement(method, qp_solver(method, name), cfg, dt, reference_v, atol))
+    return out
+
+
+def _require_closed_form_possible(stack: Stack, constraints: list[Any], reference: str) -> None:
+    """Raise UnsupportedError for a closed-form reference to inequality tasks or constraints."""
+    from .exceptions import UnsupportedError
+
     inequalities = [t.name for t in [*constraints, *stack.tasks] if t.is_inequality]
     if reference == "closed_form" and inequalities:
         raise UnsupportedError(
             f"no closed-form reference for inequality tasks ({', '.join(inequalities)}); "
             "pass reference='quadprog' (or another exact backend) to compare backends instead"
         )
-    for method in methods:
-        if reference != "closed_form":
-            ref_solver = Solver(
-                stack,
-                method=method,
-                solver=reference,
-                limits=limits,
-                constraints=constraints,
-                eps=eps,
-                damping=damping,
-                fast_path=False,
-            )
-            reference_v = ref_solver.solve(cfg, dt)
-        elif method == "lexicographic":
-            reference_v = solve_nullspace(Stack(levels), cfg, dt, eps=eps)
-        elif method == "weighted":
-            if constraints:
-                raise UnsupportedError(
-                    "the weighted closed-form reference has no hard constraints; drop them or "
-                    "pass reference='quadprog' to compare backends instead"
-                )
-            lam = DEFAULT_DAMPING if damping is None else damping
-            reference_v = weighted_least_squares(stack, cfg, dt, lam)
-        else:
+
+
+def _closed_form(
+    method: str,
+    stack: Stack,
+    constraints: list[Any],
+    cfg: AnyConfiguration,
+    dt: float,
+    eps: float,
+    damping: float | None,
+) -> np.ndarray:
+    """The closed-form velocity (rad/s) that ``method``'s QP should reproduce."""
+    from .exceptions import UnsupportedError
+
+    if method == "lexicographic":
+        # Hard equality constraints are the recursion's first level.
+        levels = ([list(constraints)] if constraints else []) + [list(lv.tasks) for lv in stack]
+        return solve_nullspace(Stack(levels), cfg, dt, eps=eps)
+    if method == "weighted":
+        if constraints:
             raise UnsupportedError(
-                f"no closed-form reference for method {method!r}: use 'lexicographic' or "
-                "'weighted', or pass reference='quadprog'"
+                "the weighted closed-form reference has no hard constraints; drop them or "
+                "pass reference='quadprog' to compare backends instead"
             )
-        for name in solvers:
-            solver = Solver(
-                stack,
-                method=method,
-                solver=name,
-                limits=limits,
-                constraints=constraints,
-                eps=eps,
-                damping=damping,
-                fast_path=False,
-            )
-            v = solver.solve(cfg, dt)
-            res = solver.last_result
-            out.runs.append(
-                Agreement(
-                    method,
-                    solver.backend.name,
-                    v,
-                    reference_v,
-                    list(res.active) if res else [],
-                    _tolerance(solver, atol),
-                )
-            )
-    return out
+        lam = DEFAULT_DAMPING if damping is None else damping
+        return weighted_least_squares(stack, cfg, dt, lam)
+    raise UnsupportedError(
+        f"no closed-form reference for method {method!r}: use 'lexicographic' or "
+        "'weighted', or pass reference='quadprog'"
+    )
+
+
+def _agreement(
+    method: str,
+    solver: Solver,
+    cfg: AnyConfiguration,
+    dt: float,
+    reference_v: np.ndarray,
+    atol: float | None,
+) -> Agreement:
+    """Solve once with ``solver`` and record the run against ``reference_v``."""
+    v = solver.solve(cfg, dt)
+    res = solver.last_result
+    return Agreement(
+        method,
+        solver.backend.name,
+        v,
+        reference_v,
+        list(res.active) if res else [],
+        _tolerance(solver, atol),
+    )
 
 
 def assert_closed_form_agrees(
