@@ -408,6 +408,18 @@ def test_daqp_hierarchy_raises_when_the_hard_level_cannot_hold() -> None:
         )
 
 
+def test_daqp_hierarchy_reads_a_single_hard_row_given_as_a_vector() -> None:
+    # x ≈ (5, 5, 5) under the hard row x0 + x1 + x2 = 0: the projection of (5, 5, 5)
+    # onto that plane, the same whether the row is written 1-D or 2-D.
+    row = np.array([1.0, 1.0, 1.0])
+    soft = [HierarchyLevel.equality(np.eye(3), [5.0, 5.0, 5.0])]
+    expected = np.array([5.0, 5.0, 5.0]) - row * (row @ [5.0, 5.0, 5.0]) / (row @ row)
+    for A in (row, row[None, :]):
+        hard = HierarchyLevel(A, np.zeros(1), np.zeros(1), name="plane")
+        np.testing.assert_allclose(solve_hierarchy_daqp(soft, hard=hard), expected, atol=1e-5)
+    assert solve_hierarchy_daqp([HierarchyLevel(row, [1.0], [1.0])]).shape == (3,)
+
+
 @pytest.mark.parametrize("name", ["proxqp", "osqp"])
 def test_first_order_warm_starts_never_return_a_wrong_active_set(name: str) -> None:
     """Sixty warm-started steps at n = 38: on one of them ProxQP reported success with

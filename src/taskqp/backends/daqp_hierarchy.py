@@ -35,6 +35,11 @@ class HierarchyLevel:
     upper: np.ndarray
     name: str = ""
 
+    def __post_init__(self) -> None:
+        # One row may be given as a 1-D array; every count of rows and columns
+        # (the hard level's row count above all) reads A as 2-D.
+        self.A = np.atleast_2d(np.asarray(self.A, dtype=float))
+
     @classmethod
     def equality(cls, A: Any, b: Any, name: str = "") -> HierarchyLevel:
         """Rows ``A x ≈ b``."""
