@@ -119,6 +119,36 @@ def _constraint_rows(task: BaseTask, configuration: AnyConfiguration, dt: float)
     return cast(Task, task).compute_rows(configuration, dt)
 
 
+def _inequality_block(
+    task: BaseTask, configuration: AnyConfiguration, dt: float, start: int
+) -> _Block:
+    """An inequality task's block from row ``start``: all its rows."""
+    k = _bounds_of(task, configuration, dt).A.shape[0]
+    return _Block(task, start, start + k, k, None)
+
+
+def _objective_block(
+    task: BaseTask, configuration: AnyConfiguration, dt: float, start: int
+) -> _Block:
+    """A level's equality task's block from row ``start``: its rows of nonzero cost."""
+    rows = rows_of(task, configuration, dt)
+    kept = task.weighted_rows(rows.cost)
+    k = rows.b.size if kept is None else kept.size
+    blk = _Block(task, start, start + k, rows.b.size, kept, rows.cost)
+    blk.feedback = _is_feedback(task)
+    blk.feedforward = blk.feedback and cast(Task, task).has_feedforward
+    return blk
+
+
+def _constraint_block(
+    task: BaseTask, configuration: AnyConfiguration, dt: float, start: int
+) -> _Block:
+    """An equality constraint's block from row ``start``: a positive cost marks a row that holds."""
+    rows = _constraint_rows(task, configuration, dt)
+    kept = np.flatnonzero(rows.cost > 0)
+    return _Block(task, start, start + kept.size, rows.b.size, kept, rows.cost.copy())
+
+
 class ProblemLayout:
     """A stack, its constraints and limits, laid out once for a configuration's shapes.
 
@@ -157,7 +187,22 @@ class ProblemLayout:
 
     # ------------------------------------------------------------ compile
     def _compile(self, configuration: AnyConfiguration, dt: float) -> None:
-        nv = self.nv
+        m, mi = self._lay_out_levels(configuration, dt)
+        self._allocate_equalities(m)
+        self._batch_frame_rows(configuration)
+        self.model = getattr(configuration, "model", None)
+        self._allocate_inequalities(mi)
+        self._lay_out_hard(configuration, dt)
+        self.lb = np.full(self.nv, -np.inf)
+        self.ub = np.full(self.nv, np.inf)
+        hard = ["constraints"] if self.has_hard_rows else []
+        self.labels = hard + [lv.label for lv in self.stack]
+        #: Unique per compilation (of any layout): buffers bound elsewhere (the kernel)
+        #: belong to the layout compiled under this number, and are stale when it moves.
+        self.generation = next(_GENERATIONS)
+
+    def _lay_out_levels(self, configuration: AnyConfiguration, dt: float) -> tuple[int, int]:
+        """Every level's blocks and offsets; returns the equality and inequality row counts."""
         self._eq: list[list[_Block]] = []
         self._in: list[list[_Block]] = []
         eq_offsets, in_offsets = [0], [0]
@@ -166,25 +211,22 @@ class ProblemLayout:
             eq_blocks, in_blocks = [], []
             for task in level.tasks:
                 if task.is_inequality:
-                    k = _bounds_of(task, configuration, dt).A.shape[0]
-                    in_blocks.append(_Block(task, mi, mi + k, k, None))
-                    mi += k
+                    in_blocks.append(_inequality_block(task, configuration, dt, mi))
+                    mi = in_blocks[-1].stop
                 else:
-                    rows = rows_of(task, configuration, dt)
-                    kept = task.weighted_rows(rows.cost)
-                    k = rows.b.size if kept is None else kept.size
-                    blk = _Block(task, m, m + k, rows.b.size, kept, rows.cost)
-                    blk.feedback = _is_feedback(task)
-                    blk.feedforward = blk.feedback and cast(Task, task).has_feedforward
-                    eq_blocks.append(blk)
-                    m += k
+                    eq_blocks.append(_objective_block(task, configuration, dt, m))
+                    m = eq_blocks[-1].stop
             self._eq.append(eq_blocks)
             self._in.append(in_blocks)
             eq_offsets.append(m)
             in_offsets.append(mi)
         self.eq_offsets = np.array(eq_offsets, dtype=np.int64)
         self.in_offsets = np.array(in_offsets, dtype=np.int64)
-        self.A = np.zeros((m, nv))
+        return m, mi
+
+    def _allocate_equalities(self, m: int) -> None:
+        """The ``A``, ``b``, ``weights`` buffers, each equality block bound to its rows."""
+        self.A = np.zeros((m, self.nv))
         self.b = np.zeros(m)
         self.weights = np.zeros(m)
         self._blocks = [blk for blocks in self._eq for blk in blocks]
@@ -196,7 +238,9 @@ class ProblemLayout:
             blk.source = blk.task.cost
             blk.refill = bool(blk.cost.flags.writeable)
             self._set_weights(blk)
-        # Plain frame tasks: their rows come from the kernel in one call (frame_rows.py).
+
+    def _batch_frame_rows(self, configuration: AnyConfiguration) -> None:
+        """Plain frame tasks: their rows come from the kernel in one call (frame_rows.py)."""
         batched = [self.kernel_rows and batchable(blk.task, configuration) for blk in self._blocks]
         framed = [blk for blk, yes in zip(self._blocks, batched, strict=True) if yes]
         others = [blk for blk, yes in zip(self._blocks, batched, strict=True) if not yes]
@@ -212,44 +256,37 @@ class ProblemLayout:
         )
         self._framed = framed
         self._blocks = others  # the rest write their own rows
-        self.model = getattr(configuration, "model", None)
-        self.Ai = np.zeros((mi, nv))
+
+    def _allocate_inequalities(self, mi: int) -> None:
+        """The ``Ai``, ``lower``, ``upper``, ``cost`` buffers of the levels' inequality rows."""
+        self.Ai = np.zeros((mi, self.nv))
         self.lower = np.zeros(mi)
         self.upper = np.zeros(mi)
         self.cost = np.zeros(mi)
         self._in_blocks = [blk for blocks in self._in for blk in blocks]
         self.inequality_names = [blk.task.name for blk in self._in_blocks for _ in range(blk.rows)]
-        # The hard part: constraint tasks' rows (a positive cost marks a row that holds).
+
+    def _lay_out_hard(self, configuration: AnyConfiguration, dt: float) -> None:
+        """The hard part: constraint tasks' blocks and their ``E, d`` and ``C, l, u`` buffers."""
         self._hard_eq: list[_Block] = []
         self._hard_in: list[_Block] = []
         me = mc = 0
         for task in self.constraints:
             if task.is_inequality:
-                k = _bounds_of(task, configuration, dt).A.shape[0]
-                self._hard_in.append(_Block(task, mc, mc + k, k, None))
-                mc += k
+                self._hard_in.append(_inequality_block(task, configuration, dt, mc))
+                mc = self._hard_in[-1].stop
             else:
-                rows = _constraint_rows(task, configuration, dt)
-                kept = np.flatnonzero(rows.cost > 0)
-                self._hard_eq.append(
-                    _Block(task, me, me + kept.size, rows.b.size, kept, rows.cost.copy())
-                )
-                me += kept.size
-        self.E = np.zeros((me, nv))
+                self._hard_eq.append(_constraint_block(task, configuration, dt, me))
+                me = self._hard_eq[-1].stop
+        self.E = np.zeros((me, self.nv))
         self.d = np.zeros(me)
-        self.C = np.zeros((mc, nv))
+        self.C = np.zeros((mc, self.nv))
         self.l = np.zeros(mc)
         self.u = np.zeros(mc)
         self.eq_names = [
             blk.task.name for blk in self._hard_eq for _ in range(blk.stop - blk.start)
         ]
         self.ineq_names = [blk.task.name for blk in self._hard_in for _ in range(blk.rows)]
-        self.lb = np.full(nv, -np.inf)
-        self.ub = np.full(nv, np.inf)
-        self.labels = (["constraints"] if me + mc else []) + [lv.label for lv in self.stack]
-        #: Unique per compilation (of any layout): buffers bound elsewhere (the kernel)
-        #: belong to the layout compiled under this number, and are stale when it moves.
-        self.generation = next(_GENERATIONS)
 
     # --------------------------------------------------------------- fill
     def fill(self, configuration: AnyConfiguration, dt: float) -> None:
