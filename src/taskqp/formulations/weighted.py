@@ -64,63 +64,13 @@ class WeightedQP:
         # the kernel's reference, so its rows come from the tasks' Python methods.
         layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
         hard = layout.hard_set(getattr(configuration, "model", None))
-        A = layout.A * layout.weights[:, None]
-        b = layout.b * layout.weights
-        offsets = list(pairwise(layout.eq_offsets.tolist()))
-        blocks_A = [A[i:j] for i, j in offsets]
-        blocks_b = [b[i:j] for i, j in offsets]
-        H = A.T @ A
-        H.flat[:: nv + 1] += self.damping
-        g = -(A.T @ b)
-        Ai, li, ui, ci = layout.Ai, layout.lower, layout.upper, layout.cost
+        A, b = layout.A * layout.weights[:, None], layout.b * layout.weights
+        H, g = self._objective(A, b, nv)
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
-        v = self._closed_form(H, g, hard) if self._try_closed_form else None
-        if v is not None:
-            over = max(hard.inequality_violation(v), row_violation(Ai @ v, li, ui))
-            if over > 0.0:
-                v = None
+        v = self._closed_form_within(H, g, hard, layout) if self._try_closed_form else None
         if v is None:
-            mi = Ai.shape[0]
-            n = nv + mi
-            if mi:
-                Hx = np.zeros((n, n))
-                Hx[:nv, :nv] = H
-                Hx.flat[nv * (n + 1) :: n + 1] = np.maximum(ci**2, self.damping)
-                gx = np.concatenate([g, np.zeros(mi)])
-            else:
-                Hx, gx = H, g
-            qp = QP(Hx, gx)
-            if hard.has_box:
-                qp.lb = np.concatenate([hard.lb, np.full(mi, -np.inf)]) if mi else hard.lb
-                qp.ub = np.concatenate([hard.ub, np.full(mi, np.inf)]) if mi else hard.ub
-            if hard.E.shape[0]:
-                qp.A_eq = np.hstack([hard.E, np.zeros((hard.E.shape[0], mi))])
-                qp.b_eq = hard.d
-            rows, lo, hi = [], [], []
-            if hard.C.shape[0]:
-                rows.append(np.hstack([hard.C, np.zeros((hard.C.shape[0], mi))]))
-                lo.append(hard.l)
-                hi.append(hard.u)
-            if mi:
-                rows.append(np.hstack([Ai, -np.eye(mi)]))
-                lo.append(li)
-                hi.append(ui)
-            if rows:
-                qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
-            try:
-                x = self.backend.solve(qp, slot="weighted", **_trusted(self.backend))
-            except InfeasibleError as exc:
-                raise InfeasibleError(
-                    f"{exc} — the hard constraints "
-                    f"({', '.join(constraint_labels(self.spec.constraints)) or 'limits'}) "
-                    "cannot all hold within the limits",
-                    backend=exc.backend,
-                    status=exc.status,
-                    conflicting=exc.conflicting,
-                ) from exc
-            v = x[:nv]
+            v = self._solve_qp(self._slack_qp(H, g, hard, layout))[:nv]
             result.qp_calls = 1
-        if result.qp_calls:
             # The closed form was accepted only if it kept every bound (and equality) exactly.
             hard.ensure_holds(v, self.backend, equalities=True)
         if self.fast_path:
@@ -130,13 +80,77 @@ class WeightedQP:
                 v, max(1e-9, self.backend.tolerance)
             )
         result.v = v.copy()
-        for level, A_l, b_l in zip(self.spec.stack, blocks_A, blocks_b, strict=True):
+        offsets = pairwise(layout.eq_offsets.tolist())
+        for level, (i, j) in zip(spec.stack, offsets, strict=True):
             report = LevelReport(level.label, used_qp=result.qp_calls > 0)
-            report.defer_residual(A_l, b_l, result.v)
+            report.defer_residual(A[i:j], b[i:j], result.v)
             result.levels.append(report)
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
         self.last_result = result
         return v
+
+    def _objective(self, A: np.ndarray, b: np.ndarray, nv: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(H, g)`` of ``½ vᵀHv + gᵀv``: the weighted rows ``A, b`` and the damping λ."""
+        H = A.T @ A
+        H.flat[:: nv + 1] += self.damping
+        return H, -(A.T @ b)
+
+    def _closed_form_within(
+        self, H: np.ndarray, g: np.ndarray, hard: HardSet, layout: ProblemLayout
+    ) -> np.ndarray | None:
+        """The closed-form minimiser if it keeps every bound and inequality row, else None."""
+        v = self._closed_form(H, g, hard)
+        if v is None:
+            return None
+        over = max(
+            hard.inequality_violation(v), row_violation(layout.Ai @ v, layout.lower, layout.upper)
+        )
+        return None if over > 0.0 else v
+
+    def _slack_qp(self, H: np.ndarray, g: np.ndarray, hard: HardSet, layout: ProblemLayout) -> QP:
+        """The QP over ``x = (v, s)``: one slack per inequality-task row, costed ``cⱼ²``."""
+        nv, mi = H.shape[0], layout.Ai.shape[0]
+        n = nv + mi
+        if mi:
+            Hx = np.zeros((n, n))
+            Hx[:nv, :nv] = H
+            Hx.flat[nv * (n + 1) :: n + 1] = np.maximum(layout.cost**2, self.damping)
+            gx = np.concatenate([g, np.zeros(mi)])
+        else:
+            Hx, gx = H, g
+        qp = QP(Hx, gx)
+        if hard.has_box:
+            qp.lb = np.concatenate([hard.lb, np.full(mi, -np.inf)]) if mi else hard.lb
+            qp.ub = np.concatenate([hard.ub, np.full(mi, np.inf)]) if mi else hard.ub
+        if hard.E.shape[0]:
+            qp.A_eq = np.hstack([hard.E, np.zeros((hard.E.shape[0], mi))])
+            qp.b_eq = hard.d
+        rows, lo, hi = [], [], []
+        if hard.C.shape[0]:
+            rows.append(np.hstack([hard.C, np.zeros((hard.C.shape[0], mi))]))
+            lo.append(hard.l)
+            hi.append(hard.u)
+        if mi:
+            rows.append(np.hstack([layout.Ai, -np.eye(mi)]))
+            lo.append(layout.lower)
+            hi.append(layout.upper)
+        if rows:
+            qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
+        return qp
+
+    def _solve_qp(self, qp: QP) -> np.ndarray:
+        """The backend's answer ``x``; an infeasible QP is blamed on the hard constraints."""
+        try:
+            return self.backend.solve(qp, slot="weighted", **_trusted(self.backend))
+        except InfeasibleError as exc:
+            raise InfeasibleError(
+                f"{exc} — the hard constraints "
+                f"({', '.join(constraint_labels(self.spec.constraints)) or 'limits'}) "
+                "cannot all hold within the limits",
+                backend=exc.backend,
+                status=exc.status,
+                conflicting=exc.conflicting,
+            ) from exc
 
     @staticmethod
     def _closed_form(H: np.ndarray, g: np.ndarray, hard: HardSet) -> np.ndarray | None:
