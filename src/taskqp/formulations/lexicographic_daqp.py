@@ -20,16 +20,20 @@ solved to a different optimum than the one asked for.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..configuration import AnyConfiguration
 from ..exceptions import SolverError, UnsupportedError
-from ..problem.layout import ProblemLayout, fill_layout
+from ..problem.hard import HardSet
+from ..problem.layout import LevelView, ProblemLayout, fill_layout
 from ..tasks.task import InequalityRows
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
+
+if TYPE_CHECKING:  # for annotations only: the solve functions import it when they run
+    from ..backends.daqp_hierarchy import HierarchyLevel
 
 #: Accuracy of DAQP's hierarchical mode as used here (hard level and residuals).
 NATIVE_TOLERANCE = 1e-6
@@ -57,67 +61,90 @@ class DaqpHierarchy:
         self.layout: ProblemLayout | None = None
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        from ..backends.daqp_hierarchy import HierarchyLevel, equalize_rows, solve_hierarchy_daqp
+        from ..backends.daqp_hierarchy import solve_hierarchy_daqp
 
-        nv = configuration.nv
         spec = self.spec
         layout = self.layout = fill_layout(self.layout, spec, configuration, dt, kernel_rows=False)
         hard = layout.hard_set(getattr(configuration, "model", None))
-        hard_rows = np.vstack([hard.E, hard.C])
-        hard_level = (
-            HierarchyLevel(
-                hard_rows,
-                np.concatenate([hard.d, hard.l]),
-                np.concatenate([hard.d, hard.u]),
-                "constraints",
-            )
-            if hard_rows.shape[0]
-            else None
-        )
+        hard_level = _hard_level(hard)
         levels, eq_blocks = [], []
         for k, level in enumerate(spec.stack):
             rows = layout.level(k)
             A, b = rows.weighted
             eq_blocks.append((A, b))
-            parts = []
-            inequalities = (
-                [InequalityRows(rows.Ai, rows.lower, rows.upper, rows.cost, level.label)]
-                if rows.Ai.shape[0]
-                else []
-            )
-            _check_weighting(level.label, A, inequalities)
-            if A.shape[0]:
-                parts.append(equalize_rows(A, b))
-            for ineq in inequalities:
-                parts.append(HierarchyLevel(ineq.A, ineq.lower, ineq.upper, ineq.name))
-            if not parts:
-                continue
-            levels.append(
-                HierarchyLevel(
-                    np.vstack([p.A for p in parts]),
-                    np.concatenate([p.lower for p in parts]),
-                    np.concatenate([p.upper for p in parts]),
-                    level.label,
-                )
-            )
+            native = _native_level(level.label, rows, A, b)
+            if native is not None:
+                levels.append(native)
         v = solve_hierarchy_daqp(
             levels,
             lb=hard.lb if hard.has_box else None,
             ub=hard.ub if hard.has_box else None,
             hard=hard_level,
-            n=nv,
+            n=configuration.nv,
             tolerance=NATIVE_TOLERANCE,
         )
         if not np.all(np.isfinite(v)):
             raise SolverError("daqp hierarchy returned a non-finite velocity", backend="daqp")
+        self.last_result = self._result(v, hard, eq_blocks)
+        return v
+
+    def _result(
+        self, v: np.ndarray, hard: HardSet, eq_blocks: list[tuple[np.ndarray, np.ndarray]]
+    ) -> SolveResult:
+        """The step's report: each level's residual ``‖A v − b‖`` over its weighted rows."""
         result = SolveResult(v.copy(), self.method, "daqp (native hierarchy)", qp_calls=1)
         for level, (A, b) in zip(self.spec.stack, eq_blocks, strict=True):
             result.levels.append(
                 LevelReport(level.label, residual=float(np.linalg.norm(A @ v - b)), used_qp=True)
             )
         result.hard, result.active_tolerance = hard, NATIVE_TOLERANCE
-        self.last_result = result
-        return v
+        return result
+
+
+def _hard_level(hard: HardSet) -> HierarchyLevel | None:
+    """The hard constraints as DAQP's hard level (equalities as rows with ``l = u``)."""
+    from ..backends.daqp_hierarchy import HierarchyLevel
+
+    hard_rows = np.vstack([hard.E, hard.C])
+    if not hard_rows.shape[0]:
+        return None
+    return HierarchyLevel(
+        hard_rows,
+        np.concatenate([hard.d, hard.l]),
+        np.concatenate([hard.d, hard.u]),
+        "constraints",
+    )
+
+
+def _native_level(
+    label: str, rows: LevelView, A: np.ndarray, b: np.ndarray
+) -> HierarchyLevel | None:
+    """One stack level as one DAQP level (None if it has no rows), refused if DAQP would
+    weight it otherwise than the cascade.
+
+    ``A, b`` are the level's weighted equality rows; ``rows`` gives its inequality rows.
+    """
+    from ..backends.daqp_hierarchy import HierarchyLevel, equalize_rows
+
+    inequalities = (
+        [InequalityRows(rows.Ai, rows.lower, rows.upper, rows.cost, label)]
+        if rows.Ai.shape[0]
+        else []
+    )
+    _check_weighting(label, A, inequalities)
+    parts = []
+    if A.shape[0]:
+        parts.append(equalize_rows(A, b))
+    for ineq in inequalities:
+        parts.append(HierarchyLevel(ineq.A, ineq.lower, ineq.upper, ineq.name))
+    if not parts:
+        return None
+    return HierarchyLevel(
+        np.vstack([p.A for p in parts]),
+        np.concatenate([p.lower for p in parts]),
+        np.concatenate([p.upper for p in parts]),
+        label,
+    )
 
 
 #: Relative spread of ``cᵢ‖aᵢ‖`` within a level that still counts as one weight.
