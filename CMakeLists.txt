@@ -100,7 +100,7 @@ function(taskqp_compile_like_kernel target)
 endfunction()
 
 # The broad phase and the damper rows serve both modules: compiled once.
-add_library(taskqp_geometry OBJECT cpp/broad_phase.cpp cpp/damper_rows.cpp)
+add_library(taskqp_geometry OBJECT cpp/collision/broad_phase.cpp cpp/collision/damper_rows.cpp)
 set_target_properties(taskqp_geometry PROPERTIES
   POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 taskqp_compile_like_kernel(taskqp_geometry)
@@ -108,13 +108,13 @@ target_compile_definitions(taskqp_geometry PRIVATE EIGEN_MPL2_ONLY)
 
 nanobind_add_module(
   _kernel NB_STATIC
-  cpp/bindings.cpp
-  cpp/qp.cpp
-  cpp/level_split.cpp
-  cpp/cascade.cpp
-  cpp/weighted.cpp
-  cpp/se3.cpp
-  cpp/frame_rows.cpp)
+  cpp/kernel/bindings.cpp
+  cpp/kernel/qp.cpp
+  cpp/kernel/level_split.cpp
+  cpp/kernel/cascade.cpp
+  cpp/kernel/weighted.cpp
+  cpp/rows/se3.cpp
+  cpp/rows/frame_rows.cpp)
 taskqp_compile_like_kernel(_kernel)
 target_compile_definitions(_kernel PRIVATE EIGEN_MPL2_ONLY)
 target_link_libraries(_kernel PRIVATE taskqp_geometry)

@@ -11,8 +11,8 @@
 #include <memory>
 #include <vector>
 
-#include "../index_arrays.hpp"
-#include "coal_scene.hpp"
+#include "kernel/index_arrays.hpp"
+#include "collision/coal_scene.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;

@@ -1,4 +1,4 @@
-#include "coal_scene.hpp"
+#include "collision/coal_scene.hpp"
 
 #include <coal/shape/convex.h>
 #include <coal/shape/geometric_shapes.h>
@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <utility>
 
-#include "../damper_rows.hpp"
+#include "collision/damper_rows.hpp"
 
 namespace taskqp {
 

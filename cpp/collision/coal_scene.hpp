@@ -22,7 +22,7 @@
 #include <memory>
 #include <vector>
 
-#include "../broad_phase.hpp"
+#include "collision/broad_phase.hpp"
 
 namespace taskqp {
 

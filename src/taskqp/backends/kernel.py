@@ -1,6 +1,6 @@
 """The compiled kernel's dense QP solver as a backend (``solver="kernel"`` for plain QPs).
 
-The kernel's Goldfarb–Idnani dual active-set method (``cpp/qp.cpp``): exact
+The kernel's Goldfarb–Idnani dual active-set method (``cpp/kernel/qp.cpp``): exact
 to rounding, like quadprog and DAQP, with no warm start (it starts each solve
 from the unconstrained minimiser). The lexicographic and weighted formulations
 with ``solver=None`` or ``"kernel"`` do not go through this class: they run
@@ -91,7 +91,7 @@ class KernelBackend(Backend):
         if status != 0:
             hint = "it needs a positive definite Hessian" if status == _NOT_CONVEX else ""
             raise failure(self.name, name, level, infeasible=status == _INFEASIBLE, hint=hint)
-        # The kernel's multipliers satisfy H x + g + A_eqᵀ y + Cᵀ z + z_box = 0 (cpp/qp.hpp).
+        # The kernel's multipliers satisfy H x + g + A_eqᵀ y + Cᵀ z + z_box = 0 (cpp/kernel/qp.hpp).
         return QPSolution(
             np.asarray(x), y, z, z_box if dense.has_bounds else None, name, int(iterations)
         )

@@ -5,7 +5,7 @@ One row per pair (docs/theory, eq-damper and eq-damper-rate)::
     ḋ = nᵀ (J₂(p₂) − J₁(p₁)) v ≥ −ξ (d − dₛ) / (dᵢ − dₛ)
 
 :func:`damper_rows` is the readable reference; :data:`write_damper_rows` is the
-compiled kernel's twin (``cpp/damper_rows.cpp``) when the kernel is built, and
+compiled kernel's twin (``cpp/collision/damper_rows.cpp``) when the kernel is built, and
 the tests hold the two together.
 """
 

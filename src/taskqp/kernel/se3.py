@@ -1,4 +1,4 @@
-"""SE(3) log and its Jacobian: the kernel's (``cpp/se3.cpp``) when built, else Pinocchio's.
+"""SE(3) log and its Jacobian: the kernel's (``cpp/rows/se3.cpp``) when built, else Pinocchio's.
 
 The Python tasks use these so their rows equal the kernel's frame rows (which
 call the same C++ functions) whether a task is batched or not.

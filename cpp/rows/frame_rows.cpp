@@ -1,4 +1,4 @@
-#include "frame_rows.hpp"
+#include "rows/frame_rows.hpp"
 
 namespace taskqp {
 

@@ -1,4 +1,4 @@
-#include "damper_rows.hpp"
+#include "collision/damper_rows.hpp"
 
 namespace taskqp {
 

@@ -20,7 +20,7 @@
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
-#include "qp.hpp"
+#include "kernel/qp.hpp"
 
 namespace taskqp {
 

@@ -1,4 +1,4 @@
-#include "se3.hpp"
+#include "rows/se3.hpp"
 
 #include <algorithm>
 #include <cmath>

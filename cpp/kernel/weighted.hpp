@@ -9,8 +9,8 @@
 // The compiled twin of taskqp/formulations/weighted.py.
 #pragma once
 
-#include "cascade.hpp"
-#include "qp.hpp"
+#include "kernel/cascade.hpp"
+#include "kernel/qp.hpp"
 
 namespace taskqp {
 

@@ -4,7 +4,7 @@
 // active multipliers r = R⁻¹ J₁ᵀ n (eq-gi-1); a full step t₂ = −s(x)/(zᵀn) makes the
 // chosen side hold, a partial step t₁ = min uⱼ/rⱼ (rⱼ > 0) stops where a multiplier
 // would turn negative (eq-gi-2).
-#include "qp.hpp"
+#include "kernel/qp.hpp"
 
 #include <algorithm>
 #include <cmath>

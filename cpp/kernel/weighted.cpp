@@ -1,10 +1,10 @@
-#include "weighted.hpp"
+#include "kernel/weighted.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "bounds.hpp"
+#include "kernel/bounds.hpp"
 
 namespace taskqp {
 

@@ -1,4 +1,4 @@
-#include "level_split.hpp"
+#include "kernel/level_split.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -10,13 +10,13 @@
 #include <memory>
 #include <vector>
 
-#include "broad_phase.hpp"
-#include "cascade.hpp"
-#include "damper_rows.hpp"
-#include "frame_rows.hpp"
-#include "index_arrays.hpp"
-#include "qp.hpp"
-#include "weighted.hpp"
+#include "collision/broad_phase.hpp"
+#include "kernel/cascade.hpp"
+#include "collision/damper_rows.hpp"
+#include "rows/frame_rows.hpp"
+#include "kernel/index_arrays.hpp"
+#include "kernel/qp.hpp"
+#include "kernel/weighted.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;

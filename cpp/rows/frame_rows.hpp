@@ -12,8 +12,8 @@
 
 #include <vector>
 
-#include "qp.hpp"
-#include "se3.hpp"
+#include "kernel/qp.hpp"
+#include "rows/se3.hpp"
 
 namespace taskqp {
 

@@ -6,7 +6,7 @@
 #include <limits>
 #include <vector>
 
-#include "qp.hpp"
+#include "kernel/qp.hpp"
 
 namespace taskqp {
 

@@ -16,8 +16,8 @@
 #include <deque>
 #include <vector>
 
-#include "level_split.hpp"
-#include "qp.hpp"
+#include "kernel/level_split.hpp"
+#include "kernel/qp.hpp"
 
 namespace taskqp {
 

@@ -1,10 +1,10 @@
-#include "cascade.hpp"
+#include "kernel/cascade.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "bounds.hpp"
+#include "kernel/bounds.hpp"
 
 namespace taskqp {
 
