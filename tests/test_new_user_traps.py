@@ -251,6 +251,21 @@ def test_a_single_constraint_is_a_one_element_list(panda):
     assert abs(row.A @ tq.solve([[posture]], cfg, DT, solver="daqp") - 0.3)[0] > 1e-3
 
 
+def test_the_testing_helpers_take_a_single_limit_and_constraint(panda):
+    cfg, posture = _far_posture(panda)
+    row = tq.LinearTask(np.random.default_rng(1).standard_normal((1, 7)), [0.2], name="row")
+    kw = {"reference": "quadprog", "solvers": ["daqp"]}
+    single = tq.testing.compare([[posture]], cfg, DT, limits=VelocityLimit(), constraints=row, **kw)
+    listed = tq.testing.compare(
+        [[posture]], cfg, DT, limits=[VelocityLimit()], constraints=[row], **kw
+    )
+    for one, many in zip(single.runs, listed.runs, strict=True):
+        np.testing.assert_array_equal(one.v, many.v)
+        np.testing.assert_allclose(row.A @ one.v, [0.2], atol=1e-9)  # the constraint held
+        assert one.v[0] == pytest.approx(panda.model.velocityLimit[0], rel=1e-9)  # the limit
+    assert single.runs and all(run.agrees for run in single.runs)
+
+
 def test_what_is_not_a_limit_is_still_named(panda):
     stack = [[tq.PostureTask()]]
     cfg = tq.Configuration(panda)

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._validation import as_list
 from .configuration import (
     AnyConfiguration,
     Configuration,
@@ -116,8 +117,8 @@ def compare(
     stack: Stack | Sequence,
     configuration: AnyConfiguration | Any,
     dt: float,
-    limits: Sequence[Any] | None = None,
-    constraints: Sequence[Any] | None = None,
+    limits: Sequence[Any] | Any = None,
+    constraints: Sequence[Any] | Any = None,
     methods: Sequence[str] = ("lexicographic", "weighted"),
     solvers: Sequence[str | None] = (None,),
     eps: float = DEFAULT_EPS,
@@ -137,7 +138,8 @@ def compare(
 
     stack = as_stack(stack)
     cfg = as_configuration(configuration)
-    constraints = list(constraints or [])
+    # One limit or one task is a one-element list, as in tq.solve and tq.Solver.
+    limits, constraints = as_list(limits), as_list(constraints)
     _require_closed_form_possible(stack, constraints, reference)
 
     def qp_solver(method: str, name: str | None) -> Solver:
