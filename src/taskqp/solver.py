@@ -36,7 +36,7 @@ from .stack import Stack, as_stack
 from .tasks.task import BaseTask
 
 #: Formulation names accepted by ``method=``.
-METHODS = ("lexicographic", "weighted", "nullspace", "nullspace_successive")
+METHODS = ("lexicographic", "weighted", "nullspace", "nullspace_successive", "sns")
 
 
 #: Options only the null-space cascade reads; DAQP's hierarchical mode has its own
@@ -91,8 +91,10 @@ class Solver:
     Args:
         stack: The task stack (levels first-to-last in priority).
         method: ``"lexicographic"`` (strict priorities, QP), ``"weighted"``
-            (one QP), ``"nullspace"`` (closed form, reference) or
-            ``"nullspace_successive"`` (the successive-projection formula).
+            (one QP), ``"nullspace"`` (closed form, reference),
+            ``"nullspace_successive"`` (the successive-projection formula) or
+            ``"sns"`` (Saturation in the Null Space: the closed form inside the
+            limits' velocity box, with task scaling; option ``optimal=True``).
         solver: None (default) or ``"kernel"``: the compiled kernel runs the whole
             cascade / weighted QP. Any backend name (see
             :func:`taskqp.available_solvers`) runs the Python formulation with that
@@ -152,7 +154,11 @@ class Solver:
         #: Check the range at the next solve: the first one, then each while outside.
         self._check_range = bool(self.limits)
         self._warned_outside = False
-        if self.method.startswith("nullspace"):
+        if self.method == "sns":
+            from .formulations.sns import make_sns
+
+            self._impl = make_sns(self.spec)
+        elif self.method.startswith("nullspace"):
             if self.limits or self.constraints:
                 raise UnsupportedError(
                     f"method={self.method!r} (closed form) cannot honour limits or hard "

@@ -13,6 +13,11 @@ References computed here, independently of the QP code path:
 The QP side is solved with ``fast_path=False``, so the backend really solves
 every level rather than returning the closed-form step.
 
+With limits that bind, :func:`assert_sns_consistent` checks Saturation in the
+Null Space (``method="sns"``) against the same references: the limits hold,
+where nothing binds it is the closed form, and no level is better than the
+lexicographic QP's at the first level where the two differ.
+
 For a task of your own, :func:`jacobian_error` checks its Jacobian against
 finite differences of its error.
 """
@@ -321,3 +326,164 @@ def jacobian_error(task: Any, configuration: AnyConfiguration | Any, delta: floa
         minus = np.asarray(task.compute_error(moved(-step)), dtype=float)
         fd[:, i] = (plus - minus) / (2.0 * delta)
     return float(np.max(np.abs(jacobian - fd), initial=0.0))
+
+
+@dataclass
+class SnsCheck:
+    """Saturation in the Null Space against its references, level by level.
+
+    Attributes:
+        v: SNS's velocity (nv; rad/s or m/s).
+        qp_v: The lexicographic QP's velocity on the same problem.
+        labels: One per level (``"constraints"`` first when constraints gave rows).
+        residuals: SNS's level residuals ``‖diag(c)(A v − b)‖`` (units of the rows).
+        qp_residuals: The QP's, same levels.
+        scales: SNS's task scale per level (1: the whole level was done).
+        saturated: Joint names SNS held at a bound, per level.
+        limit_violation: Largest amount SNS's velocity leaves the box by (0 if inside).
+        closed_form_difference: ``max |v − v_closed_form|`` when no bound is active
+            at SNS's answer and every scale is 1 (None otherwise: the two need not agree).
+        first_difference: ``(level index, SNS residual − QP residual)`` of the first
+            level where they differ by more than the tolerance, or None if none does.
+        tolerance: Residuals within this are the same (units of the rows).
+    """
+
+    v: np.ndarray
+    qp_v: np.ndarray
+    labels: list[str]
+    residuals: list[float]
+    qp_residuals: list[float]
+    scales: list[float]
+    saturated: list[list[str]]
+    limit_violation: float
+    closed_form_difference: float | None
+    first_difference: tuple[int, float] | None
+    tolerance: float
+
+    @property
+    def consistent(self) -> bool:
+        """Limits held, closed form met where it applies, and SNS never lexicographically better."""
+        ok = self.limit_violation <= self.tolerance
+        if self.closed_form_difference is not None:
+            ok = ok and self.closed_form_difference <= self.tolerance
+        if self.first_difference is not None:
+            ok = ok and self.first_difference[1] > 0.0
+        return ok
+
+    def __str__(self) -> str:
+        held = "held" if self.limit_violation <= self.tolerance else "BROKEN"
+        lines = [
+            f"sns vs lexicographic QP: limits {held} (worst {self.limit_violation:.2e}), "
+            + (
+                "no level differs"
+                if self.first_difference is None
+                else f"first differs at {self.labels[self.first_difference[0]]} by "
+                f"{self.first_difference[1]:+.3e}"
+            )
+        ]
+        if self.closed_form_difference is not None:
+            gap = self.closed_form_difference
+            lines.append(f"  nothing binds: max |v - closed form| = {gap:.2e}")
+        for k, label in enumerate(self.labels):
+            sat = ", ".join(self.saturated[k]) if self.saturated[k] else "none"
+            lines.append(
+                f"  {label}: residual sns {self.residuals[k]:.4g}, qp {self.qp_residuals[k]:.4g}, "
+                f"scale {self.scales[k]:.4g}, saturated: {sat}"
+            )
+        return "\n".join(lines)
+
+
+def sns_check(
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    limits: Sequence[Any] | Any = None,
+    constraints: Sequence[Any] | Any = None,
+    eps: float = DEFAULT_EPS,
+    solver: str | None = None,
+    tolerance: float = 1e-7,
+    optimal: bool = True,
+) -> SnsCheck:
+    """Solve with ``method="sns"`` and the lexicographic QP, and compare them (no assertion).
+
+    Args:
+        solver: The QP backend of the lexicographic reference (None: the default).
+        tolerance: Residuals, box sides and velocities within this are the same.
+        optimal: SNS's ``optimal`` option.
+    """
+    from .solver import Solver
+
+    stack = as_stack(stack)
+    cfg = as_configuration(configuration)
+    limits, constraints = as_list(limits), as_list(constraints)
+    sns = Solver(
+        stack, method="sns", limits=limits, constraints=constraints, eps=eps, optimal=optimal
+    )
+    v = sns.solve(cfg, dt)
+    res = sns.last_result
+    qp = Solver(stack, solver=solver, limits=limits, constraints=constraints, eps=eps)
+    qp_v = qp.solve(cfg, dt)
+    layout = sns.layout
+    # The same rows for both answers: each level's weighted rows (the hard level first).
+    blocks: list[tuple[np.ndarray, np.ndarray]] = []
+    if layout.E.shape[0]:
+        blocks.append((layout.E, layout.d))
+    blocks += [layout.level(k).weighted for k in range(layout.levels)]
+    residuals = [float(np.linalg.norm(A @ v - b)) for A, b in blocks]
+    qp_residuals = [float(np.linalg.norm(A @ qp_v - b)) for A, b in blocks]
+    lb, ub = layout.lb, layout.ub
+    worst = float(max(np.max(lb - v, initial=0.0), np.max(v - ub, initial=0.0)))
+    first = None
+    for k, (mine, theirs) in enumerate(zip(residuals, qp_residuals, strict=True)):
+        if abs(mine - theirs) > tolerance * (1.0 + theirs):
+            first = (k, mine - theirs)
+            break
+    scales = [float(r.scale) for r in res.levels]
+    near = tolerance * (1.0 + np.abs(np.where(np.isfinite(lb), lb, 0.0)))
+    touches = bool(np.any(v <= lb + near) or np.any(v >= ub - near))
+    closed = None
+    if not touches and all(s == 1.0 for s in scales):
+        levels = ([list(constraints)] if constraints else []) + [list(lv.tasks) for lv in stack]
+        closed_v = solve_nullspace(Stack(levels), cfg, dt, eps=eps)
+        closed = float(np.max(np.abs(v - closed_v), initial=0.0))
+    return SnsCheck(
+        v,
+        qp_v,
+        [r.label for r in res.levels],
+        residuals,
+        qp_residuals,
+        scales,
+        [list(r.saturated) for r in res.levels],
+        worst,
+        closed,
+        first,
+        tolerance,
+    )
+
+
+def assert_sns_consistent(
+    stack: Stack | Sequence,
+    configuration: AnyConfiguration | Any,
+    dt: float,
+    **options: Any,
+) -> SnsCheck:
+    """Assert Saturation in the Null Space keeps the limits and its references.
+
+    Three checks, on one step (``options`` are those of :func:`sns_check`:
+    limits, constraints, eps, solver, tolerance, optimal):
+
+    * the velocity keeps the limits' box;
+    * where no bound is active and every level was done whole (scale 1), it is
+      the closed-form recursion (hard equality constraints as its first level);
+    * at the first level where SNS's residual and the lexicographic QP's
+      differ, SNS's is the larger: SNS keeps each task's direction and scales
+      it, the QP finds the best compromise within the box, so SNS is never
+      better in the lexicographic order.
+
+    Raises:
+        AssertionError: with the per-level residuals, scales and saturated joints.
+    """
+    report = sns_check(stack, configuration, dt, **options)
+    if not report.consistent:
+        raise AssertionError(f"SNS is not consistent with its references:\n{report}")
+    return report
