@@ -328,8 +328,9 @@ def solve(
         q_init: Start configuration (nq); default the robot's ``q0``.
         seed: Seed of the restarts' random generator (an int or a ``SeedSequence``);
             the same seed gives the same result.
-        method: Velocity formulation: ``"lexicographic"``, ``"weighted"``, ``"nullspace"``
-            (the closed form takes no limits: pass ``limits=[]``, ``max_step=None``).
+        method: Velocity formulation: ``"lexicographic"``, ``"weighted"``, ``"sns"``
+            (the closed form inside the limits), ``"nullspace"`` (the closed form
+            takes no limits: pass ``limits=[]``, ``max_step=None``).
         solver: QP backend (None: the compiled kernel), see :func:`taskqp.available_solvers`.
         limits: Hard limits; default the model's joint position limits
             (``ConfigurationLimit(gain=limit_gain)``). ``max_step`` adds to them.
