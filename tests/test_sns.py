@@ -201,6 +201,10 @@ def test_the_single_task_cases_cover_saturation_scaling_and_release():
         scaled += level.scale < 1.0
         short += basic.scale < level.scale - 1e-9 or float(np.abs(v - v_basic).max()) > 1e-9
         assert basic.scale <= level.scale + 1e-12  # the basic SNS never scales further
+    print(
+        f"\n{len(SINGLE_TASK_SEEDS)} single-task cases: {finished} saturate and finish, "
+        f"{scaled} scale, the basic SNS stops short in {short}"
+    )
     assert finished >= 20 and scaled >= 20 and short >= 3, (finished, scaled, short)
 
 
@@ -244,10 +248,11 @@ def test_multi_task_difference_distribution():
     # Both kinds occur: cases where SNS is the QP's answer, and cases where it is worse.
     assert 0 < len(diffs) < 30, len(diffs)
     assert min(diffs) > 0.0
+    where = {k + 1: levels.count(k) for k in sorted(set(levels))}
     print(
         f"\nSNS vs lexicographic QP, 30 seeded 7-link cases: {30 - len(diffs)} the same, "
-        f"{len(diffs)} worse at levels {sorted(set(levels))}; first-level gap "
-        f"median {np.median(diffs):.3g}, max {max(diffs):.3g} (m/s-weighted rows)"
+        f"{len(diffs)} first worse at level (count) {where}; residual gap "
+        f"median {np.median(diffs):.3g}, max {max(diffs):.3g} (cost-weighted rows, m/s)"
     )
 
 

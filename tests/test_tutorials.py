@@ -189,7 +189,27 @@ def check_closed_form_checks(ns: dict[str, Any], out: str) -> None:
     assert np.max(np.abs(ns["v_formula"] - ns["Jp"] @ ns["x_dot"])) > 1e-3
 
 
+def check_sns_at_the_limits(ns: dict[str, Any], out: str) -> None:
+    """Recomputed from the trajectories the script leaves, not from its printed figures."""
+    res = ns["results"]
+    q_max, v_max, dt = 1.2, 1.5, ns["dt"]
+    closed = res["nullspace"]["q"]
+    assert np.max(np.abs(closed)) > q_max + 0.1  # the closed form does bend past the limit
+    for method in ("sns", "lexicographic"):
+        q = res[method]["q"]
+        assert np.max(np.abs(q)) <= q_max + 1e-9, method
+        assert np.max(np.abs(np.diff(q, axis=0))) / dt <= v_max + 1e-9, method
+        assert res[method]["tip_error"] < 1e-3, method
+    scales = np.array(res["sns"]["scales"])
+    assert 0.0 < scales.min() < 0.1 and scales[-1] == 1.0  # scaled at first, whole at the end
+    assert any(res["sns"]["saturated"]) and not res["sns"]["saturated"][-1]
+    check = ns["check"]
+    assert check.consistent and check.first_difference is not None
+    assert "saturates joint3" in out
+
+
 CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
+    "sns_at_the_limits": check_sns_at_the_limits,
     "closed_form_checks": check_closed_form_checks,
     "panda_reach": check_panda_reach,
     "from_pink": check_from_pink,
