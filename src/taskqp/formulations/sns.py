@@ -40,7 +40,7 @@ import numpy as np
 from .._lapack import lapack
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, UnsupportedError
-from ..linalg import DEFAULT_EPS, _check_eps, damped_pinv, truncated_svd
+from ..linalg import DEFAULT_EPS, _check_eps, damped_pinv, svd
 from ..problem.hard import _joint_names
 from ..problem.layout import ProblemLayout, fill_layout
 from .result import SolveResult
@@ -64,6 +64,8 @@ class LevelSaturation:
         events: Saturations and releases done.
         capped: True if the search stopped at its event cap (the velocity still
             keeps the box; the scale may be below what the level could reach).
+        below: Projector onto the freedom left to the levels below (n x n): this
+            level's rows and saturated joints kept.
     """
 
     v: np.ndarray
@@ -73,22 +75,40 @@ class LevelSaturation:
     rank: int = 0
     events: int = 0
     capped: bool = False
+    below: np.ndarray | None = None
 
 
 @dataclass
 class _SetSolution:
-    """``v(s) = b0 + s a`` for one saturation set, and its multipliers ``mu0 + s mu1``."""
+    """``v(s) = b0 + s a`` for one saturation set, and its multipliers ``mu0 + s mu1``.
+
+    ``Ps`` is the level's null space with the set held, ``M = A Ps`` and ``Mp``
+    its truncated inverse: what the levels below are made from.
+    """
 
     a: np.ndarray
     b0: np.ndarray
     rank: int
     mu0: np.ndarray
     mu1: np.ndarray
+    Ps: np.ndarray
+    M: np.ndarray
+    Mp: np.ndarray
 
 
 def _pinv_rank(M: np.ndarray, eps: float) -> tuple[np.ndarray, int]:
-    U, S, V = truncated_svd(M, eps)
-    return (V / S) @ U.T, int(S.size)
+    """Truncated pseudoinverse and rank, as :func:`taskqp.linalg.truncated_pinv` makes them.
+
+    The matrices here are made by this module from checked rows, so the SVD is
+    called without truncated_svd's input checks (a quarter of a level's time).
+    """
+    if M.size == 0:
+        return np.zeros((M.shape[1], M.shape[0])), 0
+    U, S, V = svd(M)
+    keep = S > eps
+    if keep.all():
+        return (V / S) @ U.T, int(S.size)
+    return (V[:, keep] / S[keep]) @ U[:, keep].T, int(np.count_nonzero(keep))
 
 
 def _solve_set(
@@ -127,7 +147,7 @@ def _solve_set(
         return None
     inc = damped_pinv(M, damping) if damping > 0.0 else Mp
     a = inc @ r
-    b0 = v_prev + d1 - inc @ (A @ d1)
+    b0 = v_prev + d1 - inc @ (A @ d1) if sat else v_prev.copy()
     mu0 = mu1 = np.zeros(len(sat))
     if multipliers and sat:
         # δ = Gᵀ μ at the minimum-norm point (stationarity projected on range(P)),
@@ -136,7 +156,7 @@ def _solve_set(
         Gp, _ = _pinv_rank(G, eps)
         mu0 = (Gp.T @ (b0 - v_prev))[: len(sat)]
         mu1 = (Gp.T @ a)[: len(sat)]
-    return _SetSolution(a, b0, rank, mu0, mu1)
+    return _SetSolution(a, b0, rank, mu0, mu1, Ps, M, Mp)
 
 
 def saturate_level(
@@ -177,6 +197,10 @@ def saturate_level(
     sol = _solve_set(A, r, v_prev, P, sat, values(), eps, damping, optimal, 0)
     assert sol is not None  # the empty set needs no rank
     need = sol.rank
+    whole = sol.b0 + sol.a
+    if bool((whole >= lower).all() and (whole <= upper).all()):
+        # The closed form's own step keeps the box: nothing to saturate, nothing to scale.
+        return LevelSaturation(whole, 1.0, [], [], sol.rank, 0, False, sol.Ps - sol.Mp @ sol.M)
     s, events, capped = 0.0, 0, False
     free = np.ones(n, dtype=bool)
     while True:
@@ -230,7 +254,9 @@ def saturate_level(
             break
         sol = trial
     v = sol.b0 + s * sol.a
-    return LevelSaturation(v, s, list(sat), list(sides), sol.rank, events, capped)
+    # The freedom below: this level's rows and its saturated joints kept.
+    below = sol.Ps - sol.Mp @ sol.M
+    return LevelSaturation(v, s, list(sat), list(sides), sol.rank, events, capped, below)
 
 
 def _swap(
@@ -276,22 +302,6 @@ def _swap(
         free[j] = True
         return trial
     return None
-
-
-def _below(A: np.ndarray, P: np.ndarray, saturated: list[int], eps: float) -> np.ndarray:
-    """The freedom a level leaves: its rows kept, and its saturated joints held where they are.
-
-    ``P_S = P − (E_S P)⁺ (E_S P)``, then ``P_S − (A P_S)⁺ (A P_S)``: a level below
-    neither changes this level's task value nor moves a joint this level saturated
-    (it would push it past the bound, or undo what the level needed there).
-    """
-    if saturated:
-        ES = P[saturated, :]
-        ESp, _ = _pinv_rank(ES, eps)
-        P = P - ESp @ ES
-    M = A @ P
-    Mp, _ = _pinv_rank(M, eps)
-    return P - Mp @ M
 
 
 def _check_sns_stack(spec: FormulationSpec) -> None:
@@ -350,7 +360,14 @@ class SaturationInNullSpace:
         self.optimal = bool(optimal)
         self.layout: ProblemLayout | None = None
         self.last_result: SolveResult | None = None
+        self._names: tuple[Any, int, list[str]] | None = None
         lapack()  # scipy's LAPACK is imported here, not in the first control step
+
+    def _joint_names(self, model: Any, nv: int) -> list[str]:
+        """``joint3 (v[2])`` per tangent index, made once per model."""
+        if self._names is None or self._names[0] is not model or self._names[1] != nv:
+            self._names = (model, nv, _joint_names(model, nv))
+        return self._names[2]
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
         """Joint velocity (nv, rad/s or m/s) at ``configuration`` for control period ``dt`` (s)."""
@@ -361,7 +378,7 @@ class SaturationInNullSpace:
         model = getattr(configuration, "model", None)
         nv = configuration.nv
         lower, upper = layout.lb.copy(), layout.ub.copy()
-        names = _joint_names(model, nv)
+        names = self._joint_names(model, nv)
         # The recursion starts from v = 0; a joint whose box excludes 0 (outside its
         # position range) starts at the nearest side, as the limits' rule asks.
         v = np.minimum(np.maximum(np.zeros(nv), lower), upper)
@@ -396,7 +413,8 @@ class SaturationInNullSpace:
                 report.sides = ["upper" if sd > 0 else "lower" for sd in out.sides]
                 report.events = out.events
                 report.rank = out.rank
-                P = _below(A, P, out.saturated, eps)
+                assert out.below is not None
+                P = out.below
             report.freedom = round(float(np.trace(P)))
             reports.append(report)
         # Rounding of order 1e-16 past a side is put back: the box holds exactly.
