@@ -52,9 +52,7 @@ def _add_param(p: argparse.ArgumentParser) -> None:
 
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     """The options ``demo`` and ``run`` share."""
-    p.add_argument(
-        "--method", help="lexicographic, weighted, nullspace, nullspace_successive, sns"
-    )
+    p.add_argument("--method", help="lexicographic, weighted, nullspace, nullspace_successive, sns")
     p.add_argument("--solver", help="QP backend (see `taskqp solvers`)")
     p.add_argument("--steps", type=int, help="number of control steps")
     p.add_argument("--plot", metavar="FILE.png", help="write a figure of the run")
