@@ -392,3 +392,11 @@ def test_sns_is_a_listed_method():
     assert "sns" in METHODS
     with pytest.raises(tq.exceptions.UnknownMethodError, match="'sns'"):
         tq.Solver([[tq.PostureTask()]], method="snss")
+
+
+def test_the_command_runs_a_scenario_with_sns_and_its_limits_hold(capsys):
+    from taskqp.cli import main
+
+    assert main(["run", "joint_limits", "--method", "sns", "--check"]) == 0
+    out = capsys.readouterr().out
+    assert "sns" in out and "VIOLATED" not in out

@@ -138,7 +138,7 @@ def _solve_set(
         d1 = ESp @ (values - v_prev[sat])
         Ps = P - ESp @ ES
     else:
-        ES = np.zeros((0, n))
+        ESp = np.zeros((n, 0))
         d1 = np.zeros(n)
         Ps = P
     M = A @ Ps
@@ -150,12 +150,13 @@ def _solve_set(
     b0 = v_prev + d1 - inc @ (A @ d1) if sat else v_prev.copy()
     mu0 = mu1 = np.zeros(len(sat))
     if multipliers and sat:
-        # δ = Gᵀ μ at the minimum-norm point (stationarity projected on range(P)),
-        # so μ = (G⁺)ᵀ δ; the first len(sat) entries belong to the held joints.
-        G = np.vstack([ES, A @ P])
-        Gp, _ = _pinv_rank(G, eps)
-        mu0 = (Gp.T @ (b0 - v_prev))[: len(sat)]
-        mu1 = (Gp.T @ a)[: len(sat)]
+        # At the minimum-norm point δ = (E_S P)ᵀ μ + (A P)ᵀ λ (stationarity projected on
+        # range(P)). δ₁ = (E_S P)ᵀ α and the task part Δ = (A P_S)ᵀ λ with λ = Mp̃ᵀ Δ,
+        # and P_S Aᵀ = P Aᵀ − (E_S P)⁺ (E_S P) Aᵀ, so μ = (E_S P)⁺ᵀ (δ₁ − Aᵀ λ): the held
+        # joints' multipliers from the factors already made, affine in s.
+        lam0 = -(Mp.T @ (Mp @ (A @ d1)))
+        mu0 = ESp.T @ (d1 - A.T @ lam0)
+        mu1 = -(ESp.T @ (A.T @ (Mp.T @ a)))
     return _SetSolution(a, b0, rank, mu0, mu1, Ps, M, Mp)
 
 
@@ -420,7 +421,7 @@ class SaturationInNullSpace:
         # Rounding of order 1e-16 past a side is put back: the box holds exactly.
         v = np.minimum(np.maximum(v, lower), upper)
         hard = layout.hard_set(model)
-        result = SolveResult(v.copy(), self.method, "sns (closed form)", list(reports), 0, hard)
+        result = SolveResult(v.copy(), self.method, "closed form", list(reports), 0, hard)
         for report, (_, A, b) in zip(reports, levels, strict=True):
             if A.shape[0]:
                 report.defer_residual(A, b, result.v)
