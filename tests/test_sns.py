@@ -400,3 +400,33 @@ def test_the_command_runs_a_scenario_with_sns_and_its_limits_hold(capsys):
     assert main(["run", "joint_limits", "--method", "sns", "--check"]) == 0
     out = capsys.readouterr().out
     assert "sns" in out and "VIOLATED" not in out
+
+
+def test_damped_closed_form_where_nothing_binds():
+    """With damping the increment is damped as the closed form's; the projectors stay truncated."""
+    robot = tq.Robot.planar(n_links=5, link_length=0.4)
+    cfg = tq.Configuration(robot, np.array([0.3, -0.4, 0.5, 0.2, -0.1]))
+    ee = tq.FrameTask("end_effector", position_cost=[1.0, 1.0, 0.0], orientation_cost=0.0)
+    ee.set_target(_moved(cfg, "end_effector", np.array([1e-3, -5e-4, 0.0])))
+    stack = tq.Stack([[ee], [_posture(cfg)]])
+    v = tq.solve(stack, cfg, DT, method="sns", limits=_limits(), damping=0.05)
+    v_closed = solve_nullspace(stack, cfg, DT, damping=0.05)
+    np.testing.assert_allclose(v, v_closed, rtol=0.0, atol=1e-10)
+    assert np.abs(v - solve_nullspace(stack, cfg, DT)).max() > 1e-6  # the damping acts
+
+
+def test_joint_space_stack_with_a_velocity_box():
+    """No robot model: a plain q, LinearTask rows, joints named v[i]."""
+    from taskqp.formulations.sns import solve_sns
+
+    class Box(tq.limits.limit.Limit):
+        def compute_bounds(self, configuration, dt):
+            return -np.full(3, 0.5), np.full(3, 0.5)
+
+    task = tq.LinearTask(np.array([[1.0, 1.0, 0.0], [0.0, 1.0, 1.0]]), [1.5, 0.2])
+    v, result = solve_sns([[task]], np.zeros(3), DT, limits=[Box()])
+    level = result.levels[0]
+    assert np.all(np.abs(v) <= 0.5) and level.saturated and level.saturated[0].startswith("v[")
+    s_ref, v_ref = _scale_then_min_norm(task.A, task.b, -np.full(3, 0.5), np.full(3, 0.5))
+    assert level.scale == pytest.approx(s_ref, abs=1e-9)
+    np.testing.assert_allclose(v, v_ref, atol=1e-7)

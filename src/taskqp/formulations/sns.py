@@ -439,11 +439,15 @@ def solve_sns(
     damping: float = 0.0,
     optimal: bool = True,
 ) -> tuple[np.ndarray, SolveResult]:
-    """One SNS step without a Solver: ``(v, result)`` (``v`` in rad/s or m/s)."""
+    """One SNS step without a Solver: ``(v, result)`` (``v`` in rad/s or m/s).
+
+    ``configuration`` may be a plain joint vector for a stack that needs no robot.
+    """
+    from ..configuration import as_configuration
     from ..stack import as_stack
 
     spec = FormulationSpec(as_stack(stack), tuple(limits), tuple(constraints), eps, damping)
     law = SaturationInNullSpace(spec, optimal)
-    v = law.solve(configuration, dt)
+    v = law.solve(as_configuration(configuration), dt)
     assert law.last_result is not None
     return v, law.last_result
