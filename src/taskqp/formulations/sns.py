@@ -18,9 +18,12 @@ and the level solved again. The scale stops short of 1 when saturating would
 take a direction from the level's rows (``rank(A_k P_S)`` drops): no feasible
 saturation set does the whole task, and the level keeps the largest scale it
 reached. With ``optimal=True`` (default) a saturated joint is also released
-when its multiplier changes sign (the optimal SNS of T-RO 2015): for a single
-level this traces the minimum-norm solution of the box-constrained problem as
-s grows, so the answer is *max s, then min ‖δ‖* under the box.
+when its multiplier changes sign, and a joint whose saturation would take a
+direction from the level is swapped for one held earlier whose bound it then
+implies (the optimal SNS of T-RO 2015, written here as a continuation in s):
+for a single level this traces the minimum-norm solution of the
+box-constrained problem as s grows, so the answer is *max s, then min ‖δ‖*
+under the box. ``optimal=False`` is the basic SNS, which only saturates.
 
 The levels below keep each level's task value and its saturated joints
 (``P ← P_S − (A_k P_S)⁺ (A_k P_S)`` with the level's final set S): a joint a
