@@ -430,3 +430,24 @@ def test_joint_space_stack_with_a_velocity_box():
     s_ref, v_ref = _scale_then_min_norm(task.A, task.b, -np.full(3, 0.5), np.full(3, 0.5))
     assert level.scale == pytest.approx(s_ref, abs=1e-9)
     np.testing.assert_allclose(v, v_ref, atol=1e-7)
+
+
+def test_talos_at_its_limits_keeps_the_soles_and_the_box(talos):
+    """Hard soles (the top level) hold exactly while the hand's level saturates joints."""
+    cfg = tq.Configuration(talos, _mid(talos))
+    soles = []
+    for name in ("left_sole_link", "right_sole_link"):
+        sole = tq.FrameTask(name, name=name)
+        sole.set_target_from_configuration(cfg)
+        soles.append(sole)
+    hand = tq.FrameTask("gripper_left_base_link", position_cost=1.0, orientation_cost=0.2)
+    hand.set_target(_moved(cfg, "gripper_left_base_link", np.array([0.1, 0.05, 0.1])))
+    com = tq.ComTask(cost=1.0)
+    com.set_target(cfg.get_com_in_world())
+    stack = tq.Stack([[com], [hand], [_posture(cfg)]])
+    report = assert_sns_consistent(stack, cfg, DT, limits=_limits(), constraints=soles)
+    assert report.labels[0] == "constraints" and report.scales[0] == 1.0
+    assert any(report.saturated[2]), report  # the hand's level did saturate joints
+    for sole in soles:
+        rows = sole.compute_rows(cfg, DT)
+        np.testing.assert_allclose(rows.A @ report.v, rows.b, atol=1e-9)
