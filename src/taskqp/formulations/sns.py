@@ -30,7 +30,10 @@ The levels below keep each level's task value and its saturated joints
 level held at a bound stays there for the levels below, as in the multi-task
 SNS, whose lower tasks see only the joints still free.
 Pseudoinverses are truncated at ``eps`` (and the task increment damped with
-``damping``, as the closed form does), from :mod:`taskqp.linalg`.
+``damping``), as the closed form's. The freedom is kept as an orthonormal
+basis ``Z`` (``P = Z Zᵀ``): ``(A P)⁺ = Z (A Z)⁺`` has the same singular values
+and is the same matrix, but the SVDs of the lower levels are of ``A Z``, with as
+many columns as the freedom left rather than nv.
 """
 
 from __future__ import annotations
@@ -67,8 +70,8 @@ class LevelSaturation:
         events: Saturations and releases done.
         capped: True if the search stopped at its event cap (the velocity still
             keeps the box; the scale may be below what the level could reach).
-        below: Projector onto the freedom left to the levels below (n x n): this
-            level's rows and saturated joints kept.
+        below: Orthonormal basis (n x r) of the freedom left to the levels below:
+            this level's rows and saturated joints kept.
     """
 
     v: np.ndarray
@@ -85,8 +88,7 @@ class LevelSaturation:
 class _SetSolution:
     """``v(s) = b0 + s a`` for one saturation set, and its multipliers ``mu0 + s mu1``.
 
-    ``Ps`` is the level's null space with the set held, ``M = A Ps`` and ``Mp``
-    its truncated inverse: what the levels below are made from.
+    ``below`` is an orthonormal basis of what the set and the level's rows leave free.
     """
 
     a: np.ndarray
@@ -94,80 +96,79 @@ class _SetSolution:
     rank: int
     mu0: np.ndarray
     mu1: np.ndarray
-    Ps: np.ndarray
-    M: np.ndarray
-    Mp: np.ndarray
+    below: np.ndarray
 
 
-def _pinv_rank(M: np.ndarray, eps: float) -> tuple[np.ndarray, int]:
-    """Truncated pseudoinverse and rank, as :func:`taskqp.linalg.truncated_pinv` makes them.
+def _split(M: np.ndarray, eps: float) -> tuple[np.ndarray, int, np.ndarray]:
+    """``(M⁺, rank, N)``: the truncated inverse and rank of M, and an orthonormal basis N
+    of the directions (of M's columns) it does not retain, as :mod:`taskqp.linalg` makes them.
 
     The matrices here are made by this module from checked rows, so the SVD is
-    called without truncated_svd's input checks (a quarter of a level's time).
+    called without truncated_svd's input checks.
     """
+    m, r = M.shape
     if M.size == 0:
-        return np.zeros((M.shape[1], M.shape[0])), 0
-    U, S, V = svd(M)
-    keep = S > eps
-    if keep.all():
-        return (V / S) @ U.T, int(S.size)
-    return (V[:, keep] / S[keep]) @ U[:, keep].T, int(np.count_nonzero(keep))
+        return np.zeros((r, m)), 0, np.eye(r)
+    U, S, V = svd(M, full_matrices=True)
+    p = int(np.count_nonzero(S > eps))
+    return (V[:, :p] / S[:p]) @ U[:, :p].T, p, V[:, p:]
 
 
 def _solve_set(
     A: np.ndarray,
     r: np.ndarray,
     v_prev: np.ndarray,
-    P: np.ndarray,
+    Z: np.ndarray,
     sat: list[int],
     values: np.ndarray,
     eps: float,
     damping: float,
     multipliers: bool,
-    need_rank: int,
+    need: int,
 ) -> _SetSolution | None:
     """The level solved with ``sat`` held at ``values``; None if that set cannot be realised.
 
-    A set cannot be realised when its joints cannot be moved independently in
-    ``range(P)`` or when holding them costs the level's rows a direction
-    (rank below ``need_rank``).
+    ``Z`` is an orthonormal basis of the freedom (``P = Z Zᵀ``). A set cannot be
+    realised when its joints cannot be moved independently in ``range(Z)`` or
+    when holding them costs the level's rows a direction (rank below ``need``).
     """
     n = v_prev.size
     if sat:
-        ES = P[sat, :]
-        ESp, k = _pinv_rank(ES, eps)
+        ZS = Z[sat, :]  # E_S P = Z_S Zᵀ, so (E_S P)⁺ = Z Z_S⁺
+        ZSp, k, Y = _split(ZS, eps)
         if k < len(sat):
             return None
-        d1 = ESp @ (values - v_prev[sat])
-        Ps = P - ESp @ ES
+        d1 = Z @ (ZSp @ (values - v_prev[sat]))
+        Zs = Z @ Y  # P_S = Zs Zsᵀ
     else:
-        ESp = np.zeros((n, 0))
+        ZSp = np.zeros((Z.shape[1], 0))
         d1 = np.zeros(n)
-        Ps = P
-    M = A @ Ps
-    Mp, rank = _pinv_rank(M, eps)
-    if rank < need_rank:
+        Zs = Z
+    M = A @ Zs
+    Mp, rank, Y2 = _split(M, eps)  # (A P_S)⁺ = Zs Mp
+    if rank < need:
         return None
     inc = damped_pinv(M, damping) if damping > 0.0 else Mp
-    a = inc @ r
-    b0 = v_prev + d1 - inc @ (A @ d1) if sat else v_prev.copy()
+    a = Zs @ (inc @ r)
+    b0 = v_prev + d1 - Zs @ (inc @ (A @ d1)) if sat else v_prev.copy()
     mu0 = mu1 = np.zeros(len(sat))
     if multipliers and sat:
         # At the minimum-norm point δ = (E_S P)ᵀ μ + (A P)ᵀ λ (stationarity projected on
-        # range(P)). δ₁ = (E_S P)ᵀ α and the task part Δ = (A P_S)ᵀ λ with λ = Mp̃ᵀ Δ,
-        # and P_S Aᵀ = P Aᵀ − (E_S P)⁺ (E_S P) Aᵀ, so μ = (E_S P)⁺ᵀ (δ₁ − Aᵀ λ): the held
-        # joints' multipliers from the factors already made, affine in s.
+        # range(P)). δ₁ = (E_S P)ᵀ α and the task part Δ = (A P_S)ᵀ λ with
+        # λ = ((A P_S)⁺)ᵀ Δ, and P_S Aᵀ = P Aᵀ − (E_S P)⁺ (E_S P) Aᵀ, so
+        # μ = ((E_S P)⁺)ᵀ (δ₁ − Aᵀ λ): the held joints' multipliers from the factors
+        # already made, affine in s.
         lam0 = -(Mp.T @ (Mp @ (A @ d1)))
-        mu0 = ESp.T @ (d1 - A.T @ lam0)
-        mu1 = -(ESp.T @ (A.T @ (Mp.T @ a)))
-    return _SetSolution(a, b0, rank, mu0, mu1, Ps, M, Mp)
+        mu0 = ZSp.T @ (Z.T @ (d1 - A.T @ lam0))
+        mu1 = -(ZSp.T @ (Z.T @ (A.T @ (Mp.T @ (Zs.T @ a)))))
+    return _SetSolution(a, b0, rank, mu0, mu1, Zs @ Y2)
 
 
 def saturate_level(
     A: np.ndarray,
     b: np.ndarray,
     v_prev: np.ndarray,
-    P: np.ndarray,
+    Z: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
     eps: float = DEFAULT_EPS,
@@ -180,7 +181,7 @@ def saturate_level(
     Args:
         A, b: The level's weighted rows (``diag(c) A``, ``c ∘ b``).
         v_prev: The velocity of the levels above (inside ``[lower, upper]``).
-        P: Projector onto the freedom the levels above leave (n x n, symmetric).
+        Z: Orthonormal basis (n x r) of the freedom the levels above leave.
         lower, upper: The velocity box (rad/s or m/s; ±inf where free).
         eps: Singular values at or below ``eps`` are not inverted.
         damping: λ of the damped task increment (0: truncated only).
@@ -198,13 +199,13 @@ def saturate_level(
         pairs = zip(held, signs, strict=True)
         return np.array([upper[j] if sd > 0 else lower[j] for j, sd in pairs])
 
-    sol = _solve_set(A, r, v_prev, P, sat, values(), eps, damping, optimal, 0)
+    sol = _solve_set(A, r, v_prev, Z, sat, values(), eps, damping, optimal, 0)
     assert sol is not None  # the empty set needs no rank
     need = sol.rank
     whole = sol.b0 + sol.a
     if bool((whole >= lower).all() and (whole <= upper).all()):
         # The closed form's own step keeps the box: nothing to saturate, nothing to scale.
-        return LevelSaturation(whole, 1.0, [], [], sol.rank, 0, False, sol.Ps - sol.Mp @ sol.M)
+        return LevelSaturation(whole, 1.0, [], [], sol.rank, 0, False, sol.below)
     s, events, capped = 0.0, 0, False
     free = np.ones(n, dtype=bool)
     while True:
@@ -240,16 +241,16 @@ def saturate_level(
             joint = sat.pop(i)
             sides.pop(i)
             free[joint] = True
-            sol = _solve_set(A, r, v_prev, P, sat, values(), eps, damping, optimal, 0)
+            sol = _solve_set(A, r, v_prev, Z, sat, values(), eps, damping, optimal, 0)
             assert sol is not None  # fewer held joints never lose a direction
             continue
         here = b0 + s * a
         sat.append(i)
         sides.append(1 if a[i] > 0 else -1)
-        trial = _solve_set(A, r, v_prev, P, sat, values(), eps, damping, optimal, need)
+        trial = _solve_set(A, r, v_prev, Z, sat, values(), eps, damping, optimal, need)
         free[i] = False
         if trial is None and optimal:
-            trial = _swap(A, r, v_prev, P, sat, sides, values, here, s, free, eps, damping, need)
+            trial = _swap(A, r, v_prev, Z, sat, sides, values, here, s, free, eps, damping, need)
         if trial is None:
             # No saturation set does more of the task: keep the scale reached.
             free[i] = True
@@ -258,16 +259,14 @@ def saturate_level(
             break
         sol = trial
     v = sol.b0 + s * sol.a
-    # The freedom below: this level's rows and its saturated joints kept.
-    below = sol.Ps - sol.Mp @ sol.M
-    return LevelSaturation(v, s, list(sat), list(sides), sol.rank, events, capped, below)
+    return LevelSaturation(v, s, list(sat), list(sides), sol.rank, events, capped, sol.below)
 
 
 def _swap(
     A: np.ndarray,
     r: np.ndarray,
     v_prev: np.ndarray,
-    P: np.ndarray,
+    Z: np.ndarray,
     sat: list[int],
     sides: list[int],
     values: Any,
@@ -291,7 +290,7 @@ def _swap(
     for pos in range(len(sat) - 1):
         held = sat[:pos] + sat[pos + 1 :]
         signs = sides[:pos] + sides[pos + 1 :]
-        trial = _solve_set(A, r, v_prev, P, held, values(held, signs), eps, damping, True, need)
+        trial = _solve_set(A, r, v_prev, Z, held, values(held, signs), eps, damping, True, need)
         if trial is None:
             continue
         j = sat[pos]
@@ -386,7 +385,7 @@ class SaturationInNullSpace:
         # The recursion starts from v = 0; a joint whose box excludes 0 (outside its
         # position range) starts at the nearest side, as the limits' rule asks.
         v = np.minimum(np.maximum(np.zeros(nv), lower), upper)
-        P = np.eye(nv)
+        Z = np.eye(nv)  # the freedom left, as an orthonormal basis
         levels: list[tuple[str, np.ndarray, np.ndarray]] = []
         if layout.E.shape[0]:
             levels.append(("constraints", layout.E.copy(), layout.d.copy()))
@@ -398,7 +397,7 @@ class SaturationInNullSpace:
         for label, A, b in levels:
             report = SnsLevelReport(label)
             if A.shape[0]:
-                out = saturate_level(A, b, v, P, lower, upper, eps, damping, self.optimal)
+                out = saturate_level(A, b, v, Z, lower, upper, eps, damping, self.optimal)
                 if label == "constraints" and out.scale < 1.0 - HARD_SCALE_TOLERANCE:
                     raise InfeasibleError(
                         "method='sns': the hard constraints cannot hold within the limits "
@@ -418,8 +417,8 @@ class SaturationInNullSpace:
                 report.events = out.events
                 report.rank = out.rank
                 assert out.below is not None
-                P = out.below
-            report.freedom = round(float(np.trace(P)))
+                Z = out.below
+            report.freedom = Z.shape[1]
             reports.append(report)
         # Rounding of order 1e-16 past a side is put back: the box holds exactly.
         v = np.minimum(np.maximum(v, lower), upper)
