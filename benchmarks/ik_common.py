@@ -8,6 +8,7 @@ import platform
 import time
 from pathlib import Path
 
+import environment
 import numpy as np
 import pinocchio as pin
 
@@ -44,11 +45,15 @@ def pose_errors(robot: tq.Robot, frame: str, q: np.ndarray, target: pin.SE3) -> 
 
 
 def machine() -> dict:
+    """Cores, load, versions and which taskqp step ran (:func:`environment.taskqp_path`)."""
     return {
         "cpus": os.cpu_count(),
         "load_average_at_start": os.getloadavg(),
         "python": platform.python_version(),
         "pinocchio": pin.__version__,
+        "pytracik": environment.version("pytracik"),
+        "taskqp_commit": environment.machine()["taskqp_commit"],
+        "taskqp_path": environment.taskqp_path(),
         "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
     }
 
