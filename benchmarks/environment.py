@@ -56,20 +56,32 @@ def _cpu() -> str:
     return platform.processor()
 
 
-def _commit() -> str:
-    commit = os.environ.get("TASKQP_COMMIT", "")  # set when benchmarking a snapshot
-    if commit:
-        return commit
+#: What the timed code is built from: the library, the kernel and the build.
+SOURCE_PATHS = ("src", "cpp", "CMakeLists.txt", "pyproject.toml", "build_support")
+
+
+def _git(*args: str) -> str:
     try:
         return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=False,
-            cwd=Path(__file__).parent,
+            ["git", *args], capture_output=True, text=True, check=False, cwd=Path(__file__).parent
         ).stdout.strip()
     except OSError:
         return ""
+
+
+def _commit() -> str:
+    """The last commit of taskqp's source (not of the benchmarks), ``+changes`` if edited since."""
+    commit = os.environ.get("TASKQP_COMMIT", "")  # set when benchmarking a snapshot
+    if commit:
+        return commit
+    root = _git("rev-parse", "--show-toplevel")
+    if not root:
+        return ""
+    paths = [str(Path(root) / p) for p in SOURCE_PATHS]
+    commit = _git("log", "-1", "--format=%h", "--", *paths)
+    if _git("status", "--porcelain", "--", *paths):
+        commit += "+changes"
+    return commit
 
 
 def machine() -> dict:
