@@ -133,7 +133,10 @@ def _one_call_step(kernel: object) -> dict:
         from taskqp.kernel import status
 
         for path in status.compiled_paths():
-            if "one-call" in path.label or "one call" in path.label:
+            # Today's two paths are "step" (the kernel) and "collision scene"; any other
+            # that names a step is the one-call step, whatever its exact label.
+            label = path.label.lower()
+            if label not in ("step", "collision scene") and "step" in label:
                 return {
                     "found": f"taskqp.kernel.status: {path.label}",
                     "in_use": bool(path.in_use),

@@ -1,6 +1,7 @@
 """Every benchmark in one command: side by side with Pink, placo and mink, scaling, targets.
 
     python benchmarks/run_all.py --steps 2000 --out benchmarks/results
+    python benchmarks/run_all.py --readme      # only the README's step table (step_table.py)
 
 Writes ``results.md`` (tables), ``summary.md`` (what the README quotes),
 ``results.json`` (every number), ``scaling.png`` and ``machine.json`` into
@@ -12,76 +13,30 @@ machine: read the round-to-round spread before trusting a digit.
 from __future__ import annotations
 
 import argparse
-import datetime as _dt
 import json
 import os
-import platform
-import subprocess
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import compare_pink
 import contest
+import environment
 import harness
 import problems as pb
 import report
 import scaling
+import step_report
+import step_table
 
 
 def machine() -> dict:
-    """CPU, core count, load and the versions that matter for the timings."""
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-
-    def version(dist: str) -> str:
-        try:
-            return metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            return "not installed"
-
-    commit = os.environ.get("TASKQP_COMMIT", "")  # set when benchmarking a snapshot
-    try:
-        commit = (
-            commit
-            or subprocess.run(
-                ["git", "rev-parse", "--short", "HEAD"],
-                capture_output=True,
-                text=True,
-                check=False,
-                cwd=Path(__file__).parent,
-            ).stdout.strip()
-        )
-    except OSError:
-        commit = ""
-    return {
-        "date_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "cpu": cpu,
-        "nproc": os.cpu_count(),
-        "load_avg": os.getloadavg(),
-        "python": platform.python_version(),
-        "numpy": version("numpy"),
-        "pin": version("pin"),
-        "pin-pink": version("pin-pink"),
-        "qpsolvers": version("qpsolvers"),
-        "daqp": version("daqp"),
-        "proxsuite": version("proxsuite"),
-        "osqp": version("osqp"),
-        "quadprog": version("quadprog"),
-        "placo": version("placo"),
-        "mink": version("mink"),
-        "mujoco": version("mujoco"),
-        "taskqp_commit": commit,
-    }
+    """CPU, core count, load, versions, and which taskqp step ran (:mod:`environment`)."""
+    info = environment.machine()
+    info["taskqp_path"] = environment.taskqp_path()
+    return info
 
 
 def targets(results: list[dict], scale: dict | None) -> list[dict]:
@@ -100,26 +55,35 @@ def targets(results: list[dict], scale: dict | None) -> list[dict]:
             return None
         return mine.median_us / ref.median_us
 
-    # Against placo's weighted step (the field's fastest peer), and Pink's best.
+    # Against placo's weighted step (the field's fastest peer): step_report's targets.
     for traj in ("circle", "jump"):
-        for problem, method, family, limit in (
-            (f"talos/{traj}", "weighted", "placo", 1.3),
-            (f"talos/{traj}", "lexicographic", "placo", 2.5),
-            (f"talos/{traj}", "lexicographic", "pink", 0.4),
-            (f"panda/{traj}", "weighted", "placo", 1.3),
-            (f"panda/{traj}", "lexicographic", "placo", 2.0),
-        ):
-            value = ratio(problem, method, family, "weighted" if family == "placo" else None)
+        for (robot, method), (limit, _) in step_report.RATIO_TARGETS.items():
+            problem = f"{robot}/{traj}"
+            value = ratio(problem, method, "placo", "weighted")
             if value is None:
                 continue  # problem or contender not in this run
-            who = "placo weighted" if family == "placo" else "Pink best"
             rows.append(
                 {
-                    "target": f"{problem} {method} ≤ {limit}× {who}",
+                    "target": f"{problem} {method} ≤ {limit}× placo weighted",
                     "value": value,
                     "met": value <= limit,
                 }
             )
+    for res in results:
+        if res["problem"] not in step_report.PROBLEM_NAMES:
+            continue
+        for method in ("weighted", "lexicographic"):
+            s = contest.best([_S(d) for d in res["summaries"]], "taskqp", method)
+            if s is not None and s.median_us == s.median_us:
+                value = s.p99_us / s.median_us
+                rows.append(
+                    {
+                        "target": f"{res['problem']} {method} ({s.solver or 'default'}) "
+                        f"p99 ≤ {step_report.TAIL_TARGET:.0f}× p50",
+                        "value": value,
+                        "met": value <= step_report.TAIL_TARGET,
+                    }
+                )
     for res in results:
         # Circles only: on a jump the unlimited closed forms leave the workspace (no limits).
         if res.get("closed_form_vs_numpy") is not None and res["trajectory"] == "circle":
@@ -229,9 +193,13 @@ def health_markdown(results: list[dict]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=2000, help="timed steps per run")
+    parser.add_argument(
+        "--steps", type=int, default=None, help="timed steps per run (2000; --readme: 700)"
+    )
     parser.add_argument("--warmup", type=int, default=200)
-    parser.add_argument("--rounds", type=int, default=3, help="interleaved runs per contender")
+    parser.add_argument(
+        "--rounds", type=int, default=None, help="interleaved runs per contender (3; --readme: 9)"
+    )
     parser.add_argument("--split-steps", type=int, default=500)
     parser.add_argument("--check-every", type=int, default=10)
     parser.add_argument(
@@ -250,10 +218,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="Pink with daqp and quadprog only")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "results")
     parser.add_argument(
-        "--render", action="store_true", help="only re-render the markdown from OUT/results.json"
+        "--render",
+        action="store_true",
+        help="only re-render the markdown from OUT/results.json (with --readme: step_table.json)",
+    )
+    parser.add_argument(
+        "--readme",
+        action="store_true",
+        help="only the step table (Talos and Panda: placo, Pink, mink, taskqp): write "
+        "OUT/step_table.{json,md} and regenerate the README's table",
     )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.readme:
+        # Shorter runs, more rounds: load from other jobs comes and goes within seconds,
+        # and finer interleaving spreads it over every contender alike.
+        harness.RUN_BUDGET_S = args.budget
+        steps, rounds = args.steps or 700, args.rounds or 9
+        step_table.main(steps, args.warmup, rounds, args.render, args.out)
+        return
+    args.steps, args.rounds = args.steps or 2000, args.rounds or 3
     if args.render:
         render(json.loads((args.out / "results.json").read_text()), args.out)
         return
@@ -323,7 +307,8 @@ def render(data: dict, out: Path) -> None:
         f"proxsuite {info['proxsuite']}, osqp {info['osqp']}, quadprog {info['quadprog']}, "
         f"placo {info.get('placo', '?')}, mink {info.get('mink', '?')}, "
         f"mujoco {info.get('mujoco', '?')}; "
-        f"taskqp {info['taskqp_commit']}; {info['date_utc']}.",
+        f"taskqp {info['taskqp_commit']}; {info['date_utc']}."
+        + (" " + step_report.path_sentence(info["taskqp_path"]) if info.get("taskqp_path") else ""),
         "",
         f"Command: `{info.get('command', 'python benchmarks/run_all.py')}`; "
         f"{st.get('rounds', '?')} interleaved runs × {st.get('steps', '?')} steps (after "

@@ -27,6 +27,8 @@ class RunRecord:
     track_err_max_mm: float = 0.0
     timed_out: bool = False  # killed after the wall-clock budget (see isolated)
     steps_done: int = 0
+    #: This thread's CPU time per step (µs), the same steps as ``times_us``.
+    cpu_us: np.ndarray = field(default_factory=lambda: np.empty(0))
 
 
 @dataclass
@@ -52,6 +54,9 @@ class Summary:
     failure_messages: list[str]
     timeouts: int = 0
     split_us: dict[str, float] = field(default_factory=dict)
+    #: The thread's CPU time per step (µs): preemption by other jobs left out.
+    cpu_median_us: float = float("nan")
+    cpu_p99_us: float = float("nan")
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -60,6 +65,7 @@ class Summary:
 def summarise(runner: Runner, records: list[RunRecord]) -> Summary:
     done = [r for r in records if r.times_us.size]
     pooled = np.concatenate([r.times_us for r in done]) if done else np.empty(0)
+    cpu = np.concatenate([r.cpu_us for r in done]) if done else np.empty(0)
     nan = float("nan")
     return Summary(
         label=runner.label,
@@ -80,4 +86,6 @@ def summarise(runner: Runner, records: list[RunRecord]) -> Summary:
         track_err_max_mm=max((r.track_err_max_mm for r in done), default=nan),
         failure_messages=next((r.failure_messages for r in records if r.failure_messages), []),
         timeouts=sum(r.timed_out for r in records),
+        cpu_median_us=float(np.median(cpu)) if cpu.size else nan,
+        cpu_p99_us=float(np.percentile(cpu, 99)) if cpu.size else nan,
     )

@@ -78,12 +78,17 @@ def timed_run(runner: Runner, steps: int, warmup: int, progress=None) -> RunReco
     checker = LimitChecker(load_robot(problem.robot).model, problem.velocity_limit)
     tracker = Tracker(problem)
     times = np.empty(steps)
-    rec = RunRecord(runner.label, times)
+    cpu = np.empty(steps)
+    rec = RunRecord(runner.label, times, cpu_us=cpu)
     errs = np.empty(steps)
     clock = time.perf_counter_ns
+    # This thread's CPU time, read outside the wall-clock pair: a step preempted by
+    # another job on a shared machine is long on the wall clock, not on this one.
+    cpu_clock = time.thread_time_ns
     gc.collect()
     for k in range(warmup + steps):
         runner.set_time(k * problem.dt)
+        c0 = cpu_clock()
         t0 = clock()
         try:
             v = runner.solve()
@@ -97,12 +102,14 @@ def timed_run(runner: Runner, steps: int, warmup: int, progress=None) -> RunReco
                 if len(rec.failure_messages) < 3:
                     rec.failure_messages.append(f"step {k}: {type(exc).__name__}: {exc}"[:300])
         t1 = clock()
+        c1 = cpu_clock()
         if progress is not None:
             progress.value = k + 1
         if k < warmup:
             continue
         i = k - warmup
         times[i] = (t1 - t0) * 1e-3
+        cpu[i] = (c1 - c0) * 1e-3
         q = runner.q
         dq = checker.q_excess(q)
         dv = 0.0 if v is None else checker.v_excess(runner.pin_velocity(v))
