@@ -69,34 +69,58 @@ def test_local_paths_exist():
         assert (ROOT / name).is_file(), name
 
 
+STEP_TABLE = ROOT / "benchmarks" / "results" / "step_table.json"
+
+
+def _step_report():
+    """benchmarks/step_report.py (standard library only), loaded by path."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "step_report", ROOT / "benchmarks" / "step_report.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _benchmark_medians() -> dict[tuple[str, str], float]:
-    """Median µs per step from benchmarks/results/results.json, per (problem, contender)."""
-    data = json.loads((ROOT / "benchmarks" / "results" / "results.json").read_text())
+    """Median µs per step from benchmarks/results/step_table.json, per (problem, contender)."""
+    data = json.loads(STEP_TABLE.read_text())
     out: dict[tuple[str, str], float] = {}
-    for problem in data["comparison"]:
+    for problem in data["problems"]:
         best: dict[str, float] = {}
+        clean: dict[str, bool] = {}
         for s in problem["summaries"]:
-            if s["failures"] or s["q_violations"] or s["v_violations"]:
-                continue  # a contender's best is its fastest solver without failures
-            family = s["label"].split()[0]
-            key = {
-                "pink": "Pink",
-                "placo": "placo",
-                "mink": "mink",
-            }.get(family, f"taskqp {s['method']}" if family == "taskqp" else family)
-            if family == "taskqp" and s["solver"] != "kernel":
-                continue  # the README shows taskqp's default path
             if s["label"] == "placo hard soles":
-                continue
-            best[key] = min(best.get(key, float("inf")), s["median_us"])
+                continue  # another problem: the soles hard
+            family = s["label"].split()[0]
+            key = (
+                f"taskqp {s['method']}"
+                if family == "taskqp"
+                else {"pink": "Pink"}.get(family, family)
+            )
+            ok = not (s["failures"] or s["q_violations"] or s["v_violations"])
+            # A contender's best is its fastest run without failures, if it has one.
+            if (ok, -s["median_us"]) > (clean.get(key, False), -best.get(key, float("inf"))):
+                best[key], clean[key] = s["median_us"], ok
         for key, value in best.items():
             out[(problem["problem"], key)] = value
     return out
 
 
+def test_benchmark_section_is_the_one_the_command_writes():
+    """The README's step section is what `run_all.py --readme --render` writes from the JSON."""
+    report = _step_report()
+    data = json.loads(STEP_TABLE.read_text())
+    assert report.current_block(README) == report.readme_block(data)
+
+
 def test_benchmark_table_is_taken_from_the_results():
+    """The medians in the README's table, against the JSON read here without step_report."""
     section = README[README.index("## Benchmarks") : README.index("## Links")]
-    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    table = section[section.index("| problem | nv |") :].split("\n\n")[0]
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
     header = [c.strip() for c in rows[0].strip("|").split("|")]
     names = {
         "Talos whole body, circle": "talos/circle",
@@ -117,10 +141,38 @@ def test_benchmark_table_is_taken_from_the_results():
         cells = [c.strip() for c in row.strip("|").split("|")]
         problem = names[cells[0]]
         for head, cell in zip(header[2:], cells[2:], strict=True):
-            expected = medians[(problem, columns[head])]
-            assert float(cell) == pytest.approx(expected, abs=0.5 + 1e-9), (problem, head)
+            p50 = float(cell.split("/")[0])
+            assert p50 == pytest.approx(medians[(problem, columns[head])], abs=0.5 + 1e-9), (
+                problem,
+                head,
+            )
             checked += 1
     assert checked == 4 * 5
+
+
+def test_benchmark_targets_are_judged_from_the_medians():
+    """Each ratio to placo and its pass/miss, recomputed from the JSON's medians."""
+    section = README[README.index("## Benchmarks") : README.index("## Links")]
+    table = section[section.index("| problem | taskqp |") :].split("\n\n")[0]
+    rows = [line for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+    names = {
+        "Talos whole body, circle": "talos/circle",
+        "Talos whole body, target jumps": "talos/jump",
+        "Panda reach, circle": "panda/circle",
+        "Panda reach, target jumps": "panda/jump",
+    }
+    limits = {("talos", "weighted"): 1.0, ("talos", "lexicographic"): 1.5}
+    limits |= {("panda", "weighted"): 1.5, ("panda", "lexicographic"): 2.0}
+    medians = _benchmark_medians()
+    for row in rows[1:]:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        problem, method = names[cells[0]], cells[1]
+        ratio = medians[(problem, f"taskqp {method}")] / medians[(problem, "placo")]
+        assert float(cells[2].rstrip("×")) == pytest.approx(ratio, abs=0.005 + 1e-9)
+        limit = limits[(problem.split("/")[0], method)]
+        assert cells[4] == f"≤ {limit:.1f}×"
+        assert cells[5] == ("pass" if ratio <= limit else "**miss**")
+    assert len(rows) == 1 + 4 * 2
 
 
 def test_docs_cite_the_textbooks_not_the_project_notes():
