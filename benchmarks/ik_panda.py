@@ -204,6 +204,40 @@ def summarise(robot, poses, runs):
     }
 
 
+TASKQP = "taskqp.ik.solve, restarts (max 20)"
+TRACIK_REFERENCE = "TRAC-IK, 50 ms timeout"
+
+
+def targets(rows: dict) -> list[dict]:
+    """taskqp with restarts against TRAC-IK at 50 ms: success, false successes, median time."""
+    mine, ref = rows.get(TASKQP), rows.get(TRACIK_REFERENCE)
+    if mine is None or ref is None:
+        return []
+    ratio = mine["ms_per_solve_median"] / ref["ms_per_solve_median"]
+    return [
+        {
+            "target": f"success ≥ {TRACIK_REFERENCE}'s ({100 * ref['success_rate']:.1f} %)",
+            "value": f"{100 * mine['success_rate']:.1f} %",
+            "met": mine["success_rate"] >= ref["success_rate"],
+        },
+        {
+            "target": "no false success",
+            "value": str(mine["false_successes"]),
+            "met": mine["false_successes"] == 0,
+        },
+        {
+            "target": f"median time ≤ {TRACIK_REFERENCE}'s",
+            "value": f"{ratio:.2f}×",
+            "met": ratio <= 1.0,
+        },
+        {
+            "target": "stretch: median time ≤ 0.25× TRAC-IK's",
+            "value": f"{ratio:.2f}×",
+            "met": ratio <= 0.25,
+        },
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=300)
@@ -285,6 +319,17 @@ def main() -> None:
             f"{r['ms_per_solve_mean']:.2f} | {r['ms_per_solve_median']:.2f} | "
             f"{r['ms_per_solve_p95']:.2f} | {restarts} |"
         )
+    goal = targets(rows)
+    if goal:
+        md += [
+            "",
+            f"Targets for `{TASKQP}`:",
+            "",
+            "| target | measured | met |",
+            "|---|---:|:---:|",
+        ]
+        md += [f"| {t['target']} | {t['value']} | {'pass' if t['met'] else '**miss**'} |"
+               for t in goal]  # fmt: skip
     md += [
         "",
         "A q beyond a limit fails the check even when the pose is right: the joint values "
@@ -299,7 +344,7 @@ def main() -> None:
     ]
     if not args.no_write:
         write("ik_panda", {"machine": info, "targets": args.targets, "seed": args.seed,
-                           "results": rows}, "\n".join(md))  # fmt: skip
+                           "results": rows, "goals": goal}, "\n".join(md))  # fmt: skip
     else:
         print("\n".join(md))
 
