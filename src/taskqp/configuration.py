@@ -21,6 +21,7 @@ from .exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
+from .mimic import tangent_map
 from .robot import Robot
 
 _QUAT_TOL = 1e-6
@@ -105,6 +106,9 @@ class Configuration:
         self._com = np.zeros(3)
         self._com_jacobian = np.zeros((3, self.nv))
         self._frame_ids: dict[str, int] = {}
+        #: ``G`` with ``v_extended = G v`` for a model with Pinocchio mimic joints
+        #: (``data.J`` has a column per joint, theirs included), else None.
+        self.tangent_map: np.ndarray | None = tangent_map(self.model)
         self._unit_slices = self._unit_norm_slices()
         self._revolute_q, self._revolute_names = self._revolute_entries()
         self._turn_lo, self._turn_hi = self._turn_bounds()

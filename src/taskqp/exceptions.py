@@ -71,6 +71,10 @@ class LimitError(InvalidInputError):
     """A limit is ill-defined (q_min > q_max, a non-positive velocity limit...)."""
 
 
+class MimicError(InvalidInputError):
+    """A URDF's ``<mimic>`` tags cannot be read: none, a bad attribute, or a joint not found."""
+
+
 class UnsupportedError(TaskqpError, ValueError):
     """A formulation was asked for something it cannot do (e.g. limits in the closed form)."""
 

@@ -22,10 +22,18 @@ import pinocchio as pin
 from .collision.geometry import load_collision_model
 from .exceptions import (
     JointNotFoundError,
+    MimicError,
     RobotNotFoundError,
     ShapeError,
     UnsupportedError,
     WrongTypeError,
+)
+from .mimic import (
+    MimicJoint,
+    fold_limits,
+    model_mimic_joints,
+    pinocchio_reads_mimic,
+    read_mimic_tags,
 )
 from .planar_chain import planar_chain
 
@@ -145,6 +153,71 @@ def _directory_message(path: Path) -> str:
     )
 
 
+def _build_urdf(path: Path, floating_base: bool, mimic: bool) -> pin.Model:
+    args: list[object] = [str(path)]
+    if floating_base:
+        args.append(pin.JointModelFreeFlyer())
+    if mimic:
+        return pin.buildModelFromUrdf(*args, mimic=True)
+    return pin.buildModelFromUrdf(*args)
+
+
+def _build_model(
+    path: Path, floating_base: bool, mimics: tuple[MimicJoint, ...]
+) -> tuple[pin.Model, str, str]:
+    """The URDF's model, how its mimic joints are read (``mimic_mode``) and why.
+
+    Pinocchio's mimic joints where it can build them; else the plain model,
+    whose mimicking joints the solvers hold by hard couplings. The mimicking
+    joints' limits are folded into their primaries' (:func:`taskqp.mimic.fold_limits`).
+    """
+    if not mimics:
+        return _build_urdf(path, floating_base, False), "none", ""
+    why = ""
+    if pinocchio_reads_mimic():
+        try:
+            model = _build_urdf(path, floating_base, True)
+        except (ValueError, RuntimeError) as exc:  # pin refuses some URDFs' tags
+            why = f"Pinocchio {pin.__version__} refuses this URDF's tags ({exc})"
+        else:
+            fold_limits(model, mimics)
+            return model, "pinocchio", (
+                f"{len(mimics)} mimic joint(s) read by Pinocchio {pin.__version__} as "
+                "JointModelMimic"
+            )
+    else:
+        why = f"Pinocchio {pin.__version__} reads no mimic joints (needs >= 3.4)"
+    model = _build_urdf(path, floating_base, False)
+    for m in mimics:
+        for name in (m.joint, m.primary):
+            if not model.existJointName(name):
+                raise MimicError(
+                    f"<mimic> of joint {m.joint!r} names {name!r}, which the model built from "
+                    f"{str(path)!r} does not have"
+                )
+    fold_limits(model, mimics)
+    renamed = [f"{m.written!r} read as {m.primary!r}" for m in mimics if m.written != m.primary]
+    return model, "coupling", (
+        f"{len(mimics)} mimic joint(s) held by hard JointCouplingTasks: {why}"
+        + (f"; {', '.join(sorted(set(renamed)))}" if renamed else "")
+    )
+
+
+def _mimic_groups(mimics: Sequence[MimicJoint], names: Sequence[str]) -> list[str]:
+    """``names`` with every joint of a mimic group one of them belongs to."""
+    out = list(names)
+    touched = set(names)
+    for m in mimics:
+        if m.joint in touched or m.primary in touched:
+            touched.add(m.primary)
+    for m in mimics:
+        if m.primary in touched:
+            for name in (m.primary, m.joint):
+                if name not in out:
+                    out.append(name)
+    return out
+
+
 @dataclass(frozen=True)
 class CollisionSource:
     """Where a robot's collision geometry is read from when first needed."""
@@ -186,6 +259,15 @@ class Robot:
         if q0.size != model.nq:
             raise ShapeError(f"q0 of robot {self.name!r} must have nq={model.nq} entries")
         self.q0 = q0
+        #: The mimic joints (URDF ``<mimic>`` tags, or the model's ``JointModelMimic``).
+        self.mimic_joints: tuple[MimicJoint, ...] = model_mimic_joints(model)
+        #: How they are read: "pinocchio" (JointModelMimic), "coupling" (joints of their
+        #: own held by hard couplings) or "none".
+        self.mimic_mode = "pinocchio" if self.mimic_joints else "none"
+        #: Why that mode, in words.
+        self.mimic_note = (
+            f"{len(self.mimic_joints)} Pinocchio mimic joint(s)" if self.mimic_joints else ""
+        )
         self._collision_model: pin.GeometryModel | None = None
         self.collision_source: CollisionSource | None = None
         if collision_model is not None:
@@ -236,6 +318,33 @@ class Robot:
                 )
         self._collision_model = collision_model
 
+    # ----------------------------------------------------------------- mimic
+    @property
+    def couplings(self) -> tuple[MimicJoint, ...]:
+        """Mimic joints held by hard couplings (``mimic_mode == "coupling"``), else ``()``.
+
+        Every :class:`~taskqp.Solver` (and :func:`~taskqp.solve`, IK) on this robot
+        adds ``q[joint] − multiplier · q[primary] = offset`` as a hard
+        :class:`~taskqp.JointCouplingTask`: its problem layout appends them to the
+        constraints (``taskqp.problem.couplings``).
+        """
+        return self.mimic_joints if self.mimic_mode == "coupling" else ()
+
+    def couple(self, q: np.ndarray) -> np.ndarray:
+        """``q`` (nq) with every coupled mimicking joint moved onto its primary's relation.
+
+        The identity for Pinocchio mimic joints (they have no entry of their own).
+        """
+        q = np.array(q, dtype=float)
+        for m in self.couplings:
+            q[self.model.joints[self.joint_id(m.joint)].idx_q] = m.follow(
+                float(q[self.model.joints[self.joint_id(m.primary)].idx_q])
+            )
+        return q
+
+    def _set_mimic(self, mimics: tuple[MimicJoint, ...], mode: str, note: str) -> None:
+        self.mimic_joints, self.mimic_mode, self.mimic_note = mimics, mode, note
+
     # ---------------------------------------------------------------- loaders
     @classmethod
     def from_urdf(
@@ -246,6 +355,7 @@ class Robot:
         srdf: str | os.PathLike[str] | None = None,
         reference: str | None = None,
         locked_joints: Sequence[str] = (),
+        mimic: bool = False,
     ) -> Robot:
         """Load a URDF (kinematics only).
 
@@ -258,17 +368,25 @@ class Robot:
             srdf: Optional SRDF whose ``group_state`` gives the reference posture
                 and whose ``disable_collisions`` entries prune the self-collision pairs.
             reference: Name of the SRDF ``group_state`` to use as ``q0``.
-            locked_joints: Joints to lock at ``q0`` (e.g. fingers).
+            locked_joints: Joints to lock at ``q0`` (e.g. fingers). Locking one joint
+                of a mimic group (a primary and the joints that mimic it) locks the group.
+            mimic: Read the URDF's ``<mimic>`` tags: as Pinocchio mimic joints where
+                the installed Pinocchio can (≥ 3.4, and a URDF it accepts), else as
+                joints of their own held by hard couplings. ``robot.mimic_mode``
+                says which (``"pinocchio"`` or ``"coupling"``), ``robot.mimic_note``
+                why. Either way each mimicking joint's own limits also bound its
+                primary (:mod:`taskqp.mimic`).
+
+        Raises:
+            MimicError: ``mimic=True`` and the URDF has no ``<mimic>`` tag, or a bad one.
         """
         path = Path(path)
         if path.is_dir():
             raise RobotNotFoundError(_directory_message(path))
         if not path.is_file():
             raise RobotNotFoundError(f"URDF file {str(path)!r} does not exist")
-        if floating_base:
-            model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
-        else:
-            model = pin.buildModelFromUrdf(str(path))
+        mimics: tuple[MimicJoint, ...] = read_mimic_tags(path) if mimic else ()
+        model, mode, note = _build_model(path, floating_base, mimics)
         q0 = pin.neutral(model)
         if srdf is not None:
             pin.loadReferenceConfigurations(model, str(srdf), False)
@@ -280,6 +398,9 @@ class Robot:
                     )
                 q0 = np.array(model.referenceConfigurations[reference], dtype=float)
         robot = cls(model, q0, name=path.stem)
+        if mimics:
+            robot._set_mimic(mimics, mode, note)
+            robot.q0 = robot.couple(robot.q0)
         dirs = (
             tuple(str(d) for d in package_dirs)
             if package_dirs is not None
@@ -298,6 +419,7 @@ class Robot:
         name: str,
         floating_base: bool | None = None,
         locked_joints: Sequence[str] | None = None,
+        mimic: bool = False,
     ) -> Robot:
         """Load a model shipped by the ``example-robot-data`` package (offline).
 
@@ -305,6 +427,8 @@ class Robot:
             name: One of :data:`EXAMPLE_ROBOTS` (``talos``, ``panda``, ``ur5``, ``g1``, ``go1``...).
             floating_base: Override the model's default (humanoids and quadrupeds float).
             locked_joints: Override the joints locked by default (Panda's fingers).
+            mimic: Read the URDF's ``<mimic>`` tags (see :meth:`from_urdf`);
+                ``"panda_with_fingers"`` is the Panda with its mimic fingers free.
         """
         key = name.lower()
         if key not in EXAMPLE_ROBOTS:
@@ -329,6 +453,7 @@ class Robot:
             srdf=root / spec.srdf if spec.srdf else None,
             reference=spec.reference,
             locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
+            mimic=mimic,
         )
         robot.name = key
         return robot
@@ -368,8 +493,14 @@ class Robot:
 
     # ----------------------------------------------------------- reductions
     def lock_joints(self, names: Sequence[str], q_ref: np.ndarray | None = None) -> Robot:
-        """Return a reduced robot with the named joints locked at ``q_ref`` (default ``q0``)."""
+        """Return a reduced robot with the named joints locked at ``q_ref`` (default ``q0``).
+
+        Locking one joint of a mimic group (a primary and the joints that mimic
+        it) locks the whole group, each mimicking joint where its primary puts it.
+        """
         q_ref = self.q0 if q_ref is None else np.asarray(q_ref, dtype=float)
+        names = _mimic_groups(self.mimic_joints, names)
+        q_ref = self.couple(q_ref)
         ids = [self.joint_id(n) for n in names]
         reduced = pin.buildReducedModel(self.model, ids, q_ref)
         q0 = (
@@ -387,6 +518,12 @@ class Robot:
             else np.zeros(0)
         )
         out = Robot(reduced, q0, name=self.name)
+        kept = tuple(m for m in self.mimic_joints if m.joint not in names)
+        if self.mimic_mode != "none":
+            if kept:
+                out._set_mimic(kept, self.mimic_mode, self.mimic_note)
+            else:
+                out._set_mimic((), "none", "every mimic joint is locked")
         if self._collision_model is not None and self.collision_source is None:
             # Geometry given in code: Pinocchio moves it onto the reduced model's joints.
             _, reduced_geom = pin.buildReducedModel(self.model, self._collision_model, ids, q_ref)
@@ -425,4 +562,5 @@ class Robot:
         return [f.name for f in self.model.frames]
 
     def __repr__(self) -> str:
-        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv})"
+        mimic = f", mimic={self.mimic_mode!r}" if self.mimic_mode != "none" else ""
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}{mimic})"

@@ -129,13 +129,17 @@ class CollisionScene:
             ]
         ).reshape(-1, 3)
         self.radii = np.array([_ball_radius(obj.geometry) for obj in objects])
-        # Velocity columns that move each joint (its supporting joints), for the rows.
-        self.support = np.zeros((model.njoints, model.nv))
+        # Columns of data.J that move each joint (its supporting joints), for the rows.
+        # With Pinocchio mimic joints data.J has a column per joint (nvExtended), a
+        # mimic joint's included; the collision task maps the rows back onto v.
+        n_ext = int(getattr(model, "nvExtended", model.nv))
+        self.support = np.zeros((model.njoints, n_ext))
         for j in range(1, model.njoints):
             for i in model.supports[j]:
                 if i:
                     joint = model.joints[i]
-                    self.support[j, joint.idx_v : joint.idx_v + joint.nv] = 1.0
+                    col = int(getattr(joint, "idx_vExtended", joint.idx_v))
+                    self.support[j, col : col + int(getattr(joint, "nvExtended", joint.nv))] = 1.0
 
     def _add_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         """The obstacles, after the robot's shapes, on the universe joint."""

@@ -104,17 +104,22 @@ class NullSpaceLaw:
         nv = configuration.nv
         v = np.zeros(nv)
         N = np.eye(nv)
-        for k in range(layout.levels):
-            A, b = layout.level(k).weighted
+        # The only hard rows here are a robot's coupled mimic joints (the Solver refuses
+        # user constraints): consistent equalities, so a first level of their own holds
+        # them exactly, as a hard constraint would.
+        hard = [(layout.E, layout.d)] if layout.E.shape[0] else []
+        for k in range(-len(hard), layout.levels):
+            A, b = hard[0] if k < 0 else layout.level(k).weighted
             if A.shape[0] == 0:
                 continue
+            damp = damping if k >= 0 else 0.0  # a damped hard level would not hold exactly
             if variant == "recursive":
                 M = A @ N
                 Mp = truncated_pinv(M, eps)
-                v = v + (damped_pinv(M, damping) if damping > 0 else Mp) @ (b - A @ v)
+                v = v + (damped_pinv(M, damp) if damp > 0 else Mp) @ (b - A @ v)
                 N = N - Mp @ M
             else:
                 Ap = truncated_pinv(A, eps)
-                v = v + N @ ((damped_pinv(A, damping) if damping > 0 else Ap) @ b)
+                v = v + N @ ((damped_pinv(A, damp) if damp > 0 else Ap) @ b)
                 N = N @ (np.eye(nv) - Ap @ A)
         return v

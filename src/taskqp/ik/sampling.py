@@ -37,7 +37,8 @@ def sample_configuration(
     keeps its value in ``q_ref`` (default the robot's ``q0``). With ``spread < 1``
     the box of limits is first shrunk toward ``q_ref`` by that factor
     (``q_ref + spread (u − q_ref)``, u uniform in the limits): draws stay near ``q_ref``,
-    e.g. for a humanoid whose feet must stay put.
+    e.g. for a humanoid whose feet must stay put. A coupled mimic joint
+    (``robot.couplings``) is put where its primary's draw puts it.
     """
     if not 0.0 < spread <= 1.0:
         raise InvalidInputError(f"spread must be in (0, 1], got {spread!r}")
@@ -45,4 +46,5 @@ def sample_configuration(
     iq, lo, hi = bounded_joints(robot)
     u = rng.uniform(lo, hi)
     q[iq] = u if spread == 1.0 else q[iq] + spread * (u - q[iq])
-    return q
+    # Coupled mimic joints follow their primary's draw (their hard rows hold them there).
+    return robot.couple(q)

@@ -24,12 +24,19 @@ from ..tasks.frame import FrameTask
 
 
 def batchable(task: object, configuration: Any) -> bool:
-    """True if ``task``'s rows can come from the kernel's frame batch."""
+    """True if ``task``'s rows can come from the kernel's frame batch.
+
+    Not on a model with Pinocchio mimic joints: the batch reads one ``data.J``
+    column per velocity entry, but there a mimic joint has a column of its own
+    that only the frames it moves may add into its primary's; the task's own
+    rows (Pinocchio's frame Jacobian) do that.
+    """
     return (
         type(task) is FrameTask
         and not getattr(task, "lm_damping", 0.0)
         and kernel.available()
         and getattr(configuration, "has_model", False)
+        and getattr(configuration, "tangent_map", None) is None
     )
 
 

@@ -47,6 +47,7 @@ from ..tasks.task import (
     TaskRows,
     check_finite_rows,
 )
+from .couplings import coupling_constraints
 from .frame_rows import FrameBatch, batchable
 from .hard import HardSet
 from .rows import rows_of
@@ -154,7 +155,8 @@ class ProblemLayout:
 
     Args:
         stack: The priority levels (no level: only the hard part is laid out).
-        constraints: Tasks held as hard constraints.
+        constraints: Tasks held as hard constraints; the robot's coupled mimic
+            joints are added to them (:mod:`taskqp.problem.couplings`).
         limits: Hard limits (combined into one velocity box).
         configuration: A configuration of the robot the stack runs on.
         dt: Control period (s) used to learn the shapes.
@@ -177,7 +179,8 @@ class ProblemLayout:
             if not isinstance(task, BaseTask):
                 raise StackError(f"constraint {task!r} is not a taskqp task")
         self.stack = stack
-        self.constraints = list(constraints)
+        # A robot's coupled mimic joints hold as hard constraints too (couplings.py).
+        self.constraints = list(constraints) + coupling_constraints(configuration)
         self.limits = list(limits)
         self._order = precedence_order(self.limits)
         self.nv = int(configuration.nv)

@@ -284,8 +284,15 @@ class CollisionAvoidanceTask(InequalityTask):
         lower, upper, cost = self._free[0].copy(), self._free[1].copy(), self._free[2].copy()
         if m == 0:
             return InequalityRows(A, lower, upper, cost, self.name)
-        data = cast(Configuration, configuration).data
-        scene.damper_rows(self._active_index, self._active_distances, data.J, ds, di, xi, A, lower)
+        cfg = cast(Configuration, configuration)
+        G = cfg.tangent_map
+        if G is None:
+            scene.damper_rows(self._active_index, self._active_distances, cfg.data.J, ds, di, xi, A, lower)
+        else:
+            # Pinocchio mimic joints: rows over data.J's columns (one per joint), then onto v.
+            wide = np.zeros((rows, G.shape[0]))
+            scene.damper_rows(self._active_index, self._active_distances, cfg.data.J, ds, di, xi, wide, lower)
+            np.matmul(wide, G, out=A)
         if any(o.moving for o in self.obstacles):
             self._feed_forward(scene, lower)
         return InequalityRows(A, lower, upper, cost, self.name)
