@@ -28,7 +28,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
-
 from .exceptions import MimicError
 
 #: Pinocchio's "no limit" is ±max double; beyond this a bound counts as none (as in _joints).
@@ -125,6 +124,16 @@ def _limit(element: ET.Element, name: str, default: float) -> float:
         return default  # a malformed limit is the URDF parser's to report, not ours
 
 
+def _shared_prefix(a: str, b: str) -> int:
+    """How many leading characters two joint names share."""
+    n = 0
+    for x, y in zip(a, b, strict=False):
+        if x != y:
+            break
+        n += 1
+    return n
+
+
 def _resolve(written: str, joint: str, names: list[str], where: str) -> str:
     """The joint a tag names: itself if it exists, else the one unique best suffix match.
 
@@ -136,7 +145,7 @@ def _resolve(written: str, joint: str, names: list[str], where: str) -> str:
         return written
     ends = [n for n in names if n.endswith(written) and n != joint]
     if ends:
-        shared = [len(os.path.commonprefix([n, joint])) for n in ends]
+        shared = [_shared_prefix(n, joint) for n in ends]
         best = max(shared)
         winners = [n for n, k in zip(ends, shared, strict=True) if k == best]
         if len(winners) == 1:
@@ -297,6 +306,24 @@ def fold_limits(model: pin.Model, mimics: tuple[MimicJoint, ...]) -> None:
     model.lowerPositionLimit = lower
     model.upperPositionLimit = upper
     model.velocityLimit = speed
+    _fold_velocity_sides(model, speed)
+
+
+def _fold_velocity_sides(model: pin.Model, speed: np.ndarray) -> None:
+    """Pinocchio ≥ 4 also keeps each side of the velocity limit; tighten them alike.
+
+    Its URDF parser writes both sides as the URDF's (positive) velocity, and
+    its reductions check that they stay ordered, so both take the new limit.
+    """
+    if not hasattr(model, "upperVelocityLimit"):
+        return
+    upper = np.minimum(np.array(model.upperVelocityLimit, dtype=float), speed)
+    lower = np.array(model.lowerVelocityLimit, dtype=float)
+    positive = lower >= 0  # the parser's convention: a magnitude
+    lower[positive] = np.minimum(lower[positive], speed[positive])
+    lower[~positive] = np.maximum(lower[~positive], -speed[~positive])
+    model.upperVelocityLimit = upper
+    model.lowerVelocityLimit = lower
 
 
 def tangent_map(model: pin.Model) -> np.ndarray | None:

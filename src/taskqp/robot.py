@@ -162,8 +162,23 @@ def _build_urdf(path: Path, floating_base: bool, mimic: bool) -> pin.Model:
     return pin.buildModelFromUrdf(*args)
 
 
+#: What ``mimic=`` takes: off, the best path, or one path by name.
+MIMIC_CHOICES = (False, True, "pinocchio", "coupling")
+
+
+def _check_mimic(mimic: object) -> bool | str:
+    if isinstance(mimic, (bool, np.bool_)):
+        return bool(mimic)
+    if isinstance(mimic, str) and mimic in MIMIC_CHOICES:
+        return mimic
+    raise MimicError(
+        f"mimic={mimic!r}: give False (no mimic joints), True (Pinocchio's mimic joints where "
+        "it can read them, else hard couplings), 'pinocchio' or 'coupling'"
+    )
+
+
 def _build_model(
-    path: Path, floating_base: bool, mimics: tuple[MimicJoint, ...]
+    path: Path, floating_base: bool, mimics: tuple[MimicJoint, ...], mimic: bool | str = True
 ) -> tuple[pin.Model, str, str]:
     """The URDF's model, how its mimic joints are read (``mimic_mode``) and why.
 
@@ -173,20 +188,30 @@ def _build_model(
     """
     if not mimics:
         return _build_urdf(path, floating_base, False), "none", ""
-    why = ""
-    if pinocchio_reads_mimic():
+    why = "mimic='coupling' asked for"
+    if mimic != "coupling" and pinocchio_reads_mimic():
         try:
             model = _build_urdf(path, floating_base, True)
         except (ValueError, RuntimeError) as exc:  # pin refuses some URDFs' tags
             why = f"Pinocchio {pin.__version__} refuses this URDF's tags ({exc})"
+            if mimic == "pinocchio":
+                raise MimicError(
+                    f"mimic='pinocchio': {why}; pass mimic=True to hold them by couplings"
+                ) from exc
         else:
             fold_limits(model, mimics)
-            return model, "pinocchio", (
-                f"{len(mimics)} mimic joint(s) read by Pinocchio {pin.__version__} as "
-                "JointModelMimic"
+            return (
+                model,
+                "pinocchio",
+                (
+                    f"{len(mimics)} mimic joint(s) read by Pinocchio {pin.__version__} as "
+                    "JointModelMimic"
+                ),
             )
-    else:
+    elif mimic != "coupling":
         why = f"Pinocchio {pin.__version__} reads no mimic joints (needs >= 3.4)"
+        if mimic == "pinocchio":
+            raise MimicError(f"mimic='pinocchio': {why}; pass mimic=True to hold them by couplings")
     model = _build_urdf(path, floating_base, False)
     for m in mimics:
         for name in (m.joint, m.primary):
@@ -197,9 +222,13 @@ def _build_model(
                 )
     fold_limits(model, mimics)
     renamed = [f"{m.written!r} read as {m.primary!r}" for m in mimics if m.written != m.primary]
-    return model, "coupling", (
-        f"{len(mimics)} mimic joint(s) held by hard JointCouplingTasks: {why}"
-        + (f"; {', '.join(sorted(set(renamed)))}" if renamed else "")
+    return (
+        model,
+        "coupling",
+        (
+            f"{len(mimics)} mimic joint(s) held by hard JointCouplingTasks: {why}"
+            + (f"; {', '.join(sorted(set(renamed)))}" if renamed else "")
+        ),
     )
 
 
@@ -355,7 +384,7 @@ class Robot:
         srdf: str | os.PathLike[str] | None = None,
         reference: str | None = None,
         locked_joints: Sequence[str] = (),
-        mimic: bool = False,
+        mimic: bool | str = False,
     ) -> Robot:
         """Load a URDF (kinematics only).
 
@@ -375,18 +404,22 @@ class Robot:
                 joints of their own held by hard couplings. ``robot.mimic_mode``
                 says which (``"pinocchio"`` or ``"coupling"``), ``robot.mimic_note``
                 why. Either way each mimicking joint's own limits also bound its
-                primary (:mod:`taskqp.mimic`).
+                primary (:mod:`taskqp.mimic`). ``"pinocchio"`` or ``"coupling"``
+                asks for one path (``"pinocchio"`` raises where Pinocchio cannot).
 
         Raises:
-            MimicError: ``mimic=True`` and the URDF has no ``<mimic>`` tag, or a bad one.
+            MimicError: ``mimic`` is set and the URDF has no ``<mimic>`` tag, or a bad
+                one; ``mimic="pinocchio"`` where Pinocchio cannot read them; or
+                ``mimic`` is not one of False, True, "pinocchio", "coupling".
         """
         path = Path(path)
         if path.is_dir():
             raise RobotNotFoundError(_directory_message(path))
         if not path.is_file():
             raise RobotNotFoundError(f"URDF file {str(path)!r} does not exist")
+        mimic = _check_mimic(mimic)
         mimics: tuple[MimicJoint, ...] = read_mimic_tags(path) if mimic else ()
-        model, mode, note = _build_model(path, floating_base, mimics)
+        model, mode, note = _build_model(path, floating_base, mimics, mimic)
         q0 = pin.neutral(model)
         if srdf is not None:
             pin.loadReferenceConfigurations(model, str(srdf), False)
@@ -419,7 +452,7 @@ class Robot:
         name: str,
         floating_base: bool | None = None,
         locked_joints: Sequence[str] | None = None,
-        mimic: bool = False,
+        mimic: bool | str = False,
     ) -> Robot:
         """Load a model shipped by the ``example-robot-data`` package (offline).
 

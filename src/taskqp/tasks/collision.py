@@ -287,11 +287,15 @@ class CollisionAvoidanceTask(InequalityTask):
         cfg = cast(Configuration, configuration)
         G = cfg.tangent_map
         if G is None:
-            scene.damper_rows(self._active_index, self._active_distances, cfg.data.J, ds, di, xi, A, lower)
+            scene.damper_rows(
+                self._active_index, self._active_distances, cfg.data.J, ds, di, xi, A, lower
+            )
         else:
             # Pinocchio mimic joints: rows over data.J's columns (one per joint), then onto v.
             wide = np.zeros((rows, G.shape[0]))
-            scene.damper_rows(self._active_index, self._active_distances, cfg.data.J, ds, di, xi, wide, lower)
+            scene.damper_rows(
+                self._active_index, self._active_distances, cfg.data.J, ds, di, xi, wide, lower
+            )
             np.matmul(wide, G, out=A)
         if any(o.moving for o in self.obstacles):
             self._feed_forward(scene, lower)
