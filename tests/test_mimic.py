@@ -309,23 +309,21 @@ def test_finger_task_never_breaks_the_mimicking_limit_pinocchio(
     )
 
 
-def _curl_target(robot: tq.Robot, frame: str, q1: str, past: float) -> np.ndarray:
+def _curl_target(robot: tq.Robot, frame: str, q1: str, past: float) -> pin.SE3:
     """Where ``frame`` would be with ``q1`` ``past`` rad beyond its folded upper limit."""
     q = robot.q0.copy()
     iq = robot.model.joints[robot.joint_id(q1)].idx_q
     q[iq] = robot.model.upperPositionLimit[iq] + past
-    return tq.Configuration(robot, robot.couple(q)).get_transform_frame_to_world(frame).translation
+    return tq.Configuration(robot, robot.couple(q)).get_transform_frame_to_world(frame)
 
 
 def _alex_finger_solver(
     alex: tq.Robot, cfg: tq.Configuration, method: str, past: float, gain: float = 1.0
 ):
-    hold = tq.FrameTask("LeftWristRollLink")
+    hold = tq.FrameTask("LeftGripperYawLink")  # the palm: only the fingers move
     hold.set_target_from_configuration(cfg)
-    tip = tq.FrameTask("Left_index_anchor", position_cost=1.0, orientation_cost=0.0, gain=gain)
-    tip.set_target(
-        pin.SE3(np.eye(3), _curl_target(alex, "Left_index_anchor", "Left_index_q1", past))
-    )
+    tip = tq.FrameTask("Left_index_anchor", gain=gain)  # a pose the finger passes through
+    tip.set_target(_curl_target(alex, "Left_index_anchor", "Left_index_q1", past))
     if method == "nullspace":
         return tq.Solver([[hold], [tip]], method=method), tip
     limits = [tq.ConfigurationLimit(gain=0.5), tq.VelocityLimit()]
@@ -342,9 +340,13 @@ def _coupled(alex: tq.Robot, q: np.ndarray, joint: str) -> tuple[float, float, f
 
 @pytest.mark.parametrize("method", ["lexicographic", "weighted"])
 def test_fingertip_task_moves_alex_coupled_joints_together(alex, method):
-    cfg = tq.Configuration(alex)  # q0: neutral with each q2 put on its coupling
-    # a target just past the limit (further along, the curled tip comes back closer)
-    solver, _ = _alex_finger_solver(alex, cfg, method, 0.05)
+    # q0 (neutral, each q2 on its coupling) with the index half a radian below its limit:
+    # the tip's pose error then stays well below π (the log does not wrap)
+    q = alex.q0.copy()
+    iq = alex.model.joints[alex.joint_id("Left_index_q1")].idx_q
+    q[iq] = alex.model.upperPositionLimit[iq] - 0.5
+    cfg = tq.Configuration(alex, alex.couple(q))
+    solver, _ = _alex_finger_solver(alex, cfg, method, 0.05)  # a pose just past the limit
     upper_q2 = 2.6586  # Left_index_q2's own limit in the URDF
     start = _coupled(alex, cfg.q, "Left_index_q2")[0]
     for step in range(400):
@@ -354,7 +356,7 @@ def test_fingertip_task_moves_alex_coupled_joints_together(alex, method):
         assert q2 <= upper_q2 + 1e-9, step
     # the tip pulled the finger past what q2 allows: q1 stops where q2 meets its limit
     m = next(c for c in alex.couplings if c.joint == "Left_index_q2")
-    assert q1 > start + 1.0
+    assert q1 > start + 0.4
     assert q1 == pytest.approx((upper_q2 - m.offset) / m.multiplier, abs=1e-4)
     assert q2 == pytest.approx(upper_q2, abs=1e-4)
     # every other coupling held too
@@ -366,20 +368,20 @@ def test_closed_form_puts_alex_back_on_its_couplings_in_one_step(alex):
     cfg = tq.Configuration(alex, pin.neutral(alex.model))  # every q2 = 0: off its coupling
     assert abs(_coupled(alex, cfg.q, "Left_index_q2")[2]) > 0.7
     # a gentle tip gain: its first step is linearised off the couplings
-    solver, tip = _alex_finger_solver(alex, cfg, "nullspace", 0.05, gain=0.2)
-    first = np.linalg.norm(tip.compute_error(cfg)[:3])
+    upper = alex.model.upperPositionLimit[alex.model.joints[alex.joint_id("Left_index_q1")].idx_q]
+    # a pose the finger passes through at q1 = 0.6 rad (no limits here)
+    solver, tip = _alex_finger_solver(alex, cfg, "nullspace", 0.6 - upper, gain=0.5)
+    first = np.linalg.norm(tip.compute_error(cfg))
     for step in range(100):
         cfg.integrate_inplace(solver.solve(cfg, DT), DT)
         for c in alex.couplings:
             assert abs(_coupled(alex, cfg.q, c.joint)[2]) <= 1e-9, (step, c.joint)
-    assert np.linalg.norm(tip.compute_error(cfg)[:3]) < 1e-2 * first  # the tip got there
+    assert np.linalg.norm(tip.compute_error(cfg)) < 1e-9 * first  # the tip got there
 
 
 def test_ik_on_alex_keeps_the_couplings(alex):
-    tip = tq.FrameTask("Left_index_anchor", position_cost=1.0, orientation_cost=0.0)
-    tip.set_target(
-        pin.SE3(np.eye(3), _curl_target(alex, "Left_index_anchor", "Left_index_q1", -0.8))
-    )
+    tip = tq.FrameTask("Left_index_anchor")
+    tip.set_target(_curl_target(alex, "Left_index_anchor", "Left_index_q1", -0.8))
     result = tq.ik.solve(alex, [[tip], [tq.PostureTask(cost=1e-3)]], seed=1, max_iterations=100)
     for m in alex.couplings:
         assert q_of(alex, result.q, m.joint) == pytest.approx(
@@ -489,3 +491,30 @@ def test_viewer_places_mimicking_links(mimic_panda, plain_panda):
         names = [o.name for o in geom.geometryObjects]
         placed.append(gdata.oMg[names.index("panda_rightfinger_0")].homogeneous)
     np.testing.assert_allclose(placed[0], placed[1], atol=1e-14)
+
+
+# -------------------------------------------------------------- reporting
+def test_info_says_how_mimic_joints_are_read(capsys):
+    from taskqp.cli import main
+    from taskqp.mimic import pinocchio_reads_mimic
+
+    assert main(["info"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("mimic joints"))
+    assert ("JointModelMimic" in line) == pinocchio_reads_mimic()
+    assert pinocchio_reads_mimic("3.4.0") and pinocchio_reads_mimic("4.1.0")
+    assert not pinocchio_reads_mimic("3.3.1") and not pinocchio_reads_mimic("2.7.0")
+
+
+def test_an_older_pinocchio_falls_back_to_couplings(monkeypatch):
+    """Before 3.4 Pinocchio reads no mimic joints: the Panda's fingers become couplings."""
+    import taskqp.robot
+
+    monkeypatch.setattr(taskqp.robot, "pinocchio_reads_mimic", lambda: False)
+    robot = tq.Robot.from_example("panda_with_fingers", mimic=True)
+    assert (robot.mimic_mode, robot.nq) == ("coupling", 9)
+    assert "needs >= 3.4" in robot.mimic_note
+    assert [(m.joint, m.primary) for m in robot.couplings] == [
+        ("panda_finger_joint2", "panda_finger_joint1")
+    ]
+    with pytest.raises(MimicError, match="needs >= 3.4"):
+        tq.Robot.from_example("panda_with_fingers", mimic="pinocchio")

@@ -189,7 +189,23 @@ def check_closed_form_checks(ns: dict[str, Any], out: str) -> None:
     assert np.max(np.abs(ns["v_formula"] - ns["Jp"] @ ns["x_dot"])) > 1e-3
 
 
+def check_mimic_joints(ns: dict[str, Any], out: str) -> None:
+    assert ns["panda"].mimic_mode == "pinocchio" and ns["alex"].mimic_mode == "coupling"
+    # Panda: the gripper fully open, both fingers 4 cm off the hand's mid-plane.
+    assert ns["opening"] == pytest.approx(0.04, abs=1e-6)
+    assert ns["gap"] == pytest.approx(0.08, abs=1e-5)
+    # Alex: q2 = s q1 + o <= 2.6586 caps q1, and the tip drove the finger onto that cap.
+    index = ns["index"]
+    assert ns["upper"] == pytest.approx((2.6586 - index.offset) / index.multiplier)
+    assert ns["q1"] == pytest.approx(ns["upper"], abs=1e-4)
+    assert ns["q2"] == pytest.approx(index.multiplier * ns["q1"] + index.offset, abs=1e-12)
+    assert ns["q2"] <= 2.6586 + 1e-9 and ns["drift"] < 1e-12
+    assert ns["same"] < 1e-8
+    assert "mimic='coupling'" in out
+
+
 CHECKS: dict[str, Callable[[dict[str, Any], str], None]] = {
+    "mimic_joints": check_mimic_joints,
     "closed_form_checks": check_closed_form_checks,
     "panda_reach": check_panda_reach,
     "from_pink": check_from_pink,

@@ -196,10 +196,12 @@ def _solvers(args: argparse.Namespace) -> int:
 
 def _info(args: argparse.Namespace) -> int:
     from ..kernel.status import versions
+    from ..mimic import mimic_support
 
     out = _console()
     for name, version in versions().items():
         out.print(f"{name}: {version}", markup=False, highlight=False)
+    out.print(f"mimic joints (mimic=True): {mimic_support()}", markup=False, highlight=False)
     return _compiled_report(out, args.require_compiled)
 
 

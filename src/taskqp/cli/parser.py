@@ -126,7 +126,8 @@ def _add_status_commands(sub: _Commands) -> None:
             "and the versions of the libraries they depend on.",
         ),
         "info": (
-            "versions (taskqp, numpy, pin, coal) and whether the compiled paths are in use",
+            "versions (taskqp, numpy, pin, coal), how mimic joints are read, and whether "
+            "the compiled paths are in use",
             None,
         ),
     }
