@@ -516,5 +516,5 @@ def test_an_older_pinocchio_falls_back_to_couplings(monkeypatch):
     assert [(m.joint, m.primary) for m in robot.couplings] == [
         ("panda_finger_joint2", "panda_finger_joint1")
     ]
-    with pytest.raises(MimicError, match="needs >= 3.4"):
+    with pytest.raises(MimicError, match=r"needs >= 3\.4"):
         tq.Robot.from_example("panda_with_fingers", mimic="pinocchio")
