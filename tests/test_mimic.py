@@ -229,6 +229,26 @@ def test_task_jacobians_against_finite_differences(request, which):
         assert np.abs(J).max() > 0
 
 
+@pytest.mark.parametrize("which", ["mimic_panda", "alex"])
+def test_cost_gradients_against_finite_differences(request, which):
+    """Pinocchio's kinematic Hessians refuse mimic joints: the manipulability gradient
+    takes its finite-difference Jacobian derivatives there, and must still be right."""
+    robot = request.getfixturevalue(which)
+    frame = "panda_rightfinger" if which == "mimic_panda" else "Left_index_anchor"
+    q = some_q(robot, 8)
+    for cost in (
+        tq.ManipulabilityCost(frame, rows=[0, 1, 2]),
+        tq.JointLimitCost(),
+        tq.PostureCost(),
+    ):
+        g = cost.gradient(tq.Configuration(robot, q))
+        g_fd = tangent_central_difference(
+            robot, q, lambda qq, c=cost: c.value(tq.Configuration(robot, qq))
+        )
+        np.testing.assert_allclose(g, g_fd.reshape(-1), atol=1e-6, err_msg=type(cost).__name__)
+        assert np.abs(g).max() > 1e-6
+
+
 def test_layout_rows_equal_the_tasks_rows_on_the_mimic_model(mimic_panda):
     """The compiled path's frame batch is off on a mimic model: the rows are the task's."""
     cfg = tq.Configuration(mimic_panda, some_q(mimic_panda))
@@ -518,3 +538,23 @@ def test_an_older_pinocchio_falls_back_to_couplings(monkeypatch):
     ]
     with pytest.raises(MimicError, match=r"needs >= 3\.4"):
         tq.Robot.from_example("panda_with_fingers", mimic="pinocchio")
+
+
+def test_self_collision_rates_match_finite_differences(mimic_panda, plain_panda):
+    """Self pairs whose rows read finger 2's data.J column: each row's A v is the pair
+    distance's rate along v (central differences of coal's distances)."""
+    from test_collision import _check_rate
+
+    q = np.array([0.0, 0.2, 0.0, -2.6, 0.0, 2.9, 0.8, 0.03])
+    cfg = tq.Configuration(mimic_panda, q)
+    task = tq.CollisionAvoidanceTask(influence_distance=0.15, gain=0.5)
+    pairs = task.active_pairs(cfg)
+    assert any("finger" in p.first + p.second for p in pairs)
+    assert _check_rate(task, cfg, np.random.default_rng(4)) >= 1
+    # and they equal the plain model's rows with finger 2's column folded in
+    plain = tq.CollisionAvoidanceTask(influence_distance=0.15, gain=0.5)
+    G = tangent_map(mimic_panda.model)
+    a = task.compute_bounds(cfg, DT)
+    b = plain.compute_bounds(tq.Configuration(plain_panda, plain_q(q)), DT)
+    m = len(pairs)
+    np.testing.assert_allclose(a.A[:m], b.A[:m] @ G, atol=1e-10)

@@ -47,11 +47,19 @@ def frame_jacobian_derivatives(
     and reshaped in Fortran order. Checked against finite differences of the
     Jacobian on Panda, Talos and the planar chain in ``tests/test_costs.py``.
     """
-    if not HAS_KINEMATIC_HESSIANS:
+    # Pinocchio's kinematic Hessians refuse mimic joints ("does not support Joint
+    # Mimic type"): such models take the finite differences too.
+    mimic = bool(len(getattr(model, "mimicking_joints", ())))
+    if not HAS_KINEMATIC_HESSIANS or mimic:
         if q is None:
+            why = (
+                "its kinematic Hessians do not take mimic joints"
+                if mimic
+                else "it has no kinematic Hessians"
+            )
             raise UnsupportedError(
-                f"pin {pin.__version__} has no kinematic Hessians: pass q to "
-                "frame_jacobian_derivatives for its finite-difference fallback"
+                f"pin {pin.__version__}: {why}; pass q to frame_jacobian_derivatives for "
+                "its finite-difference fallback"
             )
         return _central_jacobian_derivatives(model, frame_id, reference, q)
     pin.computeJointKinematicHessians(model, data)
