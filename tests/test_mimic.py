@@ -558,3 +558,37 @@ def test_self_collision_rates_match_finite_differences(mimic_panda, plain_panda)
     b = plain.compute_bounds(tq.Configuration(plain_panda, plain_q(q)), DT)
     m = len(pairs)
     np.testing.assert_allclose(a.A[:m], b.A[:m] @ G, atol=1e-10)
+
+
+# ------------------------------------------------------------------- pickling
+def test_pickled_mimic_robot_is_rebuilt_and_solves_in_workers(mimic_panda):
+    """Pinocchio 4.1 unpickles a JointModelMimic into a model whose kinematics crash:
+    the robot travels as its URDF recipe, so batch IK with worker processes works."""
+    import pickle
+
+    locked = mimic_panda.lock_joints(["panda_joint1"])
+    for robot in (mimic_panda, locked):
+        copy = pickle.loads(pickle.dumps(robot))
+        assert (copy.nq, copy.mimic_mode) == (robot.nq, "pinocchio")
+        for name in ("lowerPositionLimit", "upperPositionLimit", "velocityLimit"):
+            np.testing.assert_array_equal(getattr(copy.model, name), getattr(robot.model, name))
+        q = some_q(robot)
+        a, b = tq.Configuration(robot, q), tq.Configuration(copy, q)
+        for frame in ("panda_rightfinger", "panda_hand_tcp"):
+            np.testing.assert_array_equal(
+                a.get_transform_frame_to_world(frame).homogeneous,
+                b.get_transform_frame_to_world(frame).homogeneous,
+            )
+    rng = np.random.default_rng(5)
+    targets = [
+        tq.Configuration(mimic_panda, some_q(mimic_panda, int(s))).get_transform_frame_to_world(
+            "panda_rightfinger"
+        )
+        for s in rng.integers(0, 1000, 4)
+    ]
+    stack = [[tq.FrameTask("panda_rightfinger")]]
+    one = tq.ik.solve_batch(mimic_panda, stack, targets, q_init="random", seed=3, workers=1)
+    two = tq.ik.solve_batch(mimic_panda, stack, targets, q_init="random", seed=3, workers=2)
+    assert one.success_rate == 1.0
+    for r1, r2 in zip(one.results, two.results, strict=True):
+        np.testing.assert_allclose(r1.q, r2.q, atol=1e-12)

@@ -162,6 +162,39 @@ def _build_urdf(path: Path, floating_base: bool, mimic: bool) -> pin.Model:
     return pin.buildModelFromUrdf(*args)
 
 
+#: The model's limit arrays a pickled recipe restores.
+_LIMIT_ARRAYS = (
+    "lowerPositionLimit",
+    "upperPositionLimit",
+    "velocityLimit",
+    "lowerVelocityLimit",
+    "upperVelocityLimit",
+    "effortLimit",
+)
+
+
+@dataclass(frozen=True)
+class _Recipe:
+    """A URDF model built with mimic joints, then reduced by each lock in turn."""
+
+    urdf: str
+    floating_base: bool
+    mimic: bool | str
+    locks: tuple[tuple[tuple[str, ...], tuple[float, ...]], ...] = ()
+
+    def build(self) -> pin.Model:
+        path = Path(self.urdf)
+        model = _build_model(path, self.floating_base, read_mimic_tags(path), self.mimic)[0]
+        for names, q_ref in self.locks:
+            ids = [int(model.getJointId(n)) for n in names]
+            model = pin.buildReducedModel(model, ids, np.array(q_ref))
+        return model
+
+    def locked(self, names: Sequence[str], q_ref: np.ndarray) -> _Recipe:
+        lock = (tuple(names), tuple(float(x) for x in q_ref))
+        return _Recipe(self.urdf, self.floating_base, self.mimic, (*self.locks, lock))
+
+
 #: What ``mimic=`` takes: off, the best path, or one path by name.
 MIMIC_CHOICES = (False, True, "pinocchio", "coupling")
 
@@ -297,6 +330,9 @@ class Robot:
         self.mimic_note = (
             f"{len(self.mimic_joints)} Pinocchio mimic joint(s)" if self.mimic_joints else ""
         )
+        #: How to build the model again (URDF, options, joint locks), for pickling a
+        #: model with Pinocchio mimic joints (see __getstate__); None otherwise.
+        self._recipe: _Recipe | None = None
         self._collision_model: pin.GeometryModel | None = None
         self.collision_source: CollisionSource | None = None
         if collision_model is not None:
@@ -374,6 +410,33 @@ class Robot:
     def _set_mimic(self, mimics: tuple[MimicJoint, ...], mode: str, note: str) -> None:
         self.mimic_joints, self.mimic_mode, self.mimic_note = mimics, mode, note
 
+    # ------------------------------------------------------------- pickling
+    def __getstate__(self) -> dict[str, object]:
+        """The robot's state; a model with Pinocchio mimic joints travels as its recipe.
+
+        Pinocchio 4.1 unpickles a ``JointModelMimic`` into a model whose forward
+        kinematics crash the process, so such a model is built again from its
+        URDF (and joint locks) on unpickling, its limit arrays restored.
+        """
+        state = self.__dict__.copy()
+        if self._recipe is not None and len(getattr(self.model, "mimicking_joints", ())):
+            model = self.model
+            state["model"] = None
+            state["_limit_arrays"] = {
+                name: np.array(getattr(model, name))
+                for name in _LIMIT_ARRAYS
+                if hasattr(model, name)
+            }
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        arrays = state.pop("_limit_arrays", None)
+        self.__dict__.update(state)
+        if self.model is None and self._recipe is not None:
+            self.model = self._recipe.build()
+            for name, values in (arrays or {}).items():  # type: ignore[attr-defined]
+                setattr(self.model, name, values)
+
     # ---------------------------------------------------------------- loaders
     @classmethod
     def from_urdf(
@@ -434,6 +497,8 @@ class Robot:
         if mimics:
             robot._set_mimic(mimics, mode, note)
             robot.q0 = robot.couple(robot.q0)
+            if mode == "pinocchio":
+                robot._recipe = _Recipe(str(path), bool(floating_base), mimic)
         dirs = (
             tuple(str(d) for d in package_dirs)
             if package_dirs is not None
@@ -551,6 +616,8 @@ class Robot:
             else np.zeros(0)
         )
         out = Robot(reduced, q0, name=self.name)
+        if self._recipe is not None:
+            out._recipe = self._recipe.locked(names, q_ref)
         kept = tuple(m for m in self.mimic_joints if m.joint not in names)
         if self.mimic_mode != "none":
             if kept:
