@@ -250,13 +250,22 @@ def test_cost_gradients_against_finite_differences(request, which):
 
 
 def test_layout_rows_equal_the_tasks_rows_on_the_mimic_model(mimic_panda):
-    """The compiled path's frame batch is off on a mimic model: the rows are the task's."""
+    """The kernel's frame batch writes the rows of frames no mimic joint moves (the hand,
+    finger 1); finger 2's come from the task (Pinocchio folds its column)."""
     cfg = tq.Configuration(mimic_panda, some_q(mimic_panda))
-    task = tq.FrameTask("panda_rightfinger")
-    task.set_target(pin.SE3(np.eye(3), np.array([0.4, 0.1, 0.5])))
-    solver = tq.Solver([[task]])
+    tasks = []
+    for frame in ("panda_rightfinger", "panda_leftfinger", "panda_hand_tcp"):
+        task = tq.FrameTask(frame)
+        task.set_target(pin.SE3(np.eye(3), np.array([0.4, 0.1, 0.5])))
+        tasks.append(task)
+    solver = tq.Solver([tasks])
     solver.solve(cfg, DT)
-    np.testing.assert_allclose(solver.layout.level(0).A, task.compute_jacobian(cfg), atol=1e-14)
+    layout = solver.layout
+    assert [blk.task.frame for blk in layout._framed] == ["panda_leftfinger", "panda_hand_tcp"]
+    expected = np.vstack([t.compute_jacobian(cfg) for t in tasks])
+    np.testing.assert_allclose(layout.level(0).A, expected, atol=1e-12)
+    b = np.concatenate([-t.gain / DT * t.compute_error(cfg) for t in tasks])
+    np.testing.assert_allclose(layout.level(0).b, b, atol=1e-10)
 
 
 def test_collision_rows_are_the_plain_rows_mapped(mimic_panda, plain_panda):

@@ -15,7 +15,7 @@ eq-frame-rows). Only plain ``FrameTask`` instances take this path; subclasses
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -26,28 +26,60 @@ from ..tasks.frame import FrameTask
 def batchable(task: object, configuration: Any) -> bool:
     """True if ``task``'s rows can come from the kernel's frame batch.
 
-    Not on a model with Pinocchio mimic joints: the batch reads one ``data.J``
-    column per velocity entry, but there a mimic joint has a column of its own
-    that only the frames it moves may add into its primary's; the task's own
-    rows (Pinocchio's frame Jacobian) do that.
+    On a model with Pinocchio mimic joints, only frames that no mimic joint
+    moves: there ``data.J`` has a column per joint, a mimic joint's too, which
+    only the frames it moves add (times its multiplier) into its primary's
+    column; the batch reads one column per velocity entry, so the frames a
+    mimic joint moves keep their own rows (Pinocchio's frame Jacobian does it).
     """
-    return (
+    if not (
         type(task) is FrameTask
         and not getattr(task, "lm_damping", 0.0)
         and kernel.available()
         and getattr(configuration, "has_model", False)
-        and getattr(configuration, "tangent_map", None) is None
-    )
+    ):
+        return False
+    if getattr(configuration, "tangent_map", None) is None:
+        return True
+    model = configuration.model
+    try:
+        frame_id = configuration.frame_id(cast(FrameTask, task).frame)
+    except KeyError:
+        return False  # the task's own rows raise the error that names the frame
+    mimicking = {int(j) for j in model.mimicking_joints}
+    return not mimicking.intersection(int(j) for j in model.supports[_parent(model, frame_id)])
+
+
+def _parent(model: Any, frame_id: int) -> int:
+    frame = model.frames[frame_id]
+    parent = getattr(frame, "parentJoint", None)
+    return int(frame.parent if parent is None else parent)  # older Pinocchio: .parent
+
+
+def _own_columns(model: Any) -> np.ndarray | None:
+    """``data.J``'s column for each velocity entry of a mimic model's other joints, or None.
+
+    ``data.J[:, cols]`` is then the Jacobian in ``v``'s columns for every frame
+    that no mimic joint moves (the only frames batched on such a model).
+    """
+    n_ext = int(getattr(model, "nvExtended", model.nv))
+    if n_ext == model.nv:
+        return None
+    mimicking = {int(j) for j in model.mimicking_joints}
+    cols = np.zeros(model.nv, dtype=np.intp)
+    for jid in range(1, model.njoints):
+        if jid in mimicking:
+            continue
+        joint = model.joints[jid]
+        for k in range(joint.nv):
+            cols[joint.idx_v + k] = joint.idx_vExtended + k
+    return cols
 
 
 def _support_columns(model: Any, frame_id: int) -> np.ndarray:
     """Velocity columns of the joints that move frame ``frame_id``."""
-    frame = model.frames[frame_id]
-    parent = getattr(frame, "parentJoint", None)
-    if parent is None:  # older Pinocchio
-        parent = frame.parent
     cols: list[int] = []
-    for joint_id in model.supports[parent]:
+    for joint_id in model.supports[_parent(model, frame_id)]:
         if joint_id == 0:
             continue
         joint = model.joints[joint_id]
@@ -92,6 +124,7 @@ class FrameBatch:
         self.scale = np.zeros(k)
         self.feedforward = np.zeros((k, 6))
         self._rows.bind(A, b, self.placements, self.targets, self.scale, self.feedforward)
+        self._columns = _own_columns(model)
 
     def fill(self, configuration: Any, dt: float) -> None:
         """Every frame block's rows at ``configuration`` (kinematics already updated)."""
@@ -105,4 +138,4 @@ class FrameBatch:
             self.feedforward[i] = 0.0 if ff is None else ff
             placements[i] = oMf[self.frame_ids[i]].homogeneous
             scale[i] = -task.gain / dt
-        self._rows.fill(data.J)
+        self._rows.fill(data.J if self._columns is None else data.J[:, self._columns])
