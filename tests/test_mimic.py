@@ -601,3 +601,17 @@ def test_pickled_mimic_robot_is_rebuilt_and_solves_in_workers(mimic_panda):
     assert one.success_rate == 1.0
     for r1, r2 in zip(one.results, two.results, strict=True):
         np.testing.assert_allclose(r1.q, r2.q, atol=1e-12)
+
+
+def test_a_mimic_model_given_in_code_refuses_to_pickle(mimic_panda):
+    """Without a URDF to rebuild it from, pickling would hand a worker a crashing model."""
+    import pickle
+
+    from taskqp.exceptions import UnsupportedError
+
+    robot = tq.Robot(mimic_panda.model, mimic_panda.q0)
+    assert (
+        robot.mimic_mode == "pinocchio" and robot.mimic_joints[0].primary == "panda_finger_joint1"
+    )
+    with pytest.raises(UnsupportedError, match="from_urdf"):
+        pickle.dumps(robot)

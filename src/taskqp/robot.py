@@ -419,7 +419,14 @@ class Robot:
         URDF (and joint locks) on unpickling, its limit arrays restored.
         """
         state = self.__dict__.copy()
-        if self._recipe is not None and len(getattr(self.model, "mimicking_joints", ())):
+        if len(getattr(self.model, "mimicking_joints", ())):
+            if self._recipe is None:
+                raise UnsupportedError(
+                    f"robot {self.name!r} has Pinocchio mimic joints in a model given in code, "
+                    f"which Pinocchio {pin.__version__} cannot copy or pickle intact (its "
+                    "kinematics crash once unpickled); load it with Robot.from_urdf(..., "
+                    "mimic=True), which pickles as its URDF, or use mimic='coupling'"
+                )
             model = self.model
             state["model"] = None
             state["_limit_arrays"] = {
