@@ -615,3 +615,15 @@ def test_a_mimic_model_given_in_code_refuses_to_pickle(mimic_panda):
     )
     with pytest.raises(UnsupportedError, match="from_urdf"):
         pickle.dumps(robot)
+
+
+def test_a_start_off_the_couplings_is_named_when_infeasible(alex):
+    from taskqp.exceptions import InfeasibleError
+
+    q = pin.neutral(alex.model)  # every q2 = 0, 0.72 rad off its coupling
+    assert alex.coupling_error(q)[0] == pytest.approx(0.72349796)
+    assert alex.coupling_error(alex.q0) == (0.0, "")
+    solver = tq.Solver([[tq.PostureTask()]], limits=[tq.VelocityLimit()])
+    with pytest.raises(InfeasibleError, match=r"off its mimic couplings.*robot\.couple\(q\)"):
+        solver.solve(tq.Configuration(alex, q), DT)
+    solver.solve(tq.Configuration(alex), DT)  # from q0 (coupled) it is feasible

@@ -407,6 +407,18 @@ class Robot:
             )
         return q
 
+    def coupling_error(self, q: np.ndarray) -> tuple[float, str]:
+        """``(largest |q[joint] − (multiplier q[primary] + offset)|, that joint)`` over the
+        couplings (rad or m; ``(0.0, "")`` without couplings)."""
+        worst, name = 0.0, ""
+        for m in self.couplings:
+            qj = float(q[self.model.joints[self.joint_id(m.joint)].idx_q])
+            qp = float(q[self.model.joints[self.joint_id(m.primary)].idx_q])
+            off = abs(qj - m.follow(qp))
+            if off > worst:
+                worst, name = off, m.joint
+        return worst, name
+
     def _set_mimic(self, mimics: tuple[MimicJoint, ...], mode: str, note: str) -> None:
         self.mimic_joints, self.mimic_mode, self.mimic_note = mimics, mode, note
 

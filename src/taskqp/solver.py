@@ -20,6 +20,7 @@ from .configuration import (
     as_configuration,
 )
 from .exceptions import (
+    InfeasibleError,
     InvalidInputError,
     NonFiniteError,
     StackError,
@@ -271,7 +272,15 @@ class Solver:
         """
         dt = check_dt(dt)
         cfg = as_configuration(configuration)
-        v = self._impl.solve(cfg, dt)
+        try:
+            v = self._impl.solve(cfg, dt)
+        except InfeasibleError as exc:
+            hint = _off_couplings(cfg)
+            if not hint:
+                raise
+            raise InfeasibleError(
+                f"{exc}; {hint}", exc.backend, exc.status, exc.level, exc.conflicting
+            ) from exc
         self.last_result = getattr(self._impl, "last_result", None)  # None for the closed form
         if not all_finite(v):
             raise NonFiniteError(
@@ -353,6 +362,21 @@ def solve(
         backend_options=backend_options,
         **options,
     ).solve(configuration, dt)
+
+
+def _off_couplings(cfg: AnyConfiguration) -> str:
+    """Why a robot with coupled mimic joints may be infeasible at ``cfg``, or ``""``."""
+    robot = getattr(cfg, "robot", None)
+    if robot is None or not getattr(robot, "couplings", ()):
+        return ""
+    off, joint = robot.coupling_error(cfg.q)
+    if off <= 1e-9:
+        return ""
+    return (
+        f"robot {robot.name!r} is {off:.3g} off its mimic couplings (joint {joint!r}); their "
+        "hard rows put it back in one step, faster than the velocity limits may allow: "
+        "start from robot.q0 or robot.couple(q)"
+    )
 
 
 def _check_not_pink_order(stack: Any, call: str, spelling: str) -> None:
