@@ -451,3 +451,21 @@ def test_talos_at_its_limits_keeps_the_soles_and_the_box(talos):
     for sole in soles:
         rows = sole.compute_rows(cfg, DT)
         np.testing.assert_allclose(rows.A @ report.v, rows.b, atol=1e-9)
+
+
+def test_mimic_fingers_the_same_with_pinocchio_mimic_joints_as_with_hard_couplings():
+    """The Panda's gripper read as a Pinocchio mimic joint (nv 8) or as two joints held
+    together by a hard coupling (nv 9, the coupling SNS's top level): one answer."""
+    answers = {}
+    for mimic in ("pinocchio", "coupling"):
+        robot = tq.Robot.from_example("panda_with_fingers", mimic=mimic)
+        cfg = tq.Configuration(robot)
+        tip = tq.FrameTask("panda_leftfinger", position_cost=1.0, orientation_cost=0.0)
+        tip.set_target(_moved(cfg, "panda_leftfinger", np.array([0.005, 0.002, -0.003])))
+        solver = tq.Solver([[tip], [tq.PostureTask(cost=0.1)]], method="sns", limits=_limits())
+        v = solver.solve(cfg, DT)
+        assert any(solver.last_result.active)  # a finger is at its limit: the box binds
+        answers[mimic] = v
+    pinocchio, coupled = answers["pinocchio"], answers["coupling"]
+    np.testing.assert_allclose(coupled[:8], pinocchio, atol=1e-9)
+    assert coupled[8] == pytest.approx(coupled[7], abs=1e-12)  # the fingers move together
