@@ -5,9 +5,9 @@
   independent LP + QP pair, "maximise the scale, then the smallest velocity,
   within the box" (scipy's HiGHS, then quadprog through qpsolvers).
 * Several levels: the limits hold, and SNS's residuals are never better than
-  the lexicographic QP's at the first level where they differ; by how much they
-  differ is recorded (the table of docs/theory.rst comes from
-  docs/sns_figure.py, which runs the same comparison).
+  the lexicographic QP's at the first level where they differ; where and by
+  how much they differ is printed by ``test_multi_task_difference_distribution``
+  (``pytest tests/test_sns.py -s``): the figures docs/theory.rst quotes.
 """
 
 from __future__ import annotations
@@ -223,17 +223,11 @@ def _multi_task_case(seed: int):
     return cfg, tq.Stack([[ee], [mid], [posture]])
 
 
-#: SNS residual minus QP residual at the first level where they differ, per seed.
-FIRST_DIFFERENCES: list[float] = []
-
-
 @pytest.mark.parametrize("seed", range(30))
 def test_multi_task_limits_hold_and_sns_is_never_better_than_the_qp(seed):
     cfg, stack = _multi_task_case(seed)
     report = assert_sns_consistent(stack, cfg, DT, limits=_limits(), solver="quadprog")
     assert report.limit_violation == 0.0  # the box holds exactly, not to a tolerance
-    if report.first_difference is not None:
-        FIRST_DIFFERENCES.append(report.first_difference[1])
 
 
 def test_multi_task_difference_distribution():
