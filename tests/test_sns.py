@@ -463,3 +463,16 @@ def test_mimic_fingers_the_same_with_pinocchio_mimic_joints_as_with_hard_couplin
     pinocchio, coupled = answers["pinocchio"], answers["coupling"]
     np.testing.assert_allclose(coupled[:8], pinocchio, atol=1e-9)
     assert coupled[8] == pytest.approx(coupled[7], abs=1e-12)  # the fingers move together
+
+
+def test_the_helper_fails_when_a_check_fails():
+    """assert_sns_consistent is not vacuous: each of its three checks can fail the report."""
+    from dataclasses import replace
+
+    cfg, stack = _multi_task_case(2)
+    report = sns_check(stack, cfg, DT, limits=_limits())
+    assert report.consistent and report.first_difference is not None
+    assert not replace(report, limit_violation=1e-3).consistent
+    assert not replace(report, first_difference=(0, -1e-3)).consistent  # SNS better than QP
+    assert not replace(report, closed_form_difference=1e-3).consistent
+    assert "BROKEN" in str(replace(report, limit_violation=1e-3))
