@@ -1,0 +1,134 @@
+"""Badly scaled stacks: right answers, never a false infeasibility.
+
+The cases (``tests/_scale_cases.py``) are what a user might write: random
+LinearTask / LinearInequalityTask levels whose rows are scaled one by one by up
+to 1e±9, zero and duplicated rows, rank-1 levels, free and one-sided bounds, hard
+rows that keep ``v = 0`` and a velocity box of 1e-9 to 1e3. Each is solved by
+both methods on the compiled kernel and on the Python formulations with DAQP,
+and checked without the code under test: the box to 1e-9 of each side, the hard
+rows per unit row norm, each level (or the weighted objective) against an
+independent quadprog optimum on the rows divided by their norms.
+
+``v = 0`` keeps every hard row and the box, so no solve may raise. Seeded: the
+same cases every run. ``python benchmarks/scale_robust.py`` counts the same
+checks over more cases and spreads (benchmarks/results/scale_robust.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _scale_cases import DT, run_case, scaled_case
+
+import taskqp as tq
+from taskqp.exceptions import InfeasibleError
+
+PATHS = [
+    ("lexicographic", None),
+    ("lexicographic", "daqp"),
+    ("weighted", None),
+    ("weighted", "daqp"),
+]
+#: Cases per spread (seeds 0..N-1): the 1e±9 ones failed 10 % (lexicographic) to 37 %
+#: (weighted on DAQP) of their solves before the rows were equilibrated.
+CASES = {3.0: 12, 9.0: 40}
+#: Solves left unsolved but reported so (see the test), as measured: seed 15 at 1e±9,
+#: where DAQP, the kernel's QP and quadprog all fail on the weighted QP in both forms.
+REPORTED_UNSOLVED = {(9.0, "weighted", "daqp"): 1}
+
+
+@pytest.mark.parametrize(("method", "solver"), PATHS)
+@pytest.mark.parametrize("spread", sorted(CASES))
+def test_badly_scaled_stacks_are_solved_right(spread: float, method: str, solver: str | None):
+    failures, reported = [], []
+    unsolved_references = 0
+    for seed in range(CASES[spread]):
+        out = run_case(scaled_case(seed, spread), method, solver)
+        unsolved_references += out.unsolved_references
+        if out.kind == "reported unsolved":
+            reported.append(f"seed {seed}: {out.detail}")
+        elif out.kind != "ok":
+            failures.append(f"seed {seed}: {out.kind}: {out.detail}")
+    assert not failures, f"{len(failures)} of {CASES[spread]} wrong:\n" + "\n".join(failures)
+    # No solver found the answer, last_result says so, and v keeps every limit and hard
+    # row: honest, but not right. Only the Python weighted QP on DAQP has such a case here.
+    assert len(reported) <= REPORTED_UNSOLVED.get((spread, method, solver), 0), reported
+    # The reference must itself have judged nearly every case (else the test says little).
+    # The weighted reference (one QP over v, residuals and slacks) is the weak one: at
+    # 1e±9 quadprog and Clarabel both fail on 9 of these 40 (measured), which are then
+    # checked for the limits and hard rows only.
+    allowed = CASES[spread] // 4 if method == "weighted" else max(1, CASES[spread] // 20)
+    assert unsolved_references <= allowed
+
+
+def _solver(rows, method, constraints, v_max=1.0, **kwargs):
+    nv = rows[0].A.shape[1]
+    return tq.Solver(
+        tq.Stack([[r] for r in rows]),
+        method=method,
+        limits=[tq.VelocityLimit(v_max=np.full(nv, v_max))],
+        constraints=constraints,
+        **kwargs,
+    )
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+@pytest.mark.parametrize("solver", [None, "daqp"])
+def test_zero_hard_row_that_excludes_zero_is_infeasible(method, solver):
+    # 0 · v ≥ 1 holds for no velocity: a real conflict, reported as one.
+    nv = 3
+    goal = tq.LinearTask(np.eye(nv), np.ones(nv), name="goal")
+    bad = tq.LinearInequalityTask(np.zeros((1, nv)), lower=1.0, name="zero_row")
+    with pytest.raises(InfeasibleError):
+        _solver([goal], method, [bad], solver=solver).solve(np.zeros(nv), DT)
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+@pytest.mark.parametrize("solver", [None, "daqp"])
+def test_zero_hard_equality_with_target_is_infeasible(method, solver):
+    nv = 3
+    goal = tq.LinearTask(np.eye(nv), np.ones(nv), name="goal")
+    bad = tq.LinearTask(np.zeros((1, nv)), np.array([1e-6]), name="zero_eq")
+    with pytest.raises(InfeasibleError):
+        _solver([goal], method, [bad], solver=solver).solve(np.zeros(nv), DT)
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+@pytest.mark.parametrize("solver", [None, "daqp"])
+def test_zero_row_with_a_target_is_an_unreachable_objective(method, solver):
+    # A zero objective row asking for 5 and a zero inequality row asking for ≥ 2: no
+    # velocity reaches them, which is their residual and slack, not an infeasibility.
+    nv = 3
+    reach = tq.LinearTask(
+        np.vstack([np.zeros(nv), np.eye(nv)[0]]), np.array([5.0, 0.3]), name="reach"
+    )
+    push = tq.LinearInequalityTask(np.zeros((1, nv)), lower=2.0, name="push")
+    rest = tq.LinearTask(np.eye(nv), np.zeros(nv), name="rest")
+    s = _solver([reach, push, rest], method, None, solver=solver)
+    v = s.solve(np.zeros(nv), DT)
+    expected = np.array([0.3, 0.0, 0.0]) if method == "lexicographic" else None
+    if expected is not None:
+        np.testing.assert_allclose(v, expected, atol=1e-9)
+    else:  # weighted: 0.3 for v[0] traded against "rest" with equal weights
+        np.testing.assert_allclose(v, [0.15, 0.0, 0.0], atol=1e-7)
+    levels = s.last_result.levels
+    assert not any(r.unsolved for r in levels)
+
+
+@pytest.mark.parametrize("solver", [None, "daqp"])
+def test_scaling_a_constraint_row_changes_nothing(solver):
+    # The same hard row written at 1e-9, 1 and 1e9 (sides scaled with it) gives the same v.
+    rng = np.random.default_rng(3)
+    nv = 5
+    A = rng.standard_normal((3, nv))
+    goal = tq.LinearTask(A, rng.standard_normal(3), name="goal")
+    row = rng.standard_normal((1, nv))
+    answers = []
+    for scale in (1e-9, 1.0, 1e9):
+        hard = tq.LinearInequalityTask(row * scale, lower=-0.05 * scale, upper=0.05 * scale)
+        answers.append(
+            _solver([goal], "lexicographic", [hard], solver=solver).solve(np.zeros(nv), DT)
+        )
+    assert abs(float((row @ answers[1])[0])) == pytest.approx(0.05, abs=1e-9)  # the row binds
+    np.testing.assert_allclose(answers[0], answers[1], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(answers[2], answers[1], rtol=0, atol=1e-9)
