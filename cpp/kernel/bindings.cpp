@@ -119,7 +119,8 @@ struct BoundCascade {
       const taskqp::LevelOutcome& o = out.levels[k];
       st[5 * k + 0] = o.rank;
       st[5 * k + 1] = o.freedom;
-      st[5 * k + 2] = o.used_qp ? 1.0 : 0.0;
+      // 0: closed form, 1: a QP, 2: its QP failed and the level kept the answer above.
+      st[5 * k + 2] = o.unsolved ? 2.0 : (o.used_qp ? 1.0 : 0.0);
       st[5 * k + 3] = o.residual;
       st[5 * k + 4] = o.slack;
     }

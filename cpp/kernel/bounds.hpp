@@ -17,6 +17,32 @@ inline double excess(const VectorXd& w, const VectorRef& lo, const VectorRef& hi
   return worst;
 }
 
+// Largest amount by which l ≤ C v ≤ u fails per unit row norm (0 if it holds): a row
+// written 1e9 times larger is not broken by its rounding, one 1e-9 times smaller is
+// not held by any velocity. Zero rows count as they are.
+template <typename Rows>
+double unit_excess(const Rows& C, const VectorXd& v, const VectorRef& l, const VectorRef& u) {
+  double worst = 0.0;
+  for (Index i = 0; i < C.rows(); ++i) {
+    const double norm = C.row(i).norm();
+    const double s = norm > 0.0 && std::isfinite(norm) ? norm : 1.0;
+    const double w = C.row(i).dot(v);
+    worst = std::max({worst, (l(i) - w) / s, (w - u(i)) / s});
+  }
+  return worst;
+}
+
+// Entries of v past a side of lb ≤ v ≤ ub by at most tolerance (1 + max|v|) are put on
+// it: rounding of a sum of large terms, not an answer that breaks the box.
+inline void clip_to_box(VectorXd& v, const VectorRef& lb, const VectorRef& ub, double tolerance) {
+  if (v.size() == 0) return;
+  const double slop = tolerance * (1.0 + v.cwiseAbs().maxCoeff());
+  for (Index i = 0; i < v.size(); ++i) {
+    if (v(i) < lb(i) && lb(i) - v(i) <= slop) v(i) = lb(i);
+    if (v(i) > ub(i) && v(i) - ub(i) <= slop) v(i) = ub(i);
+  }
+}
+
 // Smallest distance of w to a finite side of lo ≤ w ≤ hi (inf if none).
 inline double margin(const VectorXd& w, const VectorRef& lo, const VectorRef& hi) {
   double m = std::numeric_limits<double>::infinity();

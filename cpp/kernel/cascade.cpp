@@ -64,13 +64,38 @@ void Cascade::drop_unbinding_rows(const RowMatrixRef& A, const VectorRef& l,
   out.l.resize(k);
   out.u.resize(k);
   out.c.resize(k);
+  out.norm.resize(k);
   for (Index j = 0; j < k; ++j) {
     const Index i = out.index[j];
-    out.A.row(j) = A.row(i);
-    out.l(j) = l(i);
-    out.u(j) = u(i);
-    out.c(j) = c(i);
+    const double norm = A.row(i).norm();
+    const double s = norm > 0.0 && std::isfinite(norm) ? norm : 1.0;
+    out.norm(j) = s;
+    out.A.row(j) = A.row(i) / s;
+    out.l(j) = l(i) / s;  // ±inf stays ±inf
+    out.u(j) = u(i) / s;
+    out.c(j) = c(i) * s;
   }
+}
+
+// E v = d with each row divided by its norm: the same solutions, and the level split's
+// truncation at eps then never drops a hard equality because the task wrote it small.
+// A zero row with d = 0 holds at every v and is left out; one with d ≠ 0 is kept, so
+// that the hard level's residual shows the conflict.
+static void equilibrate_equalities(const RowMatrixRef& E, const VectorRef& d, MatrixXd& En,
+                                   VectorXd& dn) {
+  En.resize(E.rows(), E.cols());
+  dn.resize(E.rows());
+  Index k = 0;
+  for (Index i = 0; i < E.rows(); ++i) {
+    const double norm = E.row(i).norm();
+    if (norm == 0.0 && d(i) == 0.0) continue;
+    const double s = norm > 0.0 && std::isfinite(norm) ? norm : 1.0;
+    En.row(k) = E.row(i) / s;
+    dn(k) = d(i) / s;
+    ++k;
+  }
+  En.conservativeResize(k, E.cols());
+  dn.conservativeResize(k);
 }
 
 // Every hard row in the coordinates x of v = v* + B x, then the level's rows
@@ -159,6 +184,46 @@ bool Cascade::solve_level_qp() {
     w_->uq.head(w_->mq).array() += widen;
   }
   out_.status = w_->result.status;
+  return false;
+}
+
+bool Cascade::solve_level_qp_or_keep(const VectorXd& known, LevelOutcome& out) {
+  if (solve_level_qp()) return true;
+  const QpStatus first = out_.status;
+  // J J ᵀ = H⁻¹: singular values of J past 1e6 times the smallest are curvatures below
+  // 1e-12 of the largest, which weigh nothing at the level's scale; raised to that floor
+  // they no longer drown the rows' normals in rounding.
+  const Index n = w_->J0.rows();
+  if (n > 0) {
+    Eigen::JacobiSVD<MatrixXd> svd(w_->J0, Eigen::ComputeFullU);
+    VectorXd s = svd.singularValues();
+    const double cap = 1e6 * s.minCoeff();
+    if (s.maxCoeff() > cap && cap > 0.0) {
+      s = s.cwiseMin(cap);
+      w_->J0 = svd.matrixU() * s.asDiagonal();
+      out_.status = QpStatus::kOptimal;
+      if (solve_level_qp()) return true;
+    }
+  }
+  // Does the known point keep every side (up to what constraints_in forgives)?
+  if (settings_.keep_known_on_failure && known.size() == n) {
+    const Index m = w_->mq;
+    const VectorXd w = w_->Cq.topRows(m) * known;
+    const double slop = std::max(1e-9, settings_.tolerance) * (1.0 + abs_max(v_));
+    bool keeps = true;
+    for (Index i = 0; i < m && keeps; ++i) {
+      const double norm = std::max(w_->Cq.row(i).norm(), 1e-300);
+      keeps = (w_->lq(i) - w(i)) / norm <= slop && (w(i) - w_->uq(i)) / norm <= slop;
+    }
+    if (keeps) {
+      w_->result.x = known;
+      out.unsolved = true;
+      out.qp_status = first;
+      out_.status = QpStatus::kOptimal;
+      return true;
+    }
+  }
+  out_.status = first;
   return false;
 }
 
@@ -261,7 +326,10 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows
     w_->x0.setZero(n);
     w_->x0.head(p) = w_->split.t;
     constraints_in(w_->B, &Ai, &li, &ui);
-    if (!solve_level_qp()) return false;
+    // Known to keep every side: y = 0 (v* itself) with the slacks its rows need there.
+    VectorXd known = VectorXd::Zero(n);
+    if (mi) known.tail(mi) = signed_violation(Ai * v_, li, ui);
+    if (!solve_level_qp_or_keep(known, out)) return false;
     v_.noalias() += w_->B * w_->result.x.head(r);
     slack = w_->result.x.tail(mi);
     out.used_qp = true;
@@ -270,7 +338,9 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows
   if (mi) {
     keep_rows(rows, slack);
     out.slack = ci.cwiseProduct(slack).norm();
-    for (Index i = 0; i < mi; ++i) out_.slacks(slack_start + rows.index[i]) = slack(i);
+    for (Index i = 0; i < mi; ++i) {
+      out_.slacks(slack_start + rows.index[i]) = slack(i) * rows.norm(i);
+    }
   }
   if (!(z_identity_ && p == 0)) {
     w_->Z = w_->B.rightCols(r - p);
@@ -297,7 +367,8 @@ bool Cascade::minimum_norm() {
   constraints_in(Zm, nullptr, nullptr, nullptr);
   w_->J0.setIdentity(r, r);  // H = I, g = Zᵀv: minimiser −Zᵀv
   w_->x0 = -w;
-  if (!solve_level_qp()) return false;
+  LevelOutcome last;
+  if (!solve_level_qp_or_keep(VectorXd::Zero(r), last)) return false;
   v_.noalias() += Zm * w_->result.x;
   ++out_.qp_calls;
   return true;
@@ -337,10 +408,13 @@ void Cascade::run(const HardRows& hard, const std::vector<LevelRows>& levels, bo
     if (!hard_first) {
       keep_rows(bounded_rows_[0], VectorXd::Zero(bounded_rows_[0].A.rows()));
       o.freedom = static_cast<int>(nv_);
-    } else if (!step(hard.E, hard.d, bounded_rows_[0], o, 0)) {
-      out_.failed_level = 0;
-      out_.v = v_;
-      return;
+    } else {
+      equilibrate_equalities(hard.E, hard.d, En_, dn_);
+      if (!step(En_, dn_, bounded_rows_[0], o, 0)) {
+        out_.failed_level = 0;
+        out_.v = v_;
+        return;
+      }
     }
     o.residual = (hard.E * v_ - hard.d).norm();
     out_.levels.push_back(o);
@@ -370,9 +444,13 @@ void Cascade::run(const HardRows& hard, const std::vector<LevelRows>& levels, bo
     const LevelRows& level = levels[k];
     out_.levels[first + k].residual = level.w.cwiseProduct(level.A * v_ - level.b).norm();
   }
+  // Rounding of v = v* + B x (of order ε max|v|) may leave an entry past a side of the
+  // box by far less than the tolerance, which is a lot for a side of 1e-9: such entries
+  // are put on their side. A larger excess is left for the check to report.
+  clip_to_box(v_, lb_, ub_, settings_.tolerance);
   // The final check of the original hard rows (not the slack-shifted ones).
   double worst = excess(v_, lb_, ub_);
-  if (hard.C.rows()) worst = std::max(worst, excess(hard.C * v_, hard.l, hard.u));
+  if (hard.C.rows()) worst = std::max(worst, unit_excess(hard.C, v_, hard.l, hard.u));
   out_.violation = worst;
   out_.v = v_;
 }

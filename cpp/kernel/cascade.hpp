@@ -28,6 +28,11 @@ struct CascadeSettings {
   double feasibility_tolerance = 0.0;  // overshoot a closed-form step may keep
   double tolerance = 1e-9;     // the kernel's promise on bounds (what rounding may cost)
   bool fast_path = true;       // try the closed-form step before a QP
+  // A level QP that fails (after its retries) while v* keeps every side: true keeps v*
+  // for that level (LevelOutcome::unsolved) and goes on; false fails the cascade, for a
+  // caller with a fallback of its own (taskqp's Python reference on DAQP does the same
+  // last, see formulations/level_retry.py).
+  bool keep_known_on_failure = false;
 };
 
 // One level's rows A v ≈ b with their costs w (the objective is ½‖diag(w)(A v − b)‖²).
@@ -58,6 +63,11 @@ struct LevelOutcome {
   bool used_qp = false;
   double residual = 0.0;  // ‖A v − b‖ (at the final v; the hard level: right after it)
   double slack = 0.0;     // ‖diag(c) s‖ of its inequality rows
+  // The level QP failed (qp_status says how) although the velocity of the levels above
+  // keeps every hard row and the box: the level keeps that velocity (its own rows not
+  // improved), so a feasible answer is returned instead of a false infeasibility.
+  bool unsolved = false;
+  QpStatus qp_status = QpStatus::kOptimal;
 };
 
 struct CascadeOutcome {
@@ -67,7 +77,7 @@ struct CascadeOutcome {
   int qp_calls = 0;
   QpStatus status = QpStatus::kOptimal;
   int failed_level = -1;   // index into `levels` of a QP that failed
-  double violation = 0.0;  // largest excess over the box and hard rows at v
+  double violation = 0.0;  // largest excess over the box and hard rows (per unit row norm) at v
 };
 
 class Cascade {
@@ -83,9 +93,13 @@ class Cascade {
   // A block of inequality rows less those that bind nothing: free rows (−∞ ≤ a v ≤ ∞)
   // and rows every velocity in the box keeps. Their slack is zero at any answer, so
   // they are left out of every QP; `index` gives each kept row's place in the block.
+  // The kept rows are equilibrated: each row and its sides divided by the row's norm,
+  // its slack cost multiplied by it (c s is unchanged), so that whether a row binds and
+  // by how much is decided in units of a unit row, whatever the scale the task wrote.
+  // `norm` is each kept row's norm (1 for a zero row, which no velocity moves).
   struct BoundedRows {
     RowMatrixXd A;
-    VectorXd l, u, c;
+    VectorXd l, u, c, norm;
     std::vector<Index> index;
   };
   void drop_unbinding_rows(const RowMatrixRef& A, const VectorRef& l, const VectorRef& u,
@@ -99,6 +113,11 @@ class Cascade {
   void constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
                       const VectorRef* ui, bool with_slacks = true);
   bool solve_level_qp();
+  // solve_level_qp(), then once more with the QP's curvatures compressed to a spread of
+  // 1e12 (rows of very different scales make the dual active-set method see dependence
+  // and conflicts that rounding made), then the point `known` of the level's coordinates
+  // if it keeps every side (out.unsolved); false only for a real conflict.
+  bool solve_level_qp_or_keep(const VectorXd& known, LevelOutcome& out);
   bool slack_free_qp(const RowMatrixRef& Ai, const VectorRef& li, const VectorRef& ui);
   bool minimum_norm();
 
@@ -127,6 +146,8 @@ class Cascade {
   bool z_identity_ = true;
   std::deque<Workspace> workspaces_;  // a deque: growing it keeps Z_ valid
   std::vector<BoundedRows> bounded_rows_;  // per level (the hard level first)
+  MatrixXd En_;  // the hard equalities, each row divided by its norm (zero rows with d = 0 left out)
+  VectorXd dn_;
   Workspace* w_ = nullptr;  // the level being solved
   size_t level_ = 0;
   // The box, its bounded entries, and the hard inequality rows gathered so far.

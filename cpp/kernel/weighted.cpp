@@ -14,26 +14,60 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
 
-// eq-weighted-closed-form: Cholesky of H, or the KKT system [H Eᵀ; E 0] with hard equalities.
+// eq-weighted-closed-form: Cholesky of H, or the KKT system [H Eᵀ; E 0] with hard equalities
+// (E's rows divided by their norms: the same solutions, a better conditioned system).
 bool Weighted::closed_form(const HardRows& hard) {
   const Index nv = g_.size();
   if (hard.E.rows() == 0) {
-    if (llt_.info() != Eigen::Success) return false;
-    out_.v = -llt_.solve(g_);
+    if (xu_.size() != nv) return false;
+    out_.v = xu_;
     return out_.v.allFinite();
   }
-  const Index me = hard.E.rows();
+  const Index me = E_.rows();
   MatrixXd K = MatrixXd::Zero(nv + me, nv + me);
   K.topLeftCorner(nv, nv) = H_;
-  K.topRightCorner(nv, me) = hard.E.transpose();
-  K.bottomLeftCorner(me, nv) = hard.E;
+  K.topRightCorner(nv, me) = E_.transpose();
+  K.bottomLeftCorner(me, nv) = E_;
   VectorXd rhs(nv + me);
-  rhs << -g_, hard.d;
+  rhs << -g_, d_;
   Eigen::PartialPivLU<MatrixXd> lu(K);
   const VectorXd sol = lu.solve(rhs);
   if (!sol.allFinite()) return false;
   out_.v = sol.head(nv);
-  return (hard.E * out_.v - hard.d).norm() <= 1e-9 * (1.0 + hard.d.norm());
+  return (E_ * out_.v - d_).norm() <= 1e-9 * (1.0 + d_.norm() + out_.v.norm());
+}
+
+bool Weighted::factor(const MatrixXd& A, const VectorXd& b) {
+  const Index nv = g_.size();
+  llt_.compute(H_);
+  by_qr_ = false;
+  if (llt_.info() == Eigen::Success) {
+    const VectorXd diag = llt_.matrixLLT().diagonal();
+    // L's diagonal spans the square root of H's condition: past 1e7 (H past 1e14) the
+    // Cholesky solve has lost most digits, and the QR below keeps them.
+    if (nv == 0 || diag.maxCoeff() <= 1e7 * diag.minCoeff()) {
+      xu_ = -llt_.solve(g_);
+      return xu_.allFinite();
+    }
+  }
+  if (!(damping_ > 0.0) && A.rows() < nv) return false;
+  MatrixXd S(A.rows() + nv, nv);
+  S.topRows(A.rows()) = A;
+  S.bottomRows(nv).setZero();
+  S.bottomRows(nv).diagonal().setConstant(std::sqrt(std::max(damping_, 0.0)));
+  VectorXd rhs = VectorXd::Zero(A.rows() + nv);
+  rhs.head(A.rows()) = b;
+  Eigen::HouseholderQR<MatrixXd> qr(S);
+  const MatrixXd R = qr.matrixQR().topRows(nv).triangularView<Eigen::Upper>();
+  for (Index i = 0; i < nv; ++i) {
+    if (R(i, i) == 0.0) return false;
+  }
+  Rinv_.setIdentity(nv, nv);
+  R.triangularView<Eigen::Upper>().solveInPlace(Rinv_);
+  const VectorXd qb = qr.householderQ().transpose() * rhs;
+  xu_ = R.triangularView<Eigen::Upper>().solve(qb.head(nv));
+  by_qr_ = true;
+  return Rinv_.allFinite() && xu_.allFinite();
 }
 
 const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& rows) {
@@ -46,11 +80,23 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
   H_.diagonal().array() += damping_;
   H_.triangularView<Eigen::StrictlyUpper>() = H_.transpose();
   g_.noalias() = -(A.transpose() * b);
-  llt_.compute(H_);
+  const bool factored = factor(A, b);
+  if (hard.E.rows()) {
+    // Rows of E divided by their norms (a zero row keeps its d: a conflict if d ≠ 0).
+    E_ = hard.E;
+    d_ = hard.d;
+    for (Index i = 0; i < E_.rows(); ++i) {
+      const double norm = E_.row(i).norm();
+      if (norm > 0.0 && std::isfinite(norm)) {
+        E_.row(i) /= norm;
+        d_(i) /= norm;
+      }
+    }
+  }
   out_.used_qp = false;
   out_.status = QpStatus::kOptimal;
   bool done = false;
-  if (try_closed_form_ && closed_form(hard)) {
+  if (try_closed_form_ && factored && closed_form(hard)) {
     double over = excess(out_.v, hard.lb, hard.ub);
     if (hard.C.rows()) over = std::max(over, excess(hard.C * out_.v, hard.l, hard.u));
     if (mi) over = std::max(over, excess(rows.Ai * out_.v, rows.li, rows.ui));
@@ -59,7 +105,7 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
   if (!done) {
     // Variables (v, s): the slacks of the inequality rows are free, weighted by c².
     // The QP starts from H's Cholesky factor: J = blockdiag(L⁻ᵀ, 1/c), x₀ = (−H⁻¹g, 0).
-    if (llt_.info() != Eigen::Success) {
+    if (!factored) {
       out_.status = QpStatus::kNotConvex;
       return out_;
     }
@@ -71,45 +117,73 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
     const Index ms = static_cast<Index>(kept.size());
     const Index n = nv + ms;
     J0_.setZero(n, n);
-    J0_.topLeftCorner(nv, nv).setIdentity();
-    llt_.matrixU().solveInPlace(J0_.topLeftCorner(nv, nv));
+    if (by_qr_) {
+      J0_.topLeftCorner(nv, nv) = Rinv_;
+    } else {
+      J0_.topLeftCorner(nv, nv).setIdentity();
+      llt_.matrixU().solveInPlace(J0_.topLeftCorner(nv, nv));
+    }
+    // Inequality rows divided by their norms n (the same sides in units of a unit row),
+    // their slacks s/n costed (c n)²: the same QP, whatever scale the task wrote.
+    VectorXd norms(ms);
     for (Index k = 0; k < ms; ++k) {
-      const double c = rows.ci(kept[k]);
+      const double norm = rows.Ai.row(kept[k]).norm();
+      norms(k) = norm > 0.0 && std::isfinite(norm) ? norm : 1.0;
+      const double c = rows.ci(kept[k]) * norms(k);
       J0_(nv + k, nv + k) = 1.0 / std::sqrt(std::max(c * c, damping_));
     }
     x0_.setZero(n);
-    x0_.head(nv) = -llt_.solve(g_);
+    x0_.head(nv) = xu_;
     VectorXd lb = VectorXd::Constant(n, -kInf), ub = VectorXd::Constant(n, kInf);
     lb.head(nv) = hard.lb;
     ub.head(nv) = hard.ub;
-    MatrixXd E = MatrixXd::Zero(hard.E.rows(), n);
-    E.leftCols(nv) = hard.E;
+    MatrixXd E = MatrixXd::Zero(E_.rows() * (hard.E.rows() > 0), n);
+    if (hard.E.rows()) E.leftCols(nv) = E_;
+    const VectorXd d = hard.E.rows() ? d_ : VectorXd(hard.d);
     MatrixXd C = MatrixXd::Zero(mc + ms, n);
     VectorXd l(mc + ms), u(mc + ms);
     for (Index k = 0; k < mc; ++k) {
-      C.row(k).head(nv) = hard.C.row(hard_kept[k]);
-      l(k) = hard.l(hard_kept[k]);
-      u(k) = hard.u(hard_kept[k]);
+      const double norm = hard.C.row(hard_kept[k]).norm();
+      const double s = norm > 0.0 && std::isfinite(norm) ? norm : 1.0;
+      C.row(k).head(nv) = hard.C.row(hard_kept[k]) / s;
+      l(k) = hard.l(hard_kept[k]) / s;
+      u(k) = hard.u(hard_kept[k]) / s;
     }
     for (Index k = 0; k < ms; ++k) {
-      C.row(mc + k).head(nv) = rows.Ai.row(kept[k]);
+      C.row(mc + k).head(nv) = rows.Ai.row(kept[k]) / norms(k);
       C(mc + k, nv + k) = -1.0;
-      l(mc + k) = rows.li(kept[k]);
-      u(mc + k) = rows.ui(kept[k]);
+      l(mc + k) = rows.li(kept[k]) / norms(k);
+      u(mc + k) = rows.ui(kept[k]) / norms(k);
     }
     const MatrixXd none(0, 0);
     const VectorXd empty(0);
-    QpData qp{none, empty, E, hard.d, C, l, u, lb, ub, false};
+    QpData qp{none, empty, E, d, C, l, u, lb, ub, false};
     qp.factor = &J0_;
     qp.x0 = &x0_;
     out_.status = qp_.solve(qp, QpSettings{}, qp_result_);
+    if (out_.status != QpStatus::kOptimal && n > 0) {
+      // Once more with the curvatures compressed to a spread of 1e12 (see
+      // Cascade::solve_level_qp_or_keep): what weighs below that is rounding here.
+      Eigen::JacobiSVD<MatrixXd> svd(J0_, Eigen::ComputeFullU);
+      VectorXd sv = svd.singularValues();
+      const double cap = 1e6 * sv.minCoeff();
+      if (sv.maxCoeff() > cap && cap > 0.0) {
+        J0_ = svd.matrixU() * sv.cwiseMin(cap).asDiagonal();
+        const QpStatus retry = qp_.solve(qp, QpSettings{}, qp_result_);
+        if (retry == QpStatus::kOptimal) out_.status = retry;
+      }
+    }
     if (out_.status != QpStatus::kOptimal) return out_;
     out_.v = qp_result_.x.head(nv);
     out_.used_qp = true;
+    clip_to_box(out_.v, hard.lb, hard.ub, tolerance_);
   }
   out_.violation = excess(out_.v, hard.lb, hard.ub);
-  if (hard.C.rows()) out_.violation = std::max(out_.violation, excess(hard.C * out_.v, hard.l, hard.u));
-  out_.eq_violation = hard.E.rows() ? (hard.E * out_.v - hard.d).cwiseAbs().maxCoeff() : 0.0;
+  if (hard.C.rows()) {
+    out_.violation = std::max(out_.violation, unit_excess(hard.C, out_.v, hard.l, hard.u));
+  }
+  // Per unit row norm as well (E_, d_: the rows divided by their norms).
+  out_.eq_violation = hard.E.rows() ? (E_ * out_.v - d_).cwiseAbs().maxCoeff() : 0.0;
   // The QP's minimiser is unique, so the closed form is only a shortcut to it:
   // worth trying next step unless this answer presses on a bound or a hard row.
   const double near = std::max(1e-9, tolerance_) * (1.0 + (nv ? out_.v.cwiseAbs().maxCoeff() : 0.0));

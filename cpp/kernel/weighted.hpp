@@ -18,8 +18,8 @@ struct WeightedOutcome {
   VectorXd v;
   bool used_qp = false;
   QpStatus status = QpStatus::kOptimal;
-  double violation = 0.0;  // box and hard rows at v
-  double eq_violation = 0.0;  // max |E v − d|
+  double violation = 0.0;  // box and hard rows (per unit row norm) at v
+  double eq_violation = 0.0;  // max |E v − d| per unit row norm
   bool touches = false;    // v within tolerance of a box side or hard row side
 };
 
@@ -32,11 +32,21 @@ class Weighted {
 
  private:
   bool closed_form(const HardRows& hard);
+  // J with J Jᵀ = H⁻¹ and the unconstrained minimiser −H⁻¹g: from H's Cholesky factor,
+  // or, where that fails or is too ill-conditioned to trust (rows of very different
+  // scales, e.g. 1e9 beside λ = 1e-9), from the QR of [A; √λ I], whose R is only as
+  // ill-conditioned as A itself (H squares it). False if H is singular.
+  bool factor(const MatrixXd& A, const VectorXd& b);
   double damping_, tolerance_;
   bool fast_path_, try_closed_form_;
   MatrixXd H_;
   VectorXd g_;
   Eigen::LLT<MatrixXd> llt_;  // of H_, shared by the closed form and the QP's factor
+  bool by_qr_ = false;        // the factor came from the QR of [A; √λ I]
+  MatrixXd Rinv_;             // then: R⁻¹ (J = R⁻¹)
+  VectorXd xu_;               // the unconstrained minimiser −H⁻¹g
+  MatrixXd E_;                // the hard equalities, rows divided by their norms
+  VectorXd d_;
   MatrixXd J0_;
   VectorXd x0_;
   WeightedOutcome out_;
