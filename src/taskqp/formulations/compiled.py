@@ -26,6 +26,7 @@ from .. import kernel
 from ..backends.registry import DEFAULT_BACKEND
 from ..configuration import AnyConfiguration
 from ..exceptions import UnsupportedError
+from ..problem.hard import unit_violation
 from ..problem.layout import ProblemLayout, fill_layout
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
@@ -153,7 +154,7 @@ class CompiledLexicographic(_Compiled):
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel level QP: {name}")
         stats = self._stats
-        held = not layout.has_hard_rows or max(stats[0, 3], stats[0, 4]) <= HARD_TOLERANCE
+        held = not layout.has_hard_rows or _hard_rows_hold(layout, self._v)
         if not held and self.on_infeasible == "raise":
             # The reference names the conflicting constraints in its error.
             return self._fall_back(configuration, dt, "hard constraints")
@@ -163,19 +164,43 @@ class CompiledLexicographic(_Compiled):
             if violation > 10 * KERNEL_TOLERANCE * scale:
                 return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
         result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=qp_calls)
+        if qp_calls and np.any(stats[:, 2] == _UNSOLVED):
+            names = [lb for lb, u in zip(layout.labels, stats[:, 2] == _UNSOLVED, strict=True) if u]
+            result.fallback = (
+                f"{', '.join(names)}: the level QP was not solved; the level keeps the velocity "
+                "of the levels above, which holds every limit and hard row"
+            )
         result.defer_levels(partial(_reports, layout.labels, stats.copy()))
         self._finish(result, layout, configuration)
         return v
 
 
+#: The kernel's QP column of a level whose QP failed while the answer above kept everything.
+_UNSOLVED = 2.0
+
+
+def _hard_rows_hold(layout: ProblemLayout, v: np.ndarray) -> bool:
+    """The hard rows hold at ``v`` within HARD_TOLERANCE per unit row norm.
+
+    Per unit row norm, so that a row written 1e9 times larger is not broken by its
+    rounding, nor one written 1e-9 times smaller held by any velocity (as
+    :meth:`LexicographicQP._hard_held`).
+    """
+    if layout.E.shape[0] and unit_violation(layout.E, layout.d, layout.d, v) > HARD_TOLERANCE:
+        return False
+    return unit_violation(layout.C, layout.l, layout.u, v) <= HARD_TOLERANCE
+
+
 def _reports(labels: list[str], stats: np.ndarray) -> list[LevelReport]:
     """Level reports from the kernel's per-level figures (rank, freedom, QP, residual, slack)."""
-    return [
-        LevelReport(label, residual, slack, int(rank), int(freedom), used_qp > 0.0)
-        for label, (rank, freedom, used_qp, residual, slack) in zip(
-            labels, stats.tolist(), strict=True
-        )
-    ]
+    reports = []
+    for label, (rank, freedom, used_qp, residual, slack) in zip(
+        labels, stats.tolist(), strict=True
+    ):
+        report = LevelReport(label, residual, slack, int(rank), int(freedom), used_qp > 0.0)
+        report.unsolved = used_qp == _UNSOLVED
+        reports.append(report)
+    return reports
 
 
 def _residual_reports(labels: list[str], residuals: np.ndarray, used_qp: bool) -> list[LevelReport]:

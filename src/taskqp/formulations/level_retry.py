@@ -19,6 +19,13 @@ call a feasible QP infeasible, or has run out of iterations or accuracy
 A QP with no rows at all is always feasible and goes straight to step 2. A QP
 that the known point does not satisfy (a bound the robot already breaks, or a
 real conflict) is not retried: its error goes to the caller.
+
+When every backend fails on a QP that the known point keeps (rows of wildly
+different scales can make all of them see conflicts that rounding made), the
+known point is the answer: the level keeps the velocity the levels above
+reached, which keeps every limit and hard row. That is reported
+(``kept_known``, the level's report ``unsolved``, ``last_result.fallback``)
+instead of an :class:`~taskqp.exceptions.InfeasibleError` no velocity deserves.
 """
 
 from __future__ import annotations
@@ -54,6 +61,8 @@ class LevelSolver:
         self.mu = mu
         self.taken_over: list[str] = []
         self.fallback_solves = 0
+        #: The last :meth:`solve` returned its known point (no backend solved the QP).
+        self.kept_known = False
         self._fallbacks: list[Backend] | None = None
 
     def start_step(self) -> None:
@@ -68,6 +77,7 @@ class LevelSolver:
         state: CascadeState,
     ) -> np.ndarray:
         """``qp``'s solution; ``known`` keeps every side of it up to rounding (see above)."""
+        self.kept_known = False
         try:
             return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
         except SolverError as first:
@@ -94,7 +104,14 @@ class LevelSolver:
                 where = "the minimum-norm step" if level is None else f"level {level}"
                 self.taken_over.append(f"{where}: {other.name} ({first.status or first})")
                 return x
-            raise first from None
+            # Here `known` keeps every side (checked above, or the QP has no rows).
+            where = "the minimum-norm step" if level is None else f"level {level}"
+            self.taken_over.append(
+                f"{where}: no backend solved its QP ({first.status or first}); it keeps "
+                "the velocity of the levels above, which holds every limit and hard row"
+            )
+            self.kept_known = True
+            return known.copy()
 
     def fallbacks(self) -> list[Any]:
         """The installed exact backends other than the chosen one, most preferred first."""

@@ -37,7 +37,7 @@ import numpy as np
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
 from ..exceptions import InfeasibleError, SolverError, UnsupportedError
-from ..problem.hard import HardSet, row_violation
+from ..problem.hard import HardSet, clip_to_box, row_violation, unit_rows, unit_violation
 from ..problem.layout import ProblemLayout, fill_layout
 from .cascade_state import CascadeState
 from .level_basis import LevelBasis, level_basis
@@ -141,24 +141,25 @@ class LexicographicQP:
         self.levels.start_step()
         state, report = self._hard_level(hard, 0, result)
         if report is not None:
-            if not self._held(report) and self.on_infeasible == "raise":
+            if not self._hard_held(hard, state.v) and self.on_infeasible == "raise":
                 self._raise_infeasible(configuration, dt, hard, report)
             result.levels.append(report)
         for k, level in enumerate(spec.stack):
             rows = layout.level(k)
             A, b = rows.weighted
-            # Copies: the level's bounds outlive this step in the lower levels' constraints.
-            ineq = _Inequalities(
-                rows.Ai.copy(),
-                rows.lower.copy(),
-                rows.upper.copy(),
-                rows.cost.copy(),
-                rows.inequality_names,
-            )
+            # New arrays (the level's bounds outlive this step in the lower levels'
+            # constraints), each row divided by its norm and its slack cost multiplied
+            # by it: the same level, decided in units of a unit row (see unit_rows).
+            Ai, li, ui, norms = unit_rows(rows.Ai, rows.lower, rows.upper)
+            ineq = _Inequalities(Ai, li, ui, rows.cost * norms, rows.inequality_names)
             report = self._step(state, A, b, ineq, eps, level.index, level.label, result)
             result.levels.append(report)
         self._minimum_norm(state, result)
         v = state.v
+        if result.qp_calls:
+            # What ensure_holds accepts of a side is put on it: to a side of 1e-9, the
+            # backend's absolute tolerance is a lot (see clip_to_box).
+            clip_to_box(v, hard.lb, hard.ub, max(1e-9, 10 * self.backend.tolerance))
         if result.qp_calls or self.feas_tol > 0.0:
             # Without a QP every step was accepted only if it kept every bound exactly.
             hard.ensure_holds(v, self.backend)
@@ -183,8 +184,18 @@ class LexicographicQP:
         if not (hard.E.shape[0] or hard.C.shape[0]):
             return state, None
         m = hard.C.shape[0]
-        ineq = _Inequalities(hard.C, hard.l, hard.u, np.ones(m), ["constraints"] * m)
-        report = self._step(state, hard.E, hard.d, ineq, self.spec.eps, slot, "constraints", result)
+        # Rows divided by their norms (the same constraints): the level split's truncation
+        # at eps then never drops a hard equality because its task wrote it small. A zero
+        # equality row with d = 0 holds everywhere and is left out.
+        E, d, _, _ = unit_rows(hard.E, hard.d, hard.d)
+        keep = np.any(E != 0.0, axis=1) | (d != 0.0)
+        C, l, u, norms = unit_rows(hard.C, hard.l, hard.u)
+        ineq = _Inequalities(C, l, u, norms, ["constraints"] * m)
+        report = self._step(
+            state, E[keep], d[keep], ineq, self.spec.eps, slot, "constraints", result
+        )
+        if hard.E.shape[0]:
+            report.defer_residual(hard.E, hard.d, state.v)  # in the rows' own units
         return state, report
 
     def constraints_hold(
@@ -200,15 +211,21 @@ class LexicographicQP:
         layout.fill(configuration, dt)
         hard = layout.hard_set(getattr(configuration, "model", None))
         try:
-            _, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
+            state, report = self._hard_level(hard, "diagnose", SolveResult(hard.lb, "", ""))
         except (InfeasibleError, SolverError):
             return False
-        return report is None or self._held(report)
+        return report is None or self._hard_held(hard, state.v)
 
-    def _held(self, report: LevelReport) -> bool:
-        """The hard level's residual and slack are within :meth:`_hard_tolerance`."""
+    def _hard_held(self, hard: HardSet, v: np.ndarray) -> bool:
+        """The hard rows hold at ``v`` within :meth:`_hard_tolerance` per unit row norm.
+
+        Per unit row norm, so that a row written 1e9 times larger is not broken by its
+        rounding, nor one written 1e-9 times smaller held by any velocity.
+        """
         held = self._hard_tolerance()
-        return report.residual <= held and report.slack <= held
+        if hard.E.shape[0] and unit_violation(hard.E, hard.d, hard.d, v) > held:
+            return False
+        return unit_violation(hard.C, hard.l, hard.u, v) <= held
 
     # -------------------------------------------------------------- one level
     def _step(
@@ -295,6 +312,8 @@ class LexicographicQP:
         if mi:
             known[r:] = _violation(Ai @ state.v, li, ui)
         x = self.levels.solve(qp, ("lex", slot), level, known, state)
+        if self.levels.kept_known:
+            report.unsolved = True
         return x[:r], x[r:]
 
     # ------------------------------------------------------------ the rest

@@ -19,6 +19,10 @@ class LevelReport:
         rank: Directions this level fixed (equality rows, after truncation).
         freedom: Dimension of the freedom left below this level.
         used_qp: Whether a QP was needed (something active), or the closed form sufficed.
+        unsolved: The level's QP could not be solved (by any backend) although the
+            velocity of the levels above keeps every limit and hard row: the level
+            kept that velocity, its own rows not improved. ``last_result.fallback``
+            says so too; a control loop may carry on, a test should look.
     """
 
     def __init__(
@@ -37,6 +41,7 @@ class LevelReport:
         self.rank = rank
         self.freedom = freedom
         self.used_qp = used_qp
+        self.unsolved = False
 
     def defer_residual(self, A: np.ndarray, b: np.ndarray, v: np.ndarray) -> None:
         """Keep ``‖A v − b‖`` to be computed when read (``v`` must not change afterwards)."""
@@ -189,7 +194,8 @@ class SolveResult:
             for r in reports:
                 lines.append(
                     f"  {r.label:<{width}}  {r.residual:>10.3g}  {r.slack:>10.3g}  "
-                    f"{r.rank:>4}  {r.freedom:>4}  {'yes' if r.used_qp else 'no'}"
+                    f"{r.rank:>4}  {r.freedom:>4}  "
+                    f"{'unsolved' if r.unsolved else 'yes' if r.used_qp else 'no'}"
                 )
         active = self.active
         lines.append(f"  active: {', '.join(active) if active else 'none'}")

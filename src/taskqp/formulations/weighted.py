@@ -19,8 +19,8 @@ from .._lapack import lapack
 from ..backends.backend import trusted_kwargs as _trusted
 from ..backends.qp import QP
 from ..configuration import AnyConfiguration
-from ..exceptions import InfeasibleError
-from ..problem.hard import HardSet, row_violation
+from ..exceptions import InfeasibleError, SolverError
+from ..problem.hard import HardSet, clip_to_box, row_violation, unit_rows
 from ..problem.layout import ProblemLayout, fill_layout
 from .diagnose import constraint_labels
 from .result import LevelReport, SolveResult
@@ -48,6 +48,7 @@ class WeightedQP:
         self.backend = get_backend(spec.solver_name, **spec.backend_options)
         self.fast_path = bool(fast_path)
         self._try_closed_form = self.fast_path
+        self._unsolved = False  # this step's QP was solved by no backend (see _solve_robustly)
         #: The rows and bounds of the last step (made at the first solve).
         self.layout: ProblemLayout | None = None
         self.last_result: SolveResult | None = None
@@ -69,8 +70,9 @@ class WeightedQP:
         result = SolveResult(np.zeros(0), self.method, self.backend.name)
         v = self._closed_form_within(H, g, hard, layout) if self._try_closed_form else None
         if v is None:
-            v = self._solve_qp(self._slack_qp(H, g, hard, layout))[:nv]
+            v = self._solve_robustly(H, g, A, b, hard, layout, result)
             result.qp_calls = 1
+            clip_to_box(v, hard.lb, hard.ub, max(1e-9, 10 * self.backend.tolerance))
             # The closed form was accepted only if it kept every bound (and equality) exactly.
             hard.ensure_holds(v, self.backend, equalities=True)
         if self.fast_path:
@@ -81,8 +83,10 @@ class WeightedQP:
             )
         result.v = v.copy()
         offsets = pairwise(layout.eq_offsets.tolist())
+        unsolved, self._unsolved = self._unsolved, False
         for level, (i, j) in zip(spec.stack, offsets, strict=True):
             report = LevelReport(level.label, used_qp=result.qp_calls > 0)
+            report.unsolved = unsolved
             report.defer_residual(A[i:j], b[i:j], result.v)
             result.levels.append(report)
         result.hard, result.active_tolerance = hard, max(1e-9, self.backend.tolerance)
@@ -107,14 +111,64 @@ class WeightedQP:
         )
         return None if over > 0.0 else v
 
+    def _solve_robustly(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        A: np.ndarray,
+        b: np.ndarray,
+        hard: HardSet,
+        layout: ProblemLayout,
+        result: SolveResult,
+    ) -> np.ndarray:
+        """The QP's ``v``: on the backend; else the same QP in residual form, then on the
+        other exact backends; else ``v = 0`` when it keeps every limit and hard row.
+
+        Rows of very different scales (1e9 beside 1e-9) make ``H = AᵀA + λI`` too
+        ill-conditioned for any solver. The residual form (:meth:`_residual_qp`) has
+        the same minimiser and a diagonal Hessian. ``v = 0`` is returned only when no
+        solver found an answer and no real conflict stands in the way; ``last_result``
+        says so (``fallback``, and every level's report ``unsolved``).
+        """
+        nv = H.shape[0]
+        try:
+            return self._solve_qp(self._slack_qp(H, g, hard, layout))[:nv]
+        except SolverError as first:
+            failure = first
+        from ..backends import fallback_backends, get_backend
+
+        qp = self._residual_qp(A, b, hard, layout)
+        others = [get_backend(n) for n in fallback_backends(self.backend.name)]
+        for backend in [self.backend, *others]:
+            try:
+                x = backend.solve(qp, slot="weighted-residual", **_trusted(backend))
+            except SolverError:
+                continue
+            result.fallback = f"{backend.name} (the QP in residual form; {failure.status})"
+            return np.asarray(x[:nv])
+        zero = np.zeros(nv)
+        if hard.unit_violation(zero) > 0.0 or (hard.E.shape[0] and np.any(hard.d != 0.0)):
+            raise failure
+        result.fallback = (
+            f"no backend solved the QP ({failure.status}); v = 0, which keeps every limit "
+            "and hard row, is returned"
+        )
+        self._unsolved = True
+        return zero
+
     def _slack_qp(self, H: np.ndarray, g: np.ndarray, hard: HardSet, layout: ProblemLayout) -> QP:
-        """The QP over ``x = (v, s)``: one slack per inequality-task row, costed ``cⱼ²``."""
+        """The QP over ``x = (v, s)``: one slack per inequality-task row, costed ``cⱼ²``.
+
+        Every hard and inequality row is divided by its norm (its slack then costed
+        ``(cⱼ ‖aⱼ‖)²``): the same QP, whatever scale the tasks wrote their rows in.
+        """
         nv, mi = H.shape[0], layout.Ai.shape[0]
         n = nv + mi
+        Ai, li, ui, norms = unit_rows(layout.Ai, layout.lower, layout.upper)
         if mi:
             Hx = np.zeros((n, n))
             Hx[:nv, :nv] = H
-            Hx.flat[nv * (n + 1) :: n + 1] = np.maximum(layout.cost**2, self.damping)
+            Hx.flat[nv * (n + 1) :: n + 1] = np.maximum((layout.cost * norms) ** 2, self.damping)
             gx = np.concatenate([g, np.zeros(mi)])
         else:
             Hx, gx = H, g
@@ -123,17 +177,62 @@ class WeightedQP:
             qp.lb = np.concatenate([hard.lb, np.full(mi, -np.inf)]) if mi else hard.lb
             qp.ub = np.concatenate([hard.ub, np.full(mi, np.inf)]) if mi else hard.ub
         if hard.E.shape[0]:
-            qp.A_eq = np.hstack([hard.E, np.zeros((hard.E.shape[0], mi))])
-            qp.b_eq = hard.d
+            E, d, _, _ = unit_rows(hard.E, hard.d, hard.d)
+            qp.A_eq = np.hstack([E, np.zeros((hard.E.shape[0], mi))])
+            qp.b_eq = d
         rows, lo, hi = [], [], []
         if hard.C.shape[0]:
-            rows.append(np.hstack([hard.C, np.zeros((hard.C.shape[0], mi))]))
-            lo.append(hard.l)
-            hi.append(hard.u)
+            C, l, u, _ = unit_rows(hard.C, hard.l, hard.u)
+            rows.append(np.hstack([C, np.zeros((hard.C.shape[0], mi))]))
+            lo.append(l)
+            hi.append(u)
         if mi:
-            rows.append(np.hstack([layout.Ai, -np.eye(mi)]))
-            lo.append(layout.lower)
-            hi.append(layout.upper)
+            rows.append(np.hstack([Ai, -np.eye(mi)]))
+            lo.append(li)
+            hi.append(ui)
+        if rows:
+            qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
+        return qp
+
+    def _residual_qp(
+        self, A: np.ndarray, b: np.ndarray, hard: HardSet, layout: ProblemLayout
+    ) -> QP:
+        """The same QP over ``x = (v, r, s)`` with ``r = A v − b``: a diagonal Hessian.
+
+        ``min ½ λ‖v‖² + ½‖r‖² + ½‖diag(c ‖aⱼ‖) s‖²`` subject to ``[A −I] (v, r) = b``
+        (each row divided by its norm) and the rows of :meth:`_slack_qp`.
+        """
+        nv, m, mi = A.shape[1], A.shape[0], layout.Ai.shape[0]
+        n = nv + m + mi
+        H = np.zeros((n, n))
+        H.flat[: nv * (n + 1) : n + 1] = self.damping
+        H.flat[nv * (n + 1) : (nv + m) * (n + 1) : n + 1] = 1.0
+        Ai, li, ui, norms = unit_rows(layout.Ai, layout.lower, layout.upper)
+        if mi:
+            H.flat[(nv + m) * (n + 1) :: n + 1] = np.maximum(
+                (layout.cost * norms) ** 2, self.damping
+            )
+        qp = QP(H, np.zeros(n))
+        if hard.has_box:
+            free = np.full(m + mi, np.inf)
+            qp.lb, qp.ub = np.concatenate([hard.lb, -free]), np.concatenate([hard.ub, free])
+        eq = [np.hstack([A, -np.eye(m), np.zeros((m, mi))])]
+        rhs = [b]
+        if hard.E.shape[0]:
+            eq.append(np.hstack([hard.E, np.zeros((hard.E.shape[0], m + mi))]))
+            rhs.append(hard.d)
+        Aeq, beq = np.vstack(eq), np.concatenate(rhs)
+        qp.A_eq, qp.b_eq, _, _ = unit_rows(Aeq, beq, beq)
+        rows, lo, hi = [], [], []
+        if hard.C.shape[0]:
+            C, l, u, _ = unit_rows(hard.C, hard.l, hard.u)
+            rows.append(np.hstack([C, np.zeros((hard.C.shape[0], m + mi))]))
+            lo.append(l)
+            hi.append(u)
+        if mi:
+            rows.append(np.hstack([Ai, np.zeros((mi, m)), -np.eye(mi)]))
+            lo.append(li)
+            hi.append(ui)
         if rows:
             qp.C, qp.l, qp.u = np.vstack(rows), np.concatenate(lo), np.concatenate(hi)
         return qp

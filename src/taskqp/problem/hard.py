@@ -94,6 +94,15 @@ class HardSet:
             worst = max(worst, row_violation(self.C @ v, self.l, self.u))
         return worst
 
+    def unit_violation(self, v: np.ndarray) -> float:
+        """As :meth:`inequality_violation`, the rows measured per unit row norm."""
+        worst = 0.0
+        if self.has_box and v.size:
+            worst = max(worst, float((self.lb - v).max()), float((v - self.ub).max()))
+        if self.C.shape[0]:
+            worst = max(worst, unit_violation(self.C, self.l, self.u, v))
+        return worst
+
     def touches(self, v: np.ndarray, tol: float) -> bool:
         """True if ``v`` is within ``tol (1 + max|v|)`` of a box side or an inequality row side."""
         if not v.size:
@@ -115,10 +124,11 @@ class HardSet:
         """
         tol = max(1e-9, 10 * backend.tolerance)
         scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
-        worst = self.inequality_violation(v)
+        worst = self.unit_violation(v)
         eq = 0.0
         if equalities and self.E.shape[0]:
-            eq = float(np.max(np.abs(self.E @ v - self.d)))
+            # Per unit row norm, as the inequality rows: a row of 1e9 rounds to 1e-7.
+            eq = unit_violation(self.E, self.d, self.d, v)
         if worst > tol * scale or eq > max(tol, 1e-7) * scale:
             broken = f"a hard limit by {worst:.3g}" if worst > tol * scale else ""
             if eq > max(tol, 1e-7) * scale:
@@ -149,6 +159,45 @@ class HardSet:
             for i in np.flatnonzero((np.abs(Cv - self.l) <= tol) | (np.abs(Cv - self.u) <= tol)):
                 out.append(f"{self.ineq_names[i]} row {i}")
         return out
+
+
+def unit_rows(
+    A: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``lower ≤ A v ≤ upper`` with each row and its sides divided by the row's norm.
+
+    The same velocities keep the rows; how far one is outside is then measured in
+    units of a unit row, whatever scale the task wrote it in. Returns the rows, the
+    sides and the norms (1 for a zero row, which is left as it is).
+    """
+    norms = np.sqrt(np.einsum("ij,ij->i", A, A)) if A.shape[0] else np.ones(0)
+    norms = np.where((norms > 0.0) & np.isfinite(norms), norms, 1.0)
+    return A / norms[:, None], lower / norms, upper / norms, norms
+
+
+def unit_violation(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, v: np.ndarray) -> float:
+    """Largest violation of ``lower ≤ A v ≤ upper`` per unit row norm (0 if it holds)."""
+    if not A.shape[0]:
+        return 0.0
+    An, lo, hi, _ = unit_rows(A, lower, upper)
+    return row_violation(An @ v, lo, hi)
+
+
+def clip_to_box(v: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> None:
+    """Put entries of ``v`` past a box side by at most ``tol (1 + max|v|)`` on it (in place).
+
+    Rounding of a sum of large terms (``v = v* + B x``) leaves an entry past a side by
+    about ``ε max|v|``, which is much for a side of 1e-9; a larger excess is left for
+    the checks to report.
+    """
+    if not v.size:
+        return
+    slop = tol * (1.0 + float(np.max(np.abs(v))))
+    low = (v < lb) & (lb - v <= slop)
+    high = (v > ub) & (v - ub <= slop)
+    if low.any() or high.any():
+        v[low] = lb[low]
+        v[high] = ub[high]
 
 
 def row_violation(Av: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
