@@ -104,8 +104,27 @@ class LevelSolver:
                 where = "the minimum-norm step" if level is None else f"level {level}"
                 self.taken_over.append(f"{where}: {other.name} ({first.status or first})")
                 return x
-            # Here `known` keeps every side (checked above, or the QP has no rows).
+            # Rows of very different scales give the level's (diagonal) Hessian a spread
+            # past 1e20, where every dual active-set method meets dependence that rounding
+            # made: once more with the curvatures below 1e-12 of the largest raised to it
+            # (what they weigh is below rounding at the level's scale).
             where = "the minimum-norm step" if level is None else f"level {level}"
+            compressed = _compressed(qp.H)
+            if compressed is not None:
+                qp.H = compressed
+                for other in [self.backend, *self.fallbacks()]:
+                    try:
+                        x = other.solve(
+                            qp, slot=(slot, "compressed"), level=level, **_trusted(other)
+                        )
+                    except SolverError:
+                        continue
+                    self.fallback_solves += 1
+                    self.taken_over.append(
+                        f"{where}: {other.name}, curvatures compressed ({first.status or first})"
+                    )
+                    return x
+            # Here `known` keeps every side (checked above, or the QP has no rows).
             self.taken_over.append(
                 f"{where}: no backend solved its QP ({first.status or first}); it keeps "
                 "the velocity of the levels above, which holds every limit and hard row"
@@ -132,6 +151,22 @@ def _regularized(H: np.ndarray) -> np.ndarray:
     H = H.copy()
     diag = H.diagonal()
     floor = DEFAULT_REGULARIZATION * max(1.0, float(np.max(diag, initial=0.0)))
+    H.flat[:: H.shape[0] + 1] = np.maximum(diag, floor)
+    return H
+
+
+def _compressed(H: np.ndarray) -> np.ndarray | None:
+    """``H`` with its diagonal raised to 1e-12 of its largest entry (None if already so).
+
+    The level QPs' Hessians are diagonal; this bounds their spread to 1e12.
+    """
+    diag = H.diagonal()
+    if not diag.size:
+        return None
+    floor = 1e-12 * float(np.max(diag))
+    if not np.any(diag < floor):
+        return None
+    H = H.copy()
     H.flat[:: H.shape[0] + 1] = np.maximum(diag, floor)
     return H
 

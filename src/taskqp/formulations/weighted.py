@@ -146,6 +146,10 @@ class WeightedQP:
                 continue
             result.fallback = f"{backend.name} (the QP in residual form; {failure.status})"
             return np.asarray(x[:nv])
+        v = self._on_kernel(layout, hard)
+        if v is not None:
+            result.fallback = f"kernel (its weighted QP; {failure.status})"
+            return v
         zero = np.zeros(nv)
         if hard.unit_violation(zero) > 0.0 or (hard.E.shape[0] and np.any(hard.d != 0.0)):
             raise failure
@@ -155,6 +159,25 @@ class WeightedQP:
         )
         self._unsolved = True
         return zero
+
+    def _on_kernel(self, layout: ProblemLayout, hard: HardSet) -> np.ndarray | None:
+        """The compiled kernel's weighted QP on the same rows (None if absent or failed).
+
+        It factors an ill-conditioned H by the QR of ``[A; √λ I]`` (cpp/kernel/weighted.cpp),
+        which no backend here is given; an exact stand-in, as the kernel is for the cascade.
+        """
+        from .. import kernel
+
+        if not kernel.available():
+            return None
+        v, residuals = np.zeros(layout.nv), np.zeros(layout.levels)
+        solver = kernel.module().Weighted(damping=self.damping, tolerance=1e-9, fast_path=False)
+        solver.bind(*layout.kernel_buffers(), v, residuals)
+        status, _, violation, eq_violation = solver.solve()
+        scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
+        if status != 0 or max(violation, eq_violation) > 1e-8 * scale:
+            return None
+        return v
 
     def _slack_qp(self, H: np.ndarray, g: np.ndarray, hard: HardSet, layout: ProblemLayout) -> QP:
         """The QP over ``x = (v, s)``: one slack per inequality-task row, costed ``cⱼ²``.
