@@ -488,7 +488,7 @@ def run_case(case: ScaledCase, method: str, solver: str | None) -> Outcome:
     check = lexicographic_failures if method == "lexicographic" else weighted_failures
     failures, unsolved = check(case, v)
     if failures:
-        reported = result is not None and any(r.unsolved for r in result.levels)
+        reported = result is not None and any(getattr(r, "unsolved", False) for r in result.levels)
         kind = "reported unsolved" if reported else "suboptimal"
         return Outcome(kind, "; ".join(failures)[:300] + f" ({result.fallback})", unsolved)
     return Outcome("ok", "", unsolved)

@@ -112,7 +112,7 @@ def test_zero_row_with_a_target_is_an_unreachable_objective(method, solver):
     else:  # weighted: 0.3 for v[0] traded against "rest" with equal weights
         np.testing.assert_allclose(v, [0.15, 0.0, 0.0], atol=1e-7)
     levels = s.last_result.levels
-    assert not any(r.unsolved for r in levels)
+    assert not any(getattr(r, "unsolved", False) for r in levels)
 
 
 @pytest.mark.parametrize("solver", [None, "daqp"])
