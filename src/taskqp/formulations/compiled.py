@@ -164,12 +164,9 @@ class CompiledLexicographic(_Compiled):
             if violation > 10 * KERNEL_TOLERANCE * scale:
                 return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
         result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=qp_calls)
-        if qp_calls and np.any(stats[:, 2] == _UNSOLVED):
-            names = [lb for lb, u in zip(layout.labels, stats[:, 2] == _UNSOLVED, strict=True) if u]
-            result.fallback = (
-                f"{', '.join(names)}: the level QP was not solved; the level keeps the velocity "
-                "of the levels above, which holds every limit and hard row"
-            )
+        # The bound Cascade fails a level it cannot solve (keep_known_on_failure is off in
+        # cpp/kernel): such a step went to the Python reference above, which keeps the
+        # known point last (formulations/level_retry.py). _reports reads the column anyway.
         result.defer_levels(partial(_reports, layout.labels, stats.copy()))
         self._finish(result, layout, configuration)
         return v
