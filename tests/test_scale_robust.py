@@ -32,8 +32,10 @@ PATHS = [
 #: Cases per spread (seeds 0..N-1): the 1e±9 ones failed 10 % (lexicographic) to 37 %
 #: (weighted on DAQP) of their solves before the rows were equilibrated.
 CASES = {3.0: 12, 9.0: 40}
-#: Solves left unsolved but reported so (see the test), as measured: seed 15 at 1e±9,
-#: where DAQP, the kernel's QP and quadprog all fail on the weighted QP in both forms.
+#: Solves left unsolved but reported so (see the test): seed 15 at 1e±9, where DAQP,
+#: the kernel's dense QP and quadprog all fail on the weighted QP in both forms, is
+#: solved only by the kernel's QR-factored weighted QP, which the Python path calls
+#: last (0 measured with the kernel built; 1 where it is not).
 REPORTED_UNSOLVED = {(9.0, "weighted", "daqp"): 1}
 
 
