@@ -223,7 +223,8 @@ NB_MODULE(_kernel, m) {
   nb::class_<BoundCascade>(m, "Cascade")
       .def("__init__",
            [](BoundCascade* self, double eps, double lam2, double mu,
-              double feasibility_tolerance, double tolerance, bool fast_path) {
+              double feasibility_tolerance, double tolerance, bool fast_path,
+              bool equilibrate_equalities) {
              taskqp::CascadeSettings s;
              s.eps = eps;
              s.lam2 = lam2;
@@ -231,9 +232,11 @@ NB_MODULE(_kernel, m) {
              s.feasibility_tolerance = feasibility_tolerance;
              s.tolerance = tolerance;
              s.fast_path = fast_path;
+             s.equilibrate_equalities = equilibrate_equalities;
              new (self) BoundCascade(s);
            },
-           "eps"_a, "lam2"_a, "mu"_a, "feasibility_tolerance"_a, "tolerance"_a, "fast_path"_a)
+           "eps"_a, "lam2"_a, "mu"_a, "feasibility_tolerance"_a, "tolerance"_a, "fast_path"_a,
+           "equilibrate_equalities"_a = true)
       .def(
           "bind",
           [](BoundCascade& self, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b,

@@ -409,7 +409,12 @@ void Cascade::run(const HardRows& hard, const std::vector<LevelRows>& levels, bo
       keep_rows(bounded_rows_[0], VectorXd::Zero(bounded_rows_[0].A.rows()));
       o.freedom = static_cast<int>(nv_);
     } else {
-      equilibrate_equalities(hard.E, hard.d, En_, dn_);
+      if (settings_.equilibrate_equalities) {
+        equilibrate_equalities(hard.E, hard.d, En_, dn_);
+      } else {
+        En_ = hard.E;
+        dn_ = hard.d;
+      }
       if (!step(En_, dn_, bounded_rows_[0], o, 0)) {
         out_.failed_level = 0;
         out_.v = v_;

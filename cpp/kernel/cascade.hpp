@@ -33,6 +33,11 @@ struct CascadeSettings {
   // caller with a fallback of its own (taskqp's Python reference on DAQP does the same
   // last, see formulations/level_retry.py).
   bool keep_known_on_failure = false;
+  // Divide the hard equalities by their row norms before the hard level (the same
+  // solutions when they can hold, and no row lost to the truncation at eps because it
+  // was written small). Off where conflicting hard rows are to be solved in the least-
+  // squares sense of their own units (on_infeasible="soften": a top soft level).
+  bool equilibrate_equalities = true;
 };
 
 // One level's rows A v ≈ b with their costs w (the objective is ½‖diag(w)(A v − b)‖²).

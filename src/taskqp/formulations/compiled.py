@@ -135,6 +135,8 @@ class CompiledLexicographic(_Compiled):
             feasibility_tolerance=self.feas_tol,
             tolerance=KERNEL_TOLERANCE,
             fast_path=bool(fast_path),
+            # Softened hard rows are a top soft level: least squares in their own units.
+            equilibrate_equalities=on_infeasible == "raise",
         )
 
     def _make_reference(self) -> Any:

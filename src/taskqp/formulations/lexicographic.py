@@ -186,8 +186,12 @@ class LexicographicQP:
         m = hard.C.shape[0]
         # Rows divided by their norms (the same constraints): the level split's truncation
         # at eps then never drops a hard equality because its task wrote it small. A zero
-        # equality row with d = 0 holds everywhere and is left out.
-        E, d, _, _ = unit_rows(hard.E, hard.d, hard.d)
+        # equality row with d = 0 holds everywhere and is left out. Softened hard rows are
+        # a top soft level instead: least squares in their own units, as written.
+        if self.on_infeasible == "raise":
+            E, d, _, _ = unit_rows(hard.E, hard.d, hard.d)
+        else:
+            E, d = hard.E, hard.d
         keep = np.any(E != 0.0, axis=1) | (d != 0.0)
         C, l, u, norms = unit_rows(hard.C, hard.l, hard.u)
         ineq = _Inequalities(C, l, u, norms, ["constraints"] * m)

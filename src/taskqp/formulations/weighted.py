@@ -135,6 +135,14 @@ class WeightedQP:
             return self._solve_qp(self._slack_qp(H, g, hard, layout))[:nv]
         except SolverError as first:
             failure = first
+        zero = np.zeros(nv)
+        zero_keeps = hard.unit_violation(zero) == 0.0 and not np.any(hard.d != 0.0)
+        # Only what scaling explains is taken over: an ill-conditioned H, or a conflict
+        # reported where v = 0 holds. Any other failure (an iteration limit the user set,
+        # a real conflict) is the backend's to report.
+        explained = _ill_conditioned(H) or _badly_scaled(A, layout.Ai, hard)
+        if not (explained or (isinstance(failure, InfeasibleError) and zero_keeps)):
+            raise failure
         from ..backends import fallback_backends, get_backend
 
         qp = self._residual_qp(A, b, hard, layout)
@@ -150,8 +158,7 @@ class WeightedQP:
         if v is not None:
             result.fallback = f"kernel (its weighted QP; {failure.status})"
             return v
-        zero = np.zeros(nv)
-        if hard.unit_violation(zero) > 0.0 or (hard.E.shape[0] and np.any(hard.d != 0.0)):
+        if not zero_keeps:
             raise failure
         result.fallback = (
             f"no backend solved the QP ({failure.status}); v = 0, which keeps every limit "
@@ -294,3 +301,25 @@ class WeightedQP:
             return v
         except np.linalg.LinAlgError:  # scipy.linalg's is the same class
             return None
+
+
+def _ill_conditioned(H: np.ndarray) -> bool:
+    """True if H's Cholesky factor fails or its diagonal spans more than 1e7 (H past 1e14).
+
+    The kernel's test for the same (cpp/kernel/weighted.cpp, Weighted::factor).
+    """
+    L, info = lapack().dpotrf(H, lower=1, clean=0)
+    if info != 0:
+        return True
+    diag = np.abs(np.diagonal(L))
+    return bool(diag.size and diag.max() > 1e7 * diag.min())
+
+
+def _badly_scaled(A: np.ndarray, Ai: np.ndarray, hard: HardSet) -> bool:
+    """True if the rows' norms (objective, inequality, hard) span more than 1e8."""
+    norms = np.concatenate(
+        [np.sqrt(np.einsum("ij,ij->i", M, M)) for M in (A, Ai, hard.C, hard.E) if M.shape[0]]
+        or [np.ones(1)]
+    )
+    norms = norms[norms > 0.0]
+    return bool(norms.size and norms.max() > 1e8 * norms.min())
