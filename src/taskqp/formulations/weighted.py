@@ -137,9 +137,9 @@ class WeightedQP:
             failure = first
         zero = np.zeros(nv)
         zero_keeps = hard.unit_violation(zero) == 0.0 and not np.any(hard.d != 0.0)
-        # Only what scaling explains is taken over: an ill-conditioned H, or a conflict
-        # reported where v = 0 holds. Any other failure (an iteration limit the user set,
-        # a real conflict) is the backend's to report.
+        # Only what scaling explains is taken over: an ill-conditioned H or rows of very
+        # different sizes, or a conflict reported where v = 0 holds. Any other failure
+        # (an iteration limit the user set, a real conflict) is the backend's to report.
         explained = _ill_conditioned(H) or _badly_scaled(A, layout.Ai, hard)
         if not (explained or (isinstance(failure, InfeasibleError) and zero_keeps)):
             raise failure
@@ -304,22 +304,23 @@ class WeightedQP:
 
 
 def _ill_conditioned(H: np.ndarray) -> bool:
-    """True if H's Cholesky factor fails or its diagonal spans more than 1e7 (H past 1e14).
+    """True if H's Cholesky factor fails or its diagonal spans more than 1e5 (H past 1e10).
 
-    The kernel's test for the same (cpp/kernel/weighted.cpp, Weighted::factor).
+    Past that, DAQP was seen to fail feasible QPs (iteration limit, false infeasibility);
+    the kernel switches to its QR factor later, at 1e7 (cpp/kernel/weighted.cpp).
     """
     L, info = lapack().dpotrf(H, lower=1, clean=0)
     if info != 0:
         return True
     diag = np.abs(np.diagonal(L))
-    return bool(diag.size and diag.max() > 1e7 * diag.min())
+    return bool(diag.size and diag.max() > 1e5 * diag.min())
 
 
 def _badly_scaled(A: np.ndarray, Ai: np.ndarray, hard: HardSet) -> bool:
-    """True if the rows' norms (objective, inequality, hard) span more than 1e8."""
+    """True if the rows' norms (objective, inequality, hard) span more than 1e6."""
     norms = np.concatenate(
         [np.sqrt(np.einsum("ij,ij->i", M, M)) for M in (A, Ai, hard.C, hard.E) if M.shape[0]]
         or [np.ones(1)]
     )
     norms = norms[norms > 0.0]
-    return bool(norms.size and norms.max() > 1e8 * norms.min())
+    return bool(norms.size and norms.max() > 1e6 * norms.min())
