@@ -265,10 +265,6 @@ def _quadprog(H, q, G, lo, hi) -> np.ndarray | None:
     return None
 
 
-#: Solvers of the weighted reference, in turn: quadprog, then an interior-point method.
-REFERENCE_SOLVERS = ("quadprog", "clarabel")
-
-
 @dataclass
 class LevelCheck:
     value: float  # the level's value at v (normalised units)
@@ -377,89 +373,47 @@ def lexicographic_failures(case: ScaledCase, v: np.ndarray) -> tuple[list[str], 
 
 
 def weighted_failures(case: ScaledCase, v: np.ndarray) -> tuple[list[str], int]:
-    """Hard-set failures, then the weighted objective against quadprog's optimum.
+    """The weighted objective at ``v`` against its optimum, as one level of :func:`level_check`.
 
-    Variables ``(v, r, s)``: ``min ½‖r‖² + ½‖c ∘ s‖² + ½ λ‖v‖²`` with ``A v − r = b`` and
-    ``li ≤ Ai v − s ≤ ui``, every row (and the objective) divided by the largest row,
-    every constraint row by its norm: the Hessian is diagonal, whatever the rows' scales.
+    ``min ‖A v − b‖² + ‖c ∘ s‖² + λ‖v‖²`` over every level's rows is one level whose
+    objective rows are every task's rows and ``√λ I`` (with ``b = 0`` there), checked
+    like a lexicographic level with nothing above it.
     """
-    out: list[str] = []
     nv = case.nv
-    A = np.vstack([lv.A for lv in case.levels])
-    b = np.concatenate([lv.b for lv in case.levels])
-    Ai = np.vstack([lv.Ai for lv in case.levels])
-    li = np.concatenate([lv.li for lv in case.levels])
-    ui = np.concatenate([lv.ui for lv in case.levels])
-    ci = np.concatenate([lv.ci for lv in case.levels])
-
-    def total(x: np.ndarray) -> float:
-        r = A @ x - b
-        s = ci * _violation(Ai @ x, li, ui)
-        return float(r @ r + s @ s + LAMBDA * x @ x)
-
-    m, mi = A.shape[0], Ai.shape[0]
-    n = nv + m + mi
-    H = np.zeros((n, n))
-    H[:nv, :nv] = LAMBDA * np.eye(nv)
-    H[nv : nv + m, nv : nv + m] = np.eye(m)
-    H[nv + m :, nv + m :] = np.diag(np.maximum(ci**2, 1e-300))
-    rows, lo, hi = [], [], []
-    rows.append(np.hstack([np.eye(nv), np.zeros((nv, m + mi))]))
-    lo.append(case.lb)
-    hi.append(case.ub)
-    rows.append(np.hstack([A, -np.eye(m), np.zeros((m, mi))]))
-    lo.append(b)
-    hi.append(b)
-    rows.append(np.hstack([Ai, np.zeros((mi, m)), -np.eye(mi)]))
-    lo.append(li)
-    hi.append(ui)
-    for M, ml, mu_ in ((case.C, case.l, case.u), (case.E, case.d, case.d)):
-        rows.append(np.hstack([M, np.zeros((M.shape[0], m + mi))]))
-        lo.append(ml)
-        hi.append(mu_)
-    G = np.vstack(rows)
-    lo_all, hi_all = np.concatenate(lo), np.concatenate(hi)
-    gn = np.linalg.norm(G, axis=1)
-    sel = gn > 0
-    G, lo_all, hi_all = G[sel] / gn[sel, None], lo_all[sel] / gn[sel], hi_all[sel] / gn[sel]
-    # Equalities as two sides; quadprog keeps the H's diagonal as the metric.
-    import qpsolvers
-
-    fl, fu = np.isfinite(lo_all), np.isfinite(hi_all)
-    eq = fl & fu & (lo_all == hi_all)
-    Gi = np.vstack([G[fu & ~eq], -G[fl & ~eq]])
-    hi_i = np.concatenate([hi_all[fu & ~eq], -lo_all[fl & ~eq]])
-    Hs = H.copy()
-    Hs[nv + m :, nv + m :] = np.diag(
-        np.maximum(ci**2, 1e-12 * max(1.0, float(np.max(ci**2, initial=1.0))))
+    A = np.vstack([lv.A for lv in case.levels] + [np.sqrt(LAMBDA) * np.eye(nv)])
+    b = np.concatenate([lv.b for lv in case.levels] + [np.zeros(nv)])
+    whole = RawLevel(
+        A,
+        b,
+        np.vstack([lv.Ai for lv in case.levels]),
+        np.concatenate([lv.li for lv in case.levels]),
+        np.concatenate([lv.ui for lv in case.levels]),
+        np.concatenate([lv.ci for lv in case.levels]),
     )
-    x = None
-    for solver in REFERENCE_SOLVERS:
-        try:
-            x = qpsolvers.solve_qp(Hs, np.zeros(n), Gi, hi_i, G[eq], lo_all[eq], solver=solver)
-        except ValueError:
-            x = None
-        if x is not None and solver != "quadprog":
-            # An interior-point answer is ~1e-8 inside or outside its sides: kept only if it
-            # keeps the box (the objective is compared, not v).
-            x[:nv] = np.clip(x[:nv], case.lb, case.ub)
-        if x is not None:
-            break
-    if x is None:
-        return out, 1
-    v_ref = x[:nv]
-    got, best = total(v), total(v_ref)
-    size = total(np.zeros(nv))
-    reach = float(np.linalg.norm(v) + np.linalg.norm(v_ref))
-    largest = float(np.max(np.abs(A), initial=0.0)) + float(
-        np.max(np.abs(Ai) * ci[:, None], initial=0.0)
+    one = ScaledCase(
+        case.seed,
+        case.spread,
+        nv,
+        case.stack,
+        case.limits,
+        case.constraints,
+        [whole],
+        case.E,
+        case.d,
+        case.C,
+        case.l,
+        case.u,
+        case.v_max,
     )
-    allowed = best + RTOL * (size + best + (largest * reach) ** 2) + 1e-300
-    if got > allowed:
-        out.append(
-            f"weighted objective {got:.10g} but {best:.10g} reachable (allowed {allowed:.10g})"
-        )
-    return out, 0
+    c = level_check(one, 0, v)
+    if c is None:
+        return [], 1
+    if c.value > c.allowed:
+        return [
+            f"weighted objective {c.value:.10g} but {c.optimum:.10g} reachable "
+            f"(allowed {c.allowed:.10g})"
+        ], 0
+    return [], 0
 
 
 @dataclass

@@ -6,8 +6,9 @@ to 1e±9, zero and duplicated rows, rank-1 levels, free and one-sided bounds, ha
 rows that keep ``v = 0`` and a velocity box of 1e-9 to 1e3. Each is solved by
 both methods on the compiled kernel and on the Python formulations with DAQP,
 and checked without the code under test: the box to 1e-9 of each side, the hard
-rows per unit row norm, each level (or the weighted objective) against an
-independent quadprog optimum on the rows divided by their norms.
+rows per unit row norm, each level (or the weighted objective, as one level with
+the damping's rows) against an independent quadprog optimum on the rows divided
+by their norms.
 
 ``v = 0`` keeps every hard row and the box, so no solve may raise. Seeded: the
 same cases every run. ``python benchmarks/scale_robust.py`` counts the same
@@ -35,7 +36,7 @@ CASES = {3.0: 12, 9.0: 40}
 #: Solves left unsolved but reported so (see the test): seed 15 at 1e±9, where DAQP,
 #: the kernel's dense QP and quadprog all fail on the weighted QP in both forms, is
 #: solved only by the kernel's QR-factored weighted QP, which the Python path calls
-#: last (0 measured with the kernel built; 1 where it is not).
+#: after DAQP (0 measured with the kernel built; 1 where it is not).
 REPORTED_UNSOLVED = {(9.0, "weighted", "daqp"): 1}
 
 
@@ -55,12 +56,8 @@ def test_badly_scaled_stacks_are_solved_right(spread: float, method: str, solver
     # No solver found the answer, last_result says so, and v keeps every limit and hard
     # row: honest, but not right. Only the Python weighted QP on DAQP has such a case here.
     assert len(reported) <= REPORTED_UNSOLVED.get((spread, method, solver), 0), reported
-    # The reference must itself have judged nearly every case (else the test says little).
-    # The weighted reference (one QP over v, residuals and slacks) is the weak one: at
-    # 1e±9 quadprog and Clarabel both fail on 9 of these 40 (measured), which are then
-    # checked for the limits and hard rows only.
-    allowed = CASES[spread] // 4 if method == "weighted" else max(1, CASES[spread] // 20)
-    assert unsolved_references <= allowed
+    # The reference must itself have judged nearly every level (else the test says little).
+    assert unsolved_references <= max(1, CASES[spread] // 20)
 
 
 def _solver(rows, method, constraints, v_max=1.0, **kwargs):

@@ -161,7 +161,16 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
     qp.factor = &J0_;
     qp.x0 = &x0_;
     out_.status = qp_.solve(qp, QpSettings{}, qp_result_);
-    if (out_.status != QpStatus::kOptimal && n > 0) {
+    // An "optimal" answer that breaks the (equilibrated) rows or the box past the
+    // tolerance is rounding gone wrong on an ill-conditioned QP: retried as a failure.
+    const auto broken = [&](const VectorXd& x) {
+      const double scale = 1.0 + (x.size() ? x.head(nv).cwiseAbs().maxCoeff() : 0.0);
+      double over = excess(x.head(nv), hard.lb, hard.ub);
+      if (C.rows()) over = std::max(over, unit_excess(C, x, l, u));
+      return over > 10.0 * tolerance_ * scale;
+    };
+    const bool first_broken = out_.status == QpStatus::kOptimal && broken(qp_result_.x);
+    if ((out_.status != QpStatus::kOptimal || first_broken) && n > 0) {
       // Once more with the curvatures compressed to a spread of 1e12 (see
       // Cascade::solve_level_qp_or_keep): what weighs below that is rounding here.
       Eigen::JacobiSVD<MatrixXd> svd(J0_, Eigen::ComputeFullU);
@@ -169,8 +178,13 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
       const double cap = 1e6 * sv.minCoeff();
       if (sv.maxCoeff() > cap && cap > 0.0) {
         J0_ = svd.matrixU() * sv.cwiseMin(cap).asDiagonal();
+        const VectorXd first_x = qp_result_.x;
         const QpStatus retry = qp_.solve(qp, QpSettings{}, qp_result_);
-        if (retry == QpStatus::kOptimal) out_.status = retry;
+        if (retry == QpStatus::kOptimal && !broken(qp_result_.x)) {
+          out_.status = retry;
+        } else if (first_broken) {
+          qp_result_.x = first_x;  // the checks below report it; the caller falls back
+        }
       }
     }
     if (out_.status != QpStatus::kOptimal) return out_;

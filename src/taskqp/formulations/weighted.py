@@ -121,8 +121,9 @@ class WeightedQP:
         layout: ProblemLayout,
         result: SolveResult,
     ) -> np.ndarray:
-        """The QP's ``v``: on the backend; else the same QP in residual form, then on the
-        other exact backends; else ``v = 0`` when it keeps every limit and hard row.
+        """The QP's ``v``: on the backend; else on the kernel's weighted QP; else the same
+        QP in residual form, on the backend then the other exact ones; else ``v = 0`` when
+        it keeps every limit and hard row.
 
         Rows of very different scales (1e9 beside 1e-9) make ``H = AᵀA + λI`` too
         ill-conditioned for any solver. The residual form (:meth:`_residual_qp`) has
@@ -145,6 +146,12 @@ class WeightedQP:
             raise failure
         from ..backends import fallback_backends, get_backend
 
+        # The kernel's QP first: its QR factor keeps what H's squaring loses (on the
+        # residual form, the dense QPs were seen to stop 5e-4 above the optimum).
+        v = self._on_kernel(layout, hard)
+        if v is not None:
+            result.fallback = f"kernel (its weighted QP; {failure.status})"
+            return v
         qp = self._residual_qp(A, b, hard, layout)
         others = [get_backend(n) for n in fallback_backends(self.backend.name)]
         for backend in [self.backend, *others]:
@@ -154,10 +161,6 @@ class WeightedQP:
                 continue
             result.fallback = f"{backend.name} (the QP in residual form; {failure.status})"
             return np.asarray(x[:nv])
-        v = self._on_kernel(layout, hard)
-        if v is not None:
-            result.fallback = f"kernel (its weighted QP; {failure.status})"
-            return v
         if not zero_keeps:
             raise failure
         result.fallback = (
