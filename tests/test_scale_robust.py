@@ -131,3 +131,64 @@ def test_scaling_a_constraint_row_changes_nothing(solver):
     assert abs(float((row @ answers[1])[0])) == pytest.approx(0.05, abs=1e-9)  # the row binds
     np.testing.assert_allclose(answers[0], answers[1], rtol=0, atol=1e-9)
     np.testing.assert_allclose(answers[2], answers[1], rtol=0, atol=1e-9)
+
+
+def _always_failing(monkeypatch):
+    """Every Python backend's solve raises, as on a QP no solver can handle."""
+    from taskqp.backends.backend import Backend
+    from taskqp.exceptions import SolverError
+
+    def fail(self, qp, slot=0, level=None, trusted=False):
+        raise SolverError(f"{self.name}: made to fail", backend=self.name, status="made to fail")
+
+    monkeypatch.setattr(Backend, "solve", fail)
+
+
+def test_no_backend_solving_a_level_keeps_the_answer_above_and_says_so(monkeypatch):
+    # Level 1 asks v = (2, 2, 2) within |v| ≤ 1: a QP. With every backend failing, the
+    # level keeps v* = 0 (nothing above it), which keeps the box, instead of raising.
+    nv = 3
+    first = tq.LinearTask(np.eye(nv), np.full(nv, 2.0), name="far")
+    second = tq.LinearTask(np.eye(nv)[:1], [0.5], name="second")
+    s = _solver([first, second], "lexicographic", None, solver="daqp")
+    _always_failing(monkeypatch)
+    v = s.solve(np.zeros(nv), DT)
+    np.testing.assert_array_equal(v, np.zeros(nv))
+    reports = s.last_result.levels
+    assert reports[0].unsolved and reports[0].used_qp
+    assert "no backend solved its QP" in s.last_result.fallback
+    assert "unsolved" in s.last_result.summary()
+
+
+def test_no_backend_and_a_hard_row_broken_at_the_known_point_still_raises(monkeypatch):
+    # A hard row that v = 0 breaks (v[0] ≥ 0.5) while the box allows it: keeping v = 0
+    # would read as a conflict no solve established, so the backend's failure is raised
+    # as itself (not as an InfeasibleError).
+    from taskqp.exceptions import SolverError
+
+    nv = 3
+    goal = tq.LinearTask(np.eye(nv), np.full(nv, 2.0), name="far")
+    hard = tq.LinearInequalityTask(np.eye(nv)[:1], lower=0.5, name="push")
+    s = _solver([goal], "lexicographic", [hard], solver="daqp")
+    _always_failing(monkeypatch)
+    with pytest.raises(SolverError) as info:
+        s.solve(np.zeros(nv), DT)
+    assert not isinstance(info.value, InfeasibleError)
+    assert "made to fail" in str(info.value)
+
+
+def test_no_backend_solving_a_badly_scaled_weighted_qp_returns_zero_and_says_so(monkeypatch):
+    # Rows of 1e9 beside 1e-9 (the case where the weighted fallbacks apply), every Python
+    # backend failing and the kernel's QP out of reach: v = 0 keeps the box, reported.
+    import taskqp.formulations.weighted as weighted
+
+    nv = 3
+    rows = np.diag([1e9, 1.0, 1e-9])
+    goal = tq.LinearTask(rows, rows @ np.full(nv, 2.0), name="far")
+    s = _solver([goal], "weighted", None, solver="daqp")
+    _always_failing(monkeypatch)
+    monkeypatch.setattr(weighted.WeightedQP, "_on_kernel", lambda self, layout, hard: None)
+    v = s.solve(np.zeros(nv), DT)
+    np.testing.assert_array_equal(v, np.zeros(nv))
+    assert all(r.unsolved for r in s.last_result.levels)
+    assert "v = 0" in s.last_result.fallback

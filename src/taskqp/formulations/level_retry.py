@@ -75,8 +75,13 @@ class LevelSolver:
         level: int | None,
         known: np.ndarray,
         state: CascadeState,
+        may_keep_known: bool = True,
     ) -> np.ndarray:
-        """``qp``'s solution; ``known`` keeps every side of it up to rounding (see above)."""
+        """``qp``'s solution; ``known`` keeps every side of it up to rounding (see above).
+
+        ``may_keep_known=False``: never answer with ``known`` (the hard level, where its
+        nonzero slacks would read as a conflict); the first failure is raised instead.
+        """
         self.kept_known = False
         try:
             return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
@@ -125,6 +130,8 @@ class LevelSolver:
                     )
                     return x
             # Here `known` keeps every side (checked above, or the QP has no rows).
+            if not may_keep_known:
+                raise first from None
             self.taken_over.append(
                 f"{where}: no backend solved its QP ({first.status or first}); it keeps "
                 "the velocity of the levels above, which holds every limit and hard row"

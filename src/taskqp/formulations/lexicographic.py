@@ -315,7 +315,10 @@ class LexicographicQP:
         known = np.zeros(n)
         if mi:
             known[r:] = _violation(Ai @ state.v, li, ui)
-        x = self.levels.solve(qp, ("lex", slot), level, known, state)
+        # The hard level's known slacks are the violation at v*: kept, they would read as
+        # a conflict that no solve established.
+        may_keep = report.label != "constraints" or not np.any(known[r:])
+        x = self.levels.solve(qp, ("lex", slot), level, known, state, may_keep)
         if self.levels.kept_known:
             report.unsolved = True
         return x[:r], x[r:]
