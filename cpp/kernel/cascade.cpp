@@ -206,7 +206,10 @@ bool Cascade::solve_level_qp_or_keep(const VectorXd& known, LevelOutcome& out) {
     }
   }
   // Does the known point keep every side (up to what constraints_in forgives)?
-  if (settings_.keep_known_on_failure && known.size() == n) {
+  // Not on the hard level with nonzero known slacks: kept, they would read as a
+  // conflict that no solve established.
+  const bool slack_free = known.size() == 0 || known.cwiseAbs().maxCoeff() == 0.0;
+  if (settings_.keep_known_on_failure && known.size() == n && (!in_hard_level_ || slack_free)) {
     const Index m = w_->mq;
     const VectorXd w = w_->Cq.topRows(m) * known;
     const double slop = std::max(1e-9, settings_.tolerance) * (1.0 + abs_max(v_));
@@ -415,7 +418,10 @@ void Cascade::run(const HardRows& hard, const std::vector<LevelRows>& levels, bo
         En_ = hard.E;
         dn_ = hard.d;
       }
-      if (!step(En_, dn_, bounded_rows_[0], o, 0)) {
+      in_hard_level_ = true;
+      const bool ok = step(En_, dn_, bounded_rows_[0], o, 0);
+      in_hard_level_ = false;
+      if (!ok) {
         out_.failed_level = 0;
         out_.v = v_;
         return;

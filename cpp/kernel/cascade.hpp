@@ -154,6 +154,7 @@ class Cascade {
   MatrixXd En_;  // the hard equalities, each row divided by its norm (zero rows with d = 0 left out)
   VectorXd dn_;
   Workspace* w_ = nullptr;  // the level being solved
+  bool in_hard_level_ = false;  // solving the hard level (its known slacks are a conflict)
   size_t level_ = 0;
   // The box, its bounded entries, and the hard inequality rows gathered so far.
   VectorXd lb_, ub_;
