@@ -19,6 +19,13 @@ call a feasible QP infeasible, or has run out of iterations or accuracy
 A QP with no rows at all is always feasible and goes straight to step 2. A QP
 that the known point does not satisfy (a bound the robot already breaks, or a
 real conflict) is not retried: its error goes to the caller.
+
+When every backend fails on a QP that the known point keeps (rows of wildly
+different scales can make all of them see conflicts that rounding made), the
+known point is the answer: the level keeps the velocity the levels above
+reached, which keeps every limit and hard row. That is reported
+(``kept_known``, the level's report ``unsolved``, ``last_result.fallback``)
+instead of an :class:`~taskqp.exceptions.InfeasibleError` no velocity deserves.
 """
 
 from __future__ import annotations
@@ -54,6 +61,8 @@ class LevelSolver:
         self.mu = mu
         self.taken_over: list[str] = []
         self.fallback_solves = 0
+        #: The last :meth:`solve` returned its known point (no backend solved the QP).
+        self.kept_known = False
         self._fallbacks: list[Backend] | None = None
 
     def start_step(self) -> None:
@@ -66,8 +75,14 @@ class LevelSolver:
         level: int | None,
         known: np.ndarray,
         state: CascadeState,
+        may_keep_known: bool = True,
     ) -> np.ndarray:
-        """``qp``'s solution; ``known`` keeps every side of it up to rounding (see above)."""
+        """``qp``'s solution; ``known`` keeps every side of it up to rounding (see above).
+
+        ``may_keep_known=False``: never answer with ``known`` (the hard level, where its
+        nonzero slacks would read as a conflict); the first failure is raised instead.
+        """
+        self.kept_known = False
         try:
             return self.backend.solve(qp, slot=slot, level=level, **_trusted(self.backend))
         except SolverError as first:
@@ -94,7 +109,35 @@ class LevelSolver:
                 where = "the minimum-norm step" if level is None else f"level {level}"
                 self.taken_over.append(f"{where}: {other.name} ({first.status or first})")
                 return x
-            raise first from None
+            # Rows of very different scales give the level's (diagonal) Hessian a spread
+            # past 1e20, where every dual active-set method meets dependence that rounding
+            # made: once more with the curvatures below 1e-12 of the largest raised to it
+            # (what they weigh is below rounding at the level's scale).
+            where = "the minimum-norm step" if level is None else f"level {level}"
+            compressed = _compressed(qp.H)
+            if compressed is not None:
+                qp.H = compressed
+                for other in [self.backend, *self.fallbacks()]:
+                    try:
+                        x = other.solve(
+                            qp, slot=(slot, "compressed"), level=level, **_trusted(other)
+                        )
+                    except SolverError:
+                        continue
+                    self.fallback_solves += 1
+                    self.taken_over.append(
+                        f"{where}: {other.name}, curvatures compressed ({first.status or first})"
+                    )
+                    return x
+            # Here `known` keeps every side (checked above, or the QP has no rows).
+            if not may_keep_known:
+                raise first from None
+            self.taken_over.append(
+                f"{where}: no backend solved its QP ({first.status or first}); it keeps "
+                "the velocity of the levels above, which holds every limit and hard row"
+            )
+            self.kept_known = True
+            return known.copy()
 
     def fallbacks(self) -> list[Any]:
         """The installed exact backends other than the chosen one, most preferred first."""
@@ -115,6 +158,22 @@ def _regularized(H: np.ndarray) -> np.ndarray:
     H = H.copy()
     diag = H.diagonal()
     floor = DEFAULT_REGULARIZATION * max(1.0, float(np.max(diag, initial=0.0)))
+    H.flat[:: H.shape[0] + 1] = np.maximum(diag, floor)
+    return H
+
+
+def _compressed(H: np.ndarray) -> np.ndarray | None:
+    """``H`` with its diagonal raised to 1e-12 of its largest entry (None if already so).
+
+    The level QPs' Hessians are diagonal; this bounds their spread to 1e12.
+    """
+    diag = H.diagonal()
+    if not diag.size:
+        return None
+    floor = 1e-12 * float(np.max(diag))
+    if not np.any(diag < floor):
+        return None
+    H = H.copy()
     H.flat[:: H.shape[0] + 1] = np.maximum(diag, floor)
     return H
 
