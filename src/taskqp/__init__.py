@@ -40,6 +40,7 @@ _HOMES: dict[str, str] = {
         ("Box", "Capsule", "ConvexMesh", "Cylinder", "HalfSpace", "Obstacle", "Sphere"),
         ".collision.obstacles",
     ),
+    **dict.fromkeys(("ConstraintProjection", "ProjectionReport"), ".problem.projection"),
     **dict.fromkeys(("EXAMPLE_ROBOTS", "Robot"), ".robot"),
     **dict.fromkeys(
         ("Metric", "RunResult", "Scenario", "load_scenario", "run_scenario"), ".scenario"
@@ -88,6 +89,7 @@ if TYPE_CHECKING:  # what the names are, for mypy and editors; at run time __get
         nullspace_projector_svd,
         truncated_pinv,
     )
+    from .problem.projection import ConstraintProjection, ProjectionReport
     from .robot import EXAMPLE_ROBOTS, Robot
     from .scenario import Metric, RunResult, Scenario, load_scenario, run_scenario
     from .solver import METHODS, Solver, solve
@@ -150,6 +152,7 @@ __all__ = [
     "ComTask",
     "Configuration",
     "ConfigurationLimit",
+    "ConstraintProjection",
     "ConvexMesh",
     "Cost",
     "Cylinder",
@@ -172,6 +175,7 @@ __all__ = [
     "PairDistance",
     "PostureCost",
     "PostureTask",
+    "ProjectionReport",
     "RelativeFrameTask",
     "Robot",
     "RunResult",

@@ -32,6 +32,7 @@ from .limits.box import check_limits
 from .limits.configuration import OutsideLimitsWarning
 from .limits.limit import Limit
 from .linalg import DEFAULT_EPS
+from .problem.projection import ConstraintProjection, ProjectionReport
 from .stack import Stack, as_stack
 from .tasks.task import BaseTask
 
@@ -106,6 +107,12 @@ class Solver:
             inverts σ as σ/(σ² + λ²)). Weighted QP: the ``½ λ‖v‖²`` regulariser.
         backend_options: Settings passed to the backend by name, e.g.
             ``{"max_iter": 200}`` for osqp, ``{"eps_abs": 1e-8}`` for proxqp.
+        project_constraints: Hold the hard frame and CoM constraints at the
+            position level, not only the velocity level: the returned velocity
+            is corrected so that ``q ⊕ v dt`` lands on them (Gauss–Newton on their
+            rows, inside the velocity box; ``last_result.projection`` reports
+            it). True (default: 1e-7 m / rad, 3 iterations at most), False, or a
+            :class:`~taskqp.ConstraintProjection` with other settings.
         **options: Formulation options (``fast_path``, ``on_infeasible``,
             ``native_hierarchy``...; see the formulation classes).
     """
@@ -120,6 +127,7 @@ class Solver:
         eps: float = DEFAULT_EPS,
         damping: float | None = None,
         backend_options: dict[str, Any] | None = None,
+        project_constraints: bool | ConstraintProjection = True,
         **options: Any,
     ) -> None:
         _check_not_pink_order(stack, "tq.Solver", "tq.Solver(stack, ...).solve(configuration, dt)")
@@ -147,6 +155,7 @@ class Solver:
             self.options,
         )
         self._impl: Any = None
+        self._projector = _projector_for(project_constraints, self.constraints, self.eps)
         self.last_velocity: np.ndarray | None = None
         self.last_result: Any = None
         #: Check the range at the next solve: the first one, then each while outside.
@@ -278,12 +287,45 @@ class Solver:
                 f"method {self.method!r} produced a non-finite velocity; this is a bug, "
                 "please report it with the stack and configuration"
             )
+        if self._projector is not None and self.layout is not None:
+            layout = self.layout
+            blocks = layout.hard_equality_blocks()
+            v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub)
+            if self.last_result is not None:
+                self.last_result.projection = self._projector.report
         self.last_velocity = v
         for limit in self.limits:
             limit.set_previous_velocity(v)
         if self._check_range:
             self._report_range(cfg)
         return v
+
+    def project(self, configuration: Configuration) -> ProjectionReport | None:
+        """Move ``configuration`` onto the hard frame and CoM constraints, in place.
+
+        For a configuration that did not come from integrating this solver's
+        velocity (a measured state, another integrator): Gauss–Newton on the
+        constraints' rows until each is within the tolerance of its target
+        (``e = 0``), never past the ``ConfigurationLimit`` position limits
+        (a joint already outside stays where it is on that side). Returns the
+        report (also in ``last_result.projection`` after a solve), or None when
+        no constraint is a frame or CoM task.
+        """
+        from .problem.layout import ProblemLayout
+        from .problem.projection import ConstraintProjector, position_bounds, projectable
+
+        cfg = as_configuration(configuration)
+        if not isinstance(cfg, Configuration):
+            raise UnsupportedError(
+                "Solver.project needs a tq.Configuration (frame and CoM constraints need a "
+                "robot model), got a plain joint vector"
+            )
+        projector = self._projector or ConstraintProjector(ConstraintProjection(), self.eps)
+        blocks = ProblemLayout([], self.constraints, [], cfg, 1.0).hard_equality_blocks()
+        if not any(projectable(task) for task, _, _ in blocks):
+            return None
+        lower, upper = position_bounds(self.limits, cfg)
+        return projector.project(cfg, blocks, lower, upper)
 
     def _report_range(self, cfg: AnyConfiguration) -> None:
         """Joints outside their position range into ``last_result``; a warning the first time.
@@ -321,6 +363,16 @@ class Solver:
             limit.reset()
 
 
+def _projector_for(setting: Any, constraints: Sequence[Any], eps: float) -> Any:
+    """The step's projector, or None (off, or no hard frame or CoM constraint to hold)."""
+    from .problem.projection import ConstraintProjector, as_projection, projectable
+
+    settings = as_projection(setting)
+    if settings is None or not any(projectable(task) for task in constraints):
+        return None
+    return ConstraintProjector(settings, eps)
+
+
 def solve(
     stack: Stack | Sequence,
     configuration: AnyConfiguration | Any,
@@ -332,6 +384,7 @@ def solve(
     eps: float = DEFAULT_EPS,
     damping: float | None = None,
     backend_options: dict[str, Any] | None = None,
+    project_constraints: bool | ConstraintProjection = True,
     **options: Any,
 ) -> np.ndarray:
     """One-shot solve; see :class:`Solver` for the arguments.
@@ -351,6 +404,7 @@ def solve(
         eps=eps,
         damping=damping,
         backend_options=backend_options,
+        project_constraints=project_constraints,
         **options,
     ).solve(configuration, dt)
 

@@ -99,6 +99,12 @@ class SolveResult:
             :class:`~taskqp.Solver` with a ``ConfigurationLimit`` finds them at
             its first solve (or the first after ``reset()``) and at every step
             until they are back inside; empty otherwise.
+        projection: What the position-level projection onto the hard frame and
+            CoM constraints did at this step (a
+            :class:`~taskqp.ProjectionReport`: iterations, residuals in m and
+            rad, joints that bounded it, the velocity it added to ``v``), or None
+            when the solver projects nothing. ``v`` is the solve's own answer;
+            the solver returned ``v + projection.correction``.
     """
 
     def __init__(
@@ -122,6 +128,7 @@ class SolveResult:
         self.active_tolerance = active_tolerance
         self.fallback = fallback
         self.outside_limits: list[str] = []
+        self.projection: Any = None
         self._active: list[str] | None = None
 
     @property

@@ -99,3 +99,18 @@ class FrameBatch:
             placements[i] = oMf[self.frame_ids[i]].homogeneous
             scale[i] = -task.gain / dt
         self._rows.fill(data.J)
+
+    def fill_errors(self, data: Any) -> None:
+        """``A = J`` and ``b = −e`` (gain 1, no feed-forward) from a ``pin.Data``.
+
+        The rows of the errors themselves, for the position-level projection
+        (:mod:`taskqp.problem.projection`): ``data.J`` and the tasks' frame
+        placements already computed.
+        """
+        oMf = data.oMf
+        for i, task in enumerate(self.tasks):
+            self.targets[i] = task.target_or_raise().homogeneous
+            self.placements[i] = oMf[self.frame_ids[i]].homogeneous
+        self.scale.fill(-1.0)
+        self.feedforward.fill(0.0)
+        self._rows.fill(data.J)

@@ -442,6 +442,15 @@ class ProblemLayout:
             self.in_offsets,
         )
 
+    def hard_equality_blocks(self) -> list[tuple[BaseTask, np.ndarray, int]]:
+        """``(task, rows, start)`` of each hard equality constraint.
+
+        ``rows``: the task's rows of positive cost, the ones it holds (the same
+        array objects until the layout compiles again); ``start``: the first of
+        their rows in ``E`` and ``d``.
+        """
+        return [(blk.task, cast(np.ndarray, blk.kept), blk.start) for blk in self._hard_eq]
+
     @property
     def has_hard_rows(self) -> bool:
         """True if constraint tasks gave rows (they are then a level of their own, first)."""

@@ -1,0 +1,246 @@
+"""What holding the hard soles at the position level costs, and what it buys (Talos).
+
+    python benchmarks/projection_cost.py --drift            # sole drift, projection off vs on
+    python benchmarks/projection_cost.py --steps 2000       # step time, interleaved off/on
+    python benchmarks/projection_cost.py --scenario-steps 20000   # also over the self-collision run
+
+Two runs step side by side, one with ``project_constraints=False`` and one with
+the default projection, alternating which goes first at each step so that the
+load of a shared machine falls on both alike. A step is ``solve`` and
+``integrate_inplace`` (what a control loop pays); the tables give the median,
+p95 and p99 of each and the median of the per-step difference.
+
+The hand problem: both soles hard (``constraints=``), the CoM held (level 1),
+the left gripper sent to a new target every 40 steps, up to 20 cm from where
+it is (gain 0.3 or 1.0, dt 0.01 s), posture last. The drift of a sole is
+measured independently of the solver, by forward kinematics: the distance of
+its origin from where it started (m) and the angle of its rotation (rad).
+
+The scenario: ``tasks/talos_self_collision.py`` (lexicographic, the kernel),
+both soles hard and self-collision avoidance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import taskqp as tq
+from taskqp.problem.projection import ConstraintProjector
+
+ROOT = Path(__file__).resolve().parent.parent
+SOLES = ("left_sole_link", "right_sole_link")
+HAND = "gripper_left_base_link"
+DT = 0.01
+#: Steps between two hand targets.
+HOLD = 40
+#: The projection's tolerance (m, rad); ``--tolerance`` sets it.
+TOLERANCE = [tq.ConstraintProjection().tolerance]
+
+
+class SoleWatch:
+    """Worst sole drift from the initial poses (m, rad), by forward kinematics."""
+
+    def __init__(self, cfg: tq.Configuration) -> None:
+        self.start = [cfg.get_transform_frame_to_world(f) for f in SOLES]
+        self.worst_m = 0.0
+        self.worst_rad = 0.0
+
+    def __call__(self, cfg: tq.Configuration) -> tuple[float, float]:
+        step_m = step_rad = 0.0
+        for frame, pose in zip(SOLES, self.start, strict=True):
+            now = cfg.get_transform_frame_to_world(frame)
+            step_m = max(step_m, float(np.linalg.norm(now.translation - pose.translation)))
+            step_rad = max(
+                step_rad, float(np.linalg.norm(pin.log3(pose.rotation.T @ now.rotation)))
+            )
+        self.worst_m = max(self.worst_m, step_m)
+        self.worst_rad = max(self.worst_rad, step_rad)
+        return step_m, step_rad
+
+
+def hand_problem(
+    robot: tq.Robot, gain: float, project: bool, reach: float = 0.2, seed: int = 0
+) -> tuple[tq.Configuration, tq.Solver, Callable[[int], None]]:
+    """Talos, soles hard, the hand jumping to targets up to ``reach`` m away; ``set_step(k)``."""
+    cfg = tq.Configuration(robot)
+    soles = [tq.FrameTask(f, name=f.replace("_link", "")) for f in SOLES]
+    for sole in soles:
+        sole.set_target_from_configuration(cfg)
+    com = tq.ComTask(gain=0.5)
+    com.set_target_from_configuration(cfg)
+    hand = tq.FrameTask(HAND, position_cost=1.0, orientation_cost=0.0, gain=gain, name="hand")
+    posture = tq.PostureTask(cost=0.05, gain=0.1)
+    solver = tq.Solver(
+        [[com], [hand], [posture]],
+        constraints=soles,
+        limits=[tq.ConfigurationLimit(), tq.VelocityLimit()],
+        project_constraints=tq.ConstraintProjection(TOLERANCE[0]) if project else False,
+    )
+    home = cfg.get_transform_frame_to_world(HAND)
+    rng = np.random.default_rng(seed)
+    # The first jump is the largest (straight ahead by ``reach``); then random ones.
+    offsets = [np.array([reach, 0.0, 0.0])]
+    for _ in range(1000):
+        d = rng.normal(size=3)
+        offsets.append(reach * rng.uniform(0.5, 1.0) * d / np.linalg.norm(d))
+
+    def set_step(k: int) -> None:
+        if k % HOLD == 0:
+            target = home.copy()
+            target.translation = home.translation + offsets[(k // HOLD) % len(offsets)]
+            hand.set_target(target)
+
+    return cfg, solver, set_step
+
+
+#: Time (µs) of each projection call since the last :func:`_clear`, by the wrapper below.
+PROJECTION_US: list[float] = []
+_correct = ConstraintProjector.correct
+
+
+def _timed_correct(self: ConstraintProjector, *args: object, **kwargs: object) -> np.ndarray:
+    t0 = time.perf_counter()
+    out = _correct(self, *args, **kwargs)  # type: ignore[arg-type]
+    PROJECTION_US.append((time.perf_counter() - t0) * 1e6)
+    return out
+
+
+ConstraintProjector.correct = _timed_correct  # type: ignore[method-assign]
+
+
+def _stats(x: np.ndarray) -> str:
+    return " | ".join(f"{np.percentile(x, p):.0f}" for p in (50, 95, 99))
+
+
+def interleaved(
+    runs: list[tuple[tq.Configuration, tq.Solver, Callable[[int], None]]],
+    dt: float,
+    steps: int,
+    watches: list[SoleWatch],
+) -> tuple[np.ndarray, list[list[int]]]:
+    """Step the runs side by side; times (µs, run x step) and projection iterations per run."""
+    times = np.zeros((len(runs), steps))
+    iterations: list[list[int]] = [[] for _ in runs]
+    PROJECTION_US.clear()
+    for k in range(steps):
+        order = range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))
+        for i in order:
+            cfg, solver, set_step = runs[i]
+            set_step(k)
+            t0 = time.perf_counter()
+            v = solver.solve(cfg, dt)
+            cfg.integrate_inplace(v, dt)
+            times[i, k] = (time.perf_counter() - t0) * 1e6
+            report = getattr(solver.last_result, "projection", None)
+            iterations[i].append(0 if report is None else report.iterations)
+            watches[i](cfg)
+    return times, iterations
+
+
+def _table(name: str, times: np.ndarray, iterations: list[list[int]], watches: list) -> None:
+    off, on = times
+    diff = on - off
+    corrected = np.count_nonzero(iterations[1]) / len(iterations[1])
+    inside = np.array(PROJECTION_US)
+    print(
+        f"| {name} | {_stats(off)} | {_stats(on)} | {np.median(diff):+.0f} "
+        f"({100 * np.median(diff) / np.median(off):+.1f} %) | {_stats(inside)} "
+        f"({100 * np.median(inside) / np.median(off):.1f} %) | {100 * corrected:.0f} % | "
+        f"{watches[0].worst_m:.3g} m, {watches[0].worst_rad:.3g} rad | "
+        f"{watches[1].worst_m:.3g} m, {watches[1].worst_rad:.3g} rad |"
+    )
+
+
+HEADER = (
+    "| problem | step off (µs, median / p95 / p99) | step on | on − off (median) | "
+    "projection alone (µs; median vs off) | steps corrected | worst sole drift off | "
+    "worst sole drift on |\n"
+    "|---|---|---|---|---|---|---|---|"
+)
+
+
+def hand_rows(steps: int, gains: tuple[float, ...], reach: float) -> None:
+    robot = tq.Robot.from_example("talos")
+    for gain in gains:
+        runs = [hand_problem(robot, gain, project) for project in (False, True)]
+        watches = [SoleWatch(cfg) for cfg, _, _ in runs]
+        for cfg, solver, set_step in runs:  # the first solve builds the layout: not timed
+            set_step(0)
+            solver.solve(cfg, DT)
+        times, its = interleaved(runs, DT, steps, watches)
+        _table(f"hand jumps ≤ {reach * 100:.0f} cm, gain {gain}", times, its, watches)
+
+
+def scenario_row(steps: int) -> None:
+    runs = []
+    for project in (False, True):
+        scenario = tq.load_scenario(str(ROOT / "tasks" / "talos_self_collision.py"))
+        scenario.options["project_constraints"] = (
+            tq.ConstraintProjection(TOLERANCE[0]) if project else False
+        )
+        ctrl = scenario.make_solver("lexicographic")
+        runs.append((scenario.initial_configuration(), ctrl, lambda k: None))
+    watches = [SoleWatch(cfg) for cfg, _, _ in runs]
+    dt = scenario.dt
+    for cfg, solver, _ in runs:
+        solver.solve(cfg, dt)  # layout and collision scene built: not timed
+    times, its = interleaved(runs, dt, steps, watches)
+    _table(f"talos_self_collision, {steps} steps", times, its, watches)
+
+
+def drift(reach: float) -> None:
+    """The sole drift of the first hand jump, and the worst over 200 steps, off and on."""
+    robot = tq.Robot.from_example("talos")
+    print(f"Talos, both soles hard, hand jumps up to {reach * 100:.0f} cm, dt {DT} s")
+    print("| gain | projection | first step: sole drift | worst over 200 steps | iterations |")
+    print("|---|---|---|---|---|")
+    for gain in (0.3, 1.0):
+        for project in (False, True):
+            cfg, solver, set_step = hand_problem(robot, gain, project, reach)
+            watch = SoleWatch(cfg)
+            first = (0.0, 0.0)
+            its = []
+            for k in range(200):
+                set_step(k)
+                cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+                now = watch(cfg)
+                report = solver.last_result.projection
+                its.append(0 if report is None else report.iterations)
+                if k == 0:
+                    first = now
+            print(
+                f"| {gain} | {'on' if project else 'off'} | {first[0]:.3g} m, {first[1]:.3g} rad "
+                f"| {watch.worst_m:.3g} m, {watch.worst_rad:.3g} rad | max {max(its)} |"
+            )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--drift", action="store_true", help="sole drift off vs on, and exit")
+    parser.add_argument("--steps", type=int, default=2000, help="steps of each hand run")
+    parser.add_argument("--reach", type=float, default=0.2, help="largest hand jump (m)")
+    parser.add_argument(
+        "--scenario-steps", type=int, default=0, help="also time the self-collision scenario"
+    )
+    parser.add_argument(
+        "--tolerance", type=float, default=TOLERANCE[0], help="projection tolerance (m, rad)"
+    )
+    args = parser.parse_args()
+    TOLERANCE[0] = args.tolerance
+    if args.drift:
+        drift(args.reach)
+        return
+    print(HEADER)
+    hand_rows(args.steps, (0.3, 1.0), args.reach)
+    if args.scenario_steps:
+        scenario_row(args.scenario_steps)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,595 @@
+"""Hard equality constraints held at the position level: a Gauss–Newton correction per step.
+
+A hard constraint row ``J v = d`` holds the *velocity*; its position-level
+meaning is ``e(q⁺) = e(q) + Δt d`` (for a task at its target and ``gain=1``:
+``e(q⁺) = 0``). The two agree to first order only, so a large step of the rest
+of the stack moves a "hard" foot by the curvature of its kinematics times the
+step squared (about 0.1 mm on Talos for a 10 cm hand target at gain 0.3).
+
+:class:`ConstraintProjector` closes that gap after the solve. It integrates the
+velocity to the configuration it reaches, ``q₁ = q ⊕ v Δt``, evaluates the hard
+frame and CoM constraints there, and while their residual exceeds the tolerance
+takes Gauss–Newton steps on their own rows, ``δq = −J⁺ r`` (the truncated-SVD
+pseudoinverse of :mod:`taskqp.linalg`, the minimum-norm correction), within the
+velocity box the solve kept: a correction that would cross a bound is solved
+again with the joints that reach their bounds held there (``limited`` names
+them). The corrected velocity ``(q₁' ⊖ q) / Δt`` is what the solver returns, so
+integrating it lands on the constraints, whoever integrates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, cast
+
+import numpy as np
+import pinocchio as pin
+
+from .. import kernel
+from .._lapack import lapack
+from .._validation import plain
+from ..backends.factory import get_backend
+from ..backends.qp import QP
+from ..configuration import Configuration
+from ..exceptions import InvalidInputError
+from ..limits.configuration import ConfigurationLimit
+from ..linalg import DEFAULT_EPS, truncated_pinv
+from ..tasks.com import ComTask
+from ..tasks.frame import FrameTask
+from ..tasks.task import BaseTask, Task
+from .frame_rows import FrameBatch, batchable
+from .hard import _joint_names
+
+#: Below this (m or rad), a correction's step is treated as exactly on its bound.
+_BOUND_SLACK = 1e-15
+#: Within this of a side (rad or m), a bounded correction counts as stopped by it.
+_AT_BOUND = 1e-12
+#: Times a correction that makes the residual worse is halved before giving up on it.
+_HALVINGS = 2
+
+
+@dataclass(frozen=True)
+class ConstraintProjection:
+    """Settings of the position-level projection onto the hard equality constraints.
+
+    Args:
+        tolerance: Largest residual left on a projected constraint after a step:
+            the norm of a task's position rows (m) and of its orientation rows
+            (rad) each. A step whose residual is already within it is left exactly
+            as the solve returned it. The default, 1e-7, is a tenth of a
+            micrometre: a tighter one corrects more steps (each correction costs
+            about a third of a Talos solve).
+        max_iterations: Gauss–Newton corrections per step at most (the first
+            evaluates the constraints' Jacobian, the later ones reuse it).
+    """
+
+    tolerance: float = 1e-7
+    max_iterations: int = 3
+
+    def __post_init__(self) -> None:
+        tol = self.tolerance
+        if not isinstance(tol, (int, float)) or not np.isfinite(tol) or tol <= 0:
+            raise InvalidInputError(
+                f"ConstraintProjection tolerance must be a number > 0 (m or rad), got "
+                f"{plain(tol)}; the default 1e-7 holds a foot to a tenth of a micrometre"
+            )
+        its = self.max_iterations
+        if isinstance(its, bool) or not isinstance(its, (int, np.integer)) or its < 1:
+            raise InvalidInputError(
+                f"ConstraintProjection max_iterations must be an integer >= 1, got {its!r}"
+            )
+
+
+def as_projection(value: Any) -> ConstraintProjection | None:
+    """``project_constraints=`` as settings: True (defaults), False/None (off), or settings."""
+    if value is True:
+        return ConstraintProjection()
+    if value is False or value is None:
+        return None
+    if isinstance(value, ConstraintProjection):
+        return value
+    raise InvalidInputError(
+        f"project_constraints must be True, False or a tq.ConstraintProjection(...), got {value!r}"
+    )
+
+
+@dataclass
+class ProjectionReport:
+    """What the projection did at one step (``solver.last_result.projection``).
+
+    Attributes:
+        iterations: Gauss–Newton corrections applied (0: the step already met the
+            tolerance, and the velocity is the solve's own).
+        position_residual: Largest norm of a projected task's position rows after
+            the step (m).
+        orientation_residual: Largest norm of a frame task's orientation rows after
+            the step (rad).
+        initial_position_residual, initial_orientation_residual: The same at the
+            configuration the solve's velocity alone reaches (m, rad): the drift
+            the projection removed.
+        converged: Both residuals within the tolerance.
+        limited: Joints held at a bound of the velocity box during the
+            correction (the correction could not use them further).
+        correction: Velocity added to the solve's answer (nv; rad/s or m/s), None
+            when ``iterations == 0``.
+        tasks: Names of the constraints projected.
+    """
+
+    iterations: int = 0
+    position_residual: float = 0.0
+    orientation_residual: float = 0.0
+    initial_position_residual: float = 0.0
+    initial_orientation_residual: float = 0.0
+    converged: bool = True
+    limited: list[str] = field(default_factory=list)
+    correction: np.ndarray | None = None
+    tasks: list[str] = field(default_factory=list)
+
+    @property
+    def residual(self) -> float:
+        """The larger of the two residuals (m or rad)."""
+        return max(self.position_residual, self.orientation_residual)
+
+    def __repr__(self) -> str:
+        return (
+            f"ProjectionReport(iterations={self.iterations}, position_residual="
+            f"{self.position_residual:.3g} m, orientation_residual="
+            f"{self.orientation_residual:.3g} rad, initial {self.initial_position_residual:.3g} m "
+            f"/ {self.initial_orientation_residual:.3g} rad, converged={self.converged}, "
+            f"limited={self.limited})"
+        )
+
+
+def projectable(task: BaseTask) -> bool:
+    """Frame (absolute or relative) and CoM tasks: error-feedback rows, exact Jacobians."""
+    return isinstance(task, (FrameTask, ComTask)) and isinstance(task, Task) and task.feedback_rows
+
+
+class _Constraints:
+    """The projected rows of a layout's hard constraints, evaluated at a configuration.
+
+    Plain frame tasks are evaluated by the kernel's frame batch in one call
+    (error and Jacobian together); CoM and relative-frame tasks by their own
+    methods. Rows are stacked frames first, in a fixed order.
+    """
+
+    def __init__(self, blocks: list[tuple[Task, np.ndarray, int]], cfg: Configuration) -> None:
+        picked = []
+        for task, kept, _ in blocks:
+            size = 6 if isinstance(task, FrameTask) else 3
+            rows = kept[kept < size]  # a frame task's damping rows hold no position
+            if rows.size:
+                picked.append((task, rows))
+        framed = [(t, r) for t, r in picked if batchable(t, cfg)]
+        self.others = [(t, r) for t, r in picked if not batchable(t, cfg)]
+        self.tasks = [t for t, _ in framed] + [t for t, _ in self.others]
+        self.row_sets = [r for _, r in framed] + [r for _, r in self.others]
+        sizes = [r.size for r in self.row_sets]
+        self.m = int(sum(sizes))
+        self.m_frames = int(sum(r.size for _, r in framed))
+        self.nv = cfg.nv
+        self.A = np.zeros((self.m_frames, self.nv))
+        self.b = np.zeros(self.m_frames)
+        starts = np.cumsum([0, *sizes])
+        self.starts = starts
+        self.batch = (
+            FrameBatch(
+                [(cast(FrameTask, t), int(starts[i]), r) for i, (t, r) in enumerate(framed)],
+                cfg,
+                self.A,
+                self.b,
+            )
+            if framed
+            else None
+        )
+        # Each task's rows are sorted: its position rows (m) first, then orientation (rad);
+        # ``_cuts`` starts each non-empty run, ``_pos_sums``/``_rot_sums`` index the runs.
+        cuts: list[int] = []
+        self._pos_sums: list[int] = []
+        self._rot_sums: list[int] = []
+        for i, rows in enumerate(self.row_sets):
+            start, stop = int(starts[i]), int(starts[i + 1])
+            mid = start + int(np.count_nonzero(rows < 3))
+            if mid > start:
+                self._pos_sums.append(len(cuts))
+                cuts.append(start)
+            if stop > mid:
+                self._rot_sums.append(len(cuts))
+                cuts.append(mid)
+        self._cuts = np.array(cuts, dtype=np.intp)
+        self.target = np.zeros(self.m)
+        self.has_target = False
+        #: Every row a plain frame task's: the residual can be read from forward
+        #: kinematics and the frames' placements alone (no joint Jacobians).
+        self.frames_only = not self.others and self.batch is not None
+        self._frames = [
+            (
+                cfg.frame_id(cast(FrameTask, t).frame),
+                cast(FrameTask, t),
+                None if rows.size == 6 else rows,
+                int(starts[i]),
+                int(starts[i + 1]),
+            )
+            for i, (t, rows) in enumerate(framed)
+        ]
+
+    def set_targets(self, cfg: Configuration | None, dt: float) -> None:
+        """The ``e(q⁺)`` each row asks for at the step from ``cfg`` (None: ``e = 0``)."""
+        self.has_target = False
+        if cfg is None:
+            return
+        for i, task in enumerate(self.tasks):
+            t = _position_target(task, self.row_sets[i], cfg, dt)
+            if t is not None:
+                if not self.has_target:
+                    self.target[:] = 0.0
+                    self.has_target = True
+                self.target[self.starts[i] : self.starts[i + 1]] = t
+
+    def residuals(self, cfg: Configuration) -> tuple[np.ndarray, float, float]:
+        """``e(q) − target`` of every row, and the worst task's position (m) and angle (rad).
+
+        ``cfg``'s kinematics up to date (:meth:`Configuration.update`); the frame
+        rows' Jacobian comes with it (:meth:`jacobian`).
+        """
+        r = np.empty(self.m)
+        if self.batch is not None:
+            self.batch.fill_errors(cfg.data)
+            np.negative(self.b, out=r[: self.m_frames])
+        n = len(self.tasks) - len(self.others)
+        for k, (task, rows) in enumerate(self.others):
+            i = n + k
+            r[self.starts[i] : self.starts[i + 1]] = task.compute_error(cfg)[rows]
+        return self._norms(r)
+
+    def frame_residuals(
+        self, model: Any, data: Any, q: np.ndarray
+    ) -> tuple[np.ndarray, float, float]:
+        """:meth:`residuals` of frame-only rows at ``q``, from forward kinematics alone.
+
+        Cheaper than a full update (no joint Jacobians, no other frames): what
+        each check of a step costs. Leaves ``data`` with the placements at ``q``.
+        """
+        pin.forwardKinematics(model, data, q)
+        r = np.empty(self.m)
+        oMf = data.oMf
+        for fid, task, rows, start, stop in self._frames:
+            pin.updateFramePlacement(model, data, fid)
+            # Pinocchio's log6 (the kernel's needs a 4x4 copy): equal to rounding.
+            e = pin.log6(task.target_or_raise().actInv(oMf[fid])).vector
+            r[start:stop] = e if rows is None else e[rows]
+        return self._norms(r)
+
+    def _norms(self, r: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """``r − target``, and its worst task's position (m) and orientation (rad) norms."""
+        if self.has_target:
+            r -= self.target
+        # One reduction for every task's two sums of squares (position, orientation).
+        sums = np.add.reduceat(r * r, self._cuts).tolist() if self._cuts.size else []
+        pos = max([sums[i] for i in self._pos_sums], default=0.0)
+        rot = max([sums[i] for i in self._rot_sums], default=0.0)
+        return r, math.sqrt(pos), math.sqrt(rot)
+
+    def frame_jacobian(self, model: Any, data: Any, q: np.ndarray) -> np.ndarray:
+        """The Jacobian (m x nv) of frame-only rows at ``q``: joint Jacobians, one kernel call."""
+        pin.computeJointJacobians(model, data, q)
+        for fid, *_ in self._frames:
+            pin.updateFramePlacement(model, data, fid)
+        cast(FrameBatch, self.batch).fill_errors(data)
+        return self.A.copy()
+
+    def jacobian(self, cfg: Configuration) -> np.ndarray:
+        """The rows' Jacobian (m x nv) at the configuration of the last :meth:`residuals`."""
+        if not self.others:
+            return self.A.copy()
+        parts = [self.A] if self.batch is not None else []
+        parts += [task.compute_jacobian(cfg)[rows] for task, rows in self.others]
+        return np.vstack(parts)
+
+
+class ConstraintProjector:
+    """Projects a step's end configuration onto the hard frame and CoM constraints.
+
+    Args:
+        settings: Tolerance and iterations.
+        eps: Singular-value threshold of the pseudoinverse (the solver's ``eps``).
+    """
+
+    def __init__(self, settings: ConstraintProjection, eps: float = DEFAULT_EPS) -> None:
+        self.settings = settings
+        self.eps = float(eps)
+        self.report: ProjectionReport | None = None
+        self._scratch: Configuration | None = None
+        self._rows: _Constraints | None = None
+        self._key: tuple[int, ...] = ()
+        self._names: list[str] | None = None  # per tangent index, for ``limited``
+
+    # ------------------------------------------------------------ set-up
+    def _scratch_for(self, cfg: Configuration) -> Configuration:
+        """A configuration of ``cfg``'s robot with its own data: the trial steps move it."""
+        scratch = self._scratch
+        if scratch is None or scratch.model is not cfg.model:
+            scratch = self._scratch = Configuration(cfg.robot, cfg.q)
+        return scratch
+
+    def _select(
+        self, blocks: list[tuple[BaseTask, np.ndarray, int]], cfg: Configuration
+    ) -> _Constraints | None:
+        """The projected rows of the layout's hard equality blocks (kept per layout)."""
+        key = (id(cfg.model), *(id(kept) for _, kept, _ in blocks))
+        if key != self._key:
+            picked = [(cast(Task, t), kept, i) for t, kept, i in blocks if projectable(t)]
+            rows = _Constraints(picked, cfg)
+            self._rows = rows if rows.m else None
+            self._key = key
+        return self._rows
+
+    # ------------------------------------------------------------- steps
+    def correct(
+        self,
+        cfg: Any,
+        v: np.ndarray,
+        dt: float,
+        blocks: list[tuple[BaseTask, np.ndarray, int]],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray:
+        """The velocity whose step ``cfg.q ⊕ v' dt`` lands on the hard constraints.
+
+        Args:
+            cfg: The configuration solved at (its kinematics current).
+            v: The solve's velocity (nv).
+            dt: Control period (s).
+            blocks: ``(task, rows of positive cost, first row in E)`` of each hard
+                equality constraint (:meth:`ProblemLayout.hard_equality_blocks`).
+            lower, upper: The velocity box the solve kept (nv, ±inf where free).
+
+        Returns ``v`` itself when the step already meets the tolerance; the
+        report is in :attr:`report`.
+        """
+        rows = self._select(blocks, cfg) if isinstance(cfg, Configuration) else None
+        if rows is None:
+            self.report = None
+            return v
+        rows.set_targets(cfg, dt)
+        q0 = cfg._q
+        model = cfg.model
+        q1 = pin.integrate(model, q0, v * dt)
+        # The step's displacement, bounded as the velocity box bounds v.
+        q, report = self._project(cfg, q1, rows, (lower, upper, v, dt))
+        if report.iterations:
+            corrected = pin.difference(model, q0, q) / dt
+            report.correction = corrected - v
+            v = corrected
+        self.report = report
+        return v
+
+    def project(
+        self,
+        cfg: Configuration,
+        blocks: list[tuple[BaseTask, np.ndarray, int]],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> ProjectionReport:
+        """Move ``cfg`` onto its hard constraints (``e = 0`` on their rows), in place.
+
+        ``lower``/``upper`` (nv) bound the displacement from ``cfg.q`` (rad or m).
+        """
+        rows = self._select(blocks, cfg)
+        if rows is None:
+            self.report = ProjectionReport()
+            return self.report
+        rows.set_targets(None, 0.0)
+        q, report = self._project(cfg, cfg._q, rows, (lower, upper, None, 1.0))
+        if report.iterations:
+            cfg.update(q)
+        self.report = report
+        return report
+
+    def _project(
+        self,
+        cfg: Configuration,
+        q: np.ndarray,
+        rows: _Constraints,
+        box: tuple[np.ndarray, np.ndarray, np.ndarray | None, float],
+    ) -> tuple[np.ndarray, ProjectionReport]:
+        """Gauss–Newton from ``q`` while the residual exceeds the tolerance; ``(q', report)``.
+
+        ``box = (lower, upper, v, dt)`` bounds the displacement from ``q`` by
+        ``(lower − v) dt ≤ δq ≤ (upper − v) dt`` (``v`` None: by ``lower, upper``).
+        The Jacobian is evaluated once, at the first correction, and reused by
+        the later ones of the step (a chord step: at the few micrometres left
+        after the first, it shrinks the residual as fast as a new Jacobian would).
+        """
+        scratch = self._scratch_for(cfg)
+        model, data = scratch.model, scratch.data
+
+        def evaluate(q: np.ndarray) -> tuple[np.ndarray, float, float]:
+            if rows.frames_only:
+                return rows.frame_residuals(model, data, q)
+            scratch._move_to(q)
+            return rows.residuals(scratch)
+
+        r, pos, rot = evaluate(q)
+        tol = self.settings.tolerance
+        if max(pos, rot) <= tol:  # the usual step: no correction, and nothing more to pay
+            return q, ProjectionReport(
+                position_residual=pos,
+                orientation_residual=rot,
+                initial_position_residual=pos,
+                initial_orientation_residual=rot,
+                tasks=[task.name for task in rows.tasks],
+            )
+        report = ProjectionReport(
+            initial_position_residual=pos,
+            initial_orientation_residual=rot,
+            tasks=[task.name for task in rows.tasks],
+        )
+        lower, upper, v, dt = box
+        bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
+        lo_b, hi_b = lower[bounded], upper[bounded]
+        if v is not None:
+            lo_b, hi_b = (lo_b - v[bounded]) * dt, (hi_b - v[bounded]) * dt
+        moved = np.zeros(bounded.size)  # the correction so far on the bounded entries
+        step: _BoundedStep | None = None
+        while max(pos, rot) > tol and report.iterations < self.settings.max_iterations:
+            if step is None:  # the Jacobian at the first correction; later ones reuse it
+                if rows.frames_only:
+                    J = rows.frame_jacobian(model, data, q)
+                else:
+                    scratch._move_to(q)
+                    J = rows.jacobian(scratch)
+                step = _BoundedStep(J, bounded, cfg.nv, self.eps)
+            dq = step(r, lo_b - moved, hi_b - moved)
+            # Halve a step that the curvature makes worse than staying (never seen on
+            # Talos below 20 cm hand jumps, but a Gauss-Newton step may overshoot).
+            for _ in range(_HALVINGS + 1):
+                trial = pin.integrate(model, q, dq)
+                r_new, pos_new, rot_new = evaluate(trial)
+                if max(pos_new, rot_new) < max(pos, rot):
+                    break
+                dq = 0.5 * dq
+            else:
+                break  # no step helped: stay
+            moved += dq[bounded]
+            q, r, pos, rot = trial, r_new, pos_new, rot_new
+            report.iterations += 1
+        report.position_residual, report.orientation_residual = pos, rot
+        report.converged = max(pos, rot) <= tol
+        if step is not None and step.limited:
+            if self._names is None or len(self._names) != cfg.nv:
+                self._names = _joint_names(model, cfg.nv)
+            report.limited = [self._names[i] for i in sorted(step.limited)]
+        return q, report
+
+
+def position_bounds(limits: Sequence[Any], cfg: Configuration) -> tuple[np.ndarray, np.ndarray]:
+    """Displacement bounds (nv; rad or m) from ``cfg.q`` to the ``ConfigurationLimit`` limits.
+
+    The whole distance to each limit (not the limit's per-step fraction), and 0 on
+    a side the joint is already past: a projection never pushes a joint further out.
+    """
+    lower, upper = np.full(cfg.nv, -np.inf), np.full(cfg.nv, np.inf)
+    for limit in limits:
+        if isinstance(limit, ConfigurationLimit):
+            iq, iv, q_min, q_max = limit._limits(cfg)
+            q = cfg._q[iq]
+            lower[iv] = np.maximum(lower[iv], np.minimum(0.0, q_min - q))
+            upper[iv] = np.minimum(upper[iv], np.maximum(0.0, q_max - q))
+    return lower, upper
+
+
+def _position_target(
+    task: Task, rows: np.ndarray, cfg: Configuration, dt: float
+) -> np.ndarray | None:
+    """``e(q⁺)`` the row ``J v = −(gain/dt) e + b_ff`` asks for: ``(1 − gain) e + dt b_ff``.
+
+    None (zero) for a dead-beat task without feed-forward, the usual hard
+    constraint: its error is then not needed at the start of the step.
+    """
+    ff = task.compute_feedforward(cfg) if task.has_feedforward else None
+    if task.gain == 1.0 and ff is None:
+        return None
+    target = np.zeros(rows.size)
+    if task.gain != 1.0:
+        target += (1.0 - task.gain) * task.compute_error(cfg)[rows]
+    if ff is not None:
+        target += dt * np.asarray(ff)[rows]
+    return target
+
+
+#: The Gram route of :class:`MinimumNorm` only below this condition number of ``J Jᵀ``.
+_GRAM_CONDITION = 1e8
+
+
+class MinimumNorm:
+    """``δq = −J⁺ r`` for one ``J`` (m x n) and any ``r``: the truncated pseudoinverse's answer.
+
+    When every singular value of ``J`` is above ``eps`` the truncated
+    pseudoinverse (:func:`~taskqp.linalg.truncated_pinv`) inverts them all and
+    equals ``Jᵀ (J Jᵀ)⁻¹``: a Cholesky factor of the small ``J Jᵀ`` (m x m)
+    instead of an SVD, several times cheaper for Talos' two soles (12 x 38).
+    That is known without the SVD: ``λ_min(J Jᵀ) ≥ 1/‖(J Jᵀ)⁻¹‖_F``, and the
+    bound above ``eps²`` proves it. Below it, for a wide ``J`` or an
+    ill-conditioned ``J Jᵀ`` (condition above 1e8, where squaring ``J`` would
+    cost digits), the truncated SVD itself.
+    """
+
+    def __init__(self, J: np.ndarray, eps: float = DEFAULT_EPS) -> None:
+        self.J = J
+        self.factor: np.ndarray | None = None
+        self.pinv: np.ndarray | None = None
+        m, n = J.shape
+        if 0 < m <= n:
+            lp = lapack()
+            G = J @ J.T
+            c, info = lp.dpotrf(G)  # upper factor; the lower triangle comes back zero
+            if info == 0:
+                inv, info = lp.dpotri(c)  # the inverse's upper triangle
+                flat, diag = inv.ravel(), inv.diagonal()
+                fro2 = 2.0 * float(flat @ flat) - float(diag @ diag)
+                if info == 0 and 0.0 < fro2 < np.inf:
+                    bound = 1.0 / np.sqrt(fro2)  # ≤ λ_min(J Jᵀ)
+                    if bound > eps * eps and bound * _GRAM_CONDITION > float(G.trace()):
+                        self.factor = c
+        if self.factor is None:
+            self.pinv = truncated_pinv(J, eps)
+
+    def __call__(self, r: np.ndarray) -> np.ndarray:
+        if self.factor is not None:
+            y, _ = lapack().dpotrs(self.factor, r)
+            return -(self.J.T @ y)
+        return -(cast(np.ndarray, self.pinv) @ r)
+
+
+class _BoundedStep:
+    """``δq`` with ``J δq ≈ −r`` inside ``lo ≤ δq[bounded] ≤ hi``, for one ``J`` (one step).
+
+    The minimum-norm answer ``−J⁺ r`` (truncated SVD, computed once per step:
+    the later iterations of a step reuse the first one's Jacobian, a chord
+    step as cheap as an evaluation) when it fits the box. Otherwise the box's
+    least squares, ``min ½‖J δq + r‖² + ½ μ‖δq‖²`` with ``μ = eps²``, solved by
+    an exact active-set QP: never outside the box, and never a larger
+    linearised residual than not moving (``δq = 0`` is feasible).
+    """
+
+    def __init__(self, J: np.ndarray, bounded: np.ndarray, nv: int, eps: float) -> None:
+        self.J = J
+        self.bounded = bounded
+        self.nv = nv
+        self.mu = max(eps * eps, 1e-12)
+        self.minimum_norm = MinimumNorm(J, eps)
+        self.limited: set[int] = set()  # tangent indices a bound stopped
+
+    def __call__(self, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        dq = self.minimum_norm(r)
+        bounded = self.bounded
+        if not bounded.size:
+            return dq
+        x = dq[bounded]
+        if not np.any((x < lo - _BOUND_SLACK) | (x > hi + _BOUND_SLACK)):
+            return dq
+        lb, ub = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
+        lb[bounded], ub[bounded] = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+        J = self.J
+        H = J.T @ J
+        H.flat[:: self.nv + 1] += self.mu
+        dq = _box_backend().solve(QP(H, J.T @ r, lb=lb, ub=ub))
+        x = np.clip(dq[bounded], lb[bounded], ub[bounded])  # the backend's rounding
+        dq[bounded] = x
+        at = (x <= lb[bounded] + _AT_BOUND) | (x >= ub[bounded] - _AT_BOUND)
+        self.limited.update(int(i) for i in bounded[at])
+        return dq
+
+
+def _box_backend() -> Any:
+    """The exact dense QP for the bounded correction: the kernel's, else the default backend."""
+    global _BACKEND
+    if _BACKEND is None:
+        _BACKEND = get_backend(kernel.NAME if kernel.available() else None)
+    return _BACKEND
+
+
+_BACKEND: Any = None
