@@ -279,7 +279,12 @@ def compare_step(stack, cfg, limits, constraints, kernel_solver, reference, dt, 
 
 
 def run_pair(stack, cfg, limits, constraints, steps, dt=DT, before=None, what="", **options):
-    """Kernel and reference on the same states, the kernel's velocity integrated."""
+    """Kernel and reference on the same states, the kernel's velocity integrated.
+
+    Both without the position-level projection: what is compared is the
+    velocity-level law (test_contact_projection.py tests the projection).
+    """
+    options = {"project_constraints": False, **options}
     kernel_solver = tq.Solver(stack, limits=limits, constraints=constraints, **options)
     reference = Reference(stack, limits=limits, constraints=constraints, **options)
     tally = Tally()

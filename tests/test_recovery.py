@@ -161,6 +161,7 @@ def test_every_backend_recovers(starts, robot, where, method, backend):
         limits=[ConfigurationLimit(gain=GAIN), VelocityLimit()],
         constraints=start.constraints,
         fast_path=False,
+        project_constraints=False,  # the velocity law's recovery; the rows are checked below
     )
     cfg = start.cfg
     excess = [_excess(start, cfg.q)]

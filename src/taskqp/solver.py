@@ -290,7 +290,9 @@ class Solver:
         if self._projector is not None and self.layout is not None:
             layout = self.layout
             blocks = layout.hard_equality_blocks()
-            v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub)
+            v = self._projector.correct(
+                cfg, v, dt, blocks, layout.lb, layout.ub, (layout.E, layout.d)
+            )
             if self.last_result is not None:
                 self.last_result.projection = self._projector.report
         self.last_velocity = v

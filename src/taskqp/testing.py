@@ -144,6 +144,8 @@ def compare(
 
     def qp_solver(method: str, name: str | None) -> Solver:
         # fast_path=False: the backend must solve every level, not return the closed-form step.
+        # project_constraints=False: the laws compared are velocity-level ones (the
+        # projection's position-level correction is not part of either).
         return Solver(
             stack,
             method=method,
@@ -152,6 +154,7 @@ def compare(
             constraints=constraints,
             eps=eps,
             damping=damping,
+            project_constraints=False,
             fast_path=False,
         )
 

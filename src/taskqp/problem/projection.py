@@ -115,6 +115,8 @@ class ProjectionReport:
         correction: Velocity added to the solve's answer (nv; rad/s or m/s), None
             when ``iterations == 0``.
         tasks: Names of the constraints projected.
+        skipped: Why the step was not projected (None: it was), e.g. the solve
+            softened the hard rows (``on_infeasible="soften"``).
     """
 
     iterations: int = 0
@@ -126,6 +128,7 @@ class ProjectionReport:
     limited: list[str] = field(default_factory=list)
     correction: np.ndarray | None = None
     tasks: list[str] = field(default_factory=list)
+    skipped: str | None = None
 
     @property
     def residual(self) -> float:
@@ -335,6 +338,7 @@ class ConstraintProjector:
         blocks: list[tuple[BaseTask, np.ndarray, int]],
         lower: np.ndarray,
         upper: np.ndarray,
+        rows_held: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """The velocity whose step ``cfg.q ⊕ v' dt`` lands on the hard constraints.
 
@@ -345,6 +349,11 @@ class ConstraintProjector:
             blocks: ``(task, rows of positive cost, first row in E)`` of each hard
                 equality constraint (:meth:`ProblemLayout.hard_equality_blocks`).
             lower, upper: The velocity box the solve kept (nv, ±inf where free).
+            rows_held: ``(E, d)``, the hard equality rows of the solve: when ``v``
+                does not hold them (``on_infeasible="soften"`` made them a soft
+                level, because they contradict each other or the limits), there is
+                no configuration to project on, and ``v`` is returned as it is
+                (``report.skipped`` says so).
 
         Returns ``v`` itself when the step already meets the tolerance; the
         report is in :attr:`report`.
@@ -352,6 +361,13 @@ class ConstraintProjector:
         rows = self._select(blocks, cfg) if isinstance(cfg, Configuration) else None
         if rows is None:
             self.report = None
+            return v
+        if rows_held is not None and not _holds(*rows_held, v):
+            self.report = ProjectionReport(
+                converged=False,
+                tasks=[task.name for task in rows.tasks],
+                skipped="the solve did not hold the hard rows (softened): nothing to project on",
+            )
             return v
         rows.set_targets(cfg, dt)
         q0 = cfg._q
@@ -463,6 +479,17 @@ class ConstraintProjector:
                 self._names = _joint_names(model, cfg.nv)
             report.limited = [self._names[i] for i in sorted(step.limited)]
         return q, report
+
+
+#: A hard row counts as held by the solve within this (relative to 1 + max |v|).
+_HELD = 1e-6
+
+
+def _holds(E: np.ndarray, d: np.ndarray, v: np.ndarray) -> bool:
+    """True if ``E v = d`` within :data:`_HELD` (relative): the solve kept its hard rows."""
+    if not E.shape[0]:
+        return True
+    return float(np.max(np.abs(E @ v - d))) <= _HELD * (1.0 + float(np.max(np.abs(v))))
 
 
 def position_bounds(limits: Sequence[Any], cfg: Configuration) -> tuple[np.ndarray, np.ndarray]:
