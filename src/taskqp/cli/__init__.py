@@ -27,7 +27,8 @@ from .parser import build_parser as _parser
 #: Runs at least this long show a progress bar.
 PROGRESS_MIN_STEPS = 100
 EXIT_USAGE = 2
-#: ``--check``: a metric missed its tolerance, a limit was broken or the solver failed;
+#: ``--check``: a metric missed its tolerance, a limit was broken, the solver failed or a
+#: hard constraint left its target (position level);
 #: ``--require-compiled``: a compiled path is not in use.
 EXIT_CHECK_FAILED = 1
 

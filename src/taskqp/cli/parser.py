@@ -60,7 +60,11 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--check",
         action="store_true",
-        help="exit 1 if a metric misses its tolerance, a limit breaks or the solver fails",
+        help=(
+            "exit 1 if a metric misses its tolerance, a limit breaks, the solver fails, or "
+            "a hard frame or CoM constraint leaves its target by more than the scenario's "
+            "constraint_tolerance (1 µm / 1 µrad by default)"
+        ),
     )
     _add_param(p)
 

@@ -89,11 +89,32 @@ def _level_name(level: int) -> str:
     return "hard" if level == 0 else f"L{level}"
 
 
+#: Quantities of a hard equality constraint held to the run's ``constraint_tolerance``.
+HELD_QUANTITIES = ("position", "orientation")
+
+
+def held_to_tolerance(errors: np.ndarray, tolerance: float) -> bool:
+    """A hard equality's error within ``tolerance`` at every step from the first one it is.
+
+    A constraint that starts on its target (a foot) must stay within it throughout;
+    one that starts off (a gain below 1 closing the gap) from when it gets there.
+    Never within it is a failure too.
+    """
+    inside = np.flatnonzero(errors <= tolerance)
+    return bool(inside.size) and bool(np.all(errors[inside[0] :] <= tolerance))
+
+
 def task_rows(result: RunResult) -> list[Row]:
-    """Median and max of each task quantity over the run."""
+    """Median and max of each task quantity over the run.
+
+    A hard constraint's position and orientation (level 0, in m and rad) carry a
+    verdict when the run has a ``constraint_tolerance``: :func:`held_to_tolerance`.
+    """
     rows = []
+    tol = result.constraint_tolerance
     for i, ch in enumerate(result.channels):
         e = result.errors[:, i]
+        held = tol is not None and ch.level == 0 and ch.quantity in HELD_QUANTITIES
         rows.append(
             Row(
                 "task",
@@ -102,8 +123,10 @@ def task_rows(result: RunResult) -> list[Row]:
                 + ("" if ch.unit else " (unitless)"),
                 (
                     format_quantity(float(np.median(e)), ch.unit),
-                    format_quantity(float(np.max(e)), ch.unit),
+                    format_quantity(float(np.max(e)), ch.unit)
+                    + (f" (≤ {format_quantity(tol, ch.unit)})" if held and tol else ""),
                 ),
+                held_to_tolerance(e, tol) if held and tol is not None else None,
             )
         )
     return rows

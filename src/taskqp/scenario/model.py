@@ -87,6 +87,11 @@ class Scenario:
         metrics: Extra quantities reported per step.
         options: Keyword arguments passed to :class:`~taskqp.Solver` (``eps``, ``damping``...).
         description: One sentence for ``taskqp run`` and the docs.
+        constraint_tolerance: How far (m, rad) the position and orientation of a
+            hard equality constraint (a frame or CoM task in ``constraints``) may
+            be from its target after any step of a QP run; ``taskqp run --check``
+            holds them to it. A constraint that starts off its target is held to
+            it from the first step it is within it. None: not checked.
     """
 
     name: str
@@ -103,6 +108,7 @@ class Scenario:
     metrics: Sequence[Metric] = ()
     options: dict[str, Any] = field(default_factory=dict)
     description: str = ""
+    constraint_tolerance: float | None = 1e-6
     #: Where the scenario came from (file path or built-in name); set by :func:`load_scenario`.
     source: str = ""
     #: Keyword arguments its ``build()`` was called with; set by :func:`load_scenario`.

@@ -52,6 +52,7 @@ def save_recording(result: RunResult, path: str | Path) -> Path:
         "metric_worst": result.metric_worst,
         "metric_floors": result.metric_floors,
         "limit_tolerance": result.limit_tolerance,
+        "constraint_tolerance": result.constraint_tolerance,
         "joint_names": lim.names,
         "failures": [[int(k), str(m)] for k, m in result.failures],
         "limits_enforced": result.limits_enforced,
@@ -119,5 +120,6 @@ def load_recording(path: str | Path) -> RunResult:
         limits_enforced=bool(header["limits_enforced"]),
         active=[list(a) for a in header.get("active", [])],
         limit_tolerance=float(header.get("limit_tolerance", 0.0)),
+        constraint_tolerance=header.get("constraint_tolerance"),
         **arrays,  # type: ignore[arg-type]
     )

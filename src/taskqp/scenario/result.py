@@ -102,6 +102,10 @@ class RunResult:
     #: (rad or rad/s): its ``tolerance`` times ``1 +`` the largest finite velocity
     #: limit (the scale its answers are checked at); 0 for the closed form.
     limit_tolerance: float = 0.0
+    #: How far (m or rad) a hard equality constraint's position or orientation may
+    #: be from its target after a step (the scenario's ``constraint_tolerance``;
+    #: None: not checked, as in recordings made before it existed).
+    constraint_tolerance: float | None = None
 
     @property
     def active_steps(self) -> np.ndarray:

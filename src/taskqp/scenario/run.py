@@ -213,6 +213,9 @@ def _result(
         active=trace.active,
         metric_floors=[m.floor for m in metrics],
         limit_tolerance=_limit_tolerance(ctrl, limits),
+        constraint_tolerance=(
+            None if method in CLOSED_FORM_METHODS else scenario.constraint_tolerance
+        ),
     )
 
 
