@@ -308,7 +308,7 @@ class Solver:
         For a configuration that did not come from integrating this solver's
         velocity (a measured state, another integrator): Gauss–Newton on the
         constraints' rows until each is within the tolerance of its target
-        (``e = 0``), never past the ``ConfigurationLimit`` position limits
+        (``e = 0``; up to 10 corrections), never past the ``ConfigurationLimit`` position limits
         (a joint already outside stays where it is on that side). Returns the
         report (also in ``last_result.projection`` after a solve), or None when
         no constraint is a frame or CoM task.

@@ -48,6 +48,12 @@ _BOUND_SLACK = 1e-15
 _AT_BOUND = 1e-12
 #: Times a correction that makes the residual worse is halved before giving up on it.
 _HALVINGS = 2
+#: A correction that shrinks the residual less than this (a large one, far from the
+#: constraint) has the next one evaluate the Jacobian again instead of reusing it.
+_REUSE_RATE = 0.1
+#: Corrections :meth:`ConstraintProjector.project` allows (a configuration moved by
+#: anything, possibly far from its constraints, not the end of one control step).
+PROJECT_ITERATIONS = 10
 
 
 @dataclass(frozen=True)
@@ -392,13 +398,20 @@ class ConstraintProjector:
         """Move ``cfg`` onto its hard constraints (``e = 0`` on their rows), in place.
 
         ``lower``/``upper`` (nv) bound the displacement from ``cfg.q`` (rad or m).
+        Up to :data:`PROJECT_ITERATIONS` corrections (or the settings' own, if more).
         """
         rows = self._select(blocks, cfg)
         if rows is None:
             self.report = ProjectionReport()
             return self.report
         rows.set_targets(None, 0.0)
-        q, report = self._project(cfg, cfg._q, rows, (lower, upper, None, 1.0))
+        q, report = self._project(
+            cfg,
+            cfg._q,
+            rows,
+            (lower, upper, None, 1.0),
+            max(PROJECT_ITERATIONS, self.settings.max_iterations),
+        )
         if report.iterations:
             cfg.update(q)
         self.report = report
@@ -410,14 +423,16 @@ class ConstraintProjector:
         q: np.ndarray,
         rows: _Constraints,
         box: tuple[np.ndarray, np.ndarray, np.ndarray | None, float],
+        max_iterations: int | None = None,
     ) -> tuple[np.ndarray, ProjectionReport]:
         """Gauss–Newton from ``q`` while the residual exceeds the tolerance; ``(q', report)``.
 
         ``box = (lower, upper, v, dt)`` bounds the displacement from ``q`` by
         ``(lower − v) dt ≤ δq ≤ (upper − v) dt`` (``v`` None: by ``lower, upper``).
-        The Jacobian is evaluated once, at the first correction, and reused by
-        the later ones of the step (a chord step: at the few micrometres left
-        after the first, it shrinks the residual as fast as a new Jacobian would).
+        The Jacobian is evaluated at the first correction and reused by the
+        later ones (a chord step: at the few micrometres left after the first,
+        it shrinks the residual as fast as a new Jacobian would), unless a
+        correction shrank the residual less than tenfold.
         """
         scratch = self._scratch_for(cfg)
         model, data = scratch.model, scratch.data
@@ -450,7 +465,9 @@ class ConstraintProjector:
             lo_b, hi_b = (lo_b - v[bounded]) * dt, (hi_b - v[bounded]) * dt
         moved = np.zeros(bounded.size)  # the correction so far on the bounded entries
         step: _BoundedStep | None = None
-        while max(pos, rot) > tol and report.iterations < self.settings.max_iterations:
+        budget = self.settings.max_iterations if max_iterations is None else max_iterations
+        limited: set[int] = set()  # tangent indices a bound stopped, over every correction
+        while max(pos, rot) > tol and report.iterations < budget:
             if step is None:  # the Jacobian at the first correction; later ones reuse it
                 if rows.frames_only:
                     J = rows.frame_jacobian(model, data, q)
@@ -469,15 +486,18 @@ class ConstraintProjector:
                 dq = 0.5 * dq
             else:
                 break  # no step helped: stay
+            limited |= step.limited
+            if max(pos_new, rot_new) > _REUSE_RATE * max(pos, rot):
+                step = None  # the reused Jacobian converges too slowly: a new one next
             moved += dq[bounded]
             q, r, pos, rot = trial, r_new, pos_new, rot_new
             report.iterations += 1
         report.position_residual, report.orientation_residual = pos, rot
         report.converged = max(pos, rot) <= tol
-        if step is not None and step.limited:
+        if limited:
             if self._names is None or len(self._names) != cfg.nv:
                 self._names = _joint_names(model, cfg.nv)
-            report.limited = [self._names[i] for i in sorted(step.limited)]
+            report.limited = [self._names[i] for i in sorted(limited)]
         return q, report
 
 
