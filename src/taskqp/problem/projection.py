@@ -208,21 +208,14 @@ class _Constraints:
                 self._rot_sums.append(len(cuts))
                 cuts.append(mid)
         self._cuts = np.array(cuts, dtype=np.intp)
+        self._triples = bool(cuts) and np.array_equal(self._cuts, 3 * np.arange(len(cuts)))
+        self._triples = self._triples and self.m == 3 * len(cuts)
         self.target = np.zeros(self.m)
         self.has_target = False
         #: Every row a plain frame task's: the residual can be read from forward
         #: kinematics and the frames' placements alone (no joint Jacobians).
         self.frames_only = not self.others and self.batch is not None
-        self._frames = [
-            (
-                cfg.frame_id(cast(FrameTask, t).frame),
-                cast(FrameTask, t),
-                None if rows.size == 6 else rows,
-                int(starts[i]),
-                int(starts[i + 1]),
-            )
-            for i, (t, rows) in enumerate(framed)
-        ]
+        self._frame_ids = [cfg.frame_id(cast(FrameTask, t).frame) for t, _ in framed]
 
     def set_targets(self, cfg: Configuration | None, dt: float) -> None:
         """The ``e(q⁺)`` each row asks for at the step from ``cfg`` (None: ``e = 0``)."""
@@ -256,41 +249,39 @@ class _Constraints:
     def frame_residuals(
         self, model: Any, data: Any, q: np.ndarray
     ) -> tuple[np.ndarray, float, float]:
-        """:meth:`residuals` of frame-only rows at ``q``, from forward kinematics alone.
+        """:meth:`residuals` of frame-only rows at ``q``, with their Jacobian (:meth:`jacobian`).
 
-        Cheaper than a full update (no joint Jacobians, no other frames): what
-        each check of a step costs. Leaves ``data`` with the placements at ``q``.
+        Pinocchio's joint Jacobians (with the forward kinematics), the tasks' frame
+        placements, then one call of the kernel's frame batch for the errors and
+        the Jacobian together: a check costs about what a kinematics update does,
+        and a correction needs no second evaluation for its Jacobian.
         """
-        pin.forwardKinematics(model, data, q)
-        r = np.empty(self.m)
-        oMf = data.oMf
-        for fid, task, rows, start, stop in self._frames:
+        pin.computeJointJacobians(model, data, q)
+        for fid in self._frame_ids:
             pin.updateFramePlacement(model, data, fid)
-            # Pinocchio's log6 (the kernel's needs a 4x4 copy): equal to rounding.
-            e = pin.log6(task.target_or_raise().actInv(oMf[fid])).vector
-            r[start:stop] = e if rows is None else e[rows]
-        return self._norms(r)
+        batch = cast(FrameBatch, self.batch)
+        batch.fill_errors(data)
+        return self._norms(np.negative(self.b))
 
     def _norms(self, r: np.ndarray) -> tuple[np.ndarray, float, float]:
         """``r − target``, and its worst task's position (m) and orientation (rad) norms."""
         if self.has_target:
             r -= self.target
         # One reduction for every task's two sums of squares (position, orientation).
-        sums = np.add.reduceat(r * r, self._cuts).tolist() if self._cuts.size else []
+        if self._triples:  # every run three rows long (whole frame and CoM tasks)
+            t = r.reshape(-1, 3)
+            sums = np.einsum("ij,ij->i", t, t).tolist()
+        else:
+            sums = np.add.reduceat(r * r, self._cuts).tolist() if self._cuts.size else []
         pos = max([sums[i] for i in self._pos_sums], default=0.0)
         rot = max([sums[i] for i in self._rot_sums], default=0.0)
         return r, math.sqrt(pos), math.sqrt(rot)
 
-    def frame_jacobian(self, model: Any, data: Any, q: np.ndarray) -> np.ndarray:
-        """The Jacobian (m x nv) of frame-only rows at ``q``: joint Jacobians, one kernel call."""
-        pin.computeJointJacobians(model, data, q)
-        for fid, *_ in self._frames:
-            pin.updateFramePlacement(model, data, fid)
-        cast(FrameBatch, self.batch).fill_errors(data)
-        return self.A.copy()
-
     def jacobian(self, cfg: Configuration) -> np.ndarray:
-        """The rows' Jacobian (m x nv) at the configuration of the last :meth:`residuals`."""
+        """The rows' Jacobian (m x nv) at the configuration of the last evaluation.
+
+        (:meth:`residuals` at ``cfg``, or :meth:`frame_residuals` for frame-only rows.)
+        """
         if not self.others:
             return self.A.copy()
         parts = [self.A] if self.batch is not None else []
@@ -468,13 +459,8 @@ class ConstraintProjector:
         budget = self.settings.max_iterations if max_iterations is None else max_iterations
         limited: set[int] = set()  # tangent indices a bound stopped, over every correction
         while max(pos, rot) > tol and report.iterations < budget:
-            if step is None:  # the Jacobian at the first correction; later ones reuse it
-                if rows.frames_only:
-                    J = rows.frame_jacobian(model, data, q)
-                else:
-                    scratch._move_to(q)
-                    J = rows.jacobian(scratch)
-                step = _BoundedStep(J, bounded, cfg.nv, self.eps)
+            if step is None:  # the Jacobian at q (the last evaluation's); later ones reuse it
+                step = _BoundedStep(rows.jacobian(scratch), bounded, cfg.nv, self.eps)
             dq = step(r, lo_b - moved, hi_b - moved)
             # Halve a step that the curvature makes worse than staying (never seen on
             # Talos below 20 cm hand jumps, but a Gauss-Newton step may overshoot).
