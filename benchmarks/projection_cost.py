@@ -65,9 +65,17 @@ class SoleWatch:
 
 
 def hand_problem(
-    robot: tq.Robot, gain: float, project: bool, reach: float = 0.2, seed: int = 0
+    robot: tq.Robot,
+    gain: float,
+    project: bool,
+    reach: float = 0.2,
+    seed: int = 0,
+    first: float | None = None,
 ) -> tuple[tq.Configuration, tq.Solver, Callable[[int], None]]:
-    """Talos, soles hard, the hand jumping to targets up to ``reach`` m away; ``set_step(k)``."""
+    """Talos, soles hard, the hand jumping to targets up to ``reach`` m away; ``set_step(k)``.
+
+    The first jump is ``first`` m (default ``reach``) straight ahead; then random ones.
+    """
     cfg = tq.Configuration(robot)
     soles = [tq.FrameTask(f, name=f.replace("_link", "")) for f in SOLES]
     for sole in soles:
@@ -85,7 +93,7 @@ def hand_problem(
     home = cfg.get_transform_frame_to_world(HAND)
     rng = np.random.default_rng(seed)
     # The first jump is the largest (straight ahead by ``reach``); then random ones.
-    offsets = [np.array([reach, 0.0, 0.0])]
+    offsets = [np.array([reach if first is None else first, 0.0, 0.0])]
     for _ in range(1000):
         d = rng.normal(size=3)
         offsets.append(reach * rng.uniform(0.5, 1.0) * d / np.linalg.norm(d))
@@ -195,29 +203,38 @@ def scenario_row(steps: int) -> None:
 
 
 def drift(reach: float) -> None:
-    """The sole drift of the first hand jump, and the worst over 200 steps, off and on."""
+    """The sole drift of the first hand jump, and the worst over 200 steps, off and on.
+
+    The first jump is straight ahead by 10 cm, then by ``reach``; later ones are
+    random, up to ``reach``.
+    """
     robot = tq.Robot.from_example("talos")
-    print(f"Talos, both soles hard, hand jumps up to {reach * 100:.0f} cm, dt {DT} s")
-    print("| gain | projection | first step: sole drift | worst over 200 steps | iterations |")
-    print("|---|---|---|---|---|")
-    for gain in (0.3, 1.0):
-        for project in (False, True):
-            cfg, solver, set_step = hand_problem(robot, gain, project, reach)
-            watch = SoleWatch(cfg)
-            first = (0.0, 0.0)
-            its = []
-            for k in range(200):
-                set_step(k)
-                cfg.integrate_inplace(solver.solve(cfg, DT), DT)
-                now = watch(cfg)
-                report = solver.last_result.projection
-                its.append(0 if report is None else report.iterations)
-                if k == 0:
-                    first = now
-            print(
-                f"| {gain} | {'on' if project else 'off'} | {first[0]:.3g} m, {first[1]:.3g} rad "
-                f"| {watch.worst_m:.3g} m, {watch.worst_rad:.3g} rad | max {max(its)} |"
-            )
+    print(f"Talos, both soles hard, dt {DT} s; sole drift from its start, by forward kinematics")
+    print(
+        "| first jump | gain | projection | after the first step | worst over 200 steps "
+        "(jumps ≤ 20 cm) | corrections per step (max) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for first in sorted({0.1, reach}):
+        for gain in (0.3, 1.0):
+            for project in (False, True):
+                cfg, solver, set_step = hand_problem(robot, gain, project, reach, first=first)
+                watch = SoleWatch(cfg)
+                after_first = (0.0, 0.0)
+                its = []
+                for k in range(200):
+                    set_step(k)
+                    cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+                    now = watch(cfg)
+                    report = solver.last_result.projection
+                    its.append(0 if report is None else report.iterations)
+                    if k == 0:
+                        after_first = now
+                print(
+                    f"| {first * 100:.0f} cm | {gain} | {'on' if project else 'off'} | "
+                    f"{after_first[0]:.3g} m, {after_first[1]:.3g} rad | {watch.worst_m:.3g} m, "
+                    f"{watch.worst_rad:.3g} rad | {max(its)} |"
+                )
 
 
 def main() -> None:

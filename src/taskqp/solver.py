@@ -290,9 +290,10 @@ class Solver:
         if self._projector is not None and self.layout is not None:
             layout = self.layout
             blocks = layout.hard_equality_blocks()
-            v = self._projector.correct(
-                cfg, v, dt, blocks, layout.lb, layout.ub, (layout.E, layout.d)
-            )
+            # Only a softening solve may leave its hard rows unmet: check them then.
+            softens = self.options.get("on_infeasible") == "soften"
+            held = (layout.E, layout.d) if softens else None
+            v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub, held)
             if self.last_result is not None:
                 self.last_result.projection = self._projector.report
         self.last_velocity = v

@@ -147,7 +147,9 @@ class ProjectionReport:
             f"{self.position_residual:.3g} m, orientation_residual="
             f"{self.orientation_residual:.3g} rad, initial {self.initial_position_residual:.3g} m "
             f"/ {self.initial_orientation_residual:.3g} rad, converged={self.converged}, "
-            f"limited={self.limited})"
+            f"limited: {len(self.limited)} joint(s)"
+            + (f", skipped: {self.skipped}" if self.skipped else "")
+            + ")"
         )
 
 
