@@ -597,6 +597,9 @@ class _BoundedStep:
         self.mu = max(eps * eps, 1e-12)
         self.minimum_norm = MinimumNorm(J, eps)
         self.limited: set[int] = set()  # tangent indices a bound stopped
+        self._H: np.ndarray | None = None  # the box problem's Hessian, made on first need
+        self._lb = np.full(nv, -np.inf)
+        self._ub = np.full(nv, np.inf)
 
     def __call__(self, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         dq = self.minimum_norm(r)
@@ -606,25 +609,35 @@ class _BoundedStep:
         x = dq[bounded]
         if not np.any((x < lo - _BOUND_SLACK) | (x > hi + _BOUND_SLACK)):
             return dq
-        lb, ub = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
-        lb[bounded], ub[bounded] = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+        lb, ub = self._lb, self._ub
+        lb[bounded] = np.minimum(lo, 0.0)
+        ub[bounded] = np.maximum(hi, 0.0)
         J = self.J
-        H = J.T @ J
-        H.flat[:: self.nv + 1] += self.mu
-        dq = _box_backend().solve(QP(H, J.T @ r, lb=lb, ub=ub))
-        x = np.clip(dq[bounded], lb[bounded], ub[bounded])  # the backend's rounding
+        if self._H is None:
+            self._H = J.T @ J
+            self._H.flat[:: self.nv + 1] += self.mu
+        dq = _box_qp(self._H, J.T @ r, lb, ub)
+        x = np.clip(dq[bounded], lb[bounded], ub[bounded])  # the solver's rounding
         dq[bounded] = x
         at = (x <= lb[bounded] + _AT_BOUND) | (x >= ub[bounded] - _AT_BOUND)
-        self.limited.update(int(i) for i in bounded[at])
+        self.limited.update(bounded[at].tolist())
         return dq
 
 
-def _box_backend() -> Any:
-    """The exact dense QP for the bounded correction: the kernel's, else the default backend."""
-    global _BACKEND
-    if _BACKEND is None:
-        _BACKEND = get_backend(kernel.NAME if kernel.available() else None)
-    return _BACKEND
+_NONE = np.zeros(0)
 
 
-_BACKEND: Any = None
+def _box_qp(H: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """``argmin ½ xᵀHx + gᵀx`` over ``lb ≤ x ≤ ub`` (H positive definite), exactly.
+
+    The kernel's dense QP called directly (the backend interface's checks cost
+    ten times its solve at this size, and its answer is checked here by the
+    clip and by the residual the caller measures); the default backend
+    without a built kernel.
+    """
+    if kernel.available():
+        empty = np.zeros((0, H.shape[0]))
+        status, _, x, *_ = kernel.module().solve_qp(H, g, empty, _NONE, empty, _NONE, _NONE, lb, ub)
+        if status == 0:
+            return np.asarray(x)
+    return cast(np.ndarray, get_backend(None).solve(QP(H, g, lb=lb, ub=ub)))
