@@ -28,7 +28,7 @@ HAND = "gripper_left_base_link"
 HELD = 1e-6
 
 
-def _talos_hand_jump(talos, gain, reach, project, com_hard=False, limits=None):
+def _talos_hand_jump(talos, gain, reach, project, com_hard=False, limits=None, **options):
     """Talos, soles hard (and the CoM, with ``com_hard``), the hand sent ``reach`` m ahead."""
     cfg = tq.Configuration(talos)
     soles = [tq.FrameTask(f, name=f) for f in SOLES]
@@ -48,6 +48,7 @@ def _talos_hand_jump(talos, gain, reach, project, com_hard=False, limits=None):
         constraints=[*soles, com] if com_hard else soles,
         limits=[tq.ConfigurationLimit(), tq.VelocityLimit()] if limits is None else limits,
         project_constraints=project,
+        **options,
     )
     return cfg, solver, soles, com
 
@@ -79,6 +80,19 @@ def test_soles_held_after_big_hand_steps(talos, gain, reach):
     assert drifts[False][0, 0] > 2e-5, drifts[False][0]
     # With it, every step ends within a micrometre and a microradian of the start.
     assert np.all(drifts[True] <= HELD), drifts[True].max(axis=0)
+
+
+@pytest.mark.parametrize(
+    ("method", "backend"), [("weighted", None), ("lexicographic", "daqp"), ("weighted", "daqp")]
+)
+def test_every_formulation_is_projected(talos, method, backend):
+    """The projection sits after any formulation's solve: the Python ones and the weighted QP."""
+    cfg, solver, _, _ = _talos_hand_jump(talos, 1.0, 0.2, True, method=method, solver=backend)
+    start = [cfg.get_transform_frame_to_world(f) for f in SOLES]
+    for _ in range(3):
+        cfg.integrate_inplace(solver.solve(cfg, DT), DT)
+        assert max(_drift(cfg, start)) <= HELD
+    assert solver.last_result.projection is not None
 
 
 def test_report_matches_forward_kinematics(talos):

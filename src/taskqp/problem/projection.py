@@ -9,12 +9,15 @@ step squared (about 0.1 mm on Talos for a 10 cm hand target at gain 0.3).
 :class:`ConstraintProjector` closes that gap after the solve. It integrates the
 velocity to the configuration it reaches, ``q₁ = q ⊕ v Δt``, evaluates the hard
 frame and CoM constraints there, and while their residual exceeds the tolerance
-takes Gauss–Newton steps on their own rows, ``δq = −J⁺ r`` (the truncated-SVD
-pseudoinverse of :mod:`taskqp.linalg`, the minimum-norm correction), within the
-velocity box the solve kept: a correction that would cross a bound is solved
-again with the joints that reach their bounds held there (``limited`` names
-them). The corrected velocity ``(q₁' ⊖ q) / Δt`` is what the solver returns, so
-integrating it lands on the constraints, whoever integrates.
+takes Gauss–Newton steps on their own rows: the minimum-norm correction
+``δq = −J⁺ r`` (:class:`MinimumNorm`: the truncated-SVD pseudoinverse of
+:mod:`taskqp.linalg`, by a Cholesky factor where that provably is the same),
+within the velocity box the solve kept. A correction that would cross the box
+is replaced by the box's least squares (an exact QP), and ``limited`` names the
+joints that stopped it. The corrected velocity ``(q₁' ⊖ q) / Δt`` is what the
+solver returns, so integrating it lands on the constraints, whoever
+integrates: the library's scenario runner, a user's loop, a robot's velocity
+controller holding ``v`` for ``Δt``.
 """
 
 from __future__ import annotations
@@ -214,8 +217,8 @@ class _Constraints:
         self._triples = self._triples and self.m == 3 * len(cuts)
         self.target = np.zeros(self.m)
         self.has_target = False
-        #: Every row a plain frame task's: the residual can be read from forward
-        #: kinematics and the frames' placements alone (no joint Jacobians).
+        #: Every row a plain frame task's: evaluated by :meth:`frame_residuals` on a bare
+        #: ``pin.Data`` (no Configuration update, no other frame's placement).
         self.frames_only = not self.others and self.batch is not None
         self._frame_ids = [cfg.frame_id(cast(FrameTask, t).frame) for t, _ in framed]
 
@@ -305,7 +308,7 @@ class ConstraintProjector:
         self.report: ProjectionReport | None = None
         self._scratch: Configuration | None = None
         self._rows: _Constraints | None = None
-        self._key: tuple[int, ...] = ()
+        self._key: tuple[Any, ...] = ()
         self._names: list[str] | None = None  # per tangent index, for ``limited``
 
     # ------------------------------------------------------------ set-up
@@ -320,7 +323,8 @@ class ConstraintProjector:
         self, blocks: list[tuple[BaseTask, np.ndarray, int]], cfg: Configuration
     ) -> _Constraints | None:
         """The projected rows of the layout's hard equality blocks (kept per layout)."""
-        key = (id(cfg.model), *(id(kept) for _, kept, _ in blocks))
+        # By content: a recompiled layout's arrays may reuse a freed array's id.
+        key = (id(cfg.model), *((id(t), kept.tobytes(), i) for t, kept, i in blocks))
         if key != self._key:
             picked = [(cast(Task, t), kept, i) for t, kept, i in blocks if projectable(t)]
             rows = _Constraints(picked, cfg)
