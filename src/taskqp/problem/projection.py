@@ -215,6 +215,7 @@ class _Constraints:
         self._cuts = np.array(cuts, dtype=np.intp)
         self._triples = bool(cuts) and np.array_equal(self._cuts, 3 * np.arange(len(cuts)))
         self._triples = self._triples and self.m == 3 * len(cuts)
+        self._thirds = range(0, self.m, 3)
         self.target = np.zeros(self.m)
         self.has_target = False
         #: Every row a plain frame task's: evaluated by :meth:`frame_residuals` on a bare
@@ -274,8 +275,8 @@ class _Constraints:
             r -= self.target
         # One reduction for every task's two sums of squares (position, orientation).
         if self._triples:  # every run three rows long (whole frame and CoM tasks)
-            t = r.reshape(-1, 3)
-            sums = np.einsum("ij,ij->i", t, t).tolist()
+            x = r.tolist()  # a dozen numbers: plain floats beat numpy's per-call cost
+            sums = [x[i] * x[i] + x[i + 1] * x[i + 1] + x[i + 2] * x[i + 2] for i in self._thirds]
         else:
             sums = np.add.reduceat(r * r, self._cuts).tolist() if self._cuts.size else []
         pos = max([sums[i] for i in self._pos_sums], default=0.0)
@@ -550,10 +551,11 @@ class MinimumNorm:
     pseudoinverse (:func:`~taskqp.linalg.truncated_pinv`) inverts them all and
     equals ``Jᵀ (J Jᵀ)⁻¹``: a Cholesky factor of the small ``J Jᵀ`` (m x m)
     instead of an SVD, several times cheaper for Talos' two soles (12 x 38).
-    That is known without the SVD: ``λ_min(J Jᵀ) ≥ 1/‖(J Jᵀ)⁻¹‖_F``, and the
-    bound above ``eps²`` proves it. Below it, for a wide ``J`` or an
-    ill-conditioned ``J Jᵀ`` (condition above 1e8, where squaring ``J`` would
-    cost digits), the truncated SVD itself.
+    That is known without the SVD: ``λ_min(J Jᵀ) > eps²`` exactly when
+    ``J Jᵀ − eps² I`` has a Cholesky factor. The same test at ``trace/1e8``
+    keeps the Gram route to condition numbers below 1e8 (where squaring ``J``
+    costs no digits that matter). Otherwise, or for a tall ``J``, the
+    truncated SVD itself.
     """
 
     def __init__(self, J: np.ndarray, eps: float = DEFAULT_EPS) -> None:
@@ -564,15 +566,14 @@ class MinimumNorm:
         if 0 < m <= n:
             lp = lapack()
             G = J @ J.T
-            c, info = lp.dpotrf(G)  # upper factor; the lower triangle comes back zero
-            if info == 0:
-                inv, info = lp.dpotri(c)  # the inverse's upper triangle
-                flat, diag = inv.ravel(), inv.diagonal()
-                fro2 = 2.0 * float(flat @ flat) - float(diag @ diag)
-                if info == 0 and 0.0 < fro2 < np.inf:
-                    bound = 1.0 / np.sqrt(fro2)  # ≤ λ_min(J Jᵀ)
-                    if bound > eps * eps and bound * _GRAM_CONDITION > float(G.trace()):
-                        self.factor = c
+            # λ_min(G) above the threshold iff G − threshold·I has a Cholesky factor.
+            threshold = max(eps * eps, float(G.trace()) / _GRAM_CONDITION)
+            shifted = G.copy()
+            shifted.flat[:: m + 1] -= threshold
+            if lp.dpotrf(shifted, overwrite_a=1)[1] == 0:
+                c, info = lp.dpotrf(G)
+                if info == 0:
+                    self.factor = c
         if self.factor is None:
             self.pinv = truncated_pinv(J, eps)
 
@@ -602,8 +603,8 @@ class _BoundedStep:
         self.minimum_norm = MinimumNorm(J, eps)
         self.limited: set[int] = set()  # tangent indices a bound stopped
         self._H: np.ndarray | None = None  # the box problem's Hessian, made on first need
-        self._lb = np.full(nv, -np.inf)
-        self._ub = np.full(nv, np.inf)
+        self._lb: np.ndarray | None = None
+        self._ub: np.ndarray | None = None
 
     def __call__(self, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         dq = self.minimum_norm(r)
@@ -613,6 +614,8 @@ class _BoundedStep:
         x = dq[bounded]
         if not np.any((x < lo - _BOUND_SLACK) | (x > hi + _BOUND_SLACK)):
             return dq
+        if self._lb is None or self._ub is None:
+            self._lb, self._ub = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
         lb, ub = self._lb, self._ub
         lb[bounded] = np.minimum(lo, 0.0)
         ub[bounded] = np.maximum(hi, 0.0)
