@@ -287,20 +287,27 @@ class Solver:
                 f"method {self.method!r} produced a non-finite velocity; this is a bug, "
                 "please report it with the stack and configuration"
             )
-        if self._projector is not None and self.layout is not None:
-            layout = self.layout
-            blocks = layout.hard_equality_blocks()
-            # Only a softening solve may leave its hard rows unmet: check them then.
-            softens = self.options.get("on_infeasible") == "soften"
-            held = (layout.E, layout.d) if softens else None
-            v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub, held)
-            if self.last_result is not None:
-                self.last_result.projection = self._projector.report
+        if self._projector is not None:
+            v = self._project_step(cfg, v, dt)
         self.last_velocity = v
         for limit in self.limits:
             limit.set_previous_velocity(v)
         if self._check_range:
             self._report_range(cfg)
+        return v
+
+    def _project_step(self, cfg: AnyConfiguration, v: np.ndarray, dt: float) -> np.ndarray:
+        """``v`` corrected so that its step lands on the hard constraints (problem/projection)."""
+        layout = self.layout
+        if layout is None:
+            return v
+        # Only a softening solve may leave its hard rows unmet: check them then.
+        softens = self.options.get("on_infeasible") == "soften"
+        held = (layout.E, layout.d) if softens else None
+        blocks = layout.hard_equality_blocks()
+        v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub, held)
+        if self.last_result is not None:
+            self.last_result.projection = self._projector.report
         return v
 
     def project(self, configuration: Configuration) -> ProjectionReport | None:
@@ -309,8 +316,8 @@ class Solver:
         For a configuration that did not come from integrating this solver's
         velocity (a measured state, another integrator): Gauss–Newton on the
         constraints' rows until each is within the tolerance of its target
-        (``e = 0``; up to 10 corrections), never past the ``ConfigurationLimit`` position limits
-        (a joint already outside stays where it is on that side). Returns the
+        (``e = 0``; up to 10 corrections), never past the ``ConfigurationLimit``
+        position limits (a joint already outside stays where it is on that side). Returns the
         report (also in ``last_result.projection`` after a solve), or None when
         no constraint is a frame or CoM task.
         """
