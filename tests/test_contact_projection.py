@@ -349,3 +349,24 @@ def test_self_collision_scenario_check():
         else:
             assert worst > 1e-4
     assert all(verdicts[True]) and not all(verdicts[False])
+
+
+def test_frame_batch_and_task_methods_agree(talos, monkeypatch):
+    """The kernel's frame batch and the tasks' own methods (the path of CoM, relative-frame
+    tasks, and of every task without a built kernel) give the same correction."""
+    import taskqp.problem.projection as projection
+
+    runs = {}
+    for batched in (True, False):
+        if not batched:
+            monkeypatch.setattr(projection, "batchable", lambda task, cfg: False)
+        cfg, solver, _, _ = _talos_hand_jump(talos, 1.0, 0.1, True)
+        v = solver.solve(cfg, DT)
+        assert solver._projector._rows.frames_only is batched
+        runs[batched] = (v, solver.last_result.projection)
+    (v_batch, batch), (v_tasks, tasks) = runs[True], runs[False]
+    assert batch.iterations >= 1 and batch.iterations == tasks.iterations
+    assert batch.initial_position_residual == pytest.approx(
+        tasks.initial_position_residual, rel=1e-9
+    )
+    np.testing.assert_allclose(v_batch, v_tasks, rtol=0, atol=1e-9)
