@@ -457,18 +457,16 @@ class ConstraintProjector:
             tasks=[task.name for task in rows.tasks],
         )
         lower, upper, v, dt = box
-        bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
-        lo_b, hi_b = lower[bounded], upper[bounded]
-        if v is not None:
-            lo_b, hi_b = (lo_b - v[bounded]) * dt, (hi_b - v[bounded]) * dt
-        moved = np.zeros(bounded.size)  # the correction so far on the bounded entries
+        # Bounds on the whole displacement (nv; ±inf where free, which compares as free).
+        lo, hi = (lower, upper) if v is None else ((lower - v) * dt, (upper - v) * dt)
+        moved = np.zeros(cfg.nv)  # the correction so far
         step: _BoundedStep | None = None
         budget = self.settings.max_iterations if max_iterations is None else max_iterations
         limited: set[int] = set()  # tangent indices a bound stopped, over every correction
         while max(pos, rot) > tol and report.iterations < budget:
             if step is None:  # the Jacobian at q (the last evaluation's); later ones reuse it
-                step = _BoundedStep(rows.jacobian(scratch), bounded, cfg.nv, self.eps)
-            dq = step(r, lo_b - moved, hi_b - moved)
+                step = _BoundedStep(rows.jacobian(scratch), self.eps)
+            dq = step(r, lo - moved, hi - moved)
             # Halve a step that the curvature makes worse than staying (never seen on
             # Talos below 20 cm hand jumps, but a Gauss-Newton step may overshoot).
             for _ in range(_HALVINGS + 1):
@@ -482,7 +480,7 @@ class ConstraintProjector:
             limited |= step.limited
             if max(pos_new, rot_new) > _REUSE_RATE * max(pos, rot):
                 step = None  # the reused Jacobian converges too slowly: a new one next
-            moved += dq[bounded]
+            moved += dq
             q, r, pos, rot = trial, r_new, pos_new, rot_new
             report.iterations += 1
         report.position_residual, report.orientation_residual = pos, rot
@@ -585,7 +583,7 @@ class MinimumNorm:
 
 
 class _BoundedStep:
-    """``δq`` with ``J δq ≈ −r`` inside ``lo ≤ δq[bounded] ≤ hi``, for one ``J`` (one step).
+    """``δq`` with ``J δq ≈ −r`` inside ``lo ≤ δq ≤ hi``, for one ``J`` (one step).
 
     The minimum-norm answer ``−J⁺ r`` (truncated SVD, computed once per step:
     the later iterations of a step reuse the first one's Jacobian, a chord
@@ -595,39 +593,27 @@ class _BoundedStep:
     linearised residual than not moving (``δq = 0`` is feasible).
     """
 
-    def __init__(self, J: np.ndarray, bounded: np.ndarray, nv: int, eps: float) -> None:
+    def __init__(self, J: np.ndarray, eps: float) -> None:
         self.J = J
-        self.bounded = bounded
-        self.nv = nv
         self.mu = max(eps * eps, 1e-12)
         self.minimum_norm = MinimumNorm(J, eps)
         self.limited: set[int] = set()  # tangent indices a bound stopped
         self._H: np.ndarray | None = None  # the box problem's Hessian, made on first need
-        self._lb: np.ndarray | None = None
-        self._ub: np.ndarray | None = None
 
     def __call__(self, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The correction for residual ``r`` within ``lo ≤ δq ≤ hi`` (nv; ±inf where free)."""
         dq = self.minimum_norm(r)
-        bounded = self.bounded
-        if not bounded.size:
+        # Whole vectors, no index: an infinite side never binds.
+        if not (np.any(dq < lo - _BOUND_SLACK) or np.any(dq > hi + _BOUND_SLACK)):
             return dq
-        x = dq[bounded]
-        if not np.any((x < lo - _BOUND_SLACK) | (x > hi + _BOUND_SLACK)):
-            return dq
-        if self._lb is None or self._ub is None:
-            self._lb, self._ub = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
-        lb, ub = self._lb, self._ub
-        lb[bounded] = np.minimum(lo, 0.0)
-        ub[bounded] = np.maximum(hi, 0.0)
+        lb, ub = np.minimum(lo, 0.0), np.maximum(hi, 0.0)  # 0 stays feasible
         J = self.J
         if self._H is None:
             self._H = J.T @ J
-            self._H.flat[:: self.nv + 1] += self.mu
-        dq = _box_qp(self._H, J.T @ r, lb, ub)
-        x = np.clip(dq[bounded], lb[bounded], ub[bounded])  # the solver's rounding
-        dq[bounded] = x
-        at = (x <= lb[bounded] + _AT_BOUND) | (x >= ub[bounded] - _AT_BOUND)
-        self.limited.update(bounded[at].tolist())
+            self._H.flat[:: J.shape[1] + 1] += self.mu
+        dq = np.clip(_box_qp(self._H, J.T @ r, lb, ub), lb, ub)  # the solver's rounding
+        at = ((dq <= lb + _AT_BOUND) & np.isfinite(lb)) | ((dq >= ub - _AT_BOUND) & np.isfinite(ub))
+        self.limited.update(np.flatnonzero(at).tolist())
         return dq
 
 
