@@ -138,4 +138,23 @@ class FrameBatch:
             self.feedforward[i] = 0.0 if ff is None else ff
             placements[i] = oMf[self.frame_ids[i]].homogeneous
             scale[i] = -task.gain / dt
-        self._rows.fill(data.J if self._columns is None else data.J[:, self._columns])
+        self._rows.fill(self._jacobians(data))
+
+    def _jacobians(self, data: Any) -> Any:
+        """``data.J``, on a mimic model only its columns that are velocity entries."""
+        return data.J if self._columns is None else data.J[:, self._columns]
+
+    def fill_errors(self, data: Any) -> None:
+        """``A = J`` and ``b = −e`` (gain 1, no feed-forward) from a ``pin.Data``.
+
+        The rows of the errors themselves, for the position-level projection
+        (:mod:`taskqp.problem.projection`): ``data.J`` and the tasks' frame
+        placements already computed.
+        """
+        oMf = data.oMf
+        for i, task in enumerate(self.tasks):
+            self.targets[i] = task.target_or_raise().homogeneous
+            self.placements[i] = oMf[self.frame_ids[i]].homogeneous
+        self.scale.fill(-1.0)
+        self.feedforward.fill(0.0)
+        self._rows.fill(self._jacobians(data))
