@@ -58,7 +58,14 @@ def _limits() -> list:
 
 
 def _assert_is_closed_form(stack, cfg, limits, constraints=()) -> None:
-    solver = tq.Solver(stack, method="sns", limits=limits, constraints=list(constraints))
+    # The closed form is a velocity-level law: compare before the position-level correction.
+    solver = tq.Solver(
+        stack,
+        method="sns",
+        limits=limits,
+        constraints=list(constraints),
+        project_constraints=False,
+    )
     v = solver.solve(cfg, DT)
     res = solver.last_result
     assert all(r.scale == 1.0 and not r.saturated for r in res.levels), res.levels

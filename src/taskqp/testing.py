@@ -419,12 +419,27 @@ def sns_check(
     stack = as_stack(stack)
     cfg = as_configuration(configuration)
     limits, constraints = as_list(limits), as_list(constraints)
+    # project_constraints=False: SNS, the QP and the closed form are compared as
+    # velocity-level laws (the position-level correction would move all three).
     sns = Solver(
-        stack, method="sns", limits=limits, constraints=constraints, eps=eps, optimal=optimal
+        stack,
+        method="sns",
+        limits=limits,
+        constraints=constraints,
+        eps=eps,
+        optimal=optimal,
+        project_constraints=False,
     )
     v = sns.solve(cfg, dt)
     res = sns.last_result
-    qp = Solver(stack, solver=solver, limits=limits, constraints=constraints, eps=eps)
+    qp = Solver(
+        stack,
+        solver=solver,
+        limits=limits,
+        constraints=constraints,
+        eps=eps,
+        project_constraints=False,
+    )
     qp_v = qp.solve(cfg, dt)
     layout = sns.layout
     # The same rows for both answers: each level's weighted rows (the hard level first).
