@@ -179,11 +179,8 @@ _UNSOLVED = 2.0
 
 
 def _hard_rows_hold(layout: ProblemLayout, v: np.ndarray) -> bool:
-    """The hard rows hold at ``v`` within HARD_TOLERANCE per unit row norm.
-
-    Per unit row norm, so that a row written 1e9 times larger is not broken by its
-    rounding, nor one written 1e-9 times smaller held by any velocity (as
-    :meth:`LexicographicQP._hard_held`).
+    """The hard rows hold at ``v`` within HARD_TOLERANCE, as
+    :meth:`LexicographicQP._hard_held` measures them (:func:`unit_violation`).
     """
     if layout.E.shape[0] and unit_violation(layout.E, layout.d, layout.d, v) > HARD_TOLERANCE:
         return False

@@ -221,10 +221,12 @@ class LexicographicQP:
         return report is None or self._hard_held(hard, state.v)
 
     def _hard_held(self, hard: HardSet, v: np.ndarray) -> bool:
-        """The hard rows hold at ``v`` within :meth:`_hard_tolerance` per unit row norm.
+        """The hard rows hold at ``v`` within :meth:`_hard_tolerance`.
 
         Per unit row norm, so that a row written 1e9 times larger is not broken by its
-        rounding, nor one written 1e-9 times smaller held by any velocity.
+        rounding; a row of norm below 1 in its own units, so that a collision row of a
+        pair the joints barely move is not broken by 1e-9 m/s
+        (:func:`~taskqp.problem.hard.unit_violation`).
         """
         held = self._hard_tolerance()
         if hard.E.shape[0] and unit_violation(hard.E, hard.d, hard.d, v) > held:

@@ -176,11 +176,19 @@ def unit_rows(
 
 
 def unit_violation(A: np.ndarray, lower: np.ndarray, upper: np.ndarray, v: np.ndarray) -> float:
-    """Largest violation of ``lower ≤ A v ≤ upper`` per unit row norm (0 if it holds)."""
+    """Largest violation of ``lower ≤ A v ≤ upper`` per unit row norm (0 if it holds).
+
+    A row of norm below 1 is measured in its own units instead: a collision row of
+    norm 0.02 (a pair the joints barely move) that a step misses by 3e-9 m/s is held
+    for any robot, though per unit norm that is 1.5e-7. The solvers themselves
+    equilibrate every hard row (:func:`unit_rows`), so a row written far smaller
+    than 1 is still solved as a unit row; this measure only judges the answer.
+    """
     if not A.shape[0]:
         return 0.0
-    An, lo, hi, _ = unit_rows(A, lower, upper)
-    return row_violation(An @ v, lo, hi)
+    norms = np.sqrt(np.einsum("ij,ij->i", A, A))
+    norms = np.where(np.isfinite(norms), np.maximum(norms, 1.0), 1.0)
+    return row_violation((A @ v) / norms, lower / norms, upper / norms)
 
 
 def clip_to_box(v: np.ndarray, lb: np.ndarray, ub: np.ndarray, tol: float) -> None:
