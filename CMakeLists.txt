@@ -106,18 +106,26 @@ set_target_properties(taskqp_geometry PROPERTIES
 taskqp_compile_like_kernel(taskqp_geometry)
 target_compile_definitions(taskqp_geometry PRIVATE EIGEN_MPL2_ONLY)
 
-nanobind_add_module(
-  _kernel NB_STATIC
-  cpp/kernel/bindings.cpp
+# The cascade, the weighted QP and the frame rows serve the kernel and the one-call
+# step (taskqp._step, below): compiled once, linked into both.
+add_library(taskqp_solvers OBJECT
   cpp/kernel/qp.cpp
   cpp/kernel/level_split.cpp
   cpp/kernel/cascade.cpp
   cpp/kernel/weighted.cpp
   cpp/rows/se3.cpp
   cpp/rows/frame_rows.cpp)
+set_target_properties(taskqp_solvers PROPERTIES
+  POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+taskqp_compile_like_kernel(taskqp_solvers)
+target_compile_definitions(taskqp_solvers PRIVATE EIGEN_MPL2_ONLY)
+
+nanobind_add_module(
+  _kernel NB_STATIC
+  cpp/kernel/bindings.cpp)
 taskqp_compile_like_kernel(_kernel)
 target_compile_definitions(_kernel PRIVATE EIGEN_MPL2_ONLY)
-target_link_libraries(_kernel PRIVATE taskqp_geometry)
+target_link_libraries(_kernel PRIVATE taskqp_geometry taskqp_solvers)
 install(TARGETS _kernel LIBRARY DESTINATION taskqp)
 
 # The compiled collision scene (cpp/collision/): a module of its own, linked to
@@ -150,4 +158,55 @@ if(coal_FOUND)
   install(TARGETS _collision LIBRARY DESTINATION taskqp)
 else()
   message(STATUS "taskqp: no coal C++ library in the target or build environment; the collision scene queries coal through pinocchio")
+endif()
+
+# The one-call step (cpp/step/): a module of its own, linked to Pinocchio's C++
+# library (the libpinocchio wheel), so that a Pinocchio which does not match the
+# runtime's pin disables only it (taskqp/kernel/step.py) and the kernel keeps
+# working. Built against the libpinocchio and Boost of the environment it is
+# installed into when that has them (the pin wheel brings them), else against the
+# build environment's (build_support/taskqp_backend.py then asks for libpinocchio).
+# Pinocchio's CMake package also asks for urdfdom's headers, which no runtime
+# environment has: the cmeel-urdfdom-headers build requirement brings them.
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/build_support/cmeel_prefix.py" pinocchio
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE _pinocchio_found COMMAND_ERROR_IS_FATAL ANY)
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/build_support/cmeel_prefix.py" urdfdom_headers
+  OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE _urdfdom_headers_found COMMAND_ERROR_IS_FATAL ANY)
+option(TASKQP_STEP "Build the one-call step (taskqp._step) when Pinocchio's C++ library is found" ON)
+if(TASKQP_STEP AND NOT _pinocchio_found STREQUAL "")
+  list(GET _pinocchio_found 0 TASKQP_PINOCCHIO_PREFIX)
+  list(GET _pinocchio_found 1 _pinocchio_from)
+  if(NOT _urdfdom_headers_found STREQUAL "")
+    list(GET _urdfdom_headers_found 0 _urdfdom_headers_prefix)
+    list(APPEND CMAKE_PREFIX_PATH "${_urdfdom_headers_prefix}")
+  endif()
+  list(PREPEND CMAKE_PREFIX_PATH "${TASKQP_PINOCCHIO_PREFIX}")
+  set(BOOST_ROOT "${TASKQP_PINOCCHIO_PREFIX}")
+  find_package(pinocchio CONFIG QUIET PATHS "${TASKQP_PINOCCHIO_PREFIX}" NO_DEFAULT_PATH)
+endif()
+if(pinocchio_FOUND)
+  message(STATUS "taskqp: one-call step against pinocchio ${pinocchio_VERSION} of the ${_pinocchio_from} environment (${TASKQP_PINOCCHIO_PREFIX})")
+  nanobind_add_module(
+    _step NB_STATIC
+    cpp/step/bindings.cpp
+    cpp/step/step.cpp
+    cpp/step/model_transfer.cpp
+    cpp/step/solvers.cpp)
+  # Not taskqp_compile_like_kernel's -march=native: these files share Pinocchio's
+  # fixed-size Eigen types (Model, Data) with libpinocchio, built for any x86-64, and
+  # wider vector instructions would change those types' alignment, hence their layout.
+  # The solvers they call are the kernel's (native) objects: dynamic Eigen types only.
+  target_include_directories(_step SYSTEM PRIVATE "${TASKQP_EIGEN_DIR}")
+  target_include_directories(_step PRIVATE cpp)
+  target_compile_definitions(_step PRIVATE EIGEN_NO_DEBUG)
+  target_compile_options(_step PRIVATE -O2)
+  # The solvers' factory (cpp/step/solvers.cpp) is compiled as the solvers are.
+  set_source_files_properties(cpp/step/solvers.cpp PROPERTIES COMPILE_OPTIONS "${TASKQP_CXX_FLAGS}")
+  target_link_libraries(_step PRIVATE taskqp_solvers pinocchio::pinocchio_default)
+  set_target_properties(_step PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
+  install(TARGETS _step LIBRARY DESTINATION taskqp)
+else()
+  message(STATUS "taskqp: no Pinocchio C++ library (libpinocchio) found; no one-call step, the kernel steps from Python")
 endif()

@@ -22,8 +22,13 @@ import sysconfig
 
 
 def _has(prefix: str, package: str) -> bool:
-    config = os.path.join(prefix, "lib", "cmake", package, f"{package}Config.cmake")
-    return os.path.isfile(config)
+    # Most cmeel wheels put a package's CMake files in lib/cmake/<package>; urdfdom's
+    # headers (cmeel-urdfdom-headers) put them in lib/<package>/cmake.
+    configs = (
+        os.path.join(prefix, "lib", "cmake", package, f"{package}Config.cmake"),
+        os.path.join(prefix, "lib", package, "cmake", f"{package}-config.cmake"),
+    )
+    return any(os.path.isfile(config) for config in configs)
 
 
 def target_prefix(package: str) -> str | None:

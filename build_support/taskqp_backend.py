@@ -8,6 +8,10 @@ Two things on top of scikit-build-core (``pyproject.toml`` names this module):
   its own: the compiled collision scene is built against the target's libcoal and
   Boost when they are there (cmeel_prefix.py), and the build environment then need
   not install libcoal and its ~350 MB of Boost.
+* The same for libpinocchio (Pinocchio's C++ library, for the one-call step
+  ``taskqp._step``): a build requirement only when the target has no pin. Its CMake
+  package also asks for urdfdom's headers, which a runtime environment lacks:
+  cmeel-urdfdom-headers (header only, small) is asked for unless the target has it.
 """
 
 from __future__ import annotations
@@ -26,12 +30,29 @@ ConfigSettings = dict[str, "str | list[str]"] | None
 #: What the build environment needs when the target environment has no coal.
 COAL_REQUIREMENT = "libcoal>=3.0"
 
+#: What the build environment needs when the target environment has no pin.
+PINOCCHIO_REQUIREMENT = "libpinocchio>=3.0"
+
+#: The headers pinocchio's CMake package asks for at configure time.
+URDFDOM_HEADERS_REQUIREMENT = "cmeel-urdfdom-headers>=1.0"
+
 #: Where pyproject.toml's build-dir ("build/{wheel_tag}") puts the build directories.
 BUILD_DIRS = "build"
 
 
 def _coal() -> list[str]:
     return [] if target_prefix("coal") is not None else [COAL_REQUIREMENT]
+
+
+def _pinocchio() -> list[str]:
+    out = [] if target_prefix("pinocchio") is not None else [PINOCCHIO_REQUIREMENT]
+    if target_prefix("urdfdom_headers") is None:
+        out.append(URDFDOM_HEADERS_REQUIREMENT)
+    return out
+
+
+def _extra() -> list[str]:
+    return [*_coal(), *_pinocchio()]
 
 
 def _adopt_kept_build_dirs() -> None:
@@ -41,13 +62,13 @@ def _adopt_kept_build_dirs() -> None:
 
 
 def get_requires_for_build_wheel(config_settings: ConfigSettings = None) -> list[str]:
-    """scikit-build-core's requirements, plus libcoal if the target has none."""
-    return [*_skbuild.get_requires_for_build_wheel(config_settings), *_coal()]
+    """scikit-build-core's requirements, plus libcoal / libpinocchio if the target lacks them."""
+    return [*_skbuild.get_requires_for_build_wheel(config_settings), *_extra()]
 
 
 def get_requires_for_build_editable(config_settings: ConfigSettings = None) -> list[str]:
-    """scikit-build-core's requirements, plus libcoal if the target has none."""
-    return [*_skbuild.get_requires_for_build_editable(config_settings), *_coal()]
+    """scikit-build-core's requirements, plus libcoal / libpinocchio if the target lacks them."""
+    return [*_skbuild.get_requires_for_build_editable(config_settings), *_extra()]
 
 
 def build_wheel(

@@ -22,7 +22,7 @@ SRC = ROOT / "src"
 BENCHMARKS = ROOT / "benchmarks"
 ARCHITECTURE = ROOT / "docs" / "architecture.rst"
 #: The compiled modules (no Python source; nothing to parse, they import nothing of ours).
-COMPILED = ("taskqp._kernel", "taskqp._collision")
+COMPILED = ("taskqp._kernel", "taskqp._collision", "taskqp._step")
 
 
 @dataclass(frozen=True)

@@ -89,6 +89,39 @@ def test_the_script_names_this_environments_coal() -> None:
     assert out == f"{prefix};target"
 
 
+def test_urdfdom_headers_are_found_where_their_wheel_puts_their_cmake_files(helper) -> None:
+    """cmeel-urdfdom-headers: lib/urdfdom_headers/cmake, not lib/cmake/urdfdom_headers."""
+    module, target, build = helper
+    _site(target)
+    config = build / "cmeel.prefix" / "lib" / "urdfdom_headers" / "cmake"
+    config.mkdir(parents=True)
+    (config / "urdfdom_headers-config.cmake").write_text("# stand-in\n")
+    assert module.target_prefix("urdfdom_headers") is None
+    assert module.build_prefix("urdfdom_headers") == str(build / "cmeel.prefix")
+
+
+@pytest.mark.parametrize("target_has", [(), ("coal", "pinocchio"), ("coal",)])
+def test_the_backend_asks_for_the_cmeel_libraries_the_target_lacks(
+    target_has: tuple[str, ...], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The backend wraps scikit-build-core, which only the build environment has: a
+    # stand-in serves, as only the backend's own choice of requirements is tested.
+    skbuild = ModuleType("scikit_build_core")
+    skbuild.__file__ = str(tmp_path / "scikit_build_core" / "__init__.py")
+    skbuild.build = ModuleType("scikit_build_core.build")  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "scikit_build_core", skbuild)
+    monkeypatch.setitem(sys.modules, "scikit_build_core.build", skbuild.build)  # type: ignore[attr-defined]
+    target = _site(tmp_path / "target", *target_has)
+    monkeypatch.syspath_prepend(str(SUPPORT))
+    backend = _load(SUPPORT / "taskqp_backend.py")
+    helper = sys.modules["cmeel_prefix"]
+    monkeypatch.setattr(helper.sysconfig, "get_path", lambda key: str(target))
+    wanted = backend._extra()
+    assert (backend.COAL_REQUIREMENT in wanted) == ("coal" not in target_has)
+    assert (backend.PINOCCHIO_REQUIREMENT in wanted) == ("pinocchio" not in target_has)
+    assert backend.URDFDOM_HEADERS_REQUIREMENT in wanted  # no runtime environment has them
+
+
 def _build_dir(root: Path, name: str, source: Path, skbuild_path: str) -> Path:
     """A build directory as scikit-build-core leaves it: cache, objects, its record."""
     build = root / name

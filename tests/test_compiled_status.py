@@ -15,10 +15,12 @@ import pytest
 from taskqp import kernel
 from taskqp.cli import EXIT_CHECK_FAILED, main
 from taskqp.kernel import collision as collision_kernel
+from taskqp.kernel import step as step_kernel
 from taskqp.kernel.status import compiled_paths, versions
 
 KERNEL_WHY = "not built (libboost_serialization.so.1.90.0: cannot open shared object file)"
 SCENE_WHY = "built against coal 0.0.1, but coal 3.0.3 is installed; reinstall taskqp to rebuild it"
+STEP_WHY = step_kernel.mismatch("0.0.1", pinocchio.__version__)
 
 
 def _flat(text: str) -> str:
@@ -42,6 +44,8 @@ def neither_compiled(monkeypatch):
     monkeypatch.setattr(kernel, "REASON", KERNEL_WHY)
     monkeypatch.setattr(collision_kernel, "_extension", None)
     monkeypatch.setattr(collision_kernel, "REASON", SCENE_WHY)
+    monkeypatch.setattr(step_kernel, "_extension", None)
+    monkeypatch.setattr(step_kernel, "REASON", STEP_WHY)
 
 
 def test_available_and_reason_agree_with_importing_the_modules():
@@ -70,6 +74,7 @@ def test_solvers_says_each_compiled_path_is_in_use_or_why_not(capsys):
     out = _flat(capsys.readouterr().out)
     for module, ok, why in (
         ("taskqp._kernel", kernel.available(), kernel.reason()),
+        ("taskqp._step", step_kernel.available(), step_kernel.reason()),
         ("taskqp._collision", collision_kernel.available(), collision_kernel.reason()),
     ):
         expected = "in use" if ok else f"not in use: {_flat(why)}"
@@ -90,6 +95,7 @@ def test_solvers_prints_the_reasons_when_the_compiled_paths_are_not_in_use(
     out = _flat(capsys.readouterr().out)
     assert f"step (taskqp._kernel): not in use: {KERNEL_WHY}" in out
     assert f"collision scene (taskqp._collision): not in use: {SCENE_WHY}" in out
+    assert f"one-call step (taskqp._step): not in use: {_flat(STEP_WHY)}" in out
     assert f"coal {coal.__version__}" in out
 
 

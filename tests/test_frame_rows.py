@@ -14,6 +14,7 @@ from _reference import level_equality_rows
 
 import taskqp as tq
 from taskqp import kernel
+from taskqp.kernel import step as step_kernel
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="the kernel is not built here")
 
@@ -78,9 +79,16 @@ def test_jlog6_equals_pinocchio_away_from_its_small_angle_switch(rng):
         np.testing.assert_allclose(J, Jp, atol=1e-9 * (1 + np.abs(Jp).max()))
 
 
+@pytest.mark.parametrize("one_call", [False, True])
 @pytest.mark.parametrize("robot_name", ["talos", "panda"])
-def test_batched_frame_rows_equal_frame_task_rows(robot_name, rng, request):
-    """The layout's frame blocks (kernel) against FrameTask's rows (Pinocchio's Jacobian)."""
+def test_batched_frame_rows_equal_frame_task_rows(robot_name, one_call, rng, request):
+    """The layout's frame blocks (kernel) against FrameTask's rows (Pinocchio's Jacobian).
+
+    ``one_call``: the rows written by the one-call step from its own kinematics, else
+    by the kernel's frame batch from pin's (Python) kinematics.
+    """
+    if one_call and not step_kernel.available():
+        pytest.skip(f"the one-call step is not in use: {step_kernel.reason()}")
     robot = request.getfixturevalue(robot_name)
     frames = (
         ["left_sole_link", "gripper_left_joint", "torso_2_link", "base_link"]
@@ -106,7 +114,7 @@ def test_batched_frame_rows_equal_frame_task_rows(robot_name, rng, request):
             task.set_feedforward(rng.standard_normal(6))
         tasks.append(task)
     stack = tq.Stack([tasks[:1], tasks[1:]])
-    solver = tq.Solver(stack, limits=[tq.VelocityLimit()])
+    solver = tq.Solver(stack, limits=[tq.VelocityLimit()], one_call=one_call)
     dt = 0.01
     for _ in range(5):
         q = pin.randomConfiguration(robot.model, -np.ones(robot.model.nq), np.ones(robot.model.nq))
@@ -114,7 +122,11 @@ def test_batched_frame_rows_equal_frame_task_rows(robot_name, rng, request):
         cfg.update(q)
         solver.solve(cfg, dt)
         layout = solver.layout
-        assert layout._frames is not None and len(layout._frames.tasks) == len(tasks)
+        if one_call:
+            plan = solver._impl.plan
+            assert plan is not None and len(plan.frames) == len(tasks) and not plan.mixed
+        else:
+            assert layout._frames is not None and len(layout._frames.tasks) == len(tasks)
         for k, level in enumerate(stack):
             A_ref, b_ref, _ = level_equality_rows(level, cfg, dt)
             A, b = layout.level(k).weighted
@@ -137,9 +149,10 @@ def test_a_target_changed_in_place_is_read(panda):
     assert np.abs(v).max() > 1e-3  # the edit moved the hand's target: the arm moves
 
 
+@pytest.mark.parametrize("one_call", [False, True])
 @pytest.mark.parametrize("robot_name", ["talos", "panda"])
 def test_batched_frame_rows_equal_pinocchio_rows_with_the_kernel_switched_off(
-    robot_name, rng, request, monkeypatch
+    robot_name, one_call, rng, request, monkeypatch
 ):
     """The kernel's frame blocks against FrameTask's rows with no compiled code at all.
 
@@ -149,6 +162,8 @@ def test_batched_frame_rows_equal_pinocchio_rows_with_the_kernel_switched_off(
     """
     from taskqp import kernel as kernel_status
 
+    if one_call and not step_kernel.available():
+        pytest.skip(f"the one-call step is not in use: {step_kernel.reason()}")
     robot = request.getfixturevalue(robot_name)
     frames = (
         ["left_sole_link", "torso_2_link", "base_link"]
@@ -166,7 +181,7 @@ def test_batched_frame_rows_equal_pinocchio_rows_with_the_kernel_switched_off(
         task.set_target(target)
         tasks.append(task)
     stack = tq.Stack([tasks])
-    solver = tq.Solver(stack)
+    solver = tq.Solver(stack, one_call=one_call)
     dt = 0.01
     batched = []
     qs = []
@@ -175,7 +190,11 @@ def test_batched_frame_rows_equal_pinocchio_rows_with_the_kernel_switched_off(
         q = np.clip(q, robot.model.lowerPositionLimit, robot.model.upperPositionLimit)
         cfg.update(q)
         solver.solve(cfg, dt)
-        assert solver.layout._frames is not None  # the rows did come from the kernel
+        if one_call:
+            plan = solver._impl.plan
+            assert plan is not None and len(plan.frames) == len(tasks) and not plan.mixed
+        else:
+            assert solver.layout._frames is not None  # the rows did come from the kernel
         batched.append(tuple(x.copy() for x in solver.layout.level(0).weighted))
         qs.append(q)
     monkeypatch.setattr(kernel_status, "_extension", None)

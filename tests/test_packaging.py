@@ -86,6 +86,18 @@ def test_constraints_pin_every_build_requirement_and_the_coal_it_runs_beside():
     assert pins["libcoal"] == pins["coal"]
 
 
+def test_constraints_pin_what_the_backend_adds_and_the_libpinocchio_of_pin():
+    """The one-call step's build requirements (asked for by build_support/taskqp_backend.py)."""
+    pins = _pins()
+    text = (ROOT / "build_support" / "taskqp_backend.py").read_text()
+    for name in ("libpinocchio", "cmeel-urdfdom-headers", "libcoal"):
+        (spec,) = re.findall(rf'"({re.escape(name)}[<>=!~][^"]*)"', text)
+        req = Requirement(spec)
+        assert name in pins, f"build requirement {name} is not pinned in {CONSTRAINTS.name}"
+        assert req.specifier.contains(pins[name]), f"{name}=={pins[name]} is outside {spec}"
+    assert pins["libpinocchio"] == pins["pin"]  # the step links the library pin loads
+
+
 def test_every_runtime_and_test_dependency_is_pinned():
     pins = _pins()
     wanted = [*PYPROJECT["project"]["dependencies"], *EXTRAS["test"], *EXTRAS["distributed"]]

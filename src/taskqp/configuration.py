@@ -1,8 +1,10 @@
 """A robot at one configuration, with its kinematics computed once per update.
 
 Every task of a stack reads the same :class:`Configuration`, so joint Jacobians
-and frame placements are computed once per control step. The centre of mass and
-its Jacobian are computed on first use after each update.
+and frame placements are computed once per control step, on first use after
+each update (:attr:`Configuration.data`): a step that runs in C++ on its own
+copy of the model (the one-call step) never pays for them here. The centre of
+mass and its Jacobian are computed on first use too.
 """
 
 from __future__ import annotations
@@ -98,7 +100,8 @@ class Configuration:
             )
         self.robot = robot
         self.model: pin.Model = robot.model
-        self.data: pin.Data = robot.model.createData()
+        self._data: pin.Data = robot.model.createData()
+        self._kinematics_valid = False
         self.nq = int(self.model.nq)
         self.nv = int(self.model.nv)
         self._com_valid = False
@@ -125,6 +128,19 @@ class Configuration:
     def has_model(self) -> bool:
         """True: this configuration carries a kinematic model."""
         return True
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's data at the current ``q``: joint Jacobians and frame placements.
+
+        Computed on first read after each :meth:`update` / :meth:`integrate_inplace`
+        (``pin.computeJointJacobians`` then ``pin.updateFramePlacements``).
+        """
+        if not self._kinematics_valid:
+            pin.computeJointJacobians(self.model, self._data, self._q)
+            pin.updateFramePlacements(self.model, self._data)
+            self._kinematics_valid = True
+        return self._data
 
     def _unit_norm_slices(self) -> list[tuple[str, int, int]]:
         """(joint name, start, length) of the q entries that must have unit norm."""
@@ -231,7 +247,7 @@ class Configuration:
         )
 
     def update(self, q: Any) -> None:
-        """Move to ``q`` and recompute joint Jacobians and frame placements once."""
+        """Move to ``q``; the kinematics are computed once, when first read (:attr:`data`)."""
         self._move_to(self.check_q(q))
 
     def _move_to(self, q: np.ndarray) -> None:
@@ -239,8 +255,7 @@ class Configuration:
         self._q = q
         # Tasks cache per-step quantities against this stamp, unique across configurations.
         self.version = next(_STAMPS)
-        pin.computeJointJacobians(self.model, self.data, self._q)
-        pin.updateFramePlacements(self.model, self.data)
+        self._kinematics_valid = False
         self._com_valid = False
 
     # ------------------------------------------------------------ integration
@@ -294,8 +309,9 @@ class Configuration:
     # ------------------------------------------------------------ com
     def _ensure_com(self) -> None:
         if not self._com_valid:
-            self._com_jacobian = pin.jacobianCenterOfMass(self.model, self.data, self._q, False)
-            self._com = self.data.com[0].copy()
+            # Its own forward pass at q: the placements of `data` need not be current.
+            self._com_jacobian = pin.jacobianCenterOfMass(self.model, self._data, self._q, False)
+            self._com = self._data.com[0].copy()
             self._com_valid = True
 
     def get_com_in_world(self) -> np.ndarray:

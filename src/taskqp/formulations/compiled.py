@@ -8,6 +8,12 @@ per-level report. The readable Python formulations
 (:mod:`~taskqp.formulations.lexicographic`, :mod:`~taskqp.formulations.weighted`)
 are the reference the tests hold the kernel to.
 
+With the one-call step (``taskqp._step``, :mod:`taskqp.kernel.step`) and a
+robot model, the layout's built-in blocks and its box are written in C++ too,
+from the step's own kinematics, and the whole step is one call
+(:mod:`taskqp.problem.step_plan`); a stack with custom tasks makes two, with
+Python filling its blocks in between.
+
 A step the kernel cannot finish (a level QP it could not solve, a velocity
 past a bound beyond its tolerance, hard constraints that cannot hold) is
 solved again by the Python reference on DAQP: its answer, or its error with
@@ -18,15 +24,17 @@ the conflicting constraints named, is what the caller gets, and
 from __future__ import annotations
 
 from functools import partial
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from .. import kernel
 from ..backends.registry import DEFAULT_BACKEND
-from ..configuration import AnyConfiguration
+from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import UnsupportedError
-from ..problem.layout import ProblemLayout, fill_layout
+from ..kernel import step as step_kernel
+from ..problem.layout import ProblemLayout, _LayoutChangedError, fill_layout
+from ..problem.step_plan import StepPlan
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
@@ -56,7 +64,7 @@ class _Compiled:
 
     method = ""
 
-    def __init__(self, spec: FormulationSpec) -> None:
+    def __init__(self, spec: FormulationSpec, one_call: bool = True) -> None:
         self.spec = spec
         self.backend = _KernelBackendInfo()
         self.layout: ProblemLayout | None = None
@@ -66,13 +74,80 @@ class _Compiled:
         self._v = np.zeros(0)
         #: Steps the Python reference had to solve (see the module docstring).
         self.fallback_steps = 0
+        #: The one-call step's plan of the current layout (None: the kernel from Python).
+        self.plan: StepPlan | None = None
+        #: False: the kernel is called from Python even when the one-call step is there.
+        self.one_call = bool(one_call)
+        self._one_call: bool | None = None  # decided at the first solve
 
-    def _fill(self, configuration: AnyConfiguration, dt: float) -> ProblemLayout:
+    def _steps_in_one_call(self, configuration: AnyConfiguration) -> bool:
+        if self._one_call is None:
+            self._one_call = self.one_call and step_kernel.available()
+            if not self.one_call:
+                return False
+            if not self._one_call and isinstance(configuration, Configuration):
+                step_kernel.warn_unavailable()
+        return self._one_call and isinstance(configuration, Configuration)
+
+    def _fill(self, configuration: AnyConfiguration, dt: float) -> tuple[ProblemLayout, Any]:
+        """The layout filled at ``configuration``; with the one-call step, also solved.
+
+        Returns the layout and the solve's outcome tuple when the step solved in the
+        same call (else None: the caller solves the bound buffers, :meth:`_solve`).
+        """
+        if self._steps_in_one_call(configuration):
+            return self._fill_in_one_call(cast(Configuration, configuration), dt)
         layout = self.layout = fill_layout(self.layout, self.spec, configuration, dt)
         if layout.generation != self._bound:
             self._v = np.zeros(layout.nv)
+            self.plan = None
             self._bind(layout)
             self._bound = layout.generation
+        return layout, None
+
+    def _fill_in_one_call(
+        self, configuration: Configuration, dt: float
+    ) -> tuple[ProblemLayout, Any]:
+        layout = self.layout
+        if layout is None or not layout.fits(configuration) or self.plan is None:
+            # Compiled (and filled) by Python, which learns the shapes; the step then
+            # writes its blocks again, so that every step's rows come from the same code.
+            layout = self.layout = fill_layout(layout, self.spec, configuration, dt, False)
+            self._rebind(layout, configuration)
+        plan = cast(StepPlan, self.plan)
+        try:
+            plan.sync(configuration, dt)
+        except _LayoutChangedError:
+            layout = ProblemLayout(
+                self.spec.stack, self.spec.constraints, self.spec.limits, configuration, dt, False
+            )
+            layout.fill(configuration, dt)
+            self.layout = layout
+            return self._rebind(layout, configuration), None
+        q = configuration._q
+        outcome = None
+        if plan.mixed:
+            finite = plan.step.prepare(q, dt)
+            if not finite:
+                layout.fill(configuration, dt)  # names the task (NonFiniteError)
+            elif layout.fill_unclaimed(configuration, dt):
+                return self._rebind(layout, configuration), None
+        else:
+            finite, outcome = plan.step.run(q, dt)
+            if not finite:
+                layout.fill(configuration, dt)  # names the task (NonFiniteError)
+                outcome = None
+        if finite and plan.owns_box:
+            layout.box = plan.box(layout.limits)
+        return layout, outcome
+
+    def _rebind(self, layout: ProblemLayout, configuration: Configuration) -> ProblemLayout:
+        """Bind the one-call step to a layout just compiled (and filled by Python)."""
+        self._v = np.zeros(layout.nv)
+        robot = step_kernel.robot_of(configuration.model)
+        self.plan = StepPlan(layout, configuration, step_kernel.module(), robot)
+        self._bind(layout)
+        self._bound = layout.generation
         return layout
 
     def _bind(self, layout: ProblemLayout) -> None:
@@ -99,7 +174,11 @@ class _Compiled:
 
 
 class CompiledLexicographic(_Compiled):
-    """``method="lexicographic"`` on the kernel (options as :class:`LexicographicQP`'s)."""
+    """``method="lexicographic"`` on the kernel (options as :class:`LexicographicQP`'s).
+
+    ``one_call=False`` calls the kernel from Python even where the one-call step
+    could run the whole step (the path of an install without ``taskqp._step``).
+    """
 
     method = "lexicographic"
 
@@ -111,8 +190,9 @@ class CompiledLexicographic(_Compiled):
         on_infeasible: str = "raise",
         feasibility_tolerance: float = 0.0,
         native_hierarchy: bool = False,
+        one_call: bool = True,
     ) -> None:
-        super().__init__(spec)
+        super().__init__(spec, one_call)
         if native_hierarchy:
             raise UnsupportedError(
                 "native_hierarchy=True is DAQP's own hierarchy: pass solver='daqp' with it"
@@ -127,6 +207,15 @@ class CompiledLexicographic(_Compiled):
         mu = 1e-10 if regularization is None else float(regularization)
         lam = float(spec.damping or 0.0)
         self.feas_tol = float(feasibility_tolerance)
+        #: (eps, λ², μ, feasibility tolerance, tolerance, fast path): the kernel's and the step's.
+        self._settings = (
+            float(spec.eps),
+            lam * lam,
+            mu,
+            self.feas_tol,
+            KERNEL_TOLERANCE,
+            bool(fast_path),
+        )
         self._cascade = kernel.module().Cascade(
             eps=float(spec.eps),
             lam2=lam * lam,
@@ -144,11 +233,18 @@ class CompiledLexicographic(_Compiled):
     def _bind(self, layout: ProblemLayout) -> None:
         self._stats = np.zeros((len(layout.labels), 5))
         self._slacks = np.zeros(layout.C.shape[0] + layout.Ai.shape[0])
-        self._cascade.bind(*layout.kernel_buffers(), self._v, self._stats, self._slacks)
+        if self.plan is not None:
+            self.plan.step.cascade(
+                *self._settings, *layout.kernel_buffers(), self._v, self._stats, self._slacks
+            )
+        else:
+            self._cascade.bind(*layout.kernel_buffers(), self._v, self._stats, self._slacks)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        layout = self._fill(configuration, dt)
-        status, failed, qp_calls, violation = self._cascade.solve()
+        layout, outcome = self._fill(configuration, dt)
+        if outcome is None:
+            outcome = self._cascade.solve() if self.plan is None else self.plan.step.solve()
+        status, failed, qp_calls, violation = outcome
         if failed >= 0:
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel level QP: {name}")
@@ -186,12 +282,15 @@ def _residual_reports(labels: list[str], residuals: np.ndarray, used_qp: bool) -
 
 
 class CompiledWeighted(_Compiled):
-    """``method="weighted"`` on the kernel (options as :class:`WeightedQP`'s)."""
+    """``method="weighted"`` on the kernel (options as :class:`WeightedQP`'s, and ``one_call``
+    as :class:`CompiledLexicographic`'s)."""
 
     method = "weighted"
 
-    def __init__(self, spec: FormulationSpec, fast_path: bool = True) -> None:
-        super().__init__(spec)
+    def __init__(
+        self, spec: FormulationSpec, fast_path: bool = True, one_call: bool = True
+    ) -> None:
+        super().__init__(spec, one_call)
         self.fast_path = bool(fast_path)
         lam = spec.damping
         self.damping = DEFAULT_DAMPING if lam is None else float(lam)
@@ -206,11 +305,23 @@ class CompiledWeighted(_Compiled):
 
     def _bind(self, layout: ProblemLayout) -> None:
         self._residuals = np.zeros(layout.levels)
-        self._weighted.bind(*layout.kernel_buffers(), self._v, self._residuals)
+        if self.plan is not None:
+            self.plan.step.weighted(
+                self.damping,
+                KERNEL_TOLERANCE,
+                self.fast_path,
+                *layout.kernel_buffers(),
+                self._v,
+                self._residuals,
+            )
+        else:
+            self._weighted.bind(*layout.kernel_buffers(), self._v, self._residuals)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        layout = self._fill(configuration, dt)
-        status, used_qp, violation, eq_violation = self._weighted.solve()
+        layout, outcome = self._fill(configuration, dt)
+        if outcome is None:
+            outcome = self._weighted.solve() if self.plan is None else self.plan.step.solve()
+        status, used_qp, violation, eq_violation = outcome
         v = self._v.copy()
         if status != 0:
             name = kernel.module().status_name(status)

@@ -1,10 +1,13 @@
 """Whether this install runs its compiled paths, why not, and the versions they depend on.
 
-Two compiled modules can speed taskqp up; each falls back to Python with the
+Three compiled modules can speed taskqp up; each falls back to Python with the
 same results when it cannot be used:
 
 * the step (``taskqp._kernel``, :mod:`taskqp.kernel`): the cascade, the
   weighted QP, frame rows, the broad phase;
+* the one-call step (``taskqp._step``, :mod:`taskqp.kernel.step`): kinematics,
+  built-in rows, the box and the solve of a whole step in C++, linked to
+  Pinocchio's C++ library, only with the pin it was built against;
 * the collision scene (``taskqp._collision``, :mod:`taskqp.kernel.collision`):
   coal distances and damper rows in C++, only with the coal it was built against.
 
@@ -32,12 +35,16 @@ class CompiledPath:
 
 
 def compiled_paths() -> list[CompiledPath]:
-    """The step kernel and the collision scene, in that order."""
+    """The step kernel, the one-call step and the collision scene, in that order."""
     from .. import kernel
     from . import collision as collision_kernel
+    from . import step as step_kernel
 
     return [
         CompiledPath("step", "taskqp._kernel", kernel.available(), kernel.reason()),
+        CompiledPath(
+            "one-call step", "taskqp._step", step_kernel.available(), step_kernel.reason()
+        ),
         CompiledPath(
             "collision scene",
             "taskqp._collision",
@@ -51,7 +58,8 @@ def versions() -> dict[str, str]:
     """Versions of taskqp, Python and the libraries the compiled paths are built with.
 
     ``collision scene built with coal`` is the coal the compiled scene was
-    compiled against; it must equal ``coal`` for the scene to be used.
+    compiled against; it must equal ``coal`` for the scene to be used. So must
+    ``one-call step built with pin`` equal ``pin`` for the one-call step.
     """
     import coal
     import numpy
@@ -59,6 +67,7 @@ def versions() -> dict[str, str]:
 
     from .. import __version__
     from . import collision as collision_kernel
+    from . import step as step_kernel
 
     out = {
         "taskqp": __version__,
@@ -67,6 +76,8 @@ def versions() -> dict[str, str]:
         "pin": pinocchio.__version__,
         "coal": coal.__version__,
     }
+    if step_kernel.BUILT_WITH_PINOCCHIO:
+        out["one-call step built with pin"] = step_kernel.BUILT_WITH_PINOCCHIO
     if collision_kernel.BUILT_WITH_COAL:
         out["collision scene built with coal"] = collision_kernel.BUILT_WITH_COAL
     return out

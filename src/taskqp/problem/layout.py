@@ -190,6 +190,9 @@ class ProblemLayout:
         m, mi = self._lay_out_levels(configuration, dt)
         self._allocate_equalities(m)
         self._batch_frame_rows(configuration)
+        # Blocks (and the box) the one-call step writes in C++ (problem/step_plan.py).
+        self._claimed: list[_Block] = []
+        self._box_claimed = False
         self.model = getattr(configuration, "model", None)
         self._allocate_inequalities(mi)
         self._lay_out_hard(configuration, dt)
@@ -302,6 +305,47 @@ class ProblemLayout:
             self._compile(configuration, dt)
             self._fill(configuration, dt)
 
+    def claim(self, blocks: Sequence[_Block], box: bool) -> None:
+        """Leave ``blocks`` (and the box, if ``box``) to a compiled step that writes them.
+
+        :meth:`fill_unclaimed` then writes only the rest; :meth:`fill` still writes
+        everything (the Python reference, and the step's way to name a bad row).
+        """
+        claimed = {id(blk) for blk in blocks}
+        self._claimed = [blk for blk in self._blocks if id(blk) in claimed]
+        self._blocks = [blk for blk in self._blocks if id(blk) not in claimed]
+        self._box_claimed = bool(box)
+
+    @property
+    def equality_blocks(self) -> list[_Block]:
+        """The level blocks that write their own rows (claimed ones included)."""
+        return [*self._claimed, *self._blocks]
+
+    @property
+    def unclaimed(self) -> bool:
+        """True if some part is left to Python after :meth:`claim` (rows or the box)."""
+        return bool(
+            self._blocks
+            or self._in_blocks
+            or self._hard_eq
+            or self._hard_in
+            or (self.limits and not self._box_claimed)
+        )
+
+    def fill_unclaimed(self, configuration: AnyConfiguration, dt: float) -> bool:
+        """:meth:`fill` of what :meth:`claim` left to Python; True if the layout compiled again.
+
+        A compilation (a task's row count changed) drops the claims and fills
+        everything in Python; the step is then bound again to the new layout.
+        """
+        try:
+            self._fill(configuration, dt, claimed=False)
+        except _LayoutChangedError:
+            self._compile(configuration, dt)
+            self._fill(configuration, dt)
+            return True
+        return False
+
     def _recost(self, blk: _Block, cost: np.ndarray) -> None:
         """A task's cost changed: new weights, or a new layout if other rows now count."""
         if not _same_rows(blk.task.weighted_rows(cost), blk.kept):
@@ -314,15 +358,16 @@ class ProblemLayout:
         cost = blk.cost
         self.weights[blk.start : blk.stop] = cost if blk.kept is None else cost[blk.kept]
 
-    def _fill(self, configuration: AnyConfiguration, dt: float) -> None:
+    def _fill(self, configuration: AnyConfiguration, dt: float, claimed: bool = True) -> None:
         copyto, multiply = np.copyto, np.multiply
+        blocks = [*self._claimed, *self._blocks] if claimed and self._claimed else self._blocks
         if self._frames is not None:
             self._frames.fill(configuration, dt)
             for blk in self._framed:
                 task = blk.task
                 if task.cost is not blk.source or blk.refill:
                     self._recost(blk, task.row_costs(blk.rows))
-        for blk in self._blocks:
+        for blk in blocks:
             task = blk.task
             k = blk.kept
             if blk.feedback:  # the hot path: error and Jacobian straight into the block
@@ -355,7 +400,7 @@ class ProblemLayout:
                 self._recost(blk, rows.cost)
         A, b = self.A, self.b
         if not (all_finite(A) and all_finite(b)):
-            for blk in self._framed + self._blocks:
+            for blk in self._framed + blocks:
                 check_finite_rows(blk.task, rows_of(blk.task, configuration, dt))
         for blk in self._in_blocks:
             bounds = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
@@ -368,7 +413,7 @@ class ProblemLayout:
             self.d[blk.start : blk.stop] = rows.b[blk.kept]
         for blk in self._hard_in:
             self._write_inequality(blk, configuration, dt, self.C, self.l, self.u)
-        if self.limits:
+        if self.limits and (claimed or not self._box_claimed):
             self.box = combine_limits(self._order, self.limits, configuration, dt)
             np.copyto(self.lb, self.box.lower)  # the buffers stay: the kernel has them
             np.copyto(self.ub, self.box.upper)

@@ -1,0 +1,409 @@
+// Python bindings of the one-call step (module taskqp._step), with nanobind.
+//
+// A module of its own, linked to Pinocchio's C++ library: a Pinocchio that does not
+// match the runtime's pin only disables it (taskqp/kernel/step.py), and the kernel
+// (taskqp._kernel) keeps working. The cascade and the weighted QP are compiled into
+// both modules (CMakeLists.txt, taskqp_solvers), so the step solves in the same call.
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/config.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kernel/cascade.hpp"
+#include "kernel/index_arrays.hpp"
+#include "kernel/weighted.hpp"
+#include "step/model_transfer.hpp"
+#include "step/solvers.hpp"
+#include "step/step.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+
+using taskqp::Index;
+using taskqp::VectorXd;
+using In1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using In2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using In3 = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+using Out1 = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Out2 = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using OutIdx = nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using OutFlag = nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Flags2 = nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using InIdx = taskqp::IndexArray;
+using Q = Eigen::Ref<const VectorXd>;
+
+Eigen::Map<const VectorXd> vec(const In1& a) {
+  return {a.data(), static_cast<Index>(a.shape(0))};
+}
+Eigen::Map<const taskqp::RowMatrixXd> rows(const In2& a) {
+  return {a.data(), static_cast<Index>(a.shape(0)), static_cast<Index>(a.shape(1))};
+}
+std::vector<Index> as_index(const InIdx& a, int64_t bound, const char* what) {
+  std::vector<Index> out(a.data(), a.data() + a.shape(0));
+  for (Index i : out) {
+    if (i < 0 || i >= bound) throw nb::value_error((std::string("taskqp step: ") + what).c_str());
+  }
+  return out;
+}
+
+// The layout's buffers as the cascade and the weighted QP read them (bound once per
+// layout compilation, like the kernel's Cascade.bind).
+struct Problem {
+  In1 lb, ub, d, l, u, b, w, li, ui, ci;
+  In2 E, C, A, Ai;
+  std::vector<int64_t> eq, in;
+  std::unique_ptr<taskqp::HardRows> hard;
+  std::vector<taskqp::LevelRows> levels;
+  std::unique_ptr<taskqp::LevelRows> all;
+
+  void bind(In1 lb_, In1 ub_, In2 E_, In1 d_, In2 C_, In1 l_, In1 u_, In2 A_, In1 b_, In1 w_,
+            InIdx eq_, In2 Ai_, In1 li_, In1 ui_, In1 ci_, InIdx in_) {
+    lb = lb_, ub = ub_, E = E_, d = d_, C = C_, l = l_, u = u_, A = A_, b = b_, w = w_;
+    Ai = Ai_, li = li_, ui = ui_, ci = ci_;
+    const size_t n = lb.shape(0);
+    if (ub.shape(0) != n || E.shape(1) != n || C.shape(1) != n || A.shape(1) != n ||
+        Ai.shape(1) != n || d.shape(0) != E.shape(0) || l.shape(0) != C.shape(0) ||
+        u.shape(0) != C.shape(0) || b.shape(0) != A.shape(0) || w.shape(0) != A.shape(0) ||
+        li.shape(0) != Ai.shape(0) || ui.shape(0) != Ai.shape(0) ||
+        ci.shape(0) != Ai.shape(0) || eq_.shape(0) != in_.shape(0) || eq_.shape(0) < 1) {
+      throw nb::value_error("taskqp step: the layout's buffers have inconsistent shapes");
+    }
+    eq.assign(eq_.data(), eq_.data() + eq_.shape(0));
+    in.assign(in_.data(), in_.data() + in_.shape(0));
+    hard = std::make_unique<taskqp::HardRows>(taskqp::HardRows{
+        vec(lb), vec(ub), rows(E), vec(d), rows(C), vec(l), vec(u)});
+    levels.clear();
+    const auto Ar = rows(A);
+    const auto Air = rows(Ai);
+    for (size_t k = 0; k + 1 < eq.size(); ++k) {
+      const Index s = eq[k], m = eq[k + 1] - eq[k], si = in[k], mi = in[k + 1] - in[k];
+      if (s < 0 || m < 0 || s + m > Ar.rows() || si < 0 || mi < 0 || si + mi > Air.rows()) {
+        throw nb::value_error("taskqp step: level offsets outside the layout's rows");
+      }
+      levels.push_back(taskqp::LevelRows{Ar.middleRows(s, m), vec(b).segment(s, m),
+                                         vec(w).segment(s, m), Air.middleRows(si, mi),
+                                         vec(li).segment(si, mi), vec(ui).segment(si, mi),
+                                         vec(ci).segment(si, mi)});
+    }
+    all = std::make_unique<taskqp::LevelRows>(
+        taskqp::LevelRows{Ar, vec(b), vec(w), Air, vec(li), vec(ui), vec(ci)});
+  }
+};
+
+struct BoundStep {
+  BoundStep(const taskqp::StepRobot& robot, Index nv) : step(robot, nv), nv(nv) {
+    if (nv != robot.model.nv) throw nb::value_error("taskqp step: nv is not the model's");
+  }
+  taskqp::Step step;
+  Index nv;
+  // Arrays the step reads or writes: held here so that Python cannot free them.
+  std::vector<In1> keep1;
+  std::vector<In3> keep3;
+  std::vector<In2> keep2;
+  Out2 A;
+  Out1 b, lb, ub;
+  OutIdx lower_winner, upper_winner;
+  OutFlag clipped;
+  bool outputs = false;
+  Problem problem;
+  taskqp::CascadePtr cascade;   // made and freed in native code (step/solvers.hpp)
+  taskqp::WeightedPtr weighted;
+  Out1 v, slacks, residuals;
+  Out2 stats;
+
+  void check_q(const Q& q) const {
+    if (q.size() != step.robot().model.nq) throw nb::value_error("taskqp step: q of the wrong size");
+  }
+
+  bool prepare(const Q& q, double dt) {
+    if (!outputs) throw nb::value_error("taskqp step: prepare() before outputs()");
+    check_q(q);
+    nb::gil_scoped_release release;
+    return step.prepare(q, dt);
+  }
+
+  nb::tuple solve() {
+    if (!cascade && !weighted) throw nb::value_error("taskqp step: solve() before a solver is bound");
+    // Only the tuple is made with the GIL held.
+    {
+      nb::gil_scoped_release release;
+      solve_core();
+    }
+    return last();
+  }
+
+  // (rows finite, the solve's tuple): the whole step in one call, the GIL released.
+  nb::tuple run(const Q& q, double dt) {
+    if (!outputs || (!cascade && !weighted)) throw nb::value_error("taskqp step: run() before bind");
+    check_q(q);
+    bool finite;
+    {
+      nb::gil_scoped_release release;
+      finite = step.prepare(q, dt);
+      if (finite) solve_core();
+    }
+    if (!finite) return nb::make_tuple(false, nb::none());
+    return nb::make_tuple(true, last());
+  }
+
+ private:
+  // The outcome of the last solve, kept between solve_core (no GIL) and last().
+  int status_ = 0, i1_ = 0;
+  int64_t i2_ = 0;
+  bool used_qp_ = false;
+  double d1_ = 0.0, d2_ = 0.0;
+
+  void solve_core() {
+    if (cascade) {
+      const taskqp::CascadeOutcome& out = cascade->solve(*problem.hard, problem.levels);
+      const size_t n = std::min<size_t>(out.levels.size(), stats.shape(0));
+      double* st = stats.data();
+      for (size_t k = 0; k < n; ++k) {
+        const taskqp::LevelOutcome& o = out.levels[k];
+        st[5 * k + 0] = o.rank, st[5 * k + 1] = o.freedom, st[5 * k + 2] = o.used_qp ? 1.0 : 0.0;
+        st[5 * k + 3] = o.residual, st[5 * k + 4] = o.slack;
+      }
+      if (static_cast<Index>(v.shape(0)) == out.v.size()) {
+        Eigen::Map<VectorXd>(v.data(), out.v.size()) = out.v;
+      }
+      if (static_cast<Index>(slacks.shape(0)) == out.slacks.size()) {
+        Eigen::Map<VectorXd>(slacks.data(), out.slacks.size()) = out.slacks;
+      }
+      status_ = static_cast<int>(out.status), i1_ = out.failed_level, i2_ = out.qp_calls;
+      d1_ = out.violation;
+      return;
+    }
+    const taskqp::LevelRows& all = *problem.all;
+    const taskqp::WeightedOutcome& out = weighted->solve(*problem.hard, all);
+    if (out.status == taskqp::QpStatus::kOptimal &&
+        static_cast<Index>(v.shape(0)) == out.v.size()) {
+      Eigen::Map<VectorXd>(v.data(), out.v.size()) = out.v;
+      // ‖diag(w)(A v − b)‖ of each level of the stack (the weighted QP sums them all).
+      taskqp::level_residuals(all, out.v, problem.eq.data(), problem.eq.size() - 1,
+                              residuals.data());
+    }
+    status_ = static_cast<int>(out.status), used_qp_ = out.used_qp;
+    d1_ = out.violation, d2_ = out.eq_violation;
+  }
+
+  nb::tuple last() const {
+    if (cascade) return nb::make_tuple(status_, i1_, i2_, d1_);
+    return nb::make_tuple(status_, used_qp_, d1_, d2_);
+  }
+};
+
+}  // namespace
+
+NB_MODULE(_step, m) {
+  m.doc() = "taskqp's one-call step: kinematics, built-in rows, the box and the solve in C++";
+  m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+
+  nb::class_<taskqp::StepRobot>(m, "Robot")
+      .def("__init__",
+           [](taskqp::StepRobot* self, const std::string& text) {
+             new (self) taskqp::StepRobot(taskqp::model_from_string(text));
+           },
+           "text"_a, "The model of pin.Model.saveToString(), with its own data.")
+      .def_prop_ro("nq", [](const taskqp::StepRobot& r) { return r.model.nq; })
+      .def_prop_ro("nv", [](const taskqp::StepRobot& r) { return r.model.nv; })
+      .def_prop_ro("nframes", [](const taskqp::StepRobot& r) { return r.model.nframes; })
+      .def(
+          "kinematics",
+          [](taskqp::StepRobot& r, const Q& q, bool com) {
+            if (q.size() != r.model.nq) throw nb::value_error("taskqp step: q of the wrong size");
+            r.kinematics(q, com);
+          },
+          "q"_a, "com"_a = false,
+          "Joint Jacobians and frame placements at q (and the CoM with its Jacobian).")
+      .def(
+          "frame_placement",
+          [](const taskqp::StepRobot& r, int64_t fid) {
+            if (fid < 0 || fid >= r.model.nframes) throw nb::index_error("frame id");
+            return Eigen::Matrix4d(r.data.oMf[static_cast<size_t>(fid)].toHomogeneousMatrix());
+          },
+          "frame_id"_a, "data.oMf[frame_id] as a 4 x 4 matrix (after kinematics).")
+      .def("joint_jacobian", [](const taskqp::StepRobot& r) { return Eigen::MatrixXd(r.data.J); },
+           "data.J: every joint's twist at the world origin, world axes (6 x nv).")
+      .def("com", [](const taskqp::StepRobot& r) { return Eigen::Vector3d(r.data.com[0]); })
+      .def("com_jacobian", [](const taskqp::StepRobot& r) { return Eigen::MatrixXd(r.data.Jcom); })
+      .def(
+          "integrate",
+          [](const taskqp::StepRobot& r, const Q& q, const Q& v, double dt) {
+            if (q.size() != r.model.nq || v.size() != r.model.nv) {
+              throw nb::value_error("taskqp step: q or v of the wrong size");
+            }
+            VectorXd out(r.model.nq);
+            pinocchio::integrate(r.model, q, v * dt, out);
+            return out;
+          },
+          "q"_a, "v"_a, "dt"_a, "pin.integrate(model, q, v dt).");
+
+  nb::class_<BoundStep>(m, "Step")
+      .def(nb::init<const taskqp::StepRobot&, Index>(), "robot"_a, "nv"_a)
+      .def(
+          "frames",
+          [](BoundStep& self, InIdx starts, Flags2 kept, InIdx support, InIdx offsets,
+             InIdx frame_ids, In3 targets, In1 scale, In2 ff) {
+            const size_t k = starts.shape(0);
+            const auto& model = self.step.robot().model;
+            if (kept.shape(0) != k || kept.shape(1) != 6 || offsets.shape(0) != k + 1 ||
+                frame_ids.shape(0) != k || targets.shape(0) != k || targets.shape(1) != 4 ||
+                targets.shape(2) != 4 || scale.shape(0) != k || ff.shape(0) != k ||
+                ff.shape(1) != 6) {
+              throw nb::value_error("taskqp step: frame arrays of the wrong size");
+            }
+            std::vector<taskqp::FrameBlock> blocks(k);
+            for (size_t i = 0; i < k; ++i) {
+              blocks[i].start = starts.data()[i];
+              for (int r = 0; r < 6; ++r) {
+                if (kept.data()[6 * i + r]) blocks[i].rows.push_back(r);
+              }
+              for (int64_t s = offsets.data()[i]; s < offsets.data()[i + 1]; ++s) {
+                const int64_t col = support.data()[s];
+                if (col < 0 || col >= self.nv) throw nb::value_error("taskqp step: support column");
+                blocks[i].support.push_back(col);
+              }
+            }
+            std::vector<int64_t> ids(frame_ids.data(), frame_ids.data() + k);
+            for (int64_t id : ids) {
+              if (id < 0 || id >= model.nframes) throw nb::value_error("taskqp step: frame id");
+            }
+            self.keep3.push_back(targets), self.keep1.push_back(scale), self.keep2.push_back(ff);
+            self.step.set_frames(std::move(blocks), std::move(ids), targets.data(), scale.data(),
+                                 ff.data());
+          },
+          "starts"_a, "kept"_a, "support"_a, "support_offsets"_a, "frame_ids"_a, "targets"_a,
+          "scale"_a, "feedforward"_a, "The frame tasks: blocks, frames and parameter arrays.")
+      .def(
+          "task",
+          [](BoundStep& self, int kind, int64_t start, InIdx rows, InIdx tangent,
+             bool constant_jacobian, In1 params) {
+            taskqp::TaskBlock t;
+            const auto& model = self.step.robot().model;
+            if (kind < 1 || kind > 3) throw nb::value_error("taskqp step: unknown task kind");
+            t.kind = static_cast<taskqp::StepTask>(kind);
+            t.start = start;
+            t.tangent = as_index(tangent, self.nv, "tangent index");
+            const int64_t own = t.kind == taskqp::StepTask::kCom ? 3 : static_cast<int64_t>(t.tangent.size());
+            t.rows = as_index(rows, own, "row of a task");
+            t.constant_jacobian = constant_jacobian;
+            const size_t need = t.kind == taskqp::StepTask::kCom       ? 4
+                                : t.kind == taskqp::StepTask::kPosture ? 1 + model.nq
+                                                                       : 0;
+            if (params.shape(0) < need) throw nb::value_error("taskqp step: task parameters");
+            self.keep1.push_back(params);
+            t.params = params.data();
+            self.step.add_task(std::move(t));
+          },
+          "kind"_a, "start"_a, "rows"_a, "tangent"_a, "constant_jacobian"_a, "params"_a,
+          "A CoM (1), posture (2) or damping (3) task's block and its parameter array.")
+      .def(
+          "limit",
+          [](BoundStep& self, int kind, int64_t index, In1 a, In1 v_prev, InIdx iq, InIdx iv,
+             In1 q_min, In1 q_max, double gain) {
+            taskqp::LimitPart p;
+            const auto& model = self.step.robot().model;
+            if (kind < 0 || kind > 2) throw nb::value_error("taskqp step: unknown limit kind");
+            p.kind = static_cast<taskqp::StepLimit>(kind);
+            p.index = index;
+            if (p.kind != taskqp::StepLimit::kConfiguration &&
+                static_cast<Index>(a.shape(0)) != self.nv) {
+              throw nb::value_error("taskqp step: limit array of the wrong size");
+            }
+            if (p.kind == taskqp::StepLimit::kAcceleration &&
+                static_cast<Index>(v_prev.shape(0)) != self.nv) {
+              throw nb::value_error("taskqp step: previous velocity of the wrong size");
+            }
+            p.a = a.data(), p.v_prev = v_prev.data();
+            self.keep1.push_back(a), self.keep1.push_back(v_prev);
+            p.iq = as_index(iq, model.nq, "q index"), p.iv = as_index(iv, self.nv, "v index");
+            if (p.iq.size() != p.iv.size() || q_min.shape(0) != p.iq.size() ||
+                q_max.shape(0) != p.iq.size()) {
+              throw nb::value_error("taskqp step: configuration limit arrays of the wrong size");
+            }
+            p.q_min.assign(q_min.data(), q_min.data() + q_min.shape(0));
+            p.q_max.assign(q_max.data(), q_max.data() + q_max.shape(0));
+            p.gain = gain;
+            self.step.add_limit(std::move(p));
+          },
+          "kind"_a, "index"_a, "a"_a, "v_prev"_a, "iq"_a, "iv"_a, "q_min"_a, "q_max"_a,
+          "gain"_a, "A velocity (0), acceleration (1) or configuration (2) limit, in order.")
+      .def(
+          "outputs",
+          [](BoundStep& self, Out2 A, Out1 b, Out1 lb, Out1 ub, OutIdx lw, OutIdx uw,
+             OutFlag clipped) {
+            if (static_cast<Index>(A.shape(1)) != self.nv || b.shape(0) != A.shape(0) ||
+                static_cast<Index>(lb.shape(0)) != self.nv ||
+                static_cast<Index>(ub.shape(0)) != self.nv ||
+                static_cast<Index>(lw.shape(0)) != self.nv ||
+                static_cast<Index>(uw.shape(0)) != self.nv ||
+                static_cast<Index>(clipped.shape(0)) != self.nv) {
+              throw nb::value_error("taskqp step: output buffers of the wrong size");
+            }
+            self.A = A, self.b = b, self.lb = lb, self.ub = ub;
+            self.lower_winner = lw, self.upper_winner = uw, self.clipped = clipped;
+            self.step.set_outputs(A.data(), b.data(),
+                                  taskqp::StepOutputs{lb.data(), ub.data(), lw.data(), uw.data(),
+                                                      clipped.data()});
+            self.outputs = true;
+          },
+          "A"_a, "b"_a, "lb"_a, "ub"_a, "lower_winner"_a, "upper_winner"_a, "clipped"_a,
+          "The layout's A, b and box the step writes, and the box's sources.")
+      .def(
+          "cascade",
+          [](BoundStep& self, double eps, double lam2, double mu, double feasibility_tolerance,
+             double tolerance, bool fast_path, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l,
+             In1 u, In2 A, In1 b, In1 w, InIdx eq, In2 Ai, In1 li, In1 ui, In1 ci, InIdx in,
+             Out1 v, Out2 stats, Out1 slacks) {
+            taskqp::CascadeSettings s;
+            s.eps = eps, s.lam2 = lam2, s.mu = mu, s.feasibility_tolerance = feasibility_tolerance;
+            s.tolerance = tolerance, s.fast_path = fast_path;
+            self.problem.bind(lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
+            if (static_cast<Index>(v.shape(0)) != self.nv || stats.shape(1) != 5 ||
+                slacks.shape(0) != C.shape(0) + Ai.shape(0)) {
+              throw nb::value_error("taskqp step: output buffers of the wrong size");
+            }
+            self.v = v, self.stats = stats, self.slacks = slacks;
+            self.weighted.reset();
+            self.cascade = taskqp::make_cascade(s);
+          },
+          "eps"_a, "lam2"_a, "mu"_a, "feasibility_tolerance"_a, "tolerance"_a, "fast_path"_a,
+          "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a, "u"_a, "A"_a, "b"_a, "w"_a,
+          "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a, "in_offsets"_a, "v"_a, "stats"_a,
+          "slacks"_a, "Solve with the cascade (settings and buffers as the kernel's Cascade).")
+      .def(
+          "weighted",
+          [](BoundStep& self, double damping, double tolerance, bool fast_path, In1 lb, In1 ub,
+             In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b, In1 w, InIdx eq, In2 Ai, In1 li,
+             In1 ui, In1 ci, InIdx in, Out1 v, Out1 residuals) {
+            self.problem.bind(lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
+            const std::vector<int64_t>& off = self.problem.eq;
+            if (static_cast<Index>(v.shape(0)) != self.nv || residuals.shape(0) + 1 != off.size() ||
+                off.front() != 0 || off.back() != static_cast<int64_t>(A.shape(0))) {
+              throw nb::value_error("taskqp step: output buffers or offsets of the wrong size");
+            }
+            self.v = v, self.residuals = residuals;
+            self.cascade.reset();
+            self.weighted = taskqp::make_weighted(damping, tolerance, fast_path);
+          },
+          "damping"_a, "tolerance"_a, "fast_path"_a, "lb"_a, "ub"_a, "E"_a, "d"_a, "C"_a, "l"_a,
+          "u"_a, "A"_a, "b"_a, "w"_a, "eq_offsets"_a, "Ai"_a, "li"_a, "ui"_a, "ci"_a,
+          "in_offsets"_a, "v"_a, "residuals"_a,
+          "Solve with the weighted QP (settings and buffers as the kernel's Weighted).")
+      .def("prepare", &BoundStep::prepare, "q"_a, "dt"_a,
+           "Kinematics, the built-in rows and the box at q (GIL released); False if a row "
+           "is not finite.")
+      .def("solve", &BoundStep::solve, "Solve on the buffers (GIL released): the kernel's tuple.")
+      .def("run", &BoundStep::run, "q"_a, "dt"_a,
+           "prepare() then solve() in one call: (rows finite, the solve's tuple or None).");
+}

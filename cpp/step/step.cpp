@@ -1,0 +1,180 @@
+#include "step/step.hpp"
+
+#include <pinocchio/algorithm/center-of-mass.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace taskqp {
+
+namespace {
+
+using RowMatrix4 = Eigen::Matrix<double, 4, 4, Eigen::RowMajor>;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+}  // namespace
+
+void StepRobot::kinematics(const Eigen::Ref<const Eigen::VectorXd>& q, bool com) {
+  // What taskqp.Configuration does through pin's Python module, in the same order.
+  pinocchio::computeJointJacobians(model, data, q);
+  pinocchio::updateFramePlacements(model, data);
+  if (com) pinocchio::jacobianCenterOfMass(model, data, q, false);
+}
+
+void Step::set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
+                      const double* targets, const double* scale, const double* ff) {
+  for (const FrameBlock& blk : blocks) {
+    for (size_t i = 0; i < blk.rows.size(); ++i) frame_rows_.push_back(blk.start + static_cast<Index>(i));
+  }
+  frames_ = std::make_unique<FrameRows>(std::move(blocks), nv_);
+  frame_ids_ = std::move(frame_ids);
+  placements_.assign(16 * frame_ids_.size(), 0.0);
+  targets_ = targets, scale_ = scale, ff_ = ff;
+}
+
+bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
+  StepRobot& r = *robot_;
+  r.kinematics(q, needs_com_);
+  if (frames_ && frames_->size()) {
+    for (size_t k = 0; k < frame_ids_.size(); ++k) {
+      Eigen::Map<RowMatrix4>(placements_.data() + 16 * k) =
+          r.data.oMf[static_cast<size_t>(frame_ids_[k])].toHomogeneousMatrix();
+    }
+    frames_->fill(r.data.J, placements_.data(), targets_, scale_, ff_, A_, b_);
+  }
+  for (const TaskBlock& t : tasks_) {
+    switch (t.kind) {
+      case StepTask::kCom: com_rows(t); break;
+      case StepTask::kPosture: posture_rows(t, q); break;
+      case StepTask::kDamping: damping_rows(t); break;
+    }
+  }
+  if (!limits_.empty()) box(q, dt);
+  return finite_rows();
+}
+
+void Step::com_rows(const TaskBlock& t) {
+  const StepRobot& r = *robot_;
+  const double scale = t.params[0];
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Index k = t.rows[i];
+    const Index row = t.start + static_cast<Index>(i);
+    double* a = A_ + row * nv_;
+    for (Index j = 0; j < nv_; ++j) a[j] = r.data.Jcom(k, j);
+    // b = −(gain/dt) (c − c*), as the Python layout's multiply(e, gain).
+    b_[row] = (r.data.com[0](k) - t.params[1 + k]) * scale;
+  }
+}
+
+void Step::posture_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q) {
+  const StepRobot& r = *robot_;
+  const double scale = t.params[0];
+  const Eigen::Map<const Eigen::VectorXd> target(t.params + 1, r.model.nq);
+  e_.resize(nv_);
+  pinocchio::difference(r.model, target, q, e_);  // q ⊖ q*
+  if (!t.constant_jacobian) {
+    dd_.setZero(nv_, nv_);
+    pinocchio::dDifference(r.model, target, q, dd_, pinocchio::ARG1);
+  }
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Index s = t.tangent[static_cast<size_t>(t.rows[i])];
+    const Index row = t.start + static_cast<Index>(i);
+    double* a = A_ + row * nv_;
+    if (t.constant_jacobian) {
+      std::fill(a, a + nv_, 0.0);
+      a[s] = 1.0;
+    } else {
+      for (Index j = 0; j < nv_; ++j) a[j] = dd_(s, j);
+    }
+    b_[row] = e_(s) * scale;
+  }
+}
+
+void Step::damping_rows(const TaskBlock& t) {
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Index row = t.start + static_cast<Index>(i);
+    double* a = A_ + row * nv_;
+    std::fill(a, a + nv_, 0.0);
+    a[t.tangent[static_cast<size_t>(t.rows[i])]] = 1.0;
+    b_[row] = 0.0;  // (−gain/dt) · 0: the Python rows are −0.0 · 0 = 0 too
+  }
+}
+
+void Step::box(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
+  // taskqp/limits/box.py: each limit's box in precedence order, clipped into the box
+  // built so far; the sources as its _replay works them out.
+  double* lower = out_.lb;
+  double* upper = out_.ub;
+  lo_.resize(nv_), hi_.resize(nv_);
+  std::fill(out_.lower_winner, out_.lower_winner + nv_, -1);
+  std::fill(out_.upper_winner, out_.upper_winner + nv_, -1);
+  std::fill(out_.clipped, out_.clipped + nv_, 0);
+  bool first = true;
+  for (const LimitPart& p : limits_) {
+    switch (p.kind) {
+      case StepLimit::kVelocity:
+        for (Index j = 0; j < nv_; ++j) lo_(j) = -p.a[j], hi_(j) = p.a[j];
+        break;
+      case StepLimit::kAcceleration:
+        for (Index j = 0; j < nv_; ++j) {
+          const double step = p.a[j] * dt;
+          lo_(j) = p.v_prev[j] - step, hi_(j) = p.v_prev[j] + step;
+        }
+        break;
+      case StepLimit::kConfiguration: {
+        lo_.setConstant(-kInf), hi_.setConstant(kInf);
+        const double scale = p.gain / dt;
+        for (size_t i = 0; i < p.iq.size(); ++i) {
+          const double qi = q(p.iq[i]);
+          lo_(p.iv[i]) = scale * (p.q_min[i] - qi);
+          hi_(p.iv[i]) = scale * (p.q_max[i] - qi);
+        }
+        break;
+      }
+    }
+    if (first) {
+      for (Index j = 0; j < nv_; ++j) {
+        lower[j] = lo_(j), upper[j] = hi_(j);
+        if (lo_(j) > -kInf) out_.lower_winner[j] = p.index;
+        if (hi_(j) < kInf) out_.upper_winner[j] = p.index;
+      }
+      first = false;
+      continue;
+    }
+    for (Index j = 0; j < nv_; ++j) {
+      const double L = lower[j], U = upper[j];
+      if (hi_(j) < L || lo_(j) > U) out_.clipped[j] = 1;
+      const double nl = std::min(std::max(lo_(j), L), U);
+      const double nu = std::min(std::max(hi_(j), L), U);
+      if (nl > L) out_.lower_winner[j] = p.index;
+      if (nu < U) out_.upper_winner[j] = p.index;
+      lower[j] = nl, upper[j] = nu;
+    }
+  }
+}
+
+bool Step::finite_rows() const {
+  auto finite_row = [&](Index row) {
+    if (!std::isfinite(b_[row])) return false;
+    const double* a = A_ + row * nv_;
+    for (Index j = 0; j < nv_; ++j) {
+      if (!std::isfinite(a[j])) return false;
+    }
+    return true;
+  };
+  for (Index row : frame_rows_) {
+    if (!finite_row(row)) return false;
+  }
+  for (const TaskBlock& t : tasks_) {
+    for (size_t i = 0; i < t.rows.size(); ++i) {
+      if (!finite_row(t.start + static_cast<Index>(i))) return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace taskqp

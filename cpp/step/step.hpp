@@ -1,0 +1,120 @@
+// One control step in C++ (docs/architecture, "The one-call step"): the kinematics
+// on the kernel's own pinocchio::Data, the rows of the built-in tasks into their
+// blocks of the layout's buffers, the limits' velocity box, and the cascade or the
+// weighted QP on those buffers.
+//
+// The Python layout (taskqp/problem/layout.py) owns every buffer; this class only
+// holds pointers into them, fixed between two compilations of the layout. Each
+// built-in task reads a small parameter array that Python writes when a target,
+// gain or feed-forward changes (taskqp/problem/step_plan.py); its rows are the
+// Python task's (taskqp/tasks/*.py), which the tests hold it to.
+#pragma once
+
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/model.hpp>
+
+#include <memory>
+#include <vector>
+
+#include "kernel/cascade.hpp"
+#include "kernel/weighted.hpp"
+#include "rows/frame_rows.hpp"
+
+namespace taskqp {
+
+// The robot the step runs on: the model handed over from Python (shared, never
+// changed), and data of its own. A copy shares the model and gets new data, so each
+// Step (each solver, each thread) computes on its own.
+struct StepRobot {
+  explicit StepRobot(pinocchio::Model m)
+      : shared(std::make_shared<const pinocchio::Model>(std::move(m))), model(*shared),
+        data(model) {}
+  StepRobot(const StepRobot& other) : shared(other.shared), model(*shared), data(model) {}
+  StepRobot& operator=(const StepRobot&) = delete;
+  std::shared_ptr<const pinocchio::Model> shared;
+  const pinocchio::Model& model;
+  pinocchio::Data data;
+  // Joint Jacobians and frame placements at q (forward kinematics included),
+  // and the centre of mass with its Jacobian when `com` (as pin.jacobianCenterOfMass).
+  void kinematics(const Eigen::Ref<const Eigen::VectorXd>& q, bool com);
+};
+
+// A built-in task's block. Kinds: what taskqp/problem/step_plan.py compiles.
+enum class StepTask : int { kCom = 1, kPosture = 2, kDamping = 3 };
+
+struct TaskBlock {
+  StepTask kind = StepTask::kDamping;
+  Index start = 0;                // first row in the layout's A
+  std::vector<Index> rows;        // the task's rows that have a block (nonzero cost)
+  std::vector<Index> tangent;     // posture, damping: the selected tangent indices
+  bool constant_jacobian = true;  // posture: every selected joint has one q and one v entry
+  const double* params = nullptr; // com: (−gain/dt, target 3); posture: (−gain/dt, target nq)
+};
+
+// Limit kinds of the box, applied in the order given (the precedence order).
+enum class StepLimit : int { kVelocity = 0, kAcceleration = 1, kConfiguration = 2 };
+
+struct LimitPart {
+  StepLimit kind = StepLimit::kVelocity;
+  int64_t index = 0;                // position in the Solver's limits (for the sources)
+  const double* a = nullptr;        // velocity: v_max (nv); acceleration: a_max (nv)
+  const double* v_prev = nullptr;   // acceleration: the previous velocity (nv)
+  std::vector<Index> iq, iv;        // configuration: bounded one-DoF joints
+  std::vector<double> q_min, q_max;
+  double gain = 0.5;
+};
+
+struct StepOutputs {
+  double* lb = nullptr;  // the layout's box (written when the step owns the limits)
+  double* ub = nullptr;
+  int64_t* lower_winner = nullptr;  // per side: the limit (its index) that set it, or −1
+  int64_t* upper_winner = nullptr;
+  uint8_t* clipped = nullptr;       // where a bound was clipped into the box so far
+};
+
+class Step {
+ public:
+  // The step computes on a copy of `robot`: the same model, data of its own.
+  Step(const StepRobot& robot, Index nv) : robot_(std::make_unique<StepRobot>(robot)), nv_(nv) {}
+
+  // The frame tasks (their rows by FrameRows, from data.J and data.oMf).
+  void set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
+                  const double* targets, const double* scale, const double* ff);
+  void add_task(TaskBlock task) {
+    needs_com_ = needs_com_ || task.kind == StepTask::kCom;
+    tasks_.push_back(std::move(task));
+  }
+  void add_limit(LimitPart part) { limits_.push_back(std::move(part)); }
+  void set_outputs(double* A, double* b, const StepOutputs& out) {
+    A_ = A, b_ = b, out_ = out;
+  }
+  // Kinematics, every built-in block, the box; false if a row came out non-finite.
+  bool prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt);
+  StepRobot& robot() { return *robot_; }
+  const StepRobot& robot() const { return *robot_; }
+
+ private:
+  void com_rows(const TaskBlock& t);
+  void posture_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q);
+  void damping_rows(const TaskBlock& t);
+  void box(const Eigen::Ref<const Eigen::VectorXd>& q, double dt);
+  bool finite_rows() const;
+
+  std::unique_ptr<StepRobot> robot_;
+  Index nv_;
+  std::unique_ptr<FrameRows> frames_;
+  std::vector<int64_t> frame_ids_;
+  std::vector<double> placements_;
+  const double *targets_ = nullptr, *scale_ = nullptr, *ff_ = nullptr;
+  std::vector<TaskBlock> tasks_;
+  std::vector<LimitPart> limits_;
+  bool needs_com_ = false;
+  double* A_ = nullptr;
+  double* b_ = nullptr;
+  StepOutputs out_;
+  Eigen::MatrixXd dd_;  // posture: d(q ⊖ q*)/dq
+  Eigen::VectorXd e_, lo_, hi_;
+  std::vector<Index> frame_rows_;  // the frame blocks' rows (the finiteness check)
+};
+
+}  // namespace taskqp

@@ -1,0 +1,259 @@
+"""What the one-call step (``taskqp._step``) writes of a layout, and its parameter arrays.
+
+At the layout's compilation each block of a built-in task (``FrameTask``,
+``ComTask``, ``PostureTask``, ``DampingTask``, their exact classes) tells the
+compiled step its kind, its rows and its place in ``A``, and gets a small
+parameter array (target, ``−gain/dt``, feed-forward); the built-in limits
+(``ConfigurationLimit``, ``VelocityLimit``, ``AccelerationLimit``) give their
+arrays. The layout then leaves those blocks and the box to the step
+(:meth:`~taskqp.problem.ProblemLayout.claim`).
+
+Each step :meth:`StepPlan.sync` copies what may have changed into the
+parameter arrays (a target, a gain, a cost: read every step, as the Python
+tasks read them), then one call computes the kinematics on the step's own
+Pinocchio data, every claimed block and the box, and solves. Whatever is left
+(a custom task, an inequality or a hard constraint, a subclass of a built-in
+task, a custom limit) is written by Python between the step's kinematics and its
+solve: one more call into C++, and that part's own Python cost (its kinematics
+through pin's Python module included, computed when it first reads them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, cast
+
+import numpy as np
+
+from ..configuration import Configuration
+from ..exceptions import TaskDefinitionError
+from ..limits.acceleration import AccelerationLimit
+from ..limits.box import VelocityBox, _Sources
+from ..limits.configuration import ConfigurationLimit
+from ..limits.velocity import VelocityLimit
+from ..tasks.com import ComTask
+from ..tasks.damping import DampingTask
+from ..tasks.frame import FrameTask
+from ..tasks.posture import PostureTask
+from .frame_rows import _support_columns
+from .layout import ProblemLayout, _Block, _LayoutChangedError
+
+#: Task kinds of the compiled step (cpp/step/step.hpp, StepTask).
+_COM, _POSTURE, _DAMPING = 1, 2, 3
+#: Limit kinds (StepLimit), in the box's precedence order.
+_VELOCITY, _ACCELERATION, _CONFIGURATION = 0, 1, 2
+
+#: What the step compiles, by exact class: a subclass may change the rows.
+COMPILED_TASKS: tuple[type, ...] = (FrameTask, ComTask, PostureTask, DampingTask)
+COMPILED_LIMITS: tuple[type, ...] = (ConfigurationLimit, VelocityLimit, AccelerationLimit)
+
+
+def compiled_task(task: object) -> bool:
+    """True if the one-call step writes ``task``'s rows in C++."""
+    kind = type(task)
+    if kind is FrameTask:
+        return not cast(FrameTask, task).lm_damping
+    return kind in COMPILED_TASKS
+
+
+def _kept(blk: _Block, rows: int) -> np.ndarray:
+    return np.arange(rows, dtype=np.int64) if blk.kept is None else blk.kept.astype(np.int64)
+
+
+class StepPlan:
+    """A layout's built-in blocks and limits, bound to a compiled step.
+
+    Args:
+        layout: A layout compiled with ``kernel_rows=False`` for a
+            :class:`~taskqp.Configuration` (it is claimed here).
+        configuration: The configuration it was compiled at.
+        step_module: ``taskqp._step``.
+        robot: The step module's copy of the configuration's model.
+    """
+
+    def __init__(
+        self, layout: ProblemLayout, configuration: Configuration, step_module: Any, robot: Any
+    ) -> None:
+        self.layout = layout
+        nv = layout.nv
+        self.step = step_module.Step(robot, nv)
+        blocks = [blk for blk in layout.equality_blocks if compiled_task(blk.task)]
+        self.frames = [blk for blk in blocks if type(blk.task) is FrameTask]
+        self.others = [blk for blk in blocks if type(blk.task) is not FrameTask]
+        self._bind_frames(configuration)
+        self._params: list[np.ndarray] = []
+        self._flags: list[bool] = []
+        for blk in self.others:
+            self._bind_task(blk, configuration)
+        limits = layout.limits
+        self.owns_box = bool(limits) and all(type(limit) in COMPILED_LIMITS for limit in limits)
+        self._accelerations: list[tuple[AccelerationLimit, np.ndarray, np.ndarray, Any]] = []
+        self._config_gains: list[tuple[ConfigurationLimit, float]] = []
+        if self.owns_box:
+            for index, limit in layout._order:
+                self._bind_limit(index, limit, configuration)
+        self.lower_winner = np.full(nv, -1, dtype=np.int64)
+        self.upper_winner = np.full(nv, -1, dtype=np.int64)
+        self.clipped = np.zeros(nv, dtype=np.uint8)
+        self.step.outputs(
+            layout.A,
+            layout.b,
+            layout.lb,
+            layout.ub,
+            self.lower_winner,
+            self.upper_winner,
+            self.clipped,
+        )
+        layout.claim(blocks, self.owns_box)
+        #: Something is left to Python between the step's kinematics and its solve.
+        self.mixed = layout.unclaimed
+
+    # ----------------------------------------------------------- binding
+    def _bind_frames(self, configuration: Configuration) -> None:
+        k = len(self.frames)
+        model = configuration.model
+        ids = [configuration.frame_id(cast(FrameTask, blk.task).frame) for blk in self.frames]
+        kept = np.zeros((k, 6), dtype=np.uint8)
+        for i, blk in enumerate(self.frames):
+            kept[i, _kept(blk, 6)] = 1
+        supports = [_support_columns(model, fid) for fid in ids]
+        offsets = np.cumsum([0, *[s.size for s in supports]]).astype(np.int64)
+        flat = np.concatenate(supports) if supports else np.zeros(0, dtype=np.int64)
+        starts = np.array([blk.start for blk in self.frames], dtype=np.int64)
+        self.targets = np.zeros((k, 4, 4))
+        self.scale = np.zeros(k)
+        self.feedforward = np.zeros((k, 6))
+        self.step.frames(
+            starts,
+            kept,
+            flat,
+            offsets,
+            np.array(ids, dtype=np.int64),
+            self.targets,
+            self.scale,
+            self.feedforward,
+        )
+
+    def _bind_task(self, blk: _Block, configuration: Configuration) -> None:
+        task = blk.task
+        none = np.zeros(0, dtype=np.int64)
+        if isinstance(task, ComTask):
+            params = np.zeros(4)
+            self.step.task(_COM, blk.start, _kept(blk, 3), none, True, params)
+            flag = False
+        elif isinstance(task, PostureTask):
+            idx, constant = task._selected(configuration)
+            params = np.zeros(1 + configuration.nq)
+            self.step.task(
+                _POSTURE,
+                blk.start,
+                _kept(blk, idx.size),
+                idx.astype(np.int64),
+                constant is not None,
+                params,
+            )
+            flag = task.include_floating_base
+        else:
+            damping = cast(DampingTask, task)
+            idx = damping._indices(configuration)
+            params = np.zeros(0)
+            self.step.task(
+                _DAMPING, blk.start, _kept(blk, idx.size), idx.astype(np.int64), True, params
+            )
+            flag = damping.include_floating_base
+        self._params.append(params)
+        self._flags.append(flag)
+
+    def _bind_limit(self, index: int, limit: Any, configuration: Configuration) -> None:
+        nv = configuration.nv
+        none_i, none_f = np.zeros(0, dtype=np.int64), np.zeros(0)
+        if isinstance(limit, VelocityLimit):
+            v_max = np.ascontiguousarray(limit._v_max(configuration), dtype=float)
+            self.step.limit(_VELOCITY, index, v_max, none_f, none_i, none_i, none_f, none_f, 0.0)
+        elif isinstance(limit, AccelerationLimit):
+            a_max = np.ascontiguousarray(
+                np.broadcast_to(limit._a_max(configuration), (nv,)), dtype=float
+            )
+            v_prev = np.zeros(nv)
+            self.step.limit(
+                _ACCELERATION, index, a_max, v_prev, none_i, none_i, none_f, none_f, 0.0
+            )
+            self._accelerations.append((limit, v_prev, a_max, limit.a_max))
+        else:
+            iq, iv, q_min, q_max = limit._limits(configuration)
+            self.step.limit(
+                _CONFIGURATION,
+                index,
+                none_f,
+                none_f,
+                np.asarray(iq, dtype=np.int64),
+                np.asarray(iv, dtype=np.int64),
+                np.ascontiguousarray(q_min, dtype=float),
+                np.ascontiguousarray(q_max, dtype=float),
+                float(limit.gain),
+            )
+            self._config_gains.append((limit, float(limit.gain)))
+
+    # -------------------------------------------------------------- step
+    def sync(self, configuration: Configuration, dt: float) -> None:
+        """What may have changed since the last step into the parameter arrays.
+
+        Raises:
+            TaskDefinitionError: a task without a target (as the Python task raises).
+            _LayoutChangedError: a cost, a flag or a limit's gain changed what the
+                layout was compiled for (the caller compiles it again).
+        """
+        layout = self.layout
+        targets, scale, feedforward = self.targets, self.scale, self.feedforward
+        for i, blk in enumerate(self.frames):
+            frame_task = cast(FrameTask, blk.task)
+            # Read every step: a pose or twist may be changed in place, not only replaced.
+            targets[i] = frame_task.target_or_raise().homogeneous
+            ff = frame_task.feedforward_twist
+            feedforward[i] = 0.0 if ff is None else ff
+            scale[i] = -frame_task.gain / dt
+            if frame_task.lm_damping:
+                raise _LayoutChangedError  # now damped: its rows are Python's
+            if frame_task.cost is not blk.source or blk.refill:
+                layout._recost(blk, frame_task.row_costs(blk.rows))
+        for blk, params, flag in zip(self.others, self._params, self._flags, strict=True):
+            task = blk.task
+            if isinstance(task, ComTask):
+                if task.target is None:
+                    raise TaskDefinitionError(
+                        f"CoM task {task.name!r} has no target; call set_target(position)"
+                    )
+                params[0] = -task.gain / dt
+                params[1:] = task.target
+            elif isinstance(task, PostureTask):
+                if task.include_floating_base != flag:
+                    raise _LayoutChangedError
+                params[0] = -task.gain / dt
+                params[1:] = task._checked_target(configuration)
+            elif cast(DampingTask, task).include_floating_base != flag:
+                raise _LayoutChangedError
+            if task.cost is not blk.source or blk.refill:
+                layout._recost(blk, task.row_costs(blk.rows))
+        for acceleration, v_prev, _, source in self._accelerations:
+            if acceleration.v_prev is None:
+                v_prev.fill(0.0)
+            elif acceleration.v_prev.size != v_prev.size:
+                acceleration.compute_bounds(configuration, dt)  # raises its LimitError
+            else:
+                np.copyto(v_prev, acceleration.v_prev)
+            if acceleration.a_max is not source:  # a new a_max: the Python limit checks it
+                raise _LayoutChangedError
+        for config_limit, gain in self._config_gains:
+            if config_limit.gain != gain:
+                raise _LayoutChangedError
+
+    def box(self, limits: Sequence[Any]) -> VelocityBox:
+        """The box the step wrote, with its sources (copies: the next step overwrites)."""
+        layout = self.layout
+        box = VelocityBox(layout.lb.copy(), layout.ub.copy(), [], limits)
+        box._provenance = (
+            _Sources(self.lower_winner.copy(), limits),
+            _Sources(self.upper_winner.copy(), limits),
+            np.flatnonzero(self.clipped),
+        )
+        return box

@@ -1,0 +1,302 @@
+"""The one-call step (``taskqp._step``): Pinocchio's C++ library inside the kernel.
+
+Held against independent computations: pin's Python module for the kinematics,
+each task's own ``compute_rows`` and :func:`taskqp.limits.velocity_box` for the
+rows and the box, the Python reference formulation on DAQP for whole steps, and
+the kernel called from Python (``one_call=False``) for bit-for-bit equality.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from _reference import level_equality_rows
+
+import taskqp as tq
+from taskqp import kernel
+from taskqp.kernel import step as step_kernel
+from taskqp.limits import velocity_box
+
+pytestmark = pytest.mark.skipif(
+    not step_kernel.available(), reason=f"the one-call step is not in use: {step_kernel.reason()}"
+)
+
+DT = 0.01
+
+
+# ----------------------------------------------------------------- robots
+def _random_urdf(rng: np.random.Generator, links: int = 7) -> str:
+    """A random tree: revolute, prismatic and continuous joints on random axes and origins."""
+    kinds = ["revolute", "prismatic", "continuous"]
+    parts = ['<robot name="random">', '<link name="link0"/>']
+    for i in range(1, links + 1):
+        parent = int(rng.integers(0, i))
+        kind = kinds[int(rng.integers(0, 3))]
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        xyz = " ".join(f"{x:.6f}" for x in rng.uniform(-0.3, 0.3, 3))
+        rpy = " ".join(f"{x:.6f}" for x in rng.uniform(-1.0, 1.0, 3))
+        limit = (
+            ""
+            if kind == "continuous"
+            else f'<limit lower="-1.5" upper="1.2" effort="10" velocity="{rng.uniform(1, 3):.3f}"/>'
+        )
+        parts += [
+            f'<link name="link{i}"><inertial><mass value="{rng.uniform(0.5, 2):.4f}"/>'
+            f'<origin xyz="{xyz}"/><inertia ixx="0.01" iyy="0.02" izz="0.015" ixy="0" ixz="0" '
+            'iyz="0"/></inertial></link>',
+            f'<joint name="joint{i}" type="{kind}"><parent link="link{parent}"/>'
+            f'<child link="link{i}"/><origin xyz="{xyz}" rpy="{rpy}"/>'
+            f'<axis xyz="{" ".join(f"{a:.6f}" for a in axis)}"/>{limit}</joint>',
+        ]
+    parts.append("</robot>")
+    return "\n".join(parts)
+
+
+@pytest.fixture(scope="module")
+def random_robot(tmp_path_factory) -> tq.Robot:
+    path = tmp_path_factory.mktemp("urdf") / "random.urdf"
+    path.write_text(_random_urdf(np.random.default_rng(23)))
+    return tq.Robot.from_urdf(path, floating_base=True)
+
+
+@pytest.fixture(params=["panda", "talos", "planar", "random_robot"])
+def robot(request) -> tq.Robot:
+    return request.getfixturevalue(request.param)
+
+
+def _random_q(robot: tq.Robot, rng: np.random.Generator) -> np.ndarray:
+    """A valid q drawn from ``rng`` (pin.randomConfiguration has its own generator)."""
+    model = robot.model
+    q = pin.integrate(model, robot.q0, rng.uniform(-0.8, 0.8, model.nv))
+    lo, hi = model.lowerPositionLimit, model.upperPositionLimit
+    one_dof = [
+        model.joints[j].idx_q
+        for j in range(1, model.njoints)
+        if model.joints[j].nq == 1 and model.joints[j].nv == 1
+    ]
+    q[one_dof] = np.clip(q[one_dof], lo[one_dof], hi[one_dof])
+    return q
+
+
+def _frames(robot: tq.Robot) -> list[str]:
+    names = [f.name for f in robot.model.frames if f.name != "universe"]
+    return [names[-1], names[len(names) // 2]]
+
+
+# ------------------------------------------------------- model, kinematics
+def test_the_kernel_holds_the_same_model_and_its_kinematics_equal_pins(robot, rng):
+    model = robot.model
+    twin = step_kernel.module().Robot(model.saveToString())
+    assert (twin.nq, twin.nv, twin.nframes) == (model.nq, model.nv, model.nframes)
+    data = model.createData()
+    for _ in range(3):
+        q = _random_q(robot, rng)
+        twin.kinematics(q, True)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jcom = pin.jacobianCenterOfMass(model, data, q, False)
+        for fid in range(model.nframes):
+            np.testing.assert_array_equal(twin.frame_placement(fid), data.oMf[fid].homogeneous)
+        np.testing.assert_array_equal(twin.joint_jacobian(), data.J)
+        np.testing.assert_array_equal(twin.com(), data.com[0])
+        np.testing.assert_array_equal(twin.com_jacobian(), jcom)
+        v = rng.standard_normal(model.nv)
+        np.testing.assert_array_equal(twin.integrate(q, v, DT), pin.integrate(model, q, v * DT))
+
+
+# ------------------------------------------------------------------ rows
+def _built_in_stack(robot: tq.Robot, cfg: tq.Configuration, rng: np.random.Generator):
+    """Frame, CoM, posture and damping tasks, with zero and per-axis costs and moved targets."""
+    first, second = _frames(robot)
+    hand = tq.FrameTask(first, position_cost=[1.0, 0.0, 2.0], orientation_cost=0.5, gain=0.4)
+    target = cfg.get_transform_frame_to_world(first)
+    target.translation += rng.uniform(-0.1, 0.1, 3)
+    hand.set_target(target)
+    hand.set_feedforward(rng.standard_normal(6))
+    other = tq.FrameTask(second, position_cost=0.0, orientation_cost=1.0, gain=0.7)
+    other.set_target_from_configuration(cfg)
+    com = tq.ComTask(cost=[1.0, 2.0, 0.0], gain=0.3)
+    com.set_target(cfg.get_com_in_world() + rng.uniform(-0.05, 0.05, 3))
+    posture = tq.PostureTask(cost=0.1, gain=0.5, target=_random_q(robot, rng))
+    damping = tq.DampingTask(cost=1e-3)
+    return tq.Stack([[hand, com], [other], [posture, damping]])
+
+
+def test_compiled_rows_and_box_equal_the_python_tasks_and_limits(robot, rng):
+    cfg = tq.Configuration(robot)
+    stack = _built_in_stack(robot, cfg, rng)
+    acceleration = tq.AccelerationLimit(40.0)
+    limits = [tq.ConfigurationLimit(gain=0.5), tq.VelocityLimit(), acceleration]
+    solver = tq.Solver(stack, limits=limits)
+    for _ in range(4):
+        cfg.update(_random_q(robot, rng))
+        solver.solve(cfg, DT)
+        plan = solver._impl.plan
+        assert plan is not None and not plan.mixed and plan.owns_box
+        layout = solver.layout
+        for k, level in enumerate(stack):
+            A_ref, b_ref, _ = level_equality_rows(level, cfg, DT)
+            A, b = layout.level(k).weighted
+            np.testing.assert_allclose(A, A_ref, rtol=0, atol=1e-12 * (1 + np.abs(A_ref).max()))
+            np.testing.assert_allclose(b, b_ref, rtol=0, atol=1e-12 * (1 + np.abs(b_ref).max()))
+        # The box at the step's q, with the previous velocity the step had.
+        acceleration.v_prev = plan._accelerations[0][1].copy()
+        box = velocity_box(limits, cfg, DT)
+        np.testing.assert_array_equal(layout.lb, box.lower)
+        np.testing.assert_array_equal(layout.ub, box.upper)
+        assert list(layout.box.lower_source) == list(box.lower_source)
+        assert list(layout.box.upper_source) == list(box.upper_source)
+        np.testing.assert_array_equal(layout.box.clipped, box.clipped)
+        acceleration.set_previous_velocity(solver.last_velocity)
+
+
+# ------------------------------------------------------------ whole steps
+def _track(robot, method, rng, steps=6, **options):
+    """Velocities of a moving-target run, and the solver."""
+    cfg = tq.Configuration(robot)
+    stack = _built_in_stack(robot, cfg, np.random.default_rng(5))
+    limits = options.pop("limits", [])
+    solver = tq.Solver(stack, method=method, limits=limits, **options)
+    hand = stack[0].tasks[0]
+    start = hand.target.copy()
+    out = []
+    for i in range(steps):
+        moved = start.copy()
+        moved.translation = start.translation + 0.01 * np.array([0.0, np.sin(i), 1 - np.cos(i)])
+        hand.set_target(moved)
+        v = solver.solve(cfg, DT)
+        out.append(v.copy())
+        cfg.integrate_inplace(v, DT)
+    return np.array(out), solver, cfg
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_whole_step_equals_the_python_reference_where_nothing_binds(robot, method, rng):
+    fast, solver, _ = _track(robot, method, rng)
+    assert solver._impl.plan is not None and not solver._impl.plan.mixed
+    reference, _, _ = _track(robot, method, rng, solver="daqp")
+    scale = 1.0 + np.abs(reference).max()
+    np.testing.assert_allclose(fast, reference, rtol=0, atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_whole_step_is_bit_for_bit_the_kernel_called_from_python(panda, talos, method, rng):
+    for robot in (panda, talos):
+        limits = [tq.ConfigurationLimit(), tq.VelocityLimit()]
+        one, solver, _ = _track(robot, method, rng, limits=list(limits))
+        assert solver._impl.plan is not None
+        two, other, _ = _track(robot, method, rng, limits=list(limits), one_call=False)
+        assert other._impl.plan is None
+        np.testing.assert_array_equal(one, two)
+
+
+def test_what_users_read_is_current_and_only_computed_when_read(panda, rng, monkeypatch):
+    """cfg.data, frame poses, the CoM and last_result at the q the step reached."""
+    _, solver, cfg = _track(panda, "lexicographic", rng, steps=4)
+    calls = []
+    original = pin.computeJointJacobians
+    monkeypatch.setattr(pin, "computeJointJacobians", lambda *a: (calls.append(1), original(*a))[1])
+    solver.solve(cfg, DT)
+    cfg.integrate_inplace(solver.last_velocity, DT)
+    assert calls == []  # the fast path computed no kinematics through pin's Python module
+    model = panda.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, cfg.q)
+    frame = "panda_hand"
+    np.testing.assert_allclose(
+        cfg.get_transform_frame_to_world(frame).homogeneous,
+        data.oMf[model.getFrameId(frame)].homogeneous,
+        atol=1e-14,
+    )
+    assert calls == [1]
+    np.testing.assert_allclose(cfg.get_com_in_world(), pin.centerOfMass(model, data, cfg.q))
+    result = solver.last_result
+    np.testing.assert_array_equal(result.v, solver.last_velocity)
+    assert [lv.label for lv in result.levels] == solver.layout.labels
+    assert result.backend == kernel.NAME and result.fallback is None
+
+
+# ------------------------------------------------------- custom tasks mixed in
+class _Pull(tq.Task):
+    """A custom task: the frame's world position toward a point (its own Python rows)."""
+
+    def __init__(self, frame: str, point: np.ndarray) -> None:
+        super().__init__(cost=1.0, gain=0.5, name="pull")
+        self.frame, self.point = frame, point
+
+    def compute_error(self, configuration):
+        return configuration.get_transform_frame_to_world(self.frame).translation - self.point
+
+    def compute_jacobian(self, configuration):
+        pose = configuration.get_transform_frame_to_world(self.frame)
+        return pose.rotation @ configuration.get_frame_jacobian(self.frame)[:3]
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_a_stack_mixing_built_in_and_custom_tasks(panda, method, rng):
+    def run(**options):
+        cfg = tq.Configuration(panda)
+        hand = tq.FrameTask("panda_hand", orientation_cost=0.0)
+        hand.set_target_from_configuration(cfg)
+        pull = _Pull("panda_link4", cfg.get_transform_frame_to_world("panda_link4").translation)
+        wall = tq.LinearInequalityTask(
+            np.eye(panda.model.nv)[:1], lower=[-0.2], upper=[0.2], name="joint1 rate"
+        )
+        stack = tq.Stack([[hand, wall], [pull, tq.PostureTask(cost=0.1)]])
+        solver = tq.Solver(stack, method=method, limits=[tq.VelocityLimit()], **options)
+        out = []
+        for i in range(5):
+            pull.point = pull.point + np.array([0.0, 0.01, 0.005])
+            target = hand.target.copy()
+            target.translation = target.translation + np.array([0.01, 0.0, 0.0]) * i
+            hand.set_target(target)
+            v = solver.solve(cfg, DT)
+            out.append(v.copy())
+            cfg.integrate_inplace(v, DT)
+        return np.array(out), solver
+
+    mixed, solver = run()
+    plan = solver._impl.plan
+    assert plan is not None and plan.mixed
+    assert [type(blk.task) for blk in plan.frames] == [tq.FrameTask]
+    assert [blk.task.name for blk in solver.layout._blocks] == ["pull"]  # left to Python
+    from_python, _ = run(one_call=False)
+    np.testing.assert_array_equal(mixed, from_python)
+    reference, _ = run(solver="daqp")
+    np.testing.assert_allclose(mixed, reference, rtol=0, atol=1e-9 * (1 + np.abs(reference).max()))
+
+
+# --------------------------------------------------------- version binding
+def test_a_pinocchio_mismatch_is_refused_at_load(monkeypatch):
+    built = step_kernel.BUILT_WITH_PINOCCHIO
+    assert built == pin.__version__ and step_kernel.mismatch(built, pin.__version__) == ""
+    monkeypatch.setattr(pin, "__version__", "0.0.1")
+    module, why, recorded = step_kernel._load()
+    assert module is None and recorded == built
+    assert why == (
+        f"built against Pinocchio {built}, but pin 0.0.1 is installed; reinstall taskqp "
+        "(`python -m pip install .`) to rebuild it against this pin"
+    )
+
+
+def test_on_a_mismatch_steps_fall_back_with_the_reason_and_one_warning(panda, rng, monkeypatch):
+    expected, _, _ = _track(panda, "lexicographic", rng)
+    why = step_kernel.mismatch("0.0.1", pin.__version__)
+    monkeypatch.setattr(step_kernel, "_extension", None)
+    monkeypatch.setattr(step_kernel, "REASON", why)
+    monkeypatch.setattr(step_kernel, "_warned", False)
+    assert not step_kernel.available() and step_kernel.reason() == why
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first, solver, _ = _track(panda, "lexicographic", rng)
+        second, other, _ = _track(panda, "weighted", rng)
+    ours = [w for w in caught if issubclass(w.category, step_kernel.StepUnavailableWarning)]
+    assert len(ours) == 1 and why in str(ours[0].message)
+    assert solver._impl.plan is None and other._impl.plan is None
+    assert kernel.available()  # today's path: the kernel, called from Python
+    np.testing.assert_array_equal(first, expected)
+    assert np.abs(second).max() > 0.0
