@@ -2,8 +2,9 @@
 
     python benchmarks/compiled_split.py --steps 1500
 
-For each problem and method the script steps the trajectory with the default
-solver (the compiled kernel) and, after each timed step, times each piece once
+For each problem and method the script steps the trajectory with the compiled
+kernel called from Python (``one_call=False``: the path of an install without the
+one-call step, ``taskqp._step``) and, after each timed step, times each piece once
 more at the same state: the frame rows written by the kernel, the limits' box,
 the rest of the layout's fill (other tasks, checks) and the kernel call alone.
 Medians over the steps, µs. The pieces are re-run at a warm state, so they sum
@@ -35,7 +36,9 @@ def split(problem: pb.Problem, method: str, steps: int) -> dict[str, float]:
         else tq.Stack.single(list(built.tasks.values()))
     )
     damping = problem.damping if method == "weighted" else None
-    solver = tq.Solver(stack, method=method, limits=built.limits, damping=damping)
+    # The kernel called from Python (its pieces are timed here); the one-call step's
+    # split is benchmarks/one_call_step.py's.
+    solver = tq.Solver(stack, method=method, limits=built.limits, damping=damping, one_call=False)
     cfg = built.configuration
     solver.solve(cfg, problem.dt)
     impl = solver._impl

@@ -216,6 +216,29 @@ def test_batch_results_do_not_depend_on_workers_or_chunks(panda, panda_targets):
     assert not np.array_equal(one.q, other_seed.q)  # the seed does matter
 
 
+def test_threads_give_the_results_of_one_worker_bit_for_bit(panda, panda_targets):
+    """engine="threads": workers solve in parallel in this process, on their own copies."""
+    stack = [[tq.FrameTask("panda_hand")], [tq.PostureTask(cost=1e-3)]]
+    one = ik.solve_batch(panda, stack, panda_targets, q_init="random", seed=4, workers=1)
+    threads = ik.solve_batch(
+        panda,
+        stack,
+        panda_targets,
+        q_init="random",
+        seed=4,
+        workers=3,
+        engine="threads",
+        chunk_size=2,
+    )
+    assert threads.engine == "threads" and one.engine == "serial"
+    assert np.array_equal(one.q, threads.q)
+    assert np.array_equal(one.iterations, threads.iterations)
+    assert np.array_equal(one.success, threads.success) and one.success.all()
+    for target, q in zip(panda_targets, threads.q, strict=True):  # FK, not the solver's word
+        reached = fk(panda, q, "panda_hand")
+        assert np.linalg.norm(reached.translation - target.translation) <= 1e-4
+
+
 def test_batch_results_in_input_order(panda, panda_targets):
     stack = [[tq.FrameTask("panda_hand")]]
     batch = ik.solve_batch(panda, stack, panda_targets, seed=1, workers=2, chunk_size=1)

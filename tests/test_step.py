@@ -148,9 +148,11 @@ def test_compiled_rows_and_box_equal_the_python_tasks_and_limits(robot, rng):
         box = velocity_box(limits, cfg, DT)
         np.testing.assert_array_equal(layout.lb, box.lower)
         np.testing.assert_array_equal(layout.ub, box.upper)
-        assert list(layout.box.lower_source) == list(box.lower_source)
-        assert list(layout.box.upper_source) == list(box.upper_source)
-        np.testing.assert_array_equal(layout.box.clipped, box.clipped)
+        hard = solver.last_result.hard
+        np.testing.assert_array_equal(hard.lb, box.lower)
+        assert list(hard.box.lower_source) == list(box.lower_source)
+        assert list(hard.box.upper_source) == list(box.upper_source)
+        np.testing.assert_array_equal(hard.box.clipped, box.clipped)
         acceleration.set_previous_velocity(solver.last_velocity)
 
 

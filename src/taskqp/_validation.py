@@ -159,7 +159,7 @@ def check_dt(dt: Any) -> float:
         value = float(dt)
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"dt must be a number of seconds, got {dt!r}") from exc
-    if not np.isfinite(value) or value <= 0.0:
+    if not 0.0 < value < math.inf:  # False for NaN too; math, not numpy: once per step
         raise InvalidInputError(
             f"dt must be a positive, finite number of seconds, got {plain(dt)}; "
             "pass the control period, e.g. dt=0.005"

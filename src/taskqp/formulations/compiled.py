@@ -34,7 +34,7 @@ from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import UnsupportedError
 from ..kernel import step as step_kernel
 from ..problem.layout import ProblemLayout, _LayoutChangedError, fill_layout
-from ..problem.step_plan import StepPlan
+from ..problem.step_plan import StepPlan, hard_set_of_step
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
@@ -79,6 +79,7 @@ class _Compiled:
         #: False: the kernel is called from Python even when the one-call step is there.
         self.one_call = bool(one_call)
         self._one_call: bool | None = None  # decided at the first solve
+        self._box_from_step = False  # the last step's box was the one-call step's
 
     def _steps_in_one_call(self, configuration: AnyConfiguration) -> bool:
         if self._one_call is None:
@@ -108,6 +109,7 @@ class _Compiled:
     def _fill_in_one_call(
         self, configuration: Configuration, dt: float
     ) -> tuple[ProblemLayout, Any]:
+        self._box_from_step = False
         layout = self.layout
         if layout is None or not layout.fits(configuration) or self.plan is None:
             # Compiled (and filled) by Python, which learns the shapes; the step then
@@ -137,8 +139,7 @@ class _Compiled:
             if not finite:
                 layout.fill(configuration, dt)  # names the task (NonFiniteError)
                 outcome = None
-        if finite and plan.owns_box:
-            layout.box = plan.box(layout.limits)
+        self._box_from_step = finite and plan.owns_box
         return layout, outcome
 
     def _rebind(self, layout: ProblemLayout, configuration: Configuration) -> ProblemLayout:
@@ -168,7 +169,18 @@ class _Compiled:
         raise NotImplementedError
 
     def _finish(self, result: SolveResult, layout: ProblemLayout, configuration: Any) -> None:
-        result.hard = layout.hard_set(getattr(configuration, "model", None))
+        model = getattr(configuration, "model", None)
+        plan = self.plan
+        if plan is None:
+            result.hard = layout.hard_set(model)
+        else:  # made when read, from copies of this step's buffers
+            sources = plan.sources() if self._box_from_step else None
+            names = (layout.eq_names, layout.ineq_names)
+            snapshot = layout.hard_snapshot()
+            make = partial(
+                hard_set_of_step, snapshot, sources, layout.box, layout.limits, names, model
+            )
+            result.defer_hard(make)
         result.active_tolerance = KERNEL_TOLERANCE
         self.last_result = result
 

@@ -118,7 +118,8 @@ class SolveResult:
         self._levels = [] if levels is None else levels
         self._make_levels: Callable[[], list[LevelReport]] | None = None
         self.qp_calls = qp_calls
-        self.hard = hard
+        self._hard = hard
+        self._make_hard: Callable[[], Any] | None = None
         self.active_tolerance = active_tolerance
         self.fallback = fallback
         self.outside_limits: list[str] = []
@@ -137,6 +138,21 @@ class SolveResult:
     def defer_levels(self, make: Callable[[], list[LevelReport]]) -> None:
         """Make the level reports with ``make()`` when first read."""
         self._make_levels = make
+
+    @property
+    def hard(self) -> Any:
+        """The hard limits and rows (:class:`~taskqp.problem.hard.HardSet`), or None."""
+        if self._make_hard is not None:
+            self._hard, self._make_hard = self._make_hard(), None
+        return self._hard
+
+    @hard.setter
+    def hard(self, value: Any) -> None:
+        self._hard, self._make_hard = value, None
+
+    def defer_hard(self, make: Callable[[], Any]) -> None:
+        """Make :attr:`hard` with ``make()`` when first read (from copies taken now)."""
+        self._make_hard = make
 
     @property
     def active(self) -> list[str]:

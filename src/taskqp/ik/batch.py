@@ -1,8 +1,10 @@
 """Many IK solves: targets one by one, or clips solved in order, warm-started frame to frame.
 
 The robot, the stack and the options are pickled once; every worker (the caller's
-process, a local process or a Ray worker) unpickles its own copy and solves its
-share of the work with the same function. Work unit ``i`` (a target or a clip) draws
+process, a local process, a thread of this process or a Ray worker) unpickles its
+own copy and solves its share of the work with the same function. Threads share
+the process: they run in parallel while a step is in compiled code (the one-call
+step releases the GIL), and take turns in Python. Work unit ``i`` (a target or a clip) draws
 its random numbers from ``SeedSequence(seed).spawn``-style children keyed by ``i``, so
 the results depend on the seed and the input, not on how the work was split.
 """
@@ -13,8 +15,9 @@ import math
 import multiprocessing
 import pickle
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from contextlib import contextmanager
 from typing import Any
 
@@ -33,7 +36,7 @@ from .solve import as_robot
 from .units import Problem, Unit, solve_units
 
 #: Engines accepted by ``engine=``.
-ENGINES = ("process", "ray")
+ENGINES = ("process", "threads", "ray")
 
 
 # ------------------------------------------------------------- local processes
@@ -64,6 +67,28 @@ def _run_processes(
         max_workers=workers, mp_context=ctx, initializer=_init_worker, initargs=(payload,)
     ) as pool:
         futures = {pool.submit(_worker_chunk, chunk): len(chunk) for chunk in chunks}
+        for future in as_completed(futures):
+            for entry in future.result():
+                done(len(entry[1]))
+                yield entry
+
+
+# ------------------------------------------------------------- local threads
+_THREAD = threading.local()
+
+
+def _thread_chunk(payload: bytes, units: Sequence[Unit]) -> list[tuple[int, list[IKResult]]]:
+    # Each thread solves on its own copy (tasks and limits keep per-solve state).
+    if getattr(_THREAD, "payload", None) is not payload:
+        _THREAD.problem, _THREAD.payload = pickle.loads(payload), payload
+    return solve_units(_THREAD.problem, units)
+
+
+def _run_threads(
+    payload: bytes, chunks: list[list[Unit]], workers: int, done: Callable[[int], None]
+) -> Iterator[tuple[int, list[IKResult]]]:
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="taskqp-ik") as pool:
+        futures = [pool.submit(_thread_chunk, payload, chunk) for chunk in chunks]
         for future in as_completed(futures):
             for entry in future.result():
                 done(len(entry[1]))
@@ -152,9 +177,13 @@ def solve_batch(
             configuration (nq) for all, or one per unit (N x nq).
         seed: Root seed. Unit ``i`` uses child ``i`` of ``SeedSequence(seed)``, so
             results are the same for any ``workers``, ``chunk_size`` and ``engine``.
-        workers: Local processes (``engine="process"``; 1 solves in this process), or
-            CPUs of a Ray instance started here.
-        engine: ``"process"`` (this machine) or ``"ray"`` (needs ``taskqp[distributed]``).
+        workers: Local processes (``engine="process"``; 1 solves in this process),
+            threads of this process (``engine="threads"``), or CPUs of a Ray instance
+            started here.
+        engine: ``"process"`` (this machine), ``"threads"`` (this process: no start-up
+            and no pickling of results; parallel while the steps run in compiled
+            code, see :mod:`taskqp.kernel.step`) or ``"ray"`` (needs
+            ``taskqp[distributed]``).
         address: With ``engine="ray"``: the cluster (``"ray://head:10001"``, ``"head:6379"``,
             ``"auto"``); None starts Ray on this machine.
         chunk_size: Units sent to a worker at a time (default: about four chunks per
@@ -191,8 +220,8 @@ def solve_batch(
         for index, res in _stream(engine, payload, chunks, workers, address, done):
             results[index] = res
     flat = [r if clips is not None else r[0] for r in results if r is not None]
-    return BatchResult(flat, engine="serial" if engine == "process" and workers == 1 else engine,
-                       workers=workers)  # fmt: skip
+    serial = engine in ("process", "threads") and workers == 1
+    return BatchResult(flat, engine="serial" if serial else engine, workers=workers)
 
 
 def _check_engine(engine: str, address: str | None, targets: Any, clips: Any) -> None:
@@ -274,6 +303,8 @@ def _stream(
         return run_ray(payload, chunks, workers, address, done)
     if workers == 1:
         return _serial(pickle.loads(payload), chunks, done)
+    if engine == "threads":
+        return _run_threads(payload, chunks, workers, done)
     return _run_processes(payload, chunks, workers, done)
 
 

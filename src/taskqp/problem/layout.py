@@ -492,6 +492,19 @@ class ProblemLayout:
         """True if constraint tasks gave rows (they are then a level of their own, first)."""
         return bool(self.E.shape[0] or self.C.shape[0])
 
+    def hard_snapshot(self) -> tuple[np.ndarray, ...]:
+        """Copies of ``(lb, ub, E, d, C, l, u)`` now: what :meth:`hard_set` reads, kept
+        for a :class:`~taskqp.problem.hard.HardSet` made later (the next fill overwrites)."""
+        return (
+            self.lb.copy(),
+            self.ub.copy(),
+            self.E.copy(),
+            self.d.copy(),
+            self.C.copy(),
+            self.l.copy(),
+            self.u.copy(),
+        )
+
     def hard_set(self, model: Any = None) -> HardSet:
         """The hard part as a :class:`~taskqp.problem.hard.HardSet`.
 

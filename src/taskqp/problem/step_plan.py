@@ -36,6 +36,7 @@ from ..tasks.damping import DampingTask
 from ..tasks.frame import FrameTask
 from ..tasks.posture import PostureTask
 from .frame_rows import _support_columns
+from .hard import HardSet
 from .layout import ProblemLayout, _Block, _LayoutChangedError
 
 #: Task kinds of the compiled step (cpp/step/step.hpp, StepTask).
@@ -247,13 +248,32 @@ class StepPlan:
             if config_limit.gain != gain:
                 raise _LayoutChangedError
 
-    def box(self, limits: Sequence[Any]) -> VelocityBox:
-        """The box the step wrote, with its sources (copies: the next step overwrites)."""
-        layout = self.layout
-        box = VelocityBox(layout.lb.copy(), layout.ub.copy(), [], limits)
+    def sources(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Copies of which limit set each side of the box, and where it was clipped."""
+        return self.lower_winner.copy(), self.upper_winner.copy(), self.clipped.copy()
+
+
+def hard_set_of_step(
+    snapshot: tuple[np.ndarray, ...],
+    sources: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    box: VelocityBox | None,
+    limits: Sequence[Any],
+    names: tuple[list[str], list[str]],
+    model: Any,
+) -> HardSet:
+    """The hard set of a step, from what was taken then (:meth:`ProblemLayout.hard_snapshot`).
+
+    ``sources``: the step's box sources (:meth:`StepPlan.sources`) when the step wrote
+    the box; else None and ``box`` is the layout's Python box of that step.
+    """
+    lb, ub, E, d, C, l, u = snapshot
+    if sources is not None:
+        box = VelocityBox(lb, ub, [], limits)
         box._provenance = (
-            _Sources(self.lower_winner.copy(), limits),
-            _Sources(self.upper_winner.copy(), limits),
-            np.flatnonzero(self.clipped),
+            _Sources(sources[0], limits),
+            _Sources(sources[1], limits),
+            np.flatnonzero(sources[2]),
         )
-        return box
+    hard = HardSet(lb, ub, E, d, C, l, u, list(names[0]), list(names[1]), box)
+    hard.model = model
+    return hard
