@@ -156,6 +156,47 @@ def test_compiled_rows_and_box_equal_the_python_tasks_and_limits(robot, rng):
         acceleration.set_previous_velocity(solver.last_velocity)
 
 
+def _more_kinds_stack(robot: tq.Robot, cfg: tq.Configuration, rng: np.random.Generator):
+    """Relative frame, joint coupling and linear tasks beside a frame task."""
+    first, second = _frames(robot)
+    relative = tq.RelativeFrameTask(first, second, position_cost=[1.0, 2.0, 0.0], gain=0.6)
+    pose = cfg.get_transform(first, second)
+    pose.translation += rng.uniform(-0.05, 0.05, 3)
+    relative.set_target(pose)
+    relative.set_feedforward(rng.standard_normal(6))
+    model = robot.model
+    one_dof = [
+        str(model.names[j])
+        for j in range(1, model.njoints)
+        if model.joints[j].nq == 1 and model.joints[j].nv == 1
+    ]
+    coupling = tq.JointCouplingTask(one_dof[:2], [1.0, -0.5], offset=0.1, gain=0.4)
+    linear = tq.LinearTask(
+        rng.standard_normal((3, model.nv)), rng.standard_normal(3), cost=[1.0, 0.0, 3.0]
+    )
+    hand = tq.FrameTask(second, gain=0.5)
+    hand.set_target_from_configuration(cfg)
+    return tq.Stack([[relative, coupling], [linear, hand], [tq.DampingTask(cost=1e-2)]])
+
+
+def test_more_compiled_kinds_equal_the_python_tasks(robot, rng):
+    cfg = tq.Configuration(robot)
+    stack = _more_kinds_stack(robot, cfg, rng)
+    solver = tq.Solver(stack, method="weighted")
+    linear = stack[1].tasks[0]
+    for _ in range(3):
+        cfg.update(_random_q(robot, rng))
+        linear.set_rows(rng.standard_normal(linear.A.shape), rng.standard_normal(3))
+        solver.solve(cfg, DT)
+        plan = solver._impl.plan
+        assert plan is not None and not plan.mixed  # every block written in C++
+        for k, level in enumerate(stack):
+            A_ref, b_ref, _ = level_equality_rows(level, cfg, DT)
+            A, b = solver.layout.level(k).weighted
+            np.testing.assert_allclose(A, A_ref, rtol=0, atol=1e-12 * (1 + np.abs(A_ref).max()))
+            np.testing.assert_allclose(b, b_ref, rtol=0, atol=1e-12 * (1 + np.abs(b_ref).max()))
+
+
 # ------------------------------------------------------------ whole steps
 def _track(robot, method, rng, steps=6, **options):
     """Velocities of a moving-target run, and the solver."""

@@ -29,7 +29,7 @@ void FrameRows::fill(const MatrixRef& J_world, const double* placements, const d
       std::fill(row, row + nv_, 0.0);
       b[blk.start + static_cast<Index>(i)] = scale[k] * e(r) + ff[6 * k + r];
     }
-    for (const Index j : blk.support) {
+    auto write = [&](Index j, double sign) {
       // The joint's twist at the world origin, seen in the frame's axes (Ad(T_f⁻¹)).
       const Vector3 v = J_world.col(j).head<3>();
       const Vector3 w = J_world.col(j).tail<3>();
@@ -38,9 +38,11 @@ void FrameRows::fill(const MatrixRef& J_world, const double* placements, const d
       local.tail<3>() = Rf.transpose() * w;
       const Vector6 col = Jl * local;
       for (size_t i = 0; i < blk.rows.size(); ++i) {
-        A[(blk.start + static_cast<Index>(i)) * nv_ + j] = col(blk.rows[i]);
+        A[(blk.start + static_cast<Index>(i)) * nv_ + j] = sign * col(blk.rows[i]);
       }
-    }
+    };
+    for (const Index j : blk.support) write(j, 1.0);
+    for (const Index j : blk.minus) write(j, -1.0);
   }
 }
 

@@ -21,6 +21,9 @@ struct FrameBlock {
   Index start = 0;                 // first row of the block in the layout's A
   std::vector<int> rows;           // kept rows of the 6 (linear first)
   std::vector<Index> support;      // velocity columns that move the frame
+  // Columns whose twist is subtracted: a relative frame task's root moves these and
+  // not the frame (A = Jlog6(e) Ad(T_frame⁻¹) (J_frame − J_root), world joint twists).
+  std::vector<Index> minus;
 };
 
 class FrameRows {

@@ -253,10 +253,12 @@ NB_MODULE(_step, m) {
       .def(
           "frames",
           [](BoundStep& self, InIdx starts, Flags2 kept, InIdx support, InIdx offsets,
-             InIdx frame_ids, In3 targets, In1 scale, In2 ff) {
+             InIdx minus, InIdx minus_offsets, InIdx frame_ids, InIdx roots, In3 targets,
+             In1 scale, In2 ff) {
             const size_t k = starts.shape(0);
             const auto& model = self.step.robot().model;
             if (kept.shape(0) != k || kept.shape(1) != 6 || offsets.shape(0) != k + 1 ||
+                minus_offsets.shape(0) != k + 1 || roots.shape(0) != k ||
                 frame_ids.shape(0) != k || targets.shape(0) != k || targets.shape(1) != 4 ||
                 targets.shape(2) != 4 || scale.shape(0) != k || ff.shape(0) != k ||
                 ff.shape(1) != 6) {
@@ -268,45 +270,72 @@ NB_MODULE(_step, m) {
               for (int r = 0; r < 6; ++r) {
                 if (kept.data()[6 * i + r]) blocks[i].rows.push_back(r);
               }
-              for (int64_t s = offsets.data()[i]; s < offsets.data()[i + 1]; ++s) {
-                const int64_t col = support.data()[s];
-                if (col < 0 || col >= self.nv) throw nb::value_error("taskqp step: support column");
-                blocks[i].support.push_back(col);
-              }
+              auto columns = [&](const InIdx& flat, const InIdx& off, std::vector<Index>& out) {
+                if (off.data()[i] < 0 || off.data()[i + 1] > static_cast<int64_t>(flat.shape(0)) ||
+                    off.data()[i] > off.data()[i + 1]) {
+                  throw nb::value_error("taskqp step: support offsets");
+                }
+                for (int64_t s = off.data()[i]; s < off.data()[i + 1]; ++s) {
+                  const int64_t col = flat.data()[s];
+                  if (col < 0 || col >= self.nv) throw nb::value_error("taskqp step: support column");
+                  out.push_back(col);
+                }
+              };
+              columns(support, offsets, blocks[i].support);
+              columns(minus, minus_offsets, blocks[i].minus);
             }
             std::vector<int64_t> ids(frame_ids.data(), frame_ids.data() + k);
-            for (int64_t id : ids) {
-              if (id < 0 || id >= model.nframes) throw nb::value_error("taskqp step: frame id");
+            std::vector<int64_t> root_ids(roots.data(), roots.data() + k);
+            for (size_t i = 0; i < k; ++i) {
+              if (ids[i] < 0 || ids[i] >= model.nframes || root_ids[i] < -1 ||
+                  root_ids[i] >= model.nframes) {
+                throw nb::value_error("taskqp step: frame id");
+              }
             }
             self.keep3.push_back(targets), self.keep1.push_back(scale), self.keep2.push_back(ff);
-            self.step.set_frames(std::move(blocks), std::move(ids), targets.data(), scale.data(),
-                                 ff.data());
+            self.step.set_frames(std::move(blocks), std::move(ids), std::move(root_ids),
+                                 targets.data(), scale.data(), ff.data());
           },
-          "starts"_a, "kept"_a, "support"_a, "support_offsets"_a, "frame_ids"_a, "targets"_a,
-          "scale"_a, "feedforward"_a, "The frame tasks: blocks, frames and parameter arrays.")
+          "starts"_a, "kept"_a, "support"_a, "support_offsets"_a, "minus"_a, "minus_offsets"_a,
+          "frame_ids"_a, "roots"_a, "targets"_a, "scale"_a, "feedforward"_a,
+          "The frame and relative frame tasks: blocks, frames, roots (−1: the world) and "
+          "parameter arrays.")
       .def(
           "task",
-          [](BoundStep& self, int kind, int64_t start, InIdx rows, InIdx tangent,
-             bool constant_jacobian, In1 params) {
+          [](BoundStep& self, int kind, int64_t start, InIdx rows, InIdx tangent, InIdx config,
+             bool constant_jacobian, int64_t own_rows, In1 params) {
             taskqp::TaskBlock t;
+            using K = taskqp::StepTask;
             const auto& model = self.step.robot().model;
-            if (kind < 1 || kind > 3) throw nb::value_error("taskqp step: unknown task kind");
-            t.kind = static_cast<taskqp::StepTask>(kind);
+            if (kind < 1 || kind > 5) throw nb::value_error("taskqp step: unknown task kind");
+            t.kind = static_cast<K>(kind);
             t.start = start;
             t.tangent = as_index(tangent, self.nv, "tangent index");
-            const int64_t own = t.kind == taskqp::StepTask::kCom ? 3 : static_cast<int64_t>(t.tangent.size());
+            t.config = as_index(config, model.nq, "q index");
+            const int64_t own = t.kind == K::kCom        ? 3
+                                : t.kind == K::kCoupling ? 1
+                                : t.kind == K::kLinear   ? own_rows
+                                                         : static_cast<int64_t>(t.tangent.size());
             t.rows = as_index(rows, own, "row of a task");
             t.constant_jacobian = constant_jacobian;
-            const size_t need = t.kind == taskqp::StepTask::kCom       ? 4
-                                : t.kind == taskqp::StepTask::kPosture ? 1 + model.nq
-                                                                       : 0;
+            t.own_rows = own_rows;
+            if (t.kind == K::kCoupling && t.config.size() != t.tangent.size()) {
+              throw nb::value_error("taskqp step: a coupling's q and v entries differ in number");
+            }
+            const size_t need = t.kind == K::kCom        ? 4
+                                : t.kind == K::kPosture  ? 1 + model.nq
+                                : t.kind == K::kCoupling ? 2 + t.config.size()
+                                : t.kind == K::kLinear   ? static_cast<size_t>(own_rows * (self.nv + 1))
+                                                         : 0;
             if (params.shape(0) < need) throw nb::value_error("taskqp step: task parameters");
             self.keep1.push_back(params);
             t.params = params.data();
             self.step.add_task(std::move(t));
           },
-          "kind"_a, "start"_a, "rows"_a, "tangent"_a, "constant_jacobian"_a, "params"_a,
-          "A CoM (1), posture (2) or damping (3) task's block and its parameter array.")
+          "kind"_a, "start"_a, "rows"_a, "tangent"_a, "config"_a, "constant_jacobian"_a,
+          "own_rows"_a, "params"_a,
+          "A CoM (1), posture (2), damping (3), joint coupling (4) or linear (5) task's "
+          "block and its parameter array.")
       .def(
           "limit",
           [](BoundStep& self, int kind, int64_t index, In1 a, In1 v_prev, InIdx iq, InIdx iv,

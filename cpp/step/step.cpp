@@ -26,13 +26,17 @@ void StepRobot::kinematics(const Eigen::Ref<const Eigen::VectorXd>& q, bool com)
 }
 
 void Step::set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
-                      const double* targets, const double* scale, const double* ff) {
+                      std::vector<int64_t> roots, const double* targets, const double* scale,
+                      const double* ff) {
   for (const FrameBlock& blk : blocks) {
     for (size_t i = 0; i < blk.rows.size(); ++i) frame_rows_.push_back(blk.start + static_cast<Index>(i));
   }
   frames_ = std::make_unique<FrameRows>(std::move(blocks), nv_);
   frame_ids_ = std::move(frame_ids);
+  roots_ = std::move(roots);
+  relative_ = std::any_of(roots_.begin(), roots_.end(), [](int64_t r) { return r >= 0; });
   placements_.assign(16 * frame_ids_.size(), 0.0);
+  composed_.assign(16 * frame_ids_.size(), 0.0);
   targets_ = targets, scale_ = scale, ff_ = ff;
 }
 
@@ -44,13 +48,31 @@ bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
       Eigen::Map<RowMatrix4>(placements_.data() + 16 * k) =
           r.data.oMf[static_cast<size_t>(frame_ids_[k])].toHomogeneousMatrix();
     }
-    frames_->fill(r.data.J, placements_.data(), targets_, scale_, ff_, A_, b_);
+    const double* targets = targets_;
+    if (relative_) {
+      // e = log6(T_target⁻¹ T_root⁻¹ T_frame): a world target T_root T_target.
+      for (size_t k = 0; k < frame_ids_.size(); ++k) {
+        Eigen::Map<RowMatrix4> out(composed_.data() + 16 * k);
+        const Eigen::Map<const RowMatrix4> target(targets_ + 16 * k);
+        if (roots_[k] < 0) {
+          out = target;
+        } else {
+          const pinocchio::SE3& root = r.data.oMf[static_cast<size_t>(roots_[k])];
+          const pinocchio::SE3 T(target.topLeftCorner<3, 3>(), target.topRightCorner<3, 1>());
+          out = (root * T).toHomogeneousMatrix();
+        }
+      }
+      targets = composed_.data();
+    }
+    frames_->fill(r.data.J, placements_.data(), targets, scale_, ff_, A_, b_);
   }
   for (const TaskBlock& t : tasks_) {
     switch (t.kind) {
       case StepTask::kCom: com_rows(t); break;
       case StepTask::kPosture: posture_rows(t, q); break;
       case StepTask::kDamping: damping_rows(t); break;
+      case StepTask::kCoupling: coupling_rows(t, q); break;
+      case StepTask::kLinear: linear_rows(t); break;
     }
   }
   if (!limits_.empty()) box(q, dt);
@@ -101,6 +123,32 @@ void Step::damping_rows(const TaskBlock& t) {
     std::fill(a, a + nv_, 0.0);
     a[t.tangent[static_cast<size_t>(t.rows[i])]] = 1.0;
     b_[row] = 0.0;  // (−gain/dt) · 0: the Python rows are −0.0 · 0 = 0 too
+  }
+}
+
+void Step::coupling_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q) {
+  // One row: e = Σ rⱼ qⱼ − offset, J = rⱼ in each joint's column (tasks/joint_coupling.py).
+  const double scale = t.params[0];
+  double e = 0.0;
+  for (size_t j = 0; j < t.config.size(); ++j) e += t.params[2 + j] * q(t.config[j]);
+  e -= t.params[1];
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Index row = t.start + static_cast<Index>(i);
+    double* a = A_ + row * nv_;
+    std::fill(a, a + nv_, 0.0);
+    for (size_t j = 0; j < t.tangent.size(); ++j) a[t.tangent[j]] = t.params[2 + j];
+    b_[row] = e * scale;
+  }
+}
+
+void Step::linear_rows(const TaskBlock& t) {
+  // Constant rows A v ≈ b (tasks/linear.py): copied from the parameter array.
+  const double* A = t.params;
+  const double* b = t.params + t.own_rows * nv_;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Index row = t.start + static_cast<Index>(i);
+    std::copy(A + t.rows[i] * nv_, A + (t.rows[i] + 1) * nv_, A_ + row * nv_);
+    b_[row] = b[t.rows[i]];
   }
 }
 

@@ -40,15 +40,20 @@ struct StepRobot {
 };
 
 // A built-in task's block. Kinds: what taskqp/problem/step_plan.py compiles.
-enum class StepTask : int { kCom = 1, kPosture = 2, kDamping = 3 };
+enum class StepTask : int { kCom = 1, kPosture = 2, kDamping = 3, kCoupling = 4, kLinear = 5 };
 
 struct TaskBlock {
   StepTask kind = StepTask::kDamping;
   Index start = 0;                // first row in the layout's A
   std::vector<Index> rows;        // the task's rows that have a block (nonzero cost)
-  std::vector<Index> tangent;     // posture, damping: the selected tangent indices
+  std::vector<Index> tangent;     // posture, damping: the selected tangent indices;
+                                  // coupling: the joints' velocity columns
+  std::vector<Index> config;      // coupling: the joints' q entries
   bool constant_jacobian = true;  // posture: every selected joint has one q and one v entry
-  const double* params = nullptr; // com: (−gain/dt, target 3); posture: (−gain/dt, target nq)
+  Index own_rows = 0;             // linear: the task's row count m
+  // com: (−gain/dt, target 3); posture: (−gain/dt, target nq); coupling: (−gain/dt,
+  // offset, ratios); linear: (A m x nv row-major, b m).
+  const double* params = nullptr;
 };
 
 // Limit kinds of the box, applied in the order given (the precedence order).
@@ -78,8 +83,11 @@ class Step {
   Step(const StepRobot& robot, Index nv) : robot_(std::make_unique<StepRobot>(robot)), nv_(nv) {}
 
   // The frame tasks (their rows by FrameRows, from data.J and data.oMf).
+  // roots: per block the root frame of a relative frame task (its target is in the
+  // root's frame), or −1 for a frame task's world target.
   void set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
-                  const double* targets, const double* scale, const double* ff);
+                  std::vector<int64_t> roots, const double* targets, const double* scale,
+                  const double* ff);
   void add_task(TaskBlock task) {
     needs_com_ = needs_com_ || task.kind == StepTask::kCom;
     tasks_.push_back(std::move(task));
@@ -97,14 +105,17 @@ class Step {
   void com_rows(const TaskBlock& t);
   void posture_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q);
   void damping_rows(const TaskBlock& t);
+  void coupling_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q);
+  void linear_rows(const TaskBlock& t);
   void box(const Eigen::Ref<const Eigen::VectorXd>& q, double dt);
   bool finite_rows() const;
 
   std::unique_ptr<StepRobot> robot_;
   Index nv_;
   std::unique_ptr<FrameRows> frames_;
-  std::vector<int64_t> frame_ids_;
-  std::vector<double> placements_;
+  std::vector<int64_t> frame_ids_, roots_;
+  std::vector<double> placements_, composed_;  // composed_: world targets of relative tasks
+  bool relative_ = false;
   const double *targets_ = nullptr, *scale_ = nullptr, *ff_ = nullptr;
   std::vector<TaskBlock> tasks_;
   std::vector<LimitPart> limits_;

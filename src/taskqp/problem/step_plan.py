@@ -1,7 +1,8 @@
 """What the one-call step (``taskqp._step``) writes of a layout, and its parameter arrays.
 
 At the layout's compilation each block of a built-in task (``FrameTask``,
-``ComTask``, ``PostureTask``, ``DampingTask``, their exact classes) tells the
+``RelativeFrameTask``, ``ComTask``, ``PostureTask``, ``DampingTask``,
+``JointCouplingTask``, ``LinearTask``: their exact classes) tells the
 compiled step its kind, its rows and its place in ``A``, and gets a small
 parameter array (target, ``−gain/dt``, feed-forward); the built-in limits
 (``ConfigurationLimit``, ``VelocityLimit``, ``AccelerationLimit``) give their
@@ -34,27 +35,46 @@ from ..limits.velocity import VelocityLimit
 from ..tasks.com import ComTask
 from ..tasks.damping import DampingTask
 from ..tasks.frame import FrameTask
+from ..tasks.joint_coupling import JointCouplingTask
+from ..tasks.linear import LinearTask
 from ..tasks.posture import PostureTask
+from ..tasks.relative_frame import RelativeFrameTask
 from .frame_rows import _support_columns
 from .hard import HardSet
 from .layout import ProblemLayout, _Block, _LayoutChangedError
 
 #: Task kinds of the compiled step (cpp/step/step.hpp, StepTask).
-_COM, _POSTURE, _DAMPING = 1, 2, 3
+_COM, _POSTURE, _DAMPING, _COUPLING, _LINEAR = 1, 2, 3, 4, 5
 #: Limit kinds (StepLimit), in the box's precedence order.
 _VELOCITY, _ACCELERATION, _CONFIGURATION = 0, 1, 2
 
 #: What the step compiles, by exact class: a subclass may change the rows.
-COMPILED_TASKS: tuple[type, ...] = (FrameTask, ComTask, PostureTask, DampingTask)
+COMPILED_TASKS: tuple[type, ...] = (
+    FrameTask,
+    RelativeFrameTask,
+    ComTask,
+    PostureTask,
+    DampingTask,
+    JointCouplingTask,
+    LinearTask,
+)
+_FRAMES = (FrameTask, RelativeFrameTask)
 COMPILED_LIMITS: tuple[type, ...] = (ConfigurationLimit, VelocityLimit, AccelerationLimit)
 
 
 def compiled_task(task: object) -> bool:
     """True if the one-call step writes ``task``'s rows in C++."""
     kind = type(task)
-    if kind is FrameTask:
+    if kind in _FRAMES:
         return not cast(FrameTask, task).lm_damping
     return kind in COMPILED_TASKS
+
+
+def _flat(columns: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Column lists as one array and offsets (what the step's ``frames`` takes)."""
+    offsets = np.cumsum([0, *[c.size for c in columns]]).astype(np.int64)
+    flat = np.concatenate(columns).astype(np.int64) if columns else np.zeros(0, dtype=np.int64)
+    return flat, offsets
 
 
 def _kept(blk: _Block, rows: int) -> np.ndarray:
@@ -79,8 +99,8 @@ class StepPlan:
         nv = layout.nv
         self.step = step_module.Step(robot, nv)
         blocks = [blk for blk in layout.equality_blocks if compiled_task(blk.task)]
-        self.frames = [blk for blk in blocks if type(blk.task) is FrameTask]
-        self.others = [blk for blk in blocks if type(blk.task) is not FrameTask]
+        self.frames = [blk for blk in blocks if type(blk.task) in _FRAMES]
+        self.others = [blk for blk in blocks if type(blk.task) not in _FRAMES]
         self._bind_frames(configuration)
         self._params: list[np.ndarray] = []
         self._flags: list[bool] = []
@@ -114,54 +134,61 @@ class StepPlan:
         k = len(self.frames)
         model = configuration.model
         ids = [configuration.frame_id(cast(FrameTask, blk.task).frame) for blk in self.frames]
+        roots = [
+            configuration.frame_id(blk.task.root) if isinstance(blk.task, RelativeFrameTask) else -1
+            for blk in self.frames
+        ]
         kept = np.zeros((k, 6), dtype=np.uint8)
         for i, blk in enumerate(self.frames):
             kept[i, _kept(blk, 6)] = 1
-        supports = [_support_columns(model, fid) for fid in ids]
-        offsets = np.cumsum([0, *[s.size for s in supports]]).astype(np.int64)
-        flat = np.concatenate(supports) if supports else np.zeros(0, dtype=np.int64)
+        plus, minus = [], []
+        for fid, root in zip(ids, roots, strict=True):
+            cols = _support_columns(model, fid)
+            # A relative task's rows: J_frame − J_root (world twists); shared columns cancel.
+            base = _support_columns(model, root) if root >= 0 else cols[:0]
+            plus.append(np.setdiff1d(cols, base).astype(np.int64))
+            minus.append(np.setdiff1d(base, cols).astype(np.int64))
         starts = np.array([blk.start for blk in self.frames], dtype=np.int64)
         self.targets = np.zeros((k, 4, 4))
         self.scale = np.zeros(k)
         self.feedforward = np.zeros((k, 6))
         self.step.frames(
-            starts,
-            kept,
-            flat,
-            offsets,
-            np.array(ids, dtype=np.int64),
-            self.targets,
-            self.scale,
-            self.feedforward,
-        )
+            starts, kept, *_flat(plus), *_flat(minus), np.array(ids, dtype=np.int64),
+            np.array(roots, dtype=np.int64), self.targets, self.scale, self.feedforward,
+        )  # fmt: skip
 
     def _bind_task(self, blk: _Block, configuration: Configuration) -> None:
         task = blk.task
         none = np.zeros(0, dtype=np.int64)
+        add = self.step.task
+        flag: Any = None
         if isinstance(task, ComTask):
             params = np.zeros(4)
-            self.step.task(_COM, blk.start, _kept(blk, 3), none, True, params)
-            flag = False
+            add(_COM, blk.start, _kept(blk, 3), none, none, True, 0, params)
         elif isinstance(task, PostureTask):
             idx, constant = task._selected(configuration)
             params = np.zeros(1 + configuration.nq)
-            self.step.task(
-                _POSTURE,
-                blk.start,
-                _kept(blk, idx.size),
-                idx.astype(np.int64),
-                constant is not None,
-                params,
-            )
+            add(_POSTURE, blk.start, _kept(blk, idx.size), idx.astype(np.int64), none,
+                constant is not None, 0, params)  # fmt: skip
             flag = task.include_floating_base
-        else:
-            damping = cast(DampingTask, task)
-            idx = damping._indices(configuration)
+        elif isinstance(task, DampingTask):
+            idx = task._indices(configuration)
             params = np.zeros(0)
-            self.step.task(
-                _DAMPING, blk.start, _kept(blk, idx.size), idx.astype(np.int64), True, params
-            )
-            flag = damping.include_floating_base
+            add(_DAMPING, blk.start, _kept(blk, idx.size), idx.astype(np.int64), none, True, 0,
+                params)  # fmt: skip
+            flag = task.include_floating_base
+        elif isinstance(task, JointCouplingTask):
+            iq, iv = task._columns(configuration)
+            params = np.zeros(2 + iq.size)
+            add(_COUPLING, blk.start, _kept(blk, 1), iv.astype(np.int64), iq.astype(np.int64),
+                True, 0, params)  # fmt: skip
+            flag = list(task.joints)
+        else:
+            linear = cast(LinearTask, task)
+            m = linear.A.shape[0]
+            params = np.zeros(m * (configuration.nv + 1))
+            add(_LINEAR, blk.start, _kept(blk, m), none, none, True, m, params)
+            flag = m
         self._params.append(params)
         self._flags.append(flag)
 
@@ -231,8 +258,23 @@ class StepPlan:
                     raise _LayoutChangedError
                 params[0] = -task.gain / dt
                 params[1:] = task._checked_target(configuration)
-            elif cast(DampingTask, task).include_floating_base != flag:
-                raise _LayoutChangedError
+            elif isinstance(task, DampingTask):
+                if task.include_floating_base != flag:
+                    raise _LayoutChangedError
+            elif isinstance(task, JointCouplingTask):
+                if task.joints != flag:
+                    raise _LayoutChangedError
+                params[0] = -task.gain / dt
+                params[1] = task.offset
+                params[2:] = task.ratios
+            else:
+                linear = cast(LinearTask, task)
+                if linear.A.shape != (flag, configuration.nv):
+                    linear.compute_rows(configuration, dt)  # its ShapeError, if any
+                    raise _LayoutChangedError
+                m = flag * configuration.nv
+                params[:m] = linear.A.reshape(-1)
+                params[m:] = linear.b
             if task.cost is not blk.source or blk.refill:
                 layout._recost(blk, task.row_costs(blk.rows))
         for acceleration, v_prev, _, source in self._accelerations:
