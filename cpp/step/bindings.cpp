@@ -10,8 +10,7 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
 
-#include <pinocchio/algorithm/joint-configuration.hpp>
-#include <pinocchio/config.hpp>
+#include <pinocchio/config.hpp>  // PINOCCHIO_VERSION (the rest of Pinocchio stays in step.cpp)
 
 #include <memory>
 #include <string>
@@ -20,7 +19,7 @@
 #include "kernel/cascade.hpp"
 #include "kernel/index_arrays.hpp"
 #include "kernel/weighted.hpp"
-#include "step/model_transfer.hpp"
+#include "step/robot.hpp"
 #include "step/solvers.hpp"
 #include "step/step.hpp"
 
@@ -102,7 +101,7 @@ struct Problem {
 
 struct BoundStep {
   BoundStep(const taskqp::StepRobot& robot, Index nv) : step(robot, nv), nv(nv) {
-    if (nv != robot.model.nv) throw nb::value_error("taskqp step: nv is not the model's");
+    if (nv != robot.nv()) throw nb::value_error("taskqp step: nv is not the model's");
   }
   taskqp::Step step;
   Index nv;
@@ -122,7 +121,7 @@ struct BoundStep {
   Out2 stats;
 
   void check_q(const Q& q) const {
-    if (q.size() != step.robot().model.nq) throw nb::value_error("taskqp step: q of the wrong size");
+    if (q.size() != step.robot().nq()) throw nb::value_error("taskqp step: q of the wrong size");
   }
 
   bool prepare(const Q& q, double dt) {
@@ -209,42 +208,37 @@ NB_MODULE(_step, m) {
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
 
   nb::class_<taskqp::StepRobot>(m, "Robot")
-      .def("__init__",
-           [](taskqp::StepRobot* self, const std::string& text) {
-             new (self) taskqp::StepRobot(taskqp::model_from_string(text));
-           },
-           "text"_a, "The model of pin.Model.saveToString(), with its own data.")
-      .def_prop_ro("nq", [](const taskqp::StepRobot& r) { return r.model.nq; })
-      .def_prop_ro("nv", [](const taskqp::StepRobot& r) { return r.model.nv; })
-      .def_prop_ro("nframes", [](const taskqp::StepRobot& r) { return r.model.nframes; })
+      .def(nb::init<const std::string&>(), "text"_a,
+           "The model of pin.Model.saveToString(), with its own data.")
+      .def_prop_ro("nq", &taskqp::StepRobot::nq)
+      .def_prop_ro("nv", &taskqp::StepRobot::nv)
+      .def_prop_ro("nframes", &taskqp::StepRobot::nframes)
       .def(
           "kinematics",
           [](taskqp::StepRobot& r, const Q& q, bool com) {
-            if (q.size() != r.model.nq) throw nb::value_error("taskqp step: q of the wrong size");
+            if (q.size() != r.nq()) throw nb::value_error("taskqp step: q of the wrong size");
             r.kinematics(q, com);
           },
           "q"_a, "com"_a = false,
           "Joint Jacobians and frame placements at q (and the CoM with its Jacobian).")
       .def(
           "frame_placement",
-          [](const taskqp::StepRobot& r, int64_t fid) {
-            if (fid < 0 || fid >= r.model.nframes) throw nb::index_error("frame id");
-            return Eigen::Matrix4d(r.data.oMf[static_cast<size_t>(fid)].toHomogeneousMatrix());
+          [](const taskqp::StepRobot& r, int fid) {
+            if (fid < 0 || fid >= r.nframes()) throw nb::index_error("frame id");
+            return r.frame_placement(fid);
           },
           "frame_id"_a, "data.oMf[frame_id] as a 4 x 4 matrix (after kinematics).")
-      .def("joint_jacobian", [](const taskqp::StepRobot& r) { return Eigen::MatrixXd(r.data.J); },
+      .def("joint_jacobian", &taskqp::StepRobot::joint_jacobian,
            "data.J: every joint's twist at the world origin, world axes (6 x nv).")
-      .def("com", [](const taskqp::StepRobot& r) { return Eigen::Vector3d(r.data.com[0]); })
-      .def("com_jacobian", [](const taskqp::StepRobot& r) { return Eigen::MatrixXd(r.data.Jcom); })
+      .def("com", &taskqp::StepRobot::com)
+      .def("com_jacobian", &taskqp::StepRobot::com_jacobian)
       .def(
           "integrate",
           [](const taskqp::StepRobot& r, const Q& q, const Q& v, double dt) {
-            if (q.size() != r.model.nq || v.size() != r.model.nv) {
+            if (q.size() != r.nq() || v.size() != r.nv()) {
               throw nb::value_error("taskqp step: q or v of the wrong size");
             }
-            VectorXd out(r.model.nq);
-            pinocchio::integrate(r.model, q, v * dt, out);
-            return out;
+            return r.integrate(q, v, dt);
           },
           "q"_a, "v"_a, "dt"_a, "pin.integrate(model, q, v dt).");
 
@@ -256,7 +250,7 @@ NB_MODULE(_step, m) {
              InIdx minus, InIdx minus_offsets, InIdx frame_ids, InIdx roots, In3 targets,
              In1 scale, In2 ff) {
             const size_t k = starts.shape(0);
-            const auto& model = self.step.robot().model;
+            const int nframes = self.step.robot().nframes();
             if (kept.shape(0) != k || kept.shape(1) != 6 || offsets.shape(0) != k + 1 ||
                 minus_offsets.shape(0) != k + 1 || roots.shape(0) != k ||
                 frame_ids.shape(0) != k || targets.shape(0) != k || targets.shape(1) != 4 ||
@@ -287,8 +281,8 @@ NB_MODULE(_step, m) {
             std::vector<int64_t> ids(frame_ids.data(), frame_ids.data() + k);
             std::vector<int64_t> root_ids(roots.data(), roots.data() + k);
             for (size_t i = 0; i < k; ++i) {
-              if (ids[i] < 0 || ids[i] >= model.nframes || root_ids[i] < -1 ||
-                  root_ids[i] >= model.nframes) {
+              if (ids[i] < 0 || ids[i] >= nframes || root_ids[i] < -1 ||
+                  root_ids[i] >= nframes) {
                 throw nb::value_error("taskqp step: frame id");
               }
             }
@@ -306,12 +300,12 @@ NB_MODULE(_step, m) {
              bool constant_jacobian, int64_t own_rows, In1 params) {
             taskqp::TaskBlock t;
             using K = taskqp::StepTask;
-            const auto& model = self.step.robot().model;
+            const int nq = self.step.robot().nq();
             if (kind < 1 || kind > 5) throw nb::value_error("taskqp step: unknown task kind");
             t.kind = static_cast<K>(kind);
             t.start = start;
             t.tangent = as_index(tangent, self.nv, "tangent index");
-            t.config = as_index(config, model.nq, "q index");
+            t.config = as_index(config, nq, "q index");
             const int64_t own = t.kind == K::kCom        ? 3
                                 : t.kind == K::kCoupling ? 1
                                 : t.kind == K::kLinear   ? own_rows
@@ -323,7 +317,7 @@ NB_MODULE(_step, m) {
               throw nb::value_error("taskqp step: a coupling's q and v entries differ in number");
             }
             const size_t need = t.kind == K::kCom        ? 4
-                                : t.kind == K::kPosture  ? 1 + model.nq
+                                : t.kind == K::kPosture  ? static_cast<size_t>(1 + nq)
                                 : t.kind == K::kCoupling ? 2 + t.config.size()
                                 : t.kind == K::kLinear   ? static_cast<size_t>(own_rows * (self.nv + 1))
                                                          : 0;
@@ -341,7 +335,7 @@ NB_MODULE(_step, m) {
           [](BoundStep& self, int kind, int64_t index, In1 a, In1 v_prev, InIdx iq, InIdx iv,
              In1 q_min, In1 q_max, double gain) {
             taskqp::LimitPart p;
-            const auto& model = self.step.robot().model;
+            const int nq = self.step.robot().nq();
             if (kind < 0 || kind > 2) throw nb::value_error("taskqp step: unknown limit kind");
             p.kind = static_cast<taskqp::StepLimit>(kind);
             p.index = index;
@@ -355,7 +349,7 @@ NB_MODULE(_step, m) {
             }
             p.a = a.data(), p.v_prev = v_prev.data();
             self.keep1.push_back(a), self.keep1.push_back(v_prev);
-            p.iq = as_index(iq, model.nq, "q index"), p.iv = as_index(iv, self.nv, "v index");
+            p.iq = as_index(iq, nq, "q index"), p.iv = as_index(iv, self.nv, "v index");
             if (p.iq.size() != p.iv.size() || q_min.shape(0) != p.iq.size() ||
                 q_max.shape(0) != p.iq.size()) {
               throw nb::value_error("taskqp step: configuration limit arrays of the wrong size");

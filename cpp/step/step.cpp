@@ -1,5 +1,7 @@
 #include "step/step.hpp"
 
+#include "step/robot_impl.hpp"
+
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -18,11 +20,37 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
 
+StepRobot::StepRobot(const StepRobot& other)
+    : impl_(std::make_unique<Impl>(other.impl_->shared)) {}
+StepRobot::~StepRobot() = default;
+
+int StepRobot::nq() const { return impl_->model.nq; }
+int StepRobot::nv() const { return impl_->model.nv; }
+int StepRobot::nframes() const { return impl_->model.nframes; }
+
 void StepRobot::kinematics(const Eigen::Ref<const Eigen::VectorXd>& q, bool com) {
   // What taskqp.Configuration does through pin's Python module, in the same order.
-  pinocchio::computeJointJacobians(model, data, q);
-  pinocchio::updateFramePlacements(model, data);
-  if (com) pinocchio::jacobianCenterOfMass(model, data, q, false);
+  Impl& r = *impl_;
+  r.q = q;
+  pinocchio::computeJointJacobians(r.model, r.data, r.q);
+  pinocchio::updateFramePlacements(r.model, r.data);
+  if (com) pinocchio::jacobianCenterOfMass(r.model, r.data, r.q, false);
+}
+
+Eigen::Matrix4d StepRobot::frame_placement(int frame) const {
+  return impl_->data.oMf[static_cast<size_t>(frame)].toHomogeneousMatrix();
+}
+Eigen::MatrixXd StepRobot::joint_jacobian() const { return impl_->data.J; }
+Eigen::Vector3d StepRobot::com() const { return impl_->data.com[0]; }
+Eigen::MatrixXd StepRobot::com_jacobian() const { return impl_->data.Jcom; }
+
+Eigen::VectorXd StepRobot::integrate(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                     const Eigen::Ref<const Eigen::VectorXd>& v,
+                                     double dt) const {
+  const Eigen::VectorXd q0 = q, dq = v * dt;
+  Eigen::VectorXd out(impl_->model.nq);
+  pinocchio::integrate(impl_->model, q0, dq, out);
+  return out;
 }
 
 void Step::set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
@@ -41,8 +69,8 @@ void Step::set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame
 }
 
 bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
-  StepRobot& r = *robot_;
-  r.kinematics(q, needs_com_);
+  robot_->kinematics(q, needs_com_);
+  const StepRobot::Impl& r = robot_->impl();
   if (frames_ && frames_->size()) {
     for (size_t k = 0; k < frame_ids_.size(); ++k) {
       Eigen::Map<RowMatrix4>(placements_.data() + 16 * k) =
@@ -80,7 +108,7 @@ bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
 }
 
 void Step::com_rows(const TaskBlock& t) {
-  const StepRobot& r = *robot_;
+  const StepRobot::Impl& r = robot_->impl();
   const double scale = t.params[0];
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index k = t.rows[i];
@@ -93,14 +121,14 @@ void Step::com_rows(const TaskBlock& t) {
 }
 
 void Step::posture_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q) {
-  const StepRobot& r = *robot_;
+  const StepRobot::Impl& r = robot_->impl();
   const double scale = t.params[0];
-  const Eigen::Map<const Eigen::VectorXd> target(t.params + 1, r.model.nq);
+  target_ = Eigen::Map<const Eigen::VectorXd>(t.params + 1, r.model.nq);
   e_.resize(nv_);
-  pinocchio::difference(r.model, target, q, e_);  // q ⊖ q*
+  pinocchio::difference(r.model, target_, r.q, e_);  // q ⊖ q*
   if (!t.constant_jacobian) {
     dd_.setZero(nv_, nv_);
-    pinocchio::dDifference(r.model, target, q, dd_, pinocchio::ARG1);
+    pinocchio::dDifference(r.model, target_, r.q, dd_, pinocchio::ARG1);
   }
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index s = t.tangent[static_cast<size_t>(t.rows[i])];

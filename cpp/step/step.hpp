@@ -1,5 +1,5 @@
 // One control step in C++ (docs/architecture, "The one-call step"): the kinematics
-// on the kernel's own pinocchio::Data, the rows of the built-in tasks into their
+// on the step's own pinocchio::Data (step/robot.hpp), the rows of the built-in tasks into their
 // blocks of the layout's buffers, the limits' velocity box, and the cascade or the
 // weighted QP on those buffers.
 //
@@ -10,34 +10,15 @@
 // Python task's (taskqp/tasks/*.py), which the tests hold it to.
 #pragma once
 
-#include <pinocchio/multibody/data.hpp>
-#include <pinocchio/multibody/model.hpp>
-
 #include <memory>
 #include <vector>
 
 #include "kernel/cascade.hpp"
 #include "kernel/weighted.hpp"
 #include "rows/frame_rows.hpp"
+#include "step/robot.hpp"
 
 namespace taskqp {
-
-// The robot the step runs on: the model handed over from Python (shared, never
-// changed), and data of its own. A copy shares the model and gets new data, so each
-// Step (each solver, each thread) computes on its own.
-struct StepRobot {
-  explicit StepRobot(pinocchio::Model m)
-      : shared(std::make_shared<const pinocchio::Model>(std::move(m))), model(*shared),
-        data(model) {}
-  StepRobot(const StepRobot& other) : shared(other.shared), model(*shared), data(model) {}
-  StepRobot& operator=(const StepRobot&) = delete;
-  std::shared_ptr<const pinocchio::Model> shared;
-  const pinocchio::Model& model;
-  pinocchio::Data data;
-  // Joint Jacobians and frame placements at q (forward kinematics included),
-  // and the centre of mass with its Jacobian when `com` (as pin.jacobianCenterOfMass).
-  void kinematics(const Eigen::Ref<const Eigen::VectorXd>& q, bool com);
-};
 
 // A built-in task's block. Kinds: what taskqp/problem/step_plan.py compiles.
 enum class StepTask : int { kCom = 1, kPosture = 2, kDamping = 3, kCoupling = 4, kLinear = 5 };
@@ -124,7 +105,7 @@ class Step {
   double* b_ = nullptr;
   StepOutputs out_;
   Eigen::MatrixXd dd_;  // posture: d(q ⊖ q*)/dq
-  Eigen::VectorXd e_, lo_, hi_;
+  Eigen::VectorXd e_, target_, lo_, hi_;
   std::vector<Index> frame_rows_;  // the frame blocks' rows (the finiteness check)
 };
 
