@@ -197,6 +197,61 @@ def test_more_compiled_kinds_equal_the_python_tasks(robot, rng):
             np.testing.assert_allclose(b, b_ref, rtol=0, atol=1e-12 * (1 + np.abs(b_ref).max()))
 
 
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_compiled_inequality_rows_equal_the_python_tasks(robot, method, rng):
+    """ComBoxTask and LinearInequalityTask in a level and as hard constraints."""
+    cfg = tq.Configuration(robot)
+    com = cfg.get_com_in_world()
+    soft_box = tq.ComBoxTask(com - [0.02, 0.5, np.inf], com + [0.5, 0.03, np.inf], gain=0.3)
+    hard_box = tq.ComBoxTask(com - 0.4, com + 0.4, gain=0.5, name="hard box")
+    nv = robot.model.nv
+    rate = tq.LinearInequalityTask(
+        rng.standard_normal((2, nv)), lower=[-0.1, -np.inf], upper=[0.2, 0.3], cost=[1.0, 4.0]
+    )
+    hand = tq.FrameTask(_frames(robot)[0], gain=0.5)
+    hand.set_target_from_configuration(cfg)
+    stack = tq.Stack([[soft_box, rate], [hand, tq.PostureTask(cost=0.1)]])
+    limits = [tq.ConfigurationLimit(), tq.VelocityLimit(v_max=np.full(nv, 3.0))]
+
+    start = hand.target.copy()
+
+    def run(**options):
+        cfg.update(robot.q0)
+        solver = tq.Solver(stack, method=method, limits=limits, constraints=[hard_box], **options)
+        out = []
+        for i in range(4):
+            target = start.copy()
+            target.translation = start.translation + 0.01 * np.array([1.0, -1.0, 0.5]) * i
+            hand.set_target(target)
+            out.append(solver.solve(cfg, DT).copy())
+            if not options:  # the one-call step: its rows against the Python tasks' own
+                plan = solver._impl.plan
+                assert plan is not None and not plan.mixed
+                layout = solver.layout
+                assert len(plan.level_inequalities) == 2
+                for blk in plan.level_inequalities:
+                    ref = blk.task.compute_bounds(cfg, DT)
+                    rows = slice(blk.start, blk.stop)
+                    np.testing.assert_array_equal(layout.Ai[rows], ref.A)
+                    np.testing.assert_array_equal(layout.lower[rows], ref.lower)
+                    np.testing.assert_array_equal(layout.upper[rows], ref.upper)
+                    np.testing.assert_array_equal(layout.cost[rows], ref.cost)
+                (blk,) = plan.hard_inequalities
+                ref = hard_box.compute_bounds(cfg, DT)
+                np.testing.assert_array_equal(layout.C, ref.A)
+                np.testing.assert_array_equal(layout.l, ref.lower)
+                np.testing.assert_array_equal(layout.u, ref.upper)
+            cfg.integrate_inplace(out[-1], DT)
+        return np.array(out)
+
+    one_call = run()
+    np.testing.assert_array_equal(one_call, run(one_call=False))
+    reference = run(solver="daqp")
+    np.testing.assert_allclose(
+        one_call, reference, rtol=0, atol=1e-7 * (1 + np.abs(reference).max())
+    )
+
+
 # ------------------------------------------------------------ whole steps
 def _track(robot, method, rng, steps=6, **options):
     """Velocities of a moving-target run, and the solver."""

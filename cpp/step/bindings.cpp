@@ -109,6 +109,8 @@ struct BoundStep {
   std::vector<In1> keep1;
   std::vector<In3> keep3;
   std::vector<In2> keep2;
+  std::vector<Out1> keep_out1;
+  std::vector<Out2> keep_out2;
   Out2 A;
   Out1 b, lb, ub;
   OutIdx lower_winner, upper_winner;
@@ -330,6 +332,26 @@ NB_MODULE(_step, m) {
           "own_rows"_a, "params"_a,
           "A CoM (1), posture (2), damping (3), joint coupling (4) or linear (5) task's "
           "block and its parameter array.")
+      .def(
+          "inequality",
+          [](BoundStep& self, int kind, Out2 A, Out1 lower, Out1 upper, In1 params) {
+            using K = taskqp::StepInequality;
+            if (kind < 1 || kind > 2) throw nb::value_error("taskqp step: unknown inequality kind");
+            const size_t m = A.shape(0);
+            const size_t need = kind == 1 ? 7 : m * (static_cast<size_t>(self.nv) + 2);
+            if (static_cast<Index>(A.shape(1)) != self.nv || lower.shape(0) != m ||
+                upper.shape(0) != m || (kind == 1 && m != 3) || params.shape(0) < need) {
+              throw nb::value_error("taskqp step: inequality arrays of the wrong size");
+            }
+            self.keep_out2.push_back(A), self.keep_out1.push_back(lower);
+            self.keep_out1.push_back(upper), self.keep1.push_back(params);
+            self.step.add_inequality(taskqp::InequalityBlock{
+                static_cast<K>(kind), static_cast<Index>(m), A.data(), lower.data(),
+                upper.data(), params.data()});
+          },
+          "kind"_a, "A"_a, "lower"_a, "upper"_a, "params"_a,
+          "A CoM box (1) or linear (2) inequality task's rows, written into the views given "
+          "(a level's Ai, li, ui or the hard C, l, u).")
       .def(
           "limit",
           [](BoundStep& self, int kind, int64_t index, In1 a, In1 v_prev, InIdx iq, InIdx iv,

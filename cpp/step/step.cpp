@@ -103,8 +103,36 @@ bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
       case StepTask::kLinear: linear_rows(t); break;
     }
   }
+  const bool inequalities = inequality_rows();
   if (!limits_.empty()) box(q, dt);
-  return finite_rows();
+  return inequalities && finite_rows();
+}
+
+bool Step::inequality_rows() {
+  const StepRobot::Impl& r = robot_->impl();
+  bool ok = true;
+  for (const InequalityBlock& blk : inequalities_) {
+    if (blk.kind == StepInequality::kComBox) {
+      // tasks/com_box.py: Jcom v within gain/dt (box − c) on the finite sides.
+      const double k = blk.params[0];
+      for (Index i = 0; i < 3; ++i) {
+        for (Index j = 0; j < nv_; ++j) blk.A[i * nv_ + j] = r.data.Jcom(i, j);
+        const double c = r.data.com[0](i), lo = blk.params[1 + i], hi = blk.params[4 + i];
+        blk.lower[i] = std::isfinite(lo) ? k * (lo - c) : -kInf;
+        blk.upper[i] = std::isfinite(hi) ? k * (hi - c) : kInf;
+      }
+    } else {
+      const double* A = blk.params;
+      std::copy(A, A + blk.rows * nv_, blk.A);
+      std::copy(A + blk.rows * nv_, A + blk.rows * (nv_ + 1), blk.lower);
+      std::copy(A + blk.rows * (nv_ + 1), A + blk.rows * (nv_ + 2), blk.upper);
+    }
+    for (Index i = 0; i < blk.rows; ++i) {
+      ok = ok && blk.lower[i] <= blk.upper[i];  // false for NaN too
+      for (Index j = 0; j < nv_; ++j) ok = ok && std::isfinite(blk.A[i * nv_ + j]);
+    }
+  }
+  return ok;
 }
 
 void Step::com_rows(const TaskBlock& t) {

@@ -37,6 +37,20 @@ struct TaskBlock {
   const double* params = nullptr;
 };
 
+// An inequality task's rows lower ≤ A v ≤ upper, written into a level's (Ai, li, ui)
+// or the hard part's (C, l, u) at the pointers given.
+enum class StepInequality : int { kComBox = 1, kLinear = 2 };
+
+struct InequalityBlock {
+  StepInequality kind = StepInequality::kLinear;
+  Index rows = 0;
+  double* A = nullptr;  // rows x nv, row-major
+  double* lower = nullptr;
+  double* upper = nullptr;
+  // com box: (gain/dt, lower 3, upper 3); linear: (A rows x nv, lower, upper).
+  const double* params = nullptr;
+};
+
 // Limit kinds of the box, applied in the order given (the precedence order).
 enum class StepLimit : int { kVelocity = 0, kAcceleration = 1, kConfiguration = 2 };
 
@@ -74,6 +88,10 @@ class Step {
     tasks_.push_back(std::move(task));
   }
   void add_limit(LimitPart part) { limits_.push_back(std::move(part)); }
+  void add_inequality(InequalityBlock block) {
+    needs_com_ = needs_com_ || block.kind == StepInequality::kComBox;
+    inequalities_.push_back(block);
+  }
   void set_outputs(double* A, double* b, const StepOutputs& out) {
     A_ = A, b_ = b, out_ = out;
   }
@@ -100,6 +118,8 @@ class Step {
   const double *targets_ = nullptr, *scale_ = nullptr, *ff_ = nullptr;
   std::vector<TaskBlock> tasks_;
   std::vector<LimitPart> limits_;
+  std::vector<InequalityBlock> inequalities_;
+  bool inequality_rows();  // false if a row is not finite or its sides cross
   bool needs_com_ = false;
   double* A_ = nullptr;
   double* b_ = nullptr;

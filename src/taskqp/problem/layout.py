@@ -192,6 +192,8 @@ class ProblemLayout:
         self._batch_frame_rows(configuration)
         # Blocks (and the box) the one-call step writes in C++ (problem/step_plan.py).
         self._claimed: list[_Block] = []
+        self._claimed_in: list[_Block] = []
+        self._claimed_hard_in: list[_Block] = []
         self._box_claimed = False
         self.model = getattr(configuration, "model", None)
         self._allocate_inequalities(mi)
@@ -308,13 +310,24 @@ class ProblemLayout:
     def claim(self, blocks: Sequence[_Block], box: bool) -> None:
         """Leave ``blocks`` (and the box, if ``box``) to a compiled step that writes them.
 
-        :meth:`fill_unclaimed` then writes only the rest; :meth:`fill` still writes
-        everything (the Python reference, and the step's way to name a bad row).
+        ``blocks`` may be level equality blocks, level inequality blocks and hard
+        inequality blocks (:attr:`inequality_blocks`). :meth:`fill_unclaimed` then
+        writes only the rest; :meth:`fill` still writes everything (the Python
+        reference, and the step's way to name a bad row).
         """
         claimed = {id(blk) for blk in blocks}
         self._claimed = [blk for blk in self._blocks if id(blk) in claimed]
         self._blocks = [blk for blk in self._blocks if id(blk) not in claimed]
+        self._claimed_in = [blk for blk in self._in_blocks if id(blk) in claimed]
+        self._in_blocks = [blk for blk in self._in_blocks if id(blk) not in claimed]
+        self._claimed_hard_in = [blk for blk in self._hard_in if id(blk) in claimed]
+        self._hard_in = [blk for blk in self._hard_in if id(blk) not in claimed]
         self._box_claimed = bool(box)
+
+    @property
+    def inequality_blocks(self) -> tuple[list[_Block], list[_Block]]:
+        """The levels' inequality blocks and the hard ones (claimed ones included)."""
+        return [*self._claimed_in, *self._in_blocks], [*self._claimed_hard_in, *self._hard_in]
 
     @property
     def equality_blocks(self) -> list[_Block]:
@@ -402,7 +415,10 @@ class ProblemLayout:
         if not (all_finite(A) and all_finite(b)):
             for blk in self._framed + blocks:
                 check_finite_rows(blk.task, rows_of(blk.task, configuration, dt))
-        for blk in self._in_blocks:
+        in_blocks, hard_in = self._in_blocks, self._hard_in
+        if claimed and (self._claimed_in or self._claimed_hard_in):
+            in_blocks, hard_in = self.inequality_blocks
+        for blk in in_blocks:
             bounds = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
             self.cost[blk.start : blk.stop] = bounds.cost
         for blk in self._hard_eq:
@@ -411,7 +427,7 @@ class ProblemLayout:
                 raise _LayoutChangedError
             self.E[blk.start : blk.stop] = rows.A[blk.kept]
             self.d[blk.start : blk.stop] = rows.b[blk.kept]
-        for blk in self._hard_in:
+        for blk in hard_in:
             self._write_inequality(blk, configuration, dt, self.C, self.l, self.u)
         if self.limits and (claimed or not self._box_claimed):
             self.box = combine_limits(self._order, self.limits, configuration, dt)

@@ -2,7 +2,8 @@
 
 At the layout's compilation each block of a built-in task (``FrameTask``,
 ``RelativeFrameTask``, ``ComTask``, ``PostureTask``, ``DampingTask``,
-``JointCouplingTask``, ``LinearTask``: their exact classes) tells the
+``JointCouplingTask``, ``LinearTask``, and the inequality tasks ``ComBoxTask`` and
+``LinearInequalityTask`` in a level or as hard constraints: their exact classes) tells the
 compiled step its kind, its rows and its place in ``A``, and gets a small
 parameter array (target, ``−gain/dt``, feed-forward); the built-in limits
 (``ConfigurationLimit``, ``VelocityLimit``, ``AccelerationLimit``) give their
@@ -33,10 +34,12 @@ from ..limits.box import VelocityBox, _Sources
 from ..limits.configuration import ConfigurationLimit
 from ..limits.velocity import VelocityLimit
 from ..tasks.com import ComTask
+from ..tasks.com_box import ComBoxTask
 from ..tasks.damping import DampingTask
 from ..tasks.frame import FrameTask
 from ..tasks.joint_coupling import JointCouplingTask
 from ..tasks.linear import LinearTask
+from ..tasks.linear_inequality import LinearInequalityTask
 from ..tasks.posture import PostureTask
 from ..tasks.relative_frame import RelativeFrameTask
 from .frame_rows import _support_columns
@@ -59,6 +62,9 @@ COMPILED_TASKS: tuple[type, ...] = (
     LinearTask,
 )
 _FRAMES = (FrameTask, RelativeFrameTask)
+#: Inequality kinds (cpp/step/step.hpp, StepInequality).
+_COM_BOX, _LINEAR_INEQUALITY = 1, 2
+COMPILED_INEQUALITIES: tuple[type, ...] = (ComBoxTask, LinearInequalityTask)
 COMPILED_LIMITS: tuple[type, ...] = (ConfigurationLimit, VelocityLimit, AccelerationLimit)
 
 
@@ -106,6 +112,16 @@ class StepPlan:
         self._flags: list[bool] = []
         for blk in self.others:
             self._bind_task(blk, configuration)
+        level_in, hard_in = layout.inequality_blocks
+        compiled = [type(blk.task) in COMPILED_INEQUALITIES for blk in level_in]
+        self.level_inequalities = [blk for blk, yes in zip(level_in, compiled, strict=True) if yes]
+        compiled = [type(blk.task) in COMPILED_INEQUALITIES for blk in hard_in]
+        self.hard_inequalities = [blk for blk, yes in zip(hard_in, compiled, strict=True) if yes]
+        self._inequality_params: list[np.ndarray] = []
+        for blk in self.level_inequalities:
+            self._bind_inequality(blk, layout.Ai, layout.lower, layout.upper, configuration)
+        for blk in self.hard_inequalities:
+            self._bind_inequality(blk, layout.C, layout.l, layout.u, configuration)
         limits = layout.limits
         self.owns_box = bool(limits) and all(type(limit) in COMPILED_LIMITS for limit in limits)
         self._accelerations: list[tuple[AccelerationLimit, np.ndarray, np.ndarray, Any]] = []
@@ -125,7 +141,7 @@ class StepPlan:
             self.upper_winner,
             self.clipped,
         )
-        layout.claim(blocks, self.owns_box)
+        layout.claim([*blocks, *self.level_inequalities, *self.hard_inequalities], self.owns_box)
         #: Something is left to Python between the step's kinematics and its solve.
         self.mixed = layout.unclaimed
 
@@ -191,6 +207,22 @@ class StepPlan:
             flag = m
         self._params.append(params)
         self._flags.append(flag)
+
+    def _bind_inequality(
+        self,
+        blk: _Block,
+        A: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        configuration: Configuration,
+    ) -> None:
+        rows = slice(blk.start, blk.stop)
+        if isinstance(blk.task, ComBoxTask):
+            kind, params = _COM_BOX, np.zeros(7)
+        else:
+            kind, params = _LINEAR_INEQUALITY, np.zeros(blk.rows * (configuration.nv + 2))
+        self.step.inequality(kind, A[rows], lower[rows], upper[rows], params)
+        self._inequality_params.append(params)
 
     def _bind_limit(self, index: int, limit: Any, configuration: Configuration) -> None:
         nv = configuration.nv
@@ -277,6 +309,26 @@ class StepPlan:
                 params[m:] = linear.b
             if task.cost is not blk.source or blk.refill:
                 layout._recost(blk, task.row_costs(blk.rows))
+        nv = configuration.nv
+        params_of = iter(self._inequality_params)
+        for blk in [*self.level_inequalities, *self.hard_inequalities]:
+            params = next(params_of)
+            task = blk.task
+            if isinstance(task, ComBoxTask):
+                params[0] = task.gain / dt
+                params[1:4] = task.lower
+                params[4:7] = task.upper
+            else:
+                inequality = cast(LinearInequalityTask, task)
+                m = blk.rows
+                if inequality.A.shape != (m, nv):
+                    inequality.compute_bounds(configuration, dt)  # its ShapeError, if any
+                    raise _LayoutChangedError
+                params[: m * nv] = inequality.A.reshape(-1)
+                params[m * nv : m * (nv + 1)] = inequality.lower
+                params[m * (nv + 1) :] = inequality.upper
+        for blk in self.level_inequalities:  # the slacks' costs, as the layout reads them
+            layout.cost[blk.start : blk.stop] = blk.task.row_costs(blk.rows)
         for acceleration, v_prev, _, source in self._accelerations:
             if acceleration.v_prev is None:
                 v_prev.fill(0.0)
