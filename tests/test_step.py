@@ -202,7 +202,8 @@ def test_compiled_inequality_rows_equal_the_python_tasks(robot, method, rng):
     """ComBoxTask and LinearInequalityTask in a level and as hard constraints."""
     cfg = tq.Configuration(robot)
     com = cfg.get_com_in_world()
-    soft_box = tq.ComBoxTask(com - [0.02, 0.5, np.inf], com + [0.5, 0.03, np.inf], gain=0.3)
+    below, above = np.array([0.02, 0.5, np.inf]), np.array([0.5, 0.03, np.inf])
+    soft_box = tq.ComBoxTask(com - below, com + above, gain=0.3)
     hard_box = tq.ComBoxTask(com - 0.4, com + 0.4, gain=0.5, name="hard box")
     nv = robot.model.nv
     rate = tq.LinearInequalityTask(
