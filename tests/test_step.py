@@ -399,3 +399,34 @@ def test_on_a_mismatch_steps_fall_back_with_the_reason_and_one_warning(panda, rn
     assert kernel.available()  # today's path: the kernel, called from Python
     np.testing.assert_array_equal(first, expected)
     assert np.abs(second).max() > 0.0
+
+
+def test_gradient_tasks_on_joint_limit_and_posture_costs_are_compiled(robot, rng):
+    cfg = tq.Configuration(robot)
+    nv = robot.model.nv
+    W = np.diag(rng.uniform(0.5, 2.0, nv))
+    gradient = tq.GradientTask(
+        [(0.7, tq.JointLimitCost()), (0.3, tq.PostureCost(q_ref=_random_q(robot, rng), W=W))],
+        alpha=0.4,
+        cost=0.5,
+    )
+    plain = tq.GradientTask(tq.PostureCost(), alpha=0.2)
+    hand = tq.FrameTask(_frames(robot)[0])
+    hand.set_target_from_configuration(cfg)
+    stack = tq.Stack([[hand], [gradient, plain]])
+    solver = tq.Solver(stack, method="weighted")
+    for _ in range(3):
+        cfg.update(_random_q(robot, rng))
+        solver.solve(cfg, DT)
+        plan = solver._impl.plan
+        assert plan is not None and not plan.mixed
+        A_ref, b_ref, _ = level_equality_rows(stack[1], cfg, DT)
+        A, b = solver.layout.level(1).weighted
+        np.testing.assert_array_equal(A, A_ref)
+        np.testing.assert_allclose(b, b_ref, rtol=0, atol=1e-12 * (1 + np.abs(b_ref).max()))
+    gradient.alpha = 0.9  # read every step
+    solver.solve(cfg, DT)
+    _, b_ref, _ = level_equality_rows(stack[1], cfg, DT)
+    np.testing.assert_allclose(
+        solver.layout.level(1).weighted[1], b_ref, rtol=0, atol=1e-12 * (1 + np.abs(b_ref).max())
+    )

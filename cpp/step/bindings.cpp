@@ -303,7 +303,7 @@ NB_MODULE(_step, m) {
             taskqp::TaskBlock t;
             using K = taskqp::StepTask;
             const int nq = self.step.robot().nq();
-            if (kind < 1 || kind > 5) throw nb::value_error("taskqp step: unknown task kind");
+            if (kind < 1 || kind > 6) throw nb::value_error("taskqp step: unknown task kind");
             t.kind = static_cast<K>(kind);
             t.start = start;
             t.tangent = as_index(tangent, self.nv, "tangent index");
@@ -311,6 +311,7 @@ NB_MODULE(_step, m) {
             const int64_t own = t.kind == K::kCom        ? 3
                                 : t.kind == K::kCoupling ? 1
                                 : t.kind == K::kLinear   ? own_rows
+                                : t.kind == K::kGradient ? static_cast<int64_t>(self.nv)
                                                          : static_cast<int64_t>(t.tangent.size());
             t.rows = as_index(rows, own, "row of a task");
             t.constant_jacobian = constant_jacobian;
@@ -322,6 +323,7 @@ NB_MODULE(_step, m) {
                                 : t.kind == K::kPosture  ? static_cast<size_t>(1 + nq)
                                 : t.kind == K::kCoupling ? 2 + t.config.size()
                                 : t.kind == K::kLinear   ? static_cast<size_t>(own_rows * (self.nv + 1))
+                                : t.kind == K::kGradient ? 1
                                                          : 0;
             if (params.shape(0) < need) throw nb::value_error("taskqp step: task parameters");
             self.keep1.push_back(params);
@@ -332,6 +334,42 @@ NB_MODULE(_step, m) {
           "own_rows"_a, "params"_a,
           "A CoM (1), posture (2), damping (3), joint coupling (4) or linear (5) task's "
           "block and its parameter array.")
+      .def(
+          "gradient_term",
+          [](BoundStep& self, double weight, InIdx iq, InIdx iv, In1 c, In1 center) {
+            taskqp::GradientTerm term;
+            term.weight = weight;
+            term.iq = as_index(iq, self.step.robot().nq(), "q index");
+            term.iv = as_index(iv, self.nv, "v index");
+            if (term.iq.size() != term.iv.size() || c.shape(0) != term.iq.size() ||
+                center.shape(0) != term.iq.size()) {
+              throw nb::value_error("taskqp step: joint-limit term arrays of the wrong size");
+            }
+            term.c.assign(c.data(), c.data() + c.shape(0));
+            term.center.assign(center.data(), center.data() + center.shape(0));
+            self.step.add_gradient_term(std::move(term));
+          },
+          "weight"_a, "iq"_a, "iv"_a, "c"_a, "center"_a,
+          "A JointLimitCost term of the gradient task added last.")
+      .def(
+          "gradient_posture_term",
+          [](BoundStep& self, double weight, In1 ref, In2 W, bool floating) {
+            taskqp::GradientTerm term;
+            term.posture = true;
+            term.weight = weight;
+            if (static_cast<int>(ref.shape(0)) != self.step.robot().nq() ||
+                (W.shape(0) != 0 && (static_cast<Index>(W.shape(0)) != self.nv ||
+                                     static_cast<Index>(W.shape(1)) != self.nv))) {
+              throw nb::value_error("taskqp step: posture term arrays of the wrong size");
+            }
+            self.keep1.push_back(ref);
+            term.ref = ref.data();
+            if (W.shape(0)) term.W = rows(W);
+            term.floating = floating;
+            self.step.add_gradient_term(std::move(term));
+          },
+          "weight"_a, "ref"_a, "W"_a, "floating"_a,
+          "A PostureCost term of the gradient task added last (W: 0 x 0 for the identity).")
       .def(
           "inequality",
           [](BoundStep& self, int kind, Out2 A, Out1 lower, Out1 upper, In1 params) {

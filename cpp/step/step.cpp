@@ -101,6 +101,7 @@ bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
       case StepTask::kDamping: damping_rows(t); break;
       case StepTask::kCoupling: coupling_rows(t, q); break;
       case StepTask::kLinear: linear_rows(t); break;
+      case StepTask::kGradient: gradient_rows(t); break;
     }
   }
   const bool inequalities = inequality_rows();
@@ -205,6 +206,40 @@ void Step::linear_rows(const TaskBlock& t) {
     const Index row = t.start + static_cast<Index>(i);
     std::copy(A + t.rows[i] * nv_, A + (t.rows[i] + 1) * nv_, A_ + row * nv_);
     b_[row] = b[t.rows[i]];
+  }
+}
+
+void Step::gradient_rows(const TaskBlock& t) {
+  // tasks/gradient.py: b = −α Σ w ∇H(q) on the kept rows of I v ≈ b, the terms summed
+  // in order from zero as combined_gradient() does.
+  const StepRobot::Impl& r = robot_->impl();
+  total_.setZero(nv_);
+  for (const GradientTerm& term : t.terms) {
+    if (!term.posture) {
+      for (size_t i = 0; i < term.iq.size(); ++i) {
+        const double g = 2.0 * term.c[i] * (r.q(term.iq[i]) - term.center[i]);
+        total_(term.iv[i]) += term.weight * g;
+      }
+      continue;
+    }
+    target_ = Eigen::Map<const Eigen::VectorXd>(term.ref, r.model.nq);
+    e_.resize(nv_);
+    pinocchio::difference(r.model, target_, r.q, e_);  // q ⊖ q_ref
+    g_ = term.W.size() ? Eigen::VectorXd(term.W * e_) : e_;
+    if (term.floating) {
+      dd_.setZero(nv_, nv_);
+      pinocchio::dDifference(r.model, target_, r.q, dd_, pinocchio::ARG1);
+      g_ = dd_.transpose() * Eigen::VectorXd(g_);
+    }
+    total_ += term.weight * g_;
+  }
+  const double alpha = t.params[0];
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const Index row = t.start + static_cast<Index>(i);
+    double* a = A_ + row * nv_;
+    std::fill(a, a + nv_, 0.0);
+    a[t.rows[i]] = 1.0;
+    b_[row] = -alpha * total_(t.rows[i]);
   }
 }
 

@@ -21,7 +21,22 @@
 namespace taskqp {
 
 // A built-in task's block. Kinds: what taskqp/problem/step_plan.py compiles.
-enum class StepTask : int { kCom = 1, kPosture = 2, kDamping = 3, kCoupling = 4, kLinear = 5 };
+enum class StepTask : int {
+  kCom = 1, kPosture = 2, kDamping = 3, kCoupling = 4, kLinear = 5, kGradient = 6
+};
+
+// One term w ∇H of a gradient task (tasks/gradient.py): a JointLimitCost (the one-DoF
+// joints with a finite range: 2 c (q − centre) in their velocity columns) or a
+// PostureCost (W (q ⊖ q_ref), through dDifference' when the robot floats).
+struct GradientTerm {
+  bool posture = false;
+  double weight = 0.0;
+  std::vector<Index> iq, iv;              // joint limit
+  std::vector<double> c, center;
+  const double* ref = nullptr;            // posture: q_ref (nq), refreshed by Python
+  Eigen::MatrixXd W;                      // posture: empty for the identity
+  bool floating = false;
+};
 
 struct TaskBlock {
   StepTask kind = StepTask::kDamping;
@@ -32,6 +47,7 @@ struct TaskBlock {
   std::vector<Index> config;      // coupling: the joints' q entries
   bool constant_jacobian = true;  // posture: every selected joint has one q and one v entry
   Index own_rows = 0;             // linear: the task's row count m
+  std::vector<GradientTerm> terms;  // gradient: the rows are I v ≈ −α Σ w ∇H, α = params[0]
   // com: (−gain/dt, target 3); posture: (−gain/dt, target nq); coupling: (−gain/dt,
   // offset, ratios); linear: (A m x nv row-major, b m).
   const double* params = nullptr;
@@ -83,6 +99,8 @@ class Step {
   void set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
                   std::vector<int64_t> roots, const double* targets, const double* scale,
                   const double* ff);
+  // A term of the last task added (a gradient task).
+  void add_gradient_term(GradientTerm term) { tasks_.back().terms.push_back(std::move(term)); }
   void add_task(TaskBlock task) {
     needs_com_ = needs_com_ || task.kind == StepTask::kCom;
     tasks_.push_back(std::move(task));
@@ -106,6 +124,7 @@ class Step {
   void damping_rows(const TaskBlock& t);
   void coupling_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::VectorXd>& q);
   void linear_rows(const TaskBlock& t);
+  void gradient_rows(const TaskBlock& t);
   void box(const Eigen::Ref<const Eigen::VectorXd>& q, double dt);
   bool finite_rows() const;
 
@@ -125,7 +144,7 @@ class Step {
   double* b_ = nullptr;
   StepOutputs out_;
   Eigen::MatrixXd dd_;  // posture: d(q ⊖ q*)/dq
-  Eigen::VectorXd e_, target_, lo_, hi_;
+  Eigen::VectorXd e_, target_, lo_, hi_, total_, g_;
   std::vector<Index> frame_rows_;  // the frame blocks' rows (the finiteness check)
 };
 

@@ -2,7 +2,8 @@
 
 At the layout's compilation each block of a built-in task (``FrameTask``,
 ``RelativeFrameTask``, ``ComTask``, ``PostureTask``, ``DampingTask``,
-``JointCouplingTask``, ``LinearTask``, and the inequality tasks ``ComBoxTask`` and
+``JointCouplingTask``, ``LinearTask``, ``GradientTask`` on ``JointLimitCost`` and
+``PostureCost`` terms, and the inequality tasks ``ComBoxTask`` and
 ``LinearInequalityTask`` in a level or as hard constraints: their exact classes) tells the
 compiled step its kind, its rows and its place in ``A``, and gets a small
 parameter array (target, ``−gain/dt``, feed-forward); the built-in limits
@@ -28,6 +29,8 @@ from typing import Any, cast
 import numpy as np
 
 from ..configuration import Configuration
+from ..costs.joint_limit import JointLimitCost
+from ..costs.posture import PostureCost
 from ..exceptions import TaskDefinitionError
 from ..limits.acceleration import AccelerationLimit
 from ..limits.box import VelocityBox, _Sources
@@ -37,6 +40,7 @@ from ..tasks.com import ComTask
 from ..tasks.com_box import ComBoxTask
 from ..tasks.damping import DampingTask
 from ..tasks.frame import FrameTask
+from ..tasks.gradient import GradientTask
 from ..tasks.joint_coupling import JointCouplingTask
 from ..tasks.linear import LinearTask
 from ..tasks.linear_inequality import LinearInequalityTask
@@ -47,7 +51,7 @@ from .hard import HardSet
 from .layout import ProblemLayout, _Block, _LayoutChangedError
 
 #: Task kinds of the compiled step (cpp/step/step.hpp, StepTask).
-_COM, _POSTURE, _DAMPING, _COUPLING, _LINEAR = 1, 2, 3, 4, 5
+_COM, _POSTURE, _DAMPING, _COUPLING, _LINEAR, _GRADIENT = 1, 2, 3, 4, 5, 6
 #: Limit kinds (StepLimit), in the box's precedence order.
 _VELOCITY, _ACCELERATION, _CONFIGURATION = 0, 1, 2
 
@@ -60,7 +64,10 @@ COMPILED_TASKS: tuple[type, ...] = (
     DampingTask,
     JointCouplingTask,
     LinearTask,
+    GradientTask,
 )
+#: The costs a compiled GradientTask may sum (by exact class).
+COMPILED_COSTS: tuple[type, ...] = (JointLimitCost, PostureCost)
 _FRAMES = (FrameTask, RelativeFrameTask)
 #: Inequality kinds (cpp/step/step.hpp, StepInequality).
 _COM_BOX, _LINEAR_INEQUALITY = 1, 2
@@ -73,7 +80,22 @@ def compiled_task(task: object) -> bool:
     kind = type(task)
     if kind in _FRAMES:
         return not cast(FrameTask, task).lm_damping
+    if kind is GradientTask:
+        return all(type(cost) in COMPILED_COSTS for _, cost in cast(GradientTask, task).terms)
     return kind in COMPILED_TASKS
+
+
+#: The cost attributes a compiled gradient task's arrays are made from.
+_COST_FIELDS = ("W", "q_min", "q_max", "q_center")
+
+
+def _same_sources(sources: list[tuple[Any, tuple]]) -> bool:
+    """True if every cost still holds the very arrays its terms were bound from."""
+    return all(
+        getattr(cost, field, None) is value
+        for cost, values in sources
+        for field, value in zip(_COST_FIELDS, values, strict=True)
+    )
 
 
 def _flat(columns: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +131,7 @@ class StepPlan:
         self.others = [blk for blk in blocks if type(blk.task) not in _FRAMES]
         self._bind_frames(configuration)
         self._params: list[np.ndarray] = []
-        self._flags: list[bool] = []
+        self._flags: list[Any] = []
         for blk in self.others:
             self._bind_task(blk, configuration)
         level_in, hard_in = layout.inequality_blocks
@@ -199,6 +221,10 @@ class StepPlan:
             add(_COUPLING, blk.start, _kept(blk, 1), iv.astype(np.int64), iq.astype(np.int64),
                 True, 0, params)  # fmt: skip
             flag = list(task.joints)
+        elif isinstance(task, GradientTask):
+            params = np.zeros(1)
+            add(_GRADIENT, blk.start, _kept(blk, configuration.nv), none, none, True, 0, params)
+            flag = self._bind_terms(task, configuration)
         else:
             linear = cast(LinearTask, task)
             m = linear.A.shape[0]
@@ -207,6 +233,32 @@ class StepPlan:
             flag = m
         self._params.append(params)
         self._flags.append(flag)
+
+    def _bind_terms(self, task: GradientTask, configuration: Configuration) -> tuple:
+        """A gradient task's terms; returns what sync checks and refreshes each step."""
+        refs = []
+        floating = configuration.robot.has_floating_base
+        for weight, cost in task.terms:
+            if isinstance(cost, JointLimitCost):
+                iq, iv, c, center = cost._terms(configuration)
+                self.step.gradient_term(
+                    weight, np.asarray(iq, dtype=np.int64), np.asarray(iv, dtype=np.int64),
+                    np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(center, dtype=float),
+                )  # fmt: skip
+            else:
+                posture = cast(PostureCost, cost)
+                W = np.zeros((0, 0)) if posture.W is None else posture._W(configuration.nv)
+                ref = np.zeros(configuration.nq)
+                self.step.gradient_posture_term(
+                    weight, ref, np.ascontiguousarray(W, dtype=float), floating
+                )
+                refs.append((posture, ref))
+        # What the bound arrays were made from: a change compiles the layout again.
+        sources = [
+            (cost, tuple(getattr(cost, field, None) for field in _COST_FIELDS))
+            for _, cost in task.terms
+        ]
+        return task.terms, sources, refs
 
     def _bind_inequality(
         self,
@@ -299,6 +351,13 @@ class StepPlan:
                 params[0] = -task.gain / dt
                 params[1] = task.offset
                 params[2:] = task.ratios
+            elif isinstance(task, GradientTask):
+                terms, sources, refs = flag
+                if task.terms is not terms or not _same_sources(sources):
+                    raise _LayoutChangedError
+                params[0] = task.alpha
+                for posture, ref in refs:
+                    np.copyto(ref, posture._ref(configuration))
             else:
                 linear = cast(LinearTask, task)
                 if linear.A.shape != (flag, configuration.nv):
