@@ -430,3 +430,62 @@ def test_gradient_tasks_on_joint_limit_and_posture_costs_are_compiled(robot, rng
     np.testing.assert_allclose(
         solver.layout.level(1).weighted[1], b_ref, rtol=0, atol=1e-12 * (1 + np.abs(b_ref).max())
     )
+
+
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_built_in_tasks_as_hard_constraints_are_compiled(talos, method, rng):
+    """The whole-body set-up: both soles held as hard constraints, a CoM box, a gradient."""
+    soles = [tq.FrameTask(f) for f in ("left_sole_link", "right_sole_link")]
+    head = tq.FrameTask("torso_2_link", position_cost=0.0, orientation_cost=[1.0, 0.0, 1.0])
+    cfg = tq.Configuration(talos)
+    for task in [*soles, head]:
+        task.set_target_from_configuration(cfg)
+    com = cfg.get_com_in_world()
+    box = tq.ComBoxTask(com - 0.05, com + 0.05, gain=0.5)
+    hand = tq.FrameTask("gripper_left_base_link", gain=0.3)
+    hand.set_target_from_configuration(cfg)
+    start = hand.target.copy()
+    limits = [tq.ConfigurationLimit(), tq.VelocityLimit()]
+    stack = tq.Stack(
+        [
+            [box],
+            [hand, tq.GradientTask(tq.JointLimitCost(), alpha=0.1)],
+            [tq.PostureTask(cost=1e-2)],
+        ]
+    )
+
+    def run(**options):
+        cfg.update(talos.q0)
+        solver = tq.Solver(
+            stack, method=method, limits=limits, constraints=[*soles, head], **options
+        )
+        out = []
+        for i in range(5):
+            target = start.copy()
+            target.translation = start.translation + 0.01 * i * np.array([0.5, 1.0, 1.0])
+            hand.set_target(target)
+            out.append(solver.solve(cfg, DT).copy())
+            if not options:
+                plan = solver._impl.plan
+                assert plan is not None and not plan.mixed
+                assert len(plan.hard_blocks) == 3
+                E, d = [], []
+                for task in [*soles, head]:
+                    rows = task.compute_rows(cfg, DT)
+                    E.append(rows.A[rows.cost > 0])
+                    d.append(rows.b[rows.cost > 0])
+                layout = solver.layout
+                np.testing.assert_allclose(layout.E, np.vstack(E), rtol=0, atol=1e-12)
+                np.testing.assert_allclose(layout.d, np.concatenate(d), rtol=0, atol=1e-12)
+            cfg.integrate_inplace(out[-1], DT)
+        return np.array(out)
+
+    one_call = run()
+    # Not bit for bit: from Python the constraints' rows are the tasks' own (Pinocchio's
+    # Jlog6), where the step writes the same rows as its frame rows (cpp/rows/se3.cpp).
+    from_python = run(one_call=False)
+    np.testing.assert_allclose(one_call, from_python, rtol=0, atol=1e-12)
+    reference = run(solver="daqp")
+    np.testing.assert_allclose(
+        one_call, reference, rtol=0, atol=1e-7 * (1 + np.abs(reference).max())
+    )

@@ -55,6 +55,14 @@ std::vector<Index> as_index(const InIdx& a, int64_t bound, const char* what) {
   return out;
 }
 
+// A row buffer (a level's A and b, or the hard E and d) of the step's width.
+template <class Self>
+void check_rows(const Self& self, const Out2& A, const Out1& b) {
+  if (static_cast<Index>(A.shape(1)) != self.nv || b.shape(0) != A.shape(0)) {
+    throw nb::value_error("taskqp step: a row buffer of the wrong size");
+  }
+}
+
 // The layout's buffers as the cascade and the weighted QP read them (bound once per
 // layout compilation, like the kernel's Cascade.bind).
 struct Problem {
@@ -111,8 +119,7 @@ struct BoundStep {
   std::vector<In2> keep2;
   std::vector<Out1> keep_out1;
   std::vector<Out2> keep_out2;
-  Out2 A;
-  Out1 b, lb, ub;
+  Out1 lb, ub;
   OutIdx lower_winner, upper_winner;
   OutFlag clipped;
   bool outputs = false;
@@ -250,8 +257,9 @@ NB_MODULE(_step, m) {
           "frames",
           [](BoundStep& self, InIdx starts, Flags2 kept, InIdx support, InIdx offsets,
              InIdx minus, InIdx minus_offsets, InIdx frame_ids, InIdx roots, In3 targets,
-             In1 scale, In2 ff) {
+             In1 scale, In2 ff, Out2 A, Out1 b) {
             const size_t k = starts.shape(0);
+            check_rows(self, A, b);
             const int nframes = self.step.robot().nframes();
             if (kept.shape(0) != k || kept.shape(1) != 6 || offsets.shape(0) != k + 1 ||
                 minus_offsets.shape(0) != k + 1 || roots.shape(0) != k ||
@@ -265,6 +273,11 @@ NB_MODULE(_step, m) {
               blocks[i].start = starts.data()[i];
               for (int r = 0; r < 6; ++r) {
                 if (kept.data()[6 * i + r]) blocks[i].rows.push_back(r);
+              }
+              if (blocks[i].start < 0 ||
+                  blocks[i].start + static_cast<int64_t>(blocks[i].rows.size()) >
+                      static_cast<int64_t>(A.shape(0))) {
+                throw nb::value_error("taskqp step: a frame block outside its buffer");
               }
               auto columns = [&](const InIdx& flat, const InIdx& off, std::vector<Index>& out) {
                 if (off.data()[i] < 0 || off.data()[i + 1] > static_cast<int64_t>(flat.shape(0)) ||
@@ -289,17 +302,19 @@ NB_MODULE(_step, m) {
               }
             }
             self.keep3.push_back(targets), self.keep1.push_back(scale), self.keep2.push_back(ff);
-            self.step.set_frames(std::move(blocks), std::move(ids), std::move(root_ids),
-                                 targets.data(), scale.data(), ff.data());
+            self.keep_out2.push_back(A), self.keep_out1.push_back(b);
+            self.step.add_frames(std::move(blocks), std::move(ids), std::move(root_ids),
+                                 targets.data(), scale.data(), ff.data(), A.data(), b.data());
           },
           "starts"_a, "kept"_a, "support"_a, "support_offsets"_a, "minus"_a, "minus_offsets"_a,
-          "frame_ids"_a, "roots"_a, "targets"_a, "scale"_a, "feedforward"_a,
+          "frame_ids"_a, "roots"_a, "targets"_a, "scale"_a, "feedforward"_a, "A"_a, "b"_a,
           "The frame and relative frame tasks: blocks, frames, roots (−1: the world) and "
           "parameter arrays.")
       .def(
           "task",
           [](BoundStep& self, int kind, int64_t start, InIdx rows, InIdx tangent, InIdx config,
-             bool constant_jacobian, int64_t own_rows, In1 params) {
+             bool constant_jacobian, int64_t own_rows, In1 params, Out2 A, Out1 b) {
+            check_rows(self, A, b);
             taskqp::TaskBlock t;
             using K = taskqp::StepTask;
             const int nq = self.step.robot().nq();
@@ -326,12 +341,17 @@ NB_MODULE(_step, m) {
                                 : t.kind == K::kGradient ? 1
                                                          : 0;
             if (params.shape(0) < need) throw nb::value_error("taskqp step: task parameters");
+            if (start < 0 || start + static_cast<int64_t>(t.rows.size()) > static_cast<int64_t>(A.shape(0))) {
+              throw nb::value_error("taskqp step: a task block outside its buffer");
+            }
             self.keep1.push_back(params);
+            self.keep_out2.push_back(A), self.keep_out1.push_back(b);
             t.params = params.data();
+            t.A = A.data(), t.b = b.data();
             self.step.add_task(std::move(t));
           },
           "kind"_a, "start"_a, "rows"_a, "tangent"_a, "config"_a, "constant_jacobian"_a,
-          "own_rows"_a, "params"_a,
+          "own_rows"_a, "params"_a, "A"_a, "b"_a,
           "A CoM (1), posture (2), damping (3), joint coupling (4) or linear (5) task's "
           "block and its parameter array.")
       .def(
@@ -423,25 +443,22 @@ NB_MODULE(_step, m) {
           "gain"_a, "A velocity (0), acceleration (1) or configuration (2) limit, in order.")
       .def(
           "outputs",
-          [](BoundStep& self, Out2 A, Out1 b, Out1 lb, Out1 ub, OutIdx lw, OutIdx uw,
-             OutFlag clipped) {
-            if (static_cast<Index>(A.shape(1)) != self.nv || b.shape(0) != A.shape(0) ||
-                static_cast<Index>(lb.shape(0)) != self.nv ||
+          [](BoundStep& self, Out1 lb, Out1 ub, OutIdx lw, OutIdx uw, OutFlag clipped) {
+            if (static_cast<Index>(lb.shape(0)) != self.nv ||
                 static_cast<Index>(ub.shape(0)) != self.nv ||
                 static_cast<Index>(lw.shape(0)) != self.nv ||
                 static_cast<Index>(uw.shape(0)) != self.nv ||
                 static_cast<Index>(clipped.shape(0)) != self.nv) {
               throw nb::value_error("taskqp step: output buffers of the wrong size");
             }
-            self.A = A, self.b = b, self.lb = lb, self.ub = ub;
+            self.lb = lb, self.ub = ub;
             self.lower_winner = lw, self.upper_winner = uw, self.clipped = clipped;
-            self.step.set_outputs(A.data(), b.data(),
-                                  taskqp::StepOutputs{lb.data(), ub.data(), lw.data(), uw.data(),
+            self.step.set_outputs(taskqp::StepOutputs{lb.data(), ub.data(), lw.data(), uw.data(),
                                                       clipped.data()});
             self.outputs = true;
           },
-          "A"_a, "b"_a, "lb"_a, "ub"_a, "lower_winner"_a, "upper_winner"_a, "clipped"_a,
-          "The layout's A, b and box the step writes, and the box's sources.")
+          "lb"_a, "ub"_a, "lower_winner"_a, "upper_winner"_a, "clipped"_a,
+          "The layout's box the step writes, and the box's sources.")
       .def(
           "cascade",
           [](BoundStep& self, double eps, double lam2, double mu, double feasibility_tolerance,

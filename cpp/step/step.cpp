@@ -53,46 +53,52 @@ Eigen::VectorXd StepRobot::integrate(const Eigen::Ref<const Eigen::VectorXd>& q,
   return out;
 }
 
-void Step::set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
+void Step::add_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
                       std::vector<int64_t> roots, const double* targets, const double* scale,
-                      const double* ff) {
+                      const double* ff, double* A, double* b) {
+  FrameGroup g;
   for (const FrameBlock& blk : blocks) {
-    for (size_t i = 0; i < blk.rows.size(); ++i) frame_rows_.push_back(blk.start + static_cast<Index>(i));
+    for (size_t i = 0; i < blk.rows.size(); ++i) g.written.push_back(blk.start + static_cast<Index>(i));
   }
-  frames_ = std::make_unique<FrameRows>(std::move(blocks), nv_);
-  frame_ids_ = std::move(frame_ids);
-  roots_ = std::move(roots);
-  relative_ = std::any_of(roots_.begin(), roots_.end(), [](int64_t r) { return r >= 0; });
-  placements_.assign(16 * frame_ids_.size(), 0.0);
-  composed_.assign(16 * frame_ids_.size(), 0.0);
-  targets_ = targets, scale_ = scale, ff_ = ff;
+  g.rows = std::make_unique<FrameRows>(std::move(blocks), nv_);
+  g.ids = std::move(frame_ids);
+  g.roots = std::move(roots);
+  g.relative = std::any_of(g.roots.begin(), g.roots.end(), [](int64_t r) { return r >= 0; });
+  g.placements.assign(16 * g.ids.size(), 0.0);
+  g.composed.assign(16 * g.ids.size(), 0.0);
+  g.targets = targets, g.scale = scale, g.ff = ff, g.A = A, g.b = b;
+  frames_.push_back(std::move(g));
+}
+
+void Step::frame_rows(FrameGroup& g) {
+  const StepRobot::Impl& r = robot_->impl();
+  for (size_t k = 0; k < g.ids.size(); ++k) {
+    Eigen::Map<RowMatrix4>(g.placements.data() + 16 * k) =
+        r.data.oMf[static_cast<size_t>(g.ids[k])].toHomogeneousMatrix();
+  }
+  const double* targets = g.targets;
+  if (g.relative) {
+    // e = log6(T_target⁻¹ T_root⁻¹ T_frame): a world target T_root T_target.
+    for (size_t k = 0; k < g.ids.size(); ++k) {
+      Eigen::Map<RowMatrix4> out(g.composed.data() + 16 * k);
+      const Eigen::Map<const RowMatrix4> target(g.targets + 16 * k);
+      if (g.roots[k] < 0) {
+        out = target;
+      } else {
+        const pinocchio::SE3& root = r.data.oMf[static_cast<size_t>(g.roots[k])];
+        const pinocchio::SE3 T(target.topLeftCorner<3, 3>(), target.topRightCorner<3, 1>());
+        out = (root * T).toHomogeneousMatrix();
+      }
+    }
+    targets = g.composed.data();
+  }
+  g.rows->fill(r.data.J, g.placements.data(), targets, g.scale, g.ff, g.A, g.b);
 }
 
 bool Step::prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
   robot_->kinematics(q, needs_com_);
-  const StepRobot::Impl& r = robot_->impl();
-  if (frames_ && frames_->size()) {
-    for (size_t k = 0; k < frame_ids_.size(); ++k) {
-      Eigen::Map<RowMatrix4>(placements_.data() + 16 * k) =
-          r.data.oMf[static_cast<size_t>(frame_ids_[k])].toHomogeneousMatrix();
-    }
-    const double* targets = targets_;
-    if (relative_) {
-      // e = log6(T_target⁻¹ T_root⁻¹ T_frame): a world target T_root T_target.
-      for (size_t k = 0; k < frame_ids_.size(); ++k) {
-        Eigen::Map<RowMatrix4> out(composed_.data() + 16 * k);
-        const Eigen::Map<const RowMatrix4> target(targets_ + 16 * k);
-        if (roots_[k] < 0) {
-          out = target;
-        } else {
-          const pinocchio::SE3& root = r.data.oMf[static_cast<size_t>(roots_[k])];
-          const pinocchio::SE3 T(target.topLeftCorner<3, 3>(), target.topRightCorner<3, 1>());
-          out = (root * T).toHomogeneousMatrix();
-        }
-      }
-      targets = composed_.data();
-    }
-    frames_->fill(r.data.J, placements_.data(), targets, scale_, ff_, A_, b_);
+  for (FrameGroup& g : frames_) {
+    if (g.rows->size()) frame_rows(g);
   }
   for (const TaskBlock& t : tasks_) {
     switch (t.kind) {
@@ -142,10 +148,10 @@ void Step::com_rows(const TaskBlock& t) {
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index k = t.rows[i];
     const Index row = t.start + static_cast<Index>(i);
-    double* a = A_ + row * nv_;
+    double* a = t.A + row * nv_;
     for (Index j = 0; j < nv_; ++j) a[j] = r.data.Jcom(k, j);
     // b = −(gain/dt) (c − c*), as the Python layout's multiply(e, gain).
-    b_[row] = (r.data.com[0](k) - t.params[1 + k]) * scale;
+    t.b[row] = (r.data.com[0](k) - t.params[1 + k]) * scale;
   }
 }
 
@@ -162,24 +168,24 @@ void Step::posture_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::Vector
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index s = t.tangent[static_cast<size_t>(t.rows[i])];
     const Index row = t.start + static_cast<Index>(i);
-    double* a = A_ + row * nv_;
+    double* a = t.A + row * nv_;
     if (t.constant_jacobian) {
       std::fill(a, a + nv_, 0.0);
       a[s] = 1.0;
     } else {
       for (Index j = 0; j < nv_; ++j) a[j] = dd_(s, j);
     }
-    b_[row] = e_(s) * scale;
+    t.b[row] = e_(s) * scale;
   }
 }
 
 void Step::damping_rows(const TaskBlock& t) {
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index row = t.start + static_cast<Index>(i);
-    double* a = A_ + row * nv_;
+    double* a = t.A + row * nv_;
     std::fill(a, a + nv_, 0.0);
     a[t.tangent[static_cast<size_t>(t.rows[i])]] = 1.0;
-    b_[row] = 0.0;  // (−gain/dt) · 0: the Python rows are −0.0 · 0 = 0 too
+    t.b[row] = 0.0;  // (−gain/dt) · 0: the Python rows are −0.0 · 0 = 0 too
   }
 }
 
@@ -191,10 +197,10 @@ void Step::coupling_rows(const TaskBlock& t, const Eigen::Ref<const Eigen::Vecto
   e -= t.params[1];
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index row = t.start + static_cast<Index>(i);
-    double* a = A_ + row * nv_;
+    double* a = t.A + row * nv_;
     std::fill(a, a + nv_, 0.0);
     for (size_t j = 0; j < t.tangent.size(); ++j) a[t.tangent[j]] = t.params[2 + j];
-    b_[row] = e * scale;
+    t.b[row] = e * scale;
   }
 }
 
@@ -204,8 +210,8 @@ void Step::linear_rows(const TaskBlock& t) {
   const double* b = t.params + t.own_rows * nv_;
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index row = t.start + static_cast<Index>(i);
-    std::copy(A + t.rows[i] * nv_, A + (t.rows[i] + 1) * nv_, A_ + row * nv_);
-    b_[row] = b[t.rows[i]];
+    std::copy(A + t.rows[i] * nv_, A + (t.rows[i] + 1) * nv_, t.A + row * nv_);
+    t.b[row] = b[t.rows[i]];
   }
 }
 
@@ -236,10 +242,10 @@ void Step::gradient_rows(const TaskBlock& t) {
   const double alpha = t.params[0];
   for (size_t i = 0; i < t.rows.size(); ++i) {
     const Index row = t.start + static_cast<Index>(i);
-    double* a = A_ + row * nv_;
+    double* a = t.A + row * nv_;
     std::fill(a, a + nv_, 0.0);
     a[t.rows[i]] = 1.0;
-    b_[row] = -alpha * total_(t.rows[i]);
+    t.b[row] = -alpha * total_(t.rows[i]);
   }
 }
 
@@ -297,20 +303,22 @@ void Step::box(const Eigen::Ref<const Eigen::VectorXd>& q, double dt) {
 }
 
 bool Step::finite_rows() const {
-  auto finite_row = [&](Index row) {
-    if (!std::isfinite(b_[row])) return false;
-    const double* a = A_ + row * nv_;
+  auto finite_row = [&](const double* A, const double* b, Index row) {
+    if (!std::isfinite(b[row])) return false;
+    const double* a = A + row * nv_;
     for (Index j = 0; j < nv_; ++j) {
       if (!std::isfinite(a[j])) return false;
     }
     return true;
   };
-  for (Index row : frame_rows_) {
-    if (!finite_row(row)) return false;
+  for (const FrameGroup& g : frames_) {
+    for (Index row : g.written) {
+      if (!finite_row(g.A, g.b, row)) return false;
+    }
   }
   for (const TaskBlock& t : tasks_) {
     for (size_t i = 0; i < t.rows.size(); ++i) {
-      if (!finite_row(t.start + static_cast<Index>(i))) return false;
+      if (!finite_row(t.A, t.b, t.start + static_cast<Index>(i))) return false;
     }
   }
   return true;

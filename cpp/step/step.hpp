@@ -51,6 +51,8 @@ struct TaskBlock {
   // com: (−gain/dt, target 3); posture: (−gain/dt, target nq); coupling: (−gain/dt,
   // offset, ratios); linear: (A m x nv row-major, b m).
   const double* params = nullptr;
+  double* A = nullptr;  // the buffer the rows go to: a level's A and b, or the hard E and d
+  double* b = nullptr;
 };
 
 // An inequality task's rows lower ≤ A v ≤ upper, written into a level's (Ai, li, ui)
@@ -94,11 +96,12 @@ class Step {
   Step(const StepRobot& robot, Index nv) : robot_(std::make_unique<StepRobot>(robot)), nv_(nv) {}
 
   // The frame tasks (their rows by FrameRows, from data.J and data.oMf).
+  // A group of frame tasks whose rows go to (A, b): a level's or the hard E and d.
   // roots: per block the root frame of a relative frame task (its target is in the
   // root's frame), or −1 for a frame task's world target.
-  void set_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
+  void add_frames(std::vector<FrameBlock> blocks, std::vector<int64_t> frame_ids,
                   std::vector<int64_t> roots, const double* targets, const double* scale,
-                  const double* ff);
+                  const double* ff, double* A, double* b);
   // A term of the last task added (a gradient task).
   void add_gradient_term(GradientTerm term) { tasks_.back().terms.push_back(std::move(term)); }
   void add_task(TaskBlock task) {
@@ -110,9 +113,7 @@ class Step {
     needs_com_ = needs_com_ || block.kind == StepInequality::kComBox;
     inequalities_.push_back(block);
   }
-  void set_outputs(double* A, double* b, const StepOutputs& out) {
-    A_ = A, b_ = b, out_ = out;
-  }
+  void set_outputs(const StepOutputs& out) { out_ = out; }
   // Kinematics, every built-in block, the box; false if a row came out non-finite.
   bool prepare(const Eigen::Ref<const Eigen::VectorXd>& q, double dt);
   StepRobot& robot() { return *robot_; }
@@ -130,22 +131,25 @@ class Step {
 
   std::unique_ptr<StepRobot> robot_;
   Index nv_;
-  std::unique_ptr<FrameRows> frames_;
-  std::vector<int64_t> frame_ids_, roots_;
-  std::vector<double> placements_, composed_;  // composed_: world targets of relative tasks
-  bool relative_ = false;
-  const double *targets_ = nullptr, *scale_ = nullptr, *ff_ = nullptr;
+  struct FrameGroup {
+    std::unique_ptr<FrameRows> rows;
+    std::vector<int64_t> ids, roots;
+    std::vector<double> placements, composed;  // composed: world targets of relative tasks
+    bool relative = false;
+    const double *targets = nullptr, *scale = nullptr, *ff = nullptr;
+    double *A = nullptr, *b = nullptr;
+    std::vector<Index> written;  // its rows (the finiteness check)
+  };
+  void frame_rows(FrameGroup& g);
+  std::vector<FrameGroup> frames_;
   std::vector<TaskBlock> tasks_;
   std::vector<LimitPart> limits_;
   std::vector<InequalityBlock> inequalities_;
   bool inequality_rows();  // false if a row is not finite or its sides cross
   bool needs_com_ = false;
-  double* A_ = nullptr;
-  double* b_ = nullptr;
   StepOutputs out_;
   Eigen::MatrixXd dd_;  // posture: d(q ⊖ q*)/dq
   Eigen::VectorXd e_, target_, lo_, hi_, total_, g_;
-  std::vector<Index> frame_rows_;  // the frame blocks' rows (the finiteness check)
 };
 
 }  // namespace taskqp

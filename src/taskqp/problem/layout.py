@@ -194,6 +194,7 @@ class ProblemLayout:
         self._claimed: list[_Block] = []
         self._claimed_in: list[_Block] = []
         self._claimed_hard_in: list[_Block] = []
+        self._claimed_hard_eq: list[_Block] = []
         self._box_claimed = False
         self.model = getattr(configuration, "model", None)
         self._allocate_inequalities(mi)
@@ -322,7 +323,14 @@ class ProblemLayout:
         self._in_blocks = [blk for blk in self._in_blocks if id(blk) not in claimed]
         self._claimed_hard_in = [blk for blk in self._hard_in if id(blk) in claimed]
         self._hard_in = [blk for blk in self._hard_in if id(blk) not in claimed]
+        self._claimed_hard_eq = [blk for blk in self._hard_eq if id(blk) in claimed]
+        self._hard_eq = [blk for blk in self._hard_eq if id(blk) not in claimed]
         self._box_claimed = bool(box)
+
+    @property
+    def hard_equality_blocks(self) -> list[_Block]:
+        """The constraints' equality blocks (claimed ones included)."""
+        return [*self._claimed_hard_eq, *self._hard_eq]
 
     @property
     def inequality_blocks(self) -> tuple[list[_Block], list[_Block]]:
@@ -421,7 +429,8 @@ class ProblemLayout:
         for blk in in_blocks:
             bounds = self._write_inequality(blk, configuration, dt, self.Ai, self.lower, self.upper)
             self.cost[blk.start : blk.stop] = bounds.cost
-        for blk in self._hard_eq:
+        hard_eq = self.hard_equality_blocks if claimed else self._hard_eq
+        for blk in hard_eq:
             rows = _constraint_rows(blk.task, configuration, dt)
             if rows.b.size != blk.rows or not np.array_equal(rows.cost > 0, blk.cost > 0):
                 raise _LayoutChangedError

@@ -126,14 +126,25 @@ class StepPlan:
         self.layout = layout
         nv = layout.nv
         self.step = step_module.Step(robot, nv)
-        blocks = [blk for blk in layout.equality_blocks if compiled_task(blk.task)]
-        self.frames = [blk for blk in blocks if type(blk.task) in _FRAMES]
-        self.others = [blk for blk in blocks if type(blk.task) not in _FRAMES]
-        self._bind_frames(configuration)
+        level = [blk for blk in layout.equality_blocks if compiled_task(blk.task)]
+        hard = [blk for blk in layout.hard_equality_blocks if compiled_task(blk.task)]
+        #: Hard equality blocks (constraints): their rows go to E and d, unweighted.
+        self.hard_blocks = hard
+        self._hard = {id(blk) for blk in hard}
+        for blk in hard:
+            blk.source = blk.task.cost  # the cost pattern the block was made for
+        self.frames: list[_Block] = []
+        self._frame_groups: list[tuple[list[_Block], np.ndarray, np.ndarray, np.ndarray]] = []
+        for blocks, A, b in ((level, layout.A, layout.b), (hard, layout.E, layout.d)):
+            frames = [blk for blk in blocks if type(blk.task) in _FRAMES]
+            self.frames += frames
+            self._bind_frames(frames, A, b, configuration)
+        self.others = [blk for blk in [*level, *hard] if type(blk.task) not in _FRAMES]
         self._params: list[np.ndarray] = []
         self._flags: list[Any] = []
         for blk in self.others:
-            self._bind_task(blk, configuration)
+            A, b = (layout.E, layout.d) if id(blk) in self._hard else (layout.A, layout.b)
+            self._bind_task(blk, configuration, A, b)
         level_in, hard_in = layout.inequality_blocks
         compiled = [type(blk.task) in COMPILED_INEQUALITIES for blk in level_in]
         self.level_inequalities = [blk for blk, yes in zip(level_in, compiled, strict=True) if yes]
@@ -155,29 +166,32 @@ class StepPlan:
         self.upper_winner = np.full(nv, -1, dtype=np.int64)
         self.clipped = np.zeros(nv, dtype=np.uint8)
         self.step.outputs(
-            layout.A,
-            layout.b,
             layout.lb,
             layout.ub,
             self.lower_winner,
             self.upper_winner,
             self.clipped,
         )
-        layout.claim([*blocks, *self.level_inequalities, *self.hard_inequalities], self.owns_box)
+        claimed = [*level, *hard, *self.level_inequalities, *self.hard_inequalities]
+        layout.claim(claimed, self.owns_box)
         #: Something is left to Python between the step's kinematics and its solve.
         self.mixed = layout.unclaimed
 
     # ----------------------------------------------------------- binding
-    def _bind_frames(self, configuration: Configuration) -> None:
-        k = len(self.frames)
+    def _bind_frames(
+        self, frames: list[_Block], A: np.ndarray, b: np.ndarray, configuration: Configuration
+    ) -> None:
+        if not frames:
+            return
+        k = len(frames)
         model = configuration.model
-        ids = [configuration.frame_id(cast(FrameTask, blk.task).frame) for blk in self.frames]
+        ids = [configuration.frame_id(cast(FrameTask, blk.task).frame) for blk in frames]
         roots = [
             configuration.frame_id(blk.task.root) if isinstance(blk.task, RelativeFrameTask) else -1
-            for blk in self.frames
+            for blk in frames
         ]
         kept = np.zeros((k, 6), dtype=np.uint8)
-        for i, blk in enumerate(self.frames):
+        for i, blk in enumerate(frames):
             kept[i, _kept(blk, 6)] = 1
         plus, minus = [], []
         for fid, root in zip(ids, roots, strict=True):
@@ -186,19 +200,23 @@ class StepPlan:
             base = _support_columns(model, root) if root >= 0 else cols[:0]
             plus.append(np.setdiff1d(cols, base).astype(np.int64))
             minus.append(np.setdiff1d(base, cols).astype(np.int64))
-        starts = np.array([blk.start for blk in self.frames], dtype=np.int64)
-        self.targets = np.zeros((k, 4, 4))
-        self.scale = np.zeros(k)
-        self.feedforward = np.zeros((k, 6))
+        starts = np.array([blk.start for blk in frames], dtype=np.int64)
+        targets, scale, feedforward = np.zeros((k, 4, 4)), np.zeros(k), np.zeros((k, 6))
+        self._frame_groups.append((frames, targets, scale, feedforward))
         self.step.frames(
             starts, kept, *_flat(plus), *_flat(minus), np.array(ids, dtype=np.int64),
-            np.array(roots, dtype=np.int64), self.targets, self.scale, self.feedforward,
+            np.array(roots, dtype=np.int64), targets, scale, feedforward, A, b,
         )  # fmt: skip
 
-    def _bind_task(self, blk: _Block, configuration: Configuration) -> None:
+    def _bind_task(
+        self, blk: _Block, configuration: Configuration, A: np.ndarray, b: np.ndarray
+    ) -> None:
         task = blk.task
         none = np.zeros(0, dtype=np.int64)
-        add = self.step.task
+
+        def add(*args: Any) -> None:
+            self.step.task(*args, A, b)
+
         flag: Any = None
         if isinstance(task, ComTask):
             params = np.zeros(4)
@@ -316,18 +334,19 @@ class StepPlan:
                 layout was compiled for (the caller compiles it again).
         """
         layout = self.layout
-        targets, scale, feedforward = self.targets, self.scale, self.feedforward
-        for i, blk in enumerate(self.frames):
-            frame_task = cast(FrameTask, blk.task)
-            # Read every step: a pose or twist may be changed in place, not only replaced.
-            targets[i] = frame_task.target_or_raise().homogeneous
-            ff = frame_task.feedforward_twist
-            feedforward[i] = 0.0 if ff is None else ff
-            scale[i] = -frame_task.gain / dt
-            if frame_task.lm_damping:
-                raise _LayoutChangedError  # now damped: its rows are Python's
-            if frame_task.cost is not blk.source or blk.refill:
-                layout._recost(blk, frame_task.row_costs(blk.rows))
+        for frames, targets, scale, feedforward in self._frame_groups:
+            for i, blk in enumerate(frames):
+                frame_task = cast(FrameTask, blk.task)
+                # Read every step: a pose or twist may be changed in place, not only replaced.
+                targets[i] = frame_task.target_or_raise().homogeneous
+                ff = frame_task.feedforward_twist
+                feedforward[i] = 0.0 if ff is None else ff
+                scale[i] = -frame_task.gain / dt
+                if frame_task.lm_damping:
+                    raise _LayoutChangedError  # now damped: its rows are Python's
+        for blk in self.frames:
+            if blk.task.cost is not blk.source or blk.refill:
+                self._recost(blk)
         for blk, params, flag in zip(self.others, self._params, self._flags, strict=True):
             task = blk.task
             if isinstance(task, ComTask):
@@ -367,7 +386,7 @@ class StepPlan:
                 params[:m] = linear.A.reshape(-1)
                 params[m:] = linear.b
             if task.cost is not blk.source or blk.refill:
-                layout._recost(blk, task.row_costs(blk.rows))
+                self._recost(blk)
         nv = configuration.nv
         params_of = iter(self._inequality_params)
         for blk in [*self.level_inequalities, *self.hard_inequalities]:
@@ -400,6 +419,17 @@ class StepPlan:
         for config_limit, gain in self._config_gains:
             if config_limit.gain != gain:
                 raise _LayoutChangedError
+
+    def _recost(self, blk: _Block) -> None:
+        """A task's cost changed (or may have): new weights, or a new layout if needed."""
+        cost = blk.task.row_costs(blk.rows)
+        if id(blk) not in self._hard:
+            self.layout._recost(blk, cost)
+            return
+        # A constraint's rows are unweighted: only which of them hold (cost > 0) counts.
+        if not np.array_equal(np.asarray(cost) > 0, np.asarray(blk.cost) > 0):
+            raise _LayoutChangedError
+        blk.source = blk.task.cost
 
     def sources(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Copies of which limit set each side of the box, and where it was clipped."""
