@@ -23,7 +23,6 @@ from .exceptions import (
     UnsupportedError,
     WrongTypeError,
 )
-from .kernel import step as step_kernel
 from .robot import Robot
 
 _QUAT_TOL = 1e-6
@@ -261,16 +260,9 @@ class Configuration:
 
     # ------------------------------------------------------------ integration
     def integrate(self, v: Any, dt: float) -> np.ndarray:
-        """Configuration reached by applying ``v`` (size nv) for ``dt`` s; ``self`` unchanged.
-
-        ``pin.integrate(model, q, v dt)``: through the one-call step's copy of the model
-        when a solver made one (the same Pinocchio function, a cheaper call).
-        """
+        """Configuration reached by applying ``v`` (size nv) for ``dt`` s; ``self`` unchanged."""
         dt = check_dt(dt)
         v = as_finite_vector(v, "v", self.nv)
-        twin = step_kernel.copy_of(self.model)
-        if twin is not None:
-            return twin.integrate(self._q, v, dt)
         return pin.integrate(self.model, self._q, v * dt)
 
     def integrate_inplace(self, v: Any, dt: float) -> None:

@@ -107,10 +107,4 @@ def robot_of(model: Any) -> Any:
     return robot
 
 
-def copy_of(model: Any) -> Any:
-    """The step module's copy of ``model`` if one was made (:func:`robot_of`), else None."""
-    entry = _ROBOTS.get(id(model))
-    return entry[1] if entry is not None and entry[0] is model else None
-
-
 _ROBOTS: dict[int, tuple[Any, Any]] = {}
