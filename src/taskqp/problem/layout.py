@@ -520,14 +520,10 @@ class ProblemLayout:
     def hard_snapshot(self) -> tuple[np.ndarray, ...]:
         """Copies of ``(lb, ub, E, d, C, l, u)`` now: what :meth:`hard_set` reads, kept
         for a :class:`~taskqp.problem.hard.HardSet` made later (the next fill overwrites)."""
-        return (
-            self.lb.copy(),
-            self.ub.copy(),
-            self.E.copy(),
-            self.d.copy(),
-            self.C.copy(),
-            self.l.copy(),
-            self.u.copy(),
+        # An empty buffer is never written: it is shared, not copied.
+        return tuple(
+            x.copy() if x.size else x
+            for x in (self.lb, self.ub, self.E, self.d, self.C, self.l, self.u)
         )
 
     def hard_set(self, model: Any = None) -> HardSet:
