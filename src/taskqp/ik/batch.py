@@ -181,8 +181,10 @@ def solve_batch(
             threads of this process (``engine="threads"``), or CPUs of a Ray instance
             started here.
         engine: ``"process"`` (this machine), ``"threads"`` (this process: no start-up
-            and no pickling of results; parallel while the steps run in compiled
-            code, see :mod:`taskqp.kernel.step`) or ``"ray"`` (needs
+            and no pickling of results; threads run in parallel only while a step is
+            in compiled code, see :mod:`taskqp.kernel.step`, and :func:`taskqp.ik.solve`
+            still iterates in Python, so today threads mostly take turns and
+            ``"process"`` is the engine that scales) or ``"ray"`` (needs
             ``taskqp[distributed]``).
         address: With ``engine="ray"``: the cluster (``"ray://head:10001"``, ``"head:6379"``,
             ``"auto"``); None starts Ray on this machine.
