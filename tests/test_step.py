@@ -335,6 +335,14 @@ class _Pull(tq.Task):
         return pose.rotation @ configuration.get_frame_jacobian(self.frame)[:3]
 
 
+class _SlowerLimit(tq.VelocityLimit):
+    """A custom limit (a subclass: its bounds are its own, so Python computes the box)."""
+
+    def compute_bounds(self, configuration, dt):
+        lower, upper = super().compute_bounds(configuration, dt)
+        return 0.5 * lower, 0.5 * upper
+
+
 @pytest.mark.parametrize("method", ["lexicographic", "weighted"])
 def test_a_stack_mixing_built_in_and_custom_tasks(panda, method, rng):
     def run(**options):
@@ -346,7 +354,8 @@ def test_a_stack_mixing_built_in_and_custom_tasks(panda, method, rng):
             np.eye(panda.model.nv)[:1], lower=[-0.2], upper=[0.2], name="joint1 rate"
         )
         stack = tq.Stack([[hand, wall], [pull, tq.PostureTask(cost=0.1)]])
-        solver = tq.Solver(stack, method=method, limits=[tq.VelocityLimit()], **options)
+        limits = [tq.ConfigurationLimit(), _SlowerLimit()]  # a custom limit: Python's box
+        solver = tq.Solver(stack, method=method, limits=limits, **options)
         out = []
         for i in range(5):
             pull.point = pull.point + np.array([0.0, 0.01, 0.005])
@@ -363,10 +372,15 @@ def test_a_stack_mixing_built_in_and_custom_tasks(panda, method, rng):
     assert plan is not None and plan.mixed
     assert [type(blk.task) for blk in plan.frames] == [tq.FrameTask]
     assert [blk.task.name for blk in solver.layout._blocks] == ["pull"]  # left to Python
+    assert not plan.owns_box
+    box = solver.last_result.hard.box  # the Python box of that step, with its sources
+    assert box is not None and "velocity" in list(box.upper_source)
     from_python, _ = run(one_call=False)
     np.testing.assert_array_equal(mixed, from_python)
     reference, _ = run(solver="daqp")
-    np.testing.assert_allclose(mixed, reference, rtol=0, atol=1e-9 * (1 + np.abs(reference).max()))
+    # Bounds bind here (the joint-1 rate, the halved velocity limit): two exact QP
+    # methods agree to their tolerances, not to rounding.
+    np.testing.assert_allclose(mixed, reference, rtol=0, atol=1e-7 * (1 + np.abs(reference).max()))
 
 
 # --------------------------------------------------------- version binding
@@ -489,3 +503,16 @@ def test_built_in_tasks_as_hard_constraints_are_compiled(talos, method, rng):
     np.testing.assert_allclose(
         one_call, reference, rtol=0, atol=1e-7 * (1 + np.abs(reference).max())
     )
+
+
+def test_the_kernels_copy_of_a_model_lives_as_long_as_the_model(panda):
+    import gc
+
+    model = panda.model.copy()
+    twin = step_kernel.robot_of(model)
+    assert step_kernel.robot_of(model) is twin  # made once per model
+    key = id(model)
+    assert key in step_kernel._ROBOTS
+    del model
+    gc.collect()
+    assert key not in step_kernel._ROBOTS

@@ -18,6 +18,8 @@ process, at the first solve that would have used it.
 from __future__ import annotations
 
 import warnings
+import weakref
+from functools import partial
 from importlib import import_module
 from types import ModuleType
 from typing import Any
@@ -96,15 +98,22 @@ def warn_unavailable() -> None:
 def robot_of(model: Any) -> Any:
     """The step module's copy of ``model`` (a ``pin.Model``), made once per model object.
 
-    Kept on a side table keyed by the model object: every solver of the same robot
-    shares the copy (each step has its own data).
+    Kept on a side table keyed by the model object, for as long as the model lives:
+    every solver of the same robot shares the copy (each step has its own data). A
+    model edited after its first solve is not seen by the copy; make a new model.
     """
-    entry = _ROBOTS.get(id(model))
-    if entry is not None and entry[0] is model:
+    key = id(model)
+    entry = _ROBOTS.get(key)
+    if entry is not None and entry[0]() is model:
         return entry[1]
     robot = module().Robot(model.saveToString())
-    _ROBOTS[id(model)] = (model, robot)
+    _ROBOTS[key] = (weakref.ref(model, partial(_forget, key)), robot)
     return robot
 
 
+def _forget(key: int, _ref: Any) -> None:
+    _ROBOTS.pop(key, None)
+
+
+#: id(model) -> (a weak reference to the model, the step module's copy of it).
 _ROBOTS: dict[int, tuple[Any, Any]] = {}
