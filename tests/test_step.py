@@ -88,9 +88,10 @@ def _frames(robot: tq.Robot) -> list[str]:
 
 
 # ------------------------------------------------------- model, kinematics
-def test_the_kernel_holds_the_same_model_and_its_kinematics_equal_pins(robot, rng):
+@pytest.mark.parametrize("binary", [False, True])
+def test_the_kernel_holds_the_same_model_and_its_kinematics_equal_pins(robot, binary, rng):
     model = robot.model
-    twin = step_kernel.module().Robot(model.saveToString())
+    twin = step_kernel.copy_model(model, binary=binary)
     assert (twin.nq, twin.nv, twin.nframes) == (model.nq, model.nv, model.nframes)
     data = model.createData()
     for _ in range(3):

@@ -217,8 +217,9 @@ NB_MODULE(_step, m) {
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
 
   nb::class_<taskqp::StepRobot>(m, "Robot")
-      .def(nb::init<const std::string&>(), "text"_a,
-           "The model of pin.Model.saveToString(), with its own data.")
+      .def(nb::init<const std::string&, bool>(), "text"_a, "binary_file"_a = false,
+           "The model of pin.Model.saveToString() (binary_file: the path of a file of "
+           "pin.Model.saveToBinary), with its own data.")
       .def_prop_ro("nq", &taskqp::StepRobot::nq)
       .def_prop_ro("nv", &taskqp::StepRobot::nv)
       .def_prop_ro("nframes", &taskqp::StepRobot::nframes)

@@ -17,7 +17,9 @@ class StepRobot {
  public:
   // From pin.Model.saveToString(); throws std::exception when the text is not a model
   // of this Pinocchio version (model_transfer.cpp).
-  explicit StepRobot(const std::string& serialized);
+  // binary_file: `serialized` is the path of a file of pin.Model.saveToBinary(path)
+  // instead (Pinocchio 3's text archives cannot read back an infinite limit).
+  explicit StepRobot(const std::string& serialized, bool binary_file = false);
   StepRobot(const StepRobot& other);
   StepRobot& operator=(const StepRobot&) = delete;
   ~StepRobot();

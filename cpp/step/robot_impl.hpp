@@ -4,6 +4,7 @@
 // so the algorithms are not compiled again here.
 #pragma once
 
+#include <pinocchio/fwd.hpp>  // first: Boost.MPL's limits before any Boost header
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 

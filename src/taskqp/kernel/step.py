@@ -17,6 +17,8 @@ process, at the first solve that would have used it.
 
 from __future__ import annotations
 
+import os
+import tempfile
 import warnings
 import weakref
 from functools import partial
@@ -106,9 +108,24 @@ def robot_of(model: Any) -> Any:
     entry = _ROBOTS.get(key)
     if entry is not None and entry[0]() is model:
         return entry[1]
-    robot = module().Robot(model.saveToString())
+    robot = copy_model(model)
     _ROBOTS[key] = (weakref.ref(model, partial(_forget, key)), robot)
     return robot
+
+
+def copy_model(model: Any, binary: bool = False) -> Any:
+    """A new step-module copy of ``model``: Pinocchio's text serialization, or its binary
+    one through a temporary file (``binary``, or when the text does not read back:
+    Pinocchio 3's text archives cannot read an infinite limit back)."""
+    if not binary:
+        try:
+            return module().Robot(model.saveToString())
+        except RuntimeError:  # "input stream error"
+            pass
+    with tempfile.TemporaryDirectory(prefix="taskqp-model-") as folder:
+        path = os.path.join(folder, "model.bin")
+        model.saveToBinary(path)
+        return module().Robot(path, binary_file=True)
 
 
 def _forget(key: int, _ref: Any) -> None:
