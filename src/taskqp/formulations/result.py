@@ -141,7 +141,7 @@ class SolveResult:
 
     @property
     def hard(self) -> Any:
-        """The hard limits and rows (:class:`~taskqp.problem.hard.HardSet`), or None."""
+        # Documented with the class's attributes (a docstring here would say it twice).
         if self._make_hard is not None:
             self._hard, self._make_hard = self._make_hard(), None
         return self._hard
