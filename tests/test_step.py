@@ -517,3 +517,20 @@ def test_the_kernels_copy_of_a_model_lives_as_long_as_the_model(panda):
     del model
     gc.collect()
     assert key not in step_kernel._ROBOTS
+
+
+@pytest.mark.parametrize("inequality", [False, True])
+def test_a_row_made_non_finite_in_place_is_named_as_the_python_path_names_it(panda, inequality):
+    """The step finds the bad row; the Python fill then raises the task's own error."""
+    cfg = tq.Configuration(panda)
+    nv = panda.model.nv
+    if inequality:
+        task = tq.LinearInequalityTask(np.eye(nv)[:2], lower=-1.0, upper=1.0, name="rates")
+    else:
+        task = tq.LinearTask(np.eye(nv)[:2], np.zeros(2), name="rates")
+    solver = tq.Solver(tq.Stack([[task], [tq.PostureTask(cost=0.1)]]))
+    solver.solve(cfg, DT)
+    assert solver._impl.plan is not None and not solver._impl.plan.mixed
+    task.A[0, 0] = np.nan  # behind the task's back: set_rows would have refused it
+    with pytest.raises(tq.exceptions.NonFiniteError, match="rates"):
+        solver.solve(cfg, DT)
