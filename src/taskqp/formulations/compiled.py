@@ -8,6 +8,12 @@ per-level report. The readable Python formulations
 (:mod:`~taskqp.formulations.lexicographic`, :mod:`~taskqp.formulations.weighted`)
 are the reference the tests hold the kernel to.
 
+With the one-call step (``taskqp._step``, :mod:`taskqp.kernel.step`) and a
+robot model, the layout's built-in blocks and its box are written in C++ too,
+from the step's own kinematics, and the whole step is one call
+(:mod:`taskqp.problem.step_plan`); a stack with custom tasks makes two, with
+Python filling its blocks in between.
+
 A step the kernel cannot finish (a level QP it could not solve, a velocity
 past a bound beyond its tolerance, hard constraints that cannot hold) is
 solved again by the Python reference on DAQP: its answer, or its error with
@@ -18,16 +24,18 @@ the conflicting constraints named, is what the caller gets, and
 from __future__ import annotations
 
 from functools import partial
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from .. import kernel
 from ..backends.registry import DEFAULT_BACKEND
-from ..configuration import AnyConfiguration
+from ..configuration import AnyConfiguration, Configuration
 from ..exceptions import UnsupportedError
+from ..kernel import step as step_kernel
 from ..problem.hard import unit_violation
-from ..problem.layout import ProblemLayout, fill_layout
+from ..problem.layout import ProblemLayout, _LayoutChangedError, fill_layout
+from ..problem.step_plan import StepPlan, hard_set_of_step
 from .lexicographic import HARD_TOLERANCE, check_on_infeasible
 from .result import LevelReport, SolveResult
 from .spec import FormulationSpec
@@ -52,12 +60,19 @@ class _KernelBackendInfo:
         """The kernel keeps no warm start between steps."""
 
 
+def _has_mimic_joints(model: Any) -> bool:
+    """Pinocchio mimic joints (``nvExtended > nv``): the step's model copy goes through
+    Pinocchio's serialization, which (4.1) restores a ``JointModelMimic`` whose
+    kinematics crash, so such a model keeps the kernel-from-Python path."""
+    return int(getattr(model, "nvExtended", model.nv)) != int(model.nv)
+
+
 class _Compiled:
     """Shared by both compiled formulations: the layout, the fallback, the result."""
 
     method = ""
 
-    def __init__(self, spec: FormulationSpec) -> None:
+    def __init__(self, spec: FormulationSpec, one_call: bool = True) -> None:
         self.spec = spec
         self.backend = _KernelBackendInfo()
         self.layout: ProblemLayout | None = None
@@ -67,13 +82,85 @@ class _Compiled:
         self._v = np.zeros(0)
         #: Steps the Python reference had to solve (see the module docstring).
         self.fallback_steps = 0
+        #: The one-call step's plan of the current layout (None: the kernel from Python).
+        self.plan: StepPlan | None = None
+        #: False: the kernel is called from Python even when the one-call step is there.
+        self.one_call = bool(one_call)
+        self._one_call: bool | None = None  # decided at the first solve
+        self._box_from_step = False  # the last step's box was the one-call step's
 
-    def _fill(self, configuration: AnyConfiguration, dt: float) -> ProblemLayout:
+    def _steps_in_one_call(self, configuration: AnyConfiguration) -> bool:
+        if self._one_call is None:
+            self._one_call = self.one_call and step_kernel.available()
+            if not self.one_call:
+                return False
+            if not self._one_call and isinstance(configuration, Configuration):
+                step_kernel.warn_unavailable()
+        return (
+            self._one_call
+            and isinstance(configuration, Configuration)
+            and not _has_mimic_joints(configuration.model)
+        )
+
+    def _fill(self, configuration: AnyConfiguration, dt: float) -> tuple[ProblemLayout, Any]:
+        """The layout filled at ``configuration``; with the one-call step, also solved.
+
+        Returns the layout and the solve's outcome tuple when the step solved in the
+        same call (else None: the caller solves the bound buffers, :meth:`_solve`).
+        """
+        if self._steps_in_one_call(configuration):
+            return self._fill_in_one_call(cast(Configuration, configuration), dt)
         layout = self.layout = fill_layout(self.layout, self.spec, configuration, dt)
         if layout.generation != self._bound:
             self._v = np.zeros(layout.nv)
+            self.plan = None
             self._bind(layout)
             self._bound = layout.generation
+        return layout, None
+
+    def _fill_in_one_call(
+        self, configuration: Configuration, dt: float
+    ) -> tuple[ProblemLayout, Any]:
+        self._box_from_step = False
+        layout = self.layout
+        if layout is None or not layout.fits(configuration) or self.plan is None:
+            # Compiled (and filled) by Python, which learns the shapes; the step then
+            # writes its blocks again, so that every step's rows come from the same code.
+            layout = self.layout = fill_layout(layout, self.spec, configuration, dt, False)
+            self._rebind(layout, configuration)
+        plan = cast(StepPlan, self.plan)
+        try:
+            plan.sync(configuration, dt)
+        except _LayoutChangedError:
+            layout = ProblemLayout(
+                self.spec.stack, self.spec.constraints, self.spec.limits, configuration, dt, False
+            )
+            layout.fill(configuration, dt)
+            self.layout = layout
+            return self._rebind(layout, configuration), None
+        q = configuration._q
+        outcome = None
+        if plan.mixed:
+            finite = plan.step.prepare(q, dt)
+            if not finite:
+                layout.fill(configuration, dt)  # names the task (NonFiniteError)
+            elif layout.fill_unclaimed(configuration, dt):
+                return self._rebind(layout, configuration), None
+        else:
+            finite, outcome = plan.step.run(q, dt)
+            if not finite:
+                layout.fill(configuration, dt)  # names the task (NonFiniteError)
+                outcome = None
+        self._box_from_step = finite and plan.owns_box
+        return layout, outcome
+
+    def _rebind(self, layout: ProblemLayout, configuration: Configuration) -> ProblemLayout:
+        """Bind the one-call step to a layout just compiled (and filled by Python)."""
+        self._v = np.zeros(layout.nv)
+        robot = step_kernel.robot_of(configuration.model)
+        self.plan = StepPlan(layout, configuration, step_kernel.module(), robot)
+        self._bind(layout)
+        self._bound = layout.generation
         return layout
 
     def _bind(self, layout: ProblemLayout) -> None:
@@ -94,13 +181,28 @@ class _Compiled:
         raise NotImplementedError
 
     def _finish(self, result: SolveResult, layout: ProblemLayout, configuration: Any) -> None:
-        result.hard = layout.hard_set(getattr(configuration, "model", None))
+        model = getattr(configuration, "model", None)
+        plan = self.plan
+        if plan is None:
+            result.hard = layout.hard_set(model)
+        else:  # made when read, from copies of this step's buffers
+            sources = plan.sources() if self._box_from_step else None
+            names = (layout.eq_names, layout.ineq_names)
+            snapshot = layout.hard_snapshot()
+            make = partial(
+                hard_set_of_step, snapshot, sources, layout.box, layout.limits, names, model
+            )
+            result.defer_hard(make)
         result.active_tolerance = KERNEL_TOLERANCE
         self.last_result = result
 
 
 class CompiledLexicographic(_Compiled):
-    """``method="lexicographic"`` on the kernel (options as :class:`LexicographicQP`'s)."""
+    """``method="lexicographic"`` on the kernel (options as :class:`LexicographicQP`'s).
+
+    ``one_call=False`` calls the kernel from Python even where the one-call step
+    could run the whole step (the path of an install without ``taskqp._step``).
+    """
 
     method = "lexicographic"
 
@@ -112,8 +214,9 @@ class CompiledLexicographic(_Compiled):
         on_infeasible: str = "raise",
         feasibility_tolerance: float = 0.0,
         native_hierarchy: bool = False,
+        one_call: bool = True,
     ) -> None:
-        super().__init__(spec)
+        super().__init__(spec, one_call)
         if native_hierarchy:
             raise UnsupportedError(
                 "native_hierarchy=True is DAQP's own hierarchy: pass solver='daqp' with it"
@@ -128,16 +231,19 @@ class CompiledLexicographic(_Compiled):
         mu = 1e-10 if regularization is None else float(regularization)
         lam = float(spec.damping or 0.0)
         self.feas_tol = float(feasibility_tolerance)
-        self._cascade = kernel.module().Cascade(
-            eps=float(spec.eps),
-            lam2=lam * lam,
-            mu=mu,
-            feasibility_tolerance=self.feas_tol,
-            tolerance=KERNEL_TOLERANCE,
-            fast_path=bool(fast_path),
-            # Softened hard rows are a top soft level: least squares in their own units.
-            equilibrate_equalities=on_infeasible == "raise",
+        #: (eps, λ², μ, feasibility tolerance, tolerance, fast path, equilibrate hard
+        #: equalities): the kernel's and the step's. Softened hard rows are a top soft
+        #: level, least squares in their own units, so they are not equilibrated.
+        self._settings = (
+            float(spec.eps),
+            lam * lam,
+            mu,
+            self.feas_tol,
+            KERNEL_TOLERANCE,
+            bool(fast_path),
+            on_infeasible == "raise",
         )
+        self._cascade = kernel.module().Cascade(*self._settings)
 
     def _make_reference(self) -> Any:
         from .lexicographic import LexicographicQP
@@ -147,11 +253,18 @@ class CompiledLexicographic(_Compiled):
     def _bind(self, layout: ProblemLayout) -> None:
         self._stats = np.zeros((len(layout.labels), 5))
         self._slacks = np.zeros(layout.C.shape[0] + layout.Ai.shape[0])
-        self._cascade.bind(*layout.kernel_buffers(), self._v, self._stats, self._slacks)
+        if self.plan is not None:
+            self.plan.step.cascade(
+                *self._settings, *layout.kernel_buffers(), self._v, self._stats, self._slacks
+            )
+        else:
+            self._cascade.bind(*layout.kernel_buffers(), self._v, self._stats, self._slacks)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        layout = self._fill(configuration, dt)
-        status, failed, qp_calls, violation = self._cascade.solve()
+        layout, outcome = self._fill(configuration, dt)
+        if outcome is None:
+            outcome = self._cascade.solve() if self.plan is None else self.plan.step.solve()
+        status, failed, qp_calls, violation = outcome
         if failed >= 0:
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel level QP: {name}")
@@ -207,12 +320,15 @@ def _residual_reports(labels: list[str], residuals: np.ndarray, used_qp: bool) -
 
 
 class CompiledWeighted(_Compiled):
-    """``method="weighted"`` on the kernel (options as :class:`WeightedQP`'s)."""
+    """``method="weighted"`` on the kernel (options as :class:`WeightedQP`'s, and ``one_call``
+    as :class:`CompiledLexicographic`'s)."""
 
     method = "weighted"
 
-    def __init__(self, spec: FormulationSpec, fast_path: bool = True) -> None:
-        super().__init__(spec)
+    def __init__(
+        self, spec: FormulationSpec, fast_path: bool = True, one_call: bool = True
+    ) -> None:
+        super().__init__(spec, one_call)
         self.fast_path = bool(fast_path)
         lam = spec.damping
         self.damping = DEFAULT_DAMPING if lam is None else float(lam)
@@ -227,11 +343,23 @@ class CompiledWeighted(_Compiled):
 
     def _bind(self, layout: ProblemLayout) -> None:
         self._residuals = np.zeros(layout.levels)
-        self._weighted.bind(*layout.kernel_buffers(), self._v, self._residuals)
+        if self.plan is not None:
+            self.plan.step.weighted(
+                self.damping,
+                KERNEL_TOLERANCE,
+                self.fast_path,
+                *layout.kernel_buffers(),
+                self._v,
+                self._residuals,
+            )
+        else:
+            self._weighted.bind(*layout.kernel_buffers(), self._v, self._residuals)
 
     def solve(self, configuration: AnyConfiguration, dt: float) -> np.ndarray:
-        layout = self._fill(configuration, dt)
-        status, used_qp, violation, eq_violation = self._weighted.solve()
+        layout, outcome = self._fill(configuration, dt)
+        if outcome is None:
+            outcome = self._weighted.solve() if self.plan is None else self.plan.step.solve()
+        status, used_qp, violation, eq_violation = outcome
         v = self._v.copy()
         if status != 0:
             name = kernel.module().status_name(status)
