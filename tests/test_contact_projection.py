@@ -369,4 +369,5 @@ def test_frame_batch_and_task_methods_agree(talos, monkeypatch):
     assert batch.initial_position_residual == pytest.approx(
         tasks.initial_position_residual, rel=1e-9
     )
-    np.testing.assert_allclose(v_batch, v_tasks, rtol=0, atol=1e-9)
+    # A correction divided by dt (0.01 s) magnifies rounding: a few 1e-10 relative.
+    np.testing.assert_allclose(v_batch, v_tasks, rtol=1e-9, atol=1e-9)

@@ -319,7 +319,7 @@ class Solver:
         # Only a softening solve may leave its hard rows unmet: check them then.
         softens = self.options.get("on_infeasible") == "soften"
         held = (layout.E, layout.d) if softens else None
-        blocks = layout.hard_equality_blocks()
+        blocks = layout.hard_equality_rows()
         v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub, held)
         if self.last_result is not None:
             self.last_result.projection = self._projector.report
@@ -346,7 +346,7 @@ class Solver:
                 "robot model), got a plain joint vector"
             )
         projector = self._projector or ConstraintProjector(ConstraintProjection(), self.eps)
-        blocks = ProblemLayout([], self.constraints, [], cfg, 1.0).hard_equality_blocks()
+        blocks = ProblemLayout([], self.constraints, [], cfg, 1.0).hard_equality_rows()
         if not any(projectable(task) for task, _, _ in blocks):
             return None
         lower, upper = position_bounds(self.limits, cfg)

@@ -515,14 +515,17 @@ class ProblemLayout:
             self.in_offsets,
         )
 
-    def hard_equality_blocks(self) -> list[tuple[BaseTask, np.ndarray, int]]:
-        """``(task, rows, start)`` of each hard equality constraint.
+    def hard_equality_rows(self) -> list[tuple[BaseTask, np.ndarray, int]]:
+        """``(task, rows, start)`` of each hard equality constraint, whoever writes it
+        (Python or the one-call step).
 
         ``rows``: the task's rows of positive cost, the ones it holds (the same
         array objects until the layout compiles again); ``start``: the first of
         their rows in ``E`` and ``d``.
         """
-        return [(blk.task, cast(np.ndarray, blk.kept), blk.start) for blk in self._hard_eq]
+        return [
+            (blk.task, cast(np.ndarray, blk.kept), blk.start) for blk in self.hard_equality_blocks
+        ]
 
     @property
     def has_hard_rows(self) -> bool:

@@ -351,7 +351,7 @@ class ConstraintProjector:
             v: The solve's velocity (nv).
             dt: Control period (s).
             blocks: ``(task, rows of positive cost, first row in E)`` of each hard
-                equality constraint (:meth:`ProblemLayout.hard_equality_blocks`).
+                equality constraint (:meth:`ProblemLayout.hard_equality_rows`).
             lower, upper: The velocity box the solve kept (nv, ±inf where free).
             rows_held: ``(E, d)``, the hard equality rows of the solve: when ``v``
                 does not hold them (``on_infeasible="soften"`` made them a soft
