@@ -12,6 +12,7 @@
 
 #include <pinocchio/config.hpp>  // PINOCCHIO_VERSION (the rest of Pinocchio stays in step.cpp)
 
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,6 +20,7 @@
 #include "kernel/cascade.hpp"
 #include "kernel/index_arrays.hpp"
 #include "kernel/weighted.hpp"
+#include "step/ik_loop.hpp"
 #include "step/robot.hpp"
 #include "step/solvers.hpp"
 #include "step/step.hpp"
@@ -162,6 +164,53 @@ struct BoundStep {
     }
     if (!finite) return nb::make_tuple(false, nb::none());
     return nb::make_tuple(true, last());
+  }
+
+  // taskqp.ik.solve iterated here (step/ik_loop.hpp), the GIL released for the whole
+  // solve. Each iteration's velocity is run()'s, with the checks with which
+  // taskqp/formulations/compiled.py hands a step to its Python fallback: such a step
+  // (or rows not finite, or a velocity not finite) aborts the loop, and the caller
+  // runs the Python loop instead. check_violation: the lexicographic formulation
+  // checks the bound violation even without a level QP (feasibility_tolerance > 0).
+  nb::tuple ik(const std::vector<taskqp::IkGoal>& goals, const std::vector<int>& order,
+               const std::vector<int64_t>& iq, const std::vector<double>& lo,
+               const std::vector<double>& hi, const Eigen::MatrixXd& draws, const Q& q0,
+               const taskqp::IkBudget& budget, bool check_violation) {
+    if (!outputs || (!cascade && !weighted)) throw nb::value_error("taskqp step: ik() before bind");
+    check_q(q0);
+    if (draws.rows() && draws.cols() != step.robot().nq()) {
+      throw nb::value_error("taskqp step: restart draws of the wrong width");
+    }
+    const double dt = budget.dt;
+    constexpr double kTol = 1e-9;  // formulations/compiled.py, KERNEL_TOLERANCE
+    auto velocity = [&](const VectorXd& q, VectorXd& out) -> bool {
+      if (!step.prepare(q, dt)) return false;
+      solve_core();
+      const Eigen::Map<const VectorXd> vv(v.data(), nv);
+      if (!vv.allFinite()) return false;
+      const double scale = 1.0 + (nv ? vv.cwiseAbs().maxCoeff() : 0.0);
+      if (cascade) {
+        if (i1_ >= 0) return false;
+        if ((i2_ || check_violation) && d1_ > 10 * kTol * scale) return false;
+      } else {
+        if (status_ != 0) return false;
+        if (used_qp_ && (d1_ > 10 * kTol * scale || d2_ > std::max(10 * kTol, 1e-7) * scale)) {
+          return false;
+        }
+      }
+      out = vv;
+      return true;
+    };
+    taskqp::IkOutcome res;
+    {
+      nb::gil_scoped_release release;
+      res = taskqp::ik_loop(step.robot(), goals, order, iq, lo, hi, draws, q0, budget, velocity);
+    }
+    if (res.aborted) return nb::make_tuple(false, nb::none(), 0, 0, 0, false, nb::none());
+    const VectorXd errors =
+        Eigen::Map<const VectorXd>(res.errors.data(), static_cast<Index>(res.errors.size()));
+    return nb::make_tuple(true, res.q, static_cast<int>(res.reason), res.iterations, res.restarts,
+                          res.success, errors);
   }
 
  private:
@@ -506,6 +555,57 @@ NB_MODULE(_step, m) {
            "Kinematics, the built-in rows and the box at q (GIL released); False if a row "
            "is not finite.")
       .def("solve", &BoundStep::solve, "Solve on the buffers (GIL released): the kernel's tuple.")
+      .def(
+          "ik",
+          [](BoundStep& self, InIdx com, InIdx levels, InIdx frames, In3 targets, In2 costs,
+             Flags2 axes, In2 tolerances, InIdx order, InIdx iq, In1 lo, In1 hi, In2 draws,
+             const Q& q0, int64_t max_iterations, int64_t max_restarts,
+             int64_t stall_iterations, double dt, bool line_search, bool check_violation) {
+            const size_t k = com.shape(0);
+            if (levels.shape(0) != k || frames.shape(0) != k || targets.shape(0) != k ||
+                targets.shape(1) != 4 || targets.shape(2) != 4 || costs.shape(0) != k ||
+                costs.shape(1) != 6 || axes.shape(0) != k || axes.shape(1) != 6 ||
+                tolerances.shape(0) != k || tolerances.shape(1) != 2 ||
+                lo.shape(0) != iq.shape(0) || hi.shape(0) != iq.shape(0)) {
+              throw nb::value_error("taskqp step: IK goal arrays of the wrong size");
+            }
+            std::vector<taskqp::IkGoal> goals(k);
+            for (size_t i = 0; i < k; ++i) {
+              taskqp::IkGoal& g = goals[i];
+              g.com = com.data()[i] != 0;
+              g.level = static_cast<int>(levels.data()[i]);
+              g.frame = static_cast<int>(frames.data()[i]);
+              if (!g.com && (g.frame < 0 || g.frame >= self.step.robot().nframes())) {
+                throw nb::value_error("taskqp step: IK goal frame id");
+              }
+              // targets are C-contiguous 4 x 4 (row-major); Eigen's Matrix4d is column-major.
+              for (int r = 0; r < 4; ++r) {
+                for (int c = 0; c < 4; ++c) g.target(r, c) = targets.data()[16 * i + 4 * r + c];
+              }
+              for (int j = 0; j < 6; ++j) g.cost[j] = costs.data()[6 * i + j];
+              for (int j = 0; j < 3; ++j) {
+                g.p_axes[j] = axes.data()[6 * i + j] != 0;
+                g.r_axes[j] = axes.data()[6 * i + 3 + j] != 0;
+              }
+              g.tol_p = tolerances.data()[2 * i], g.tol_r = tolerances.data()[2 * i + 1];
+            }
+            std::vector<int> level_order(order.data(), order.data() + order.shape(0));
+            std::vector<int64_t> joints = as_index(iq, self.step.robot().nq(), "q index");
+            std::vector<double> low(lo.data(), lo.data() + lo.shape(0));
+            std::vector<double> high(hi.data(), hi.data() + hi.shape(0));
+            const Eigen::MatrixXd restart_draws = rows(draws);
+            taskqp::IkBudget budget;
+            budget.max_iterations = max_iterations, budget.max_restarts = max_restarts;
+            budget.stall_iterations = stall_iterations, budget.dt = dt;
+            budget.line_search = line_search;
+            return self.ik(goals, level_order, joints, low, high, restart_draws, q0, budget,
+                           check_violation);
+          },
+          "com"_a, "levels"_a, "frames"_a, "targets"_a, "costs"_a, "axes"_a, "tolerances"_a,
+          "level_order"_a, "iq"_a, "lo"_a, "hi"_a, "draws"_a, "q0"_a, "max_iterations"_a,
+          "max_restarts"_a, "stall_iterations"_a, "dt"_a, "line_search"_a, "check_violation"_a,
+          "taskqp.ik.solve's loop in C++ (GIL released): (done, q, reason, iterations, "
+          "restarts, success, errors); done False when only the Python loop can answer.")
       .def("run", &BoundStep::run, "q"_a, "dt"_a,
            "prepare() then solve() in one call: (rows finite, the solve's tuple or None).");
 }

@@ -154,6 +154,31 @@ class _Compiled:
         self._box_from_step = finite and plan.owns_box
         return layout, outcome
 
+    def step_for_loop(self, configuration: Configuration, dt: float) -> Any:
+        """The one-call step bound and synced at ``configuration``, for a loop that steps it
+        alone (:mod:`taskqp.ik.kernel_loop`), or None when a step needs Python.
+
+        None: no one-call step, a task or limit Python fills (a mixed plan, a custom
+        limit, an acceleration limit's remembered velocity), or hard rows (their check
+        and projection are Python's). Targets, gains and costs are read here, once: the
+        loop must not change them.
+        """
+        if not self._steps_in_one_call(configuration):
+            return None
+        layout = self.layout
+        if layout is None or not layout.fits(configuration) or self.plan is None:
+            layout = self.layout = fill_layout(layout, self.spec, configuration, dt, False)
+            self._rebind(layout, configuration)
+        plan = cast(StepPlan, self.plan)
+        try:
+            plan.sync(configuration, dt)
+        except _LayoutChangedError:
+            self.plan = None  # the next Python solve compiles it again
+            return None
+        if plan.mixed or not plan.owns_box or plan.has_acceleration or layout.has_hard_rows:
+            return None
+        return plan.step
+
     def _rebind(self, layout: ProblemLayout, configuration: Configuration) -> ProblemLayout:
         """Bind the one-call step to a layout just compiled (and filled by Python)."""
         self._v = np.zeros(layout.nv)

@@ -32,6 +32,7 @@ from ..solver import Solver
 from ..stack import Stack, as_stack
 from ..tasks.task import BaseTask
 from .goals import DEFAULT_TOLERANCE, Goal, Tolerance, level_residuals, select_goals
+from .kernel_loop import LOOPS, run_compiled
 from .result import IKResult, StopReason, TaskError
 from .sampling import bounded_joints, sample_configuration
 
@@ -314,6 +315,7 @@ def solve(
     sampler: Sampler | None = None,
     restart_spread: float = 1.0,
     damping: float | None = None,
+    loop: str = "auto",
     **options: Any,
 ) -> IKResult:
     """Iterate the velocity solver until the goal tasks are within tolerance.
@@ -354,6 +356,11 @@ def solve(
         restart_spread: Default sampler only: draw within the limits' box shrunk toward
             ``q_init`` by this factor in (0, 1] (1: anywhere within the limits).
         damping: Damping of the velocity solve (see :class:`taskqp.Solver`).
+        loop: ``"auto"``: iterate in the compiled one-call step when it can run the
+            whole solve alone (built-in tasks and limits, frame and CoM goals, no hard
+            constraints, the default sampler; :mod:`taskqp.ik.kernel_loop`), else in
+            Python. ``"python"``: always in Python. Both follow the same rules, so the
+            results agree to rounding; ``IKResult.loop`` says which ran.
         **options: Passed to :class:`taskqp.Solver` (``eps``, ``backend_options``...).
 
     Returns:
@@ -368,6 +375,8 @@ def solve(
     stack = as_stack(stack)
     constraints = as_list(constraints)
     budget = _check_budget(max_iterations, max_restarts, stall_iterations, dt, line_search)
+    if loop not in LOOPS:
+        raise InvalidInputError(f"loop must be one of {', '.join(map(repr, LOOPS))}, got {loop!r}")
     if max_step is not None:
         max_step = _check_positive(max_step, "max_step")
     goals = select_goals(stack, constraints, levels, tolerance, tolerances)
@@ -383,6 +392,27 @@ def solve(
 
     run = _Run(cfg, goals)
     at = run.point(q_ref)  # raises on an unknown frame or a missing target
+    if loop == "auto" and sampler is None and not at.progress.converged:
+        compiled = run_compiled(
+            velocity, cfg, goals, run.level_order, run.joints, rng, float(restart_spread), budget
+        )
+        if compiled is not None:
+            return IKResult(
+                q=compiled.q,
+                success=compiled.success,
+                errors=compiled.errors,
+                iterations=compiled.iterations,
+                restarts=compiled.restarts,
+                reason=compiled.reason,
+                message=_message(
+                    compiled.success,
+                    compiled.reason,
+                    compiled.errors,
+                    compiled.iterations,
+                    compiled.restarts,
+                ),
+                loop="compiled",
+            )
     iterations = restarts = 0
     reason: StopReason | None = StopReason.CONVERGED if at.progress.converged else None
     while reason is None:

@@ -431,6 +431,11 @@ class StepPlan:
             raise _LayoutChangedError
         blk.source = blk.task.cost
 
+    @property
+    def has_acceleration(self) -> bool:
+        """True if an acceleration limit reads a previous velocity (set by Python each step)."""
+        return bool(self._accelerations)
+
     def sources(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Copies of which limit set each side of the box, and where it was clipped."""
         return self.lower_winner.copy(), self.upper_winner.copy(), self.clipped.copy()
