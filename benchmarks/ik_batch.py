@@ -27,6 +27,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--ray", action="store_true", help="also time engine='ray' (2 CPUs)")
+    parser.add_argument(
+        "--engine", choices=("process", "threads"), default="process",
+        help="engine of the 2-worker runs (threads: one process, the GIL released by the "
+        "compiled IK loop)",
+    )  # fmt: skip
     parser.add_argument("--no-write", action="store_true")
     args = parser.parse_args()
     robot = tq.Robot.from_example("panda")
@@ -41,7 +46,7 @@ def main() -> None:
             robot, stack, poses, q_init="random", seed=args.seed, workers=workers, engine=engine
         )
         c1 = os.times()
-        if engine == "process":  # CPU seconds of this process and of its (joined) workers
+        if engine in ("process", "threads"):  # CPU seconds of this process and its workers
             spent = sum(getattr(c1, f) - getattr(c0, f) for f in
                         ("user", "system", "children_user", "children_system"))  # fmt: skip
             cpu["1 worker" if workers == 1 else "2 workers"].append(spent)
@@ -54,7 +59,7 @@ def main() -> None:
         order = [1, 2] if r % 2 == 0 else [2, 1]
         for w in order:
             loads.append(os.getloadavg()[0])
-            seconds, out = run(w)
+            seconds, out = run(w, args.engine if w == 2 else "process")
             times["1 worker" if w == 1 else "2 workers"].append(seconds)
             if reference is None:
                 reference = out
@@ -77,7 +82,7 @@ def main() -> None:
     speedup = med["1 worker"] / med["2 workers"]
     info = machine()
     lines = [
-        f"# solve_batch: {args.targets} Panda 6-D targets, 1 vs 2 worker processes",
+        f"# solve_batch: {args.targets} Panda 6-D targets, 1 vs 2 workers ({args.engine})",
         "",
         f"Random reachable targets and random starts (seed {args.seed}), default solve options; "
         f"{args.rounds} rounds, order alternated. Results identical across worker counts "
@@ -105,13 +110,15 @@ def main() -> None:
         f"{info['date_utc']} UTC. Command: "
         f"`python benchmarks/ik_batch.py --targets {args.targets} --rounds {args.rounds}"
         + (" --ray" if args.ray else "")
+        + (f" --engine {args.engine}" if args.engine != "process" else "")
         + "`.",
         "",
     ]
+    name = "ik_batch" if args.engine == "process" else f"ik_batch_{args.engine}"
     if not args.no_write:
         payload = {"machine": info, "loads": loads, "times": times, "cpu_times": cpu,
                    "ray_times": ray_times, "speedup": speedup}  # fmt: skip
-        write("ik_batch", payload, "\n".join(lines))
+        write(name, payload, "\n".join(lines))
     else:
         print("\n".join(lines))
 

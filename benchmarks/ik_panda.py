@@ -253,6 +253,7 @@ def main() -> None:
     contenders = {
         "taskqp.ik.solve, restarts (max 20)": taskqp_solver(robot),
         "taskqp.ik.solve, no restarts": taskqp_solver(robot, max_restarts=0),
+        "taskqp.ik.solve, Python loop, restarts (max 20)": taskqp_solver(robot, loop="python"),
         "Pink loop (quadprog), no restarts": pink_solver(robot),
         "Pink loop (daqp), no restarts": pink_solver(robot, "daqp"),
     }
