@@ -316,6 +316,7 @@ def solve(
     restart_spread: float = 1.0,
     damping: float | None = None,
     loop: str = "auto",
+    _reuse: dict[str, Solver] | None = None,
     **options: Any,
 ) -> IKResult:
     """Iterate the velocity solver until the goal tasks are within tolerance.
@@ -361,6 +362,9 @@ def solve(
             constraints, the default sampler; :mod:`taskqp.ik.kernel_loop`), else in
             Python. ``"python"``: always in Python. Both follow the same rules, so the
             results agree to rounding; ``IKResult.loop`` says which ran.
+        _reuse: Private (:mod:`taskqp.ik.units`): a dict that keeps the velocity solver
+            between solves of the same robot, stack, constraints and options (its
+            layout and compiled step are then made once), reset before each solve.
         **options: Passed to :class:`taskqp.Solver` (``eps``, ``backend_options``...).
 
     Returns:
@@ -385,10 +389,16 @@ def solve(
     cfg = Configuration(robot, q_init)  # raises on a bad q_init
     q_ref = cfg.q
     draw = _restart_sampler(robot, q_ref, sampler, restart_spread)
-    velocity = Solver(
-        stack, method=method, solver=solver, limits=limits, constraints=constraints,
-        damping=damping, **options,
-    )  # fmt: skip
+    velocity = None if _reuse is None else _reuse.get("velocity")
+    if velocity is None:
+        velocity = Solver(
+            stack, method=method, solver=solver, limits=limits, constraints=constraints,
+            damping=damping, **options,
+        )  # fmt: skip
+        if _reuse is not None:
+            _reuse["velocity"] = velocity
+    else:
+        velocity.reset()
 
     run = _Run(cfg, goals)
     at = run.point(q_ref)  # raises on an unknown frame or a missing target

@@ -45,6 +45,9 @@ class Unit:
 def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list[IKResult]]]:
     """Solve each unit in order; a clip's frame k starts from frame k-1's solution."""
     tasks = _targets.targetable(problem.stack, problem.constraints)
+    # One velocity solver for every solve here: same robot, stack and options, only the
+    # targets change (each solve resets it; the tests hold it to fresh solvers).
+    reuse: dict[str, Any] = {}
     out = []
     for unit in units:
         # Children addressed by index (spawn() would count calls on a shared object).
@@ -67,6 +70,7 @@ def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list
                 q,
                 seed=seed,
                 constraints=problem.constraints,
+                _reuse=reuse,
                 **problem.options,
             )
             results.append(res)
