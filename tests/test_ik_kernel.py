@@ -249,3 +249,34 @@ def test_a_batch_reusing_its_solver_equals_fresh_solves(panda, loop):
     for a, b in zip(shared, fresh, strict=True):
         assert np.array_equal(a.q, b.q)
         assert (a.iterations, a.restarts, a.success) == (b.iterations, b.restarts, b.success)
+
+
+def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch):
+    """The C++ loop gives up on a step the formulation would hand to its fallback: the
+    Python loop then solves from the start, with the seeded restarts untouched."""
+    from taskqp.formulations.compiled import _Compiled
+
+    bound = _Compiled.step_for_loop
+    calls = []
+
+    class _GivesUp:
+        def __init__(self, step):
+            self.step = step
+
+        def ik(self, *args):
+            calls.append(args)
+            return (False, None, 0, 0, 0, False, None)
+
+    monkeypatch.setattr(
+        _Compiled, "step_for_loop", lambda self, cfg, dt: _GivesUp(bound(self, cfg, dt))
+    )
+    far = pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.5]))  # restarts every time
+    task = tq.FrameTask("panda_hand", far)
+    given_up = ik.solve(panda, [[task]], None, seed=5, max_iterations=40, max_restarts=3)
+    monkeypatch.undo()
+    python = ik.solve(
+        panda, [[task]], None, seed=5, max_iterations=40, max_restarts=3, loop="python"
+    )
+    assert calls and given_up.loop == "python"
+    assert given_up.restarts == python.restarts == 3
+    assert np.array_equal(given_up.q, python.q) and given_up.iterations == python.iterations
