@@ -204,6 +204,10 @@ if(pinocchio_FOUND)
   target_compile_options(_step PRIVATE -O2)
   # The solvers' factory (cpp/step/solvers.cpp) is compiled as the solvers are.
   set_source_files_properties(cpp/step/solvers.cpp PROPERTIES COMPILE_OPTIONS "${TASKQP_CXX_FLAGS}")
+  # The position-level projection (its box QP compiled as the solvers are).
+  target_sources(_step PRIVATE cpp/step/projection.cpp cpp/step/projection_bindings.cpp
+                               cpp/step/projection_qp.cpp)
+  set_source_files_properties(cpp/step/projection_qp.cpp PROPERTIES COMPILE_OPTIONS "${TASKQP_CXX_FLAGS}")
   target_link_libraries(_step PRIVATE taskqp_solvers pinocchio::pinocchio_default)
   set_target_properties(_step PROPERTIES INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib")
   install(TARGETS _step LIBRARY DESTINATION taskqp)

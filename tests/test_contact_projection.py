@@ -361,6 +361,8 @@ def test_frame_batch_and_task_methods_agree(talos, monkeypatch):
         if not batched:
             monkeypatch.setattr(projection, "batchable", lambda task, cfg: False)
         cfg, solver, _, _ = _talos_hand_jump(talos, 1.0, 0.1, True)
+        # Both in Python (tests/test_projection_compiled.py holds the C++ path to it).
+        solver._projector.compiled = False
         v = solver.solve(cfg, DT)
         assert solver._projector._rows.frames_only is batched
         runs[batched] = (v, solver.last_result.projection)

@@ -508,4 +508,8 @@ NB_MODULE(_step, m) {
       .def("solve", &BoundStep::solve, "Solve on the buffers (GIL released): the kernel's tuple.")
       .def("run", &BoundStep::run, "q"_a, "dt"_a,
            "prepare() then solve() in one call: (rows finite, the solve's tuple or None).");
+
+  // The position-level projection (step/projection_bindings.cpp).
+  void bind_projection(nb::module_ & m);
+  bind_projection(m);
 }

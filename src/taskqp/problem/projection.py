@@ -18,6 +18,12 @@ joints that stopped it. The corrected velocity ``(q₁' ⊖ q) / Δt`` is what t
 solver returns, so integrating it lands on the constraints, whoever
 integrates: the library's scenario runner, a user's loop, a robot's velocity
 controller holding ``v`` for ``Δt``.
+
+With the one-call step (:mod:`taskqp.kernel.step`) a step's projection runs in
+C++ (``cpp/step/projection.cpp``) when every projected row is a plain frame or
+CoM task's on a model without Pinocchio mimic joints: the same evaluations,
+corrections and report, at a fraction of the cost; this module's Python is the
+fallback and the reference the tests hold it to.
 """
 
 from __future__ import annotations
@@ -42,7 +48,8 @@ from ..linalg import DEFAULT_EPS, truncated_pinv
 from ..tasks.com import ComTask
 from ..tasks.frame import FrameTask
 from ..tasks.task import BaseTask, Task
-from .frame_rows import FrameBatch, batchable
+from ..kernel import step as step_kernel
+from .frame_rows import FrameBatch, _support_columns, batchable
 from .hard import _joint_names
 
 #: Below this (m or rad), a correction's step is treated as exactly on its bound.
@@ -54,6 +61,13 @@ _HALVINGS = 2
 #: A correction that shrinks the residual less than this (a large one, far from the
 #: constraint) has the next one evaluate the Jacobian again instead of reusing it.
 _REUSE_RATE = 0.1
+
+
+def _contiguous(a: np.ndarray) -> np.ndarray:
+    """``a`` as the C++ projection reads it (float64, contiguous), copied only if need be."""
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
 #: Corrections :meth:`ConstraintProjector.project` allows (a configuration moved by
 #: anything, possibly far from its constraints, not the end of one control step).
 PROJECT_ITERATIONS = 10
@@ -222,6 +236,85 @@ class _Constraints:
         #: ``pin.Data`` (no Configuration update, no other frame's placement).
         self.frames_only = not self.others and self.batch is not None
         self._frame_ids = [cfg.frame_id(cast(FrameTask, t).frame) for t, _ in framed]
+        self._framed = [cast(FrameTask, t) for t, _ in framed]
+        self._coms = [cast(ComTask, t) for t, _ in self.others]
+        self.compiled = self._compile(cfg, framed, cuts) if self.m else None
+
+    def _compile(
+        self, cfg: Configuration, framed: list[tuple[Task, np.ndarray]], cuts: list[int]
+    ) -> Any:
+        """The C++ projection of these rows (``taskqp._step.Projection``), or None.
+
+        Only plain frame (batched) and CoM tasks, on a model without Pinocchio
+        mimic joints (whose model copy the step cannot use), with the step built.
+        """
+        model = cfg.model
+        if (
+            not step_kernel.available()
+            or int(getattr(model, "nvExtended", model.nv)) != int(model.nv)
+            or any(type(t) is not ComTask for t, _ in self.others)
+        ):
+            return None
+        k = len(framed)
+        starts = np.array(self.starts[:k], dtype=np.int64)
+        kept = np.zeros((k, 6), dtype=np.uint8)
+        for i, (_, rows) in enumerate(framed):
+            kept[i, rows] = 1
+        supports = [_support_columns(model, fid) for fid in self._frame_ids]
+        offsets = np.cumsum([0, *[c.size for c in supports]]).astype(np.int64)
+        flat = np.concatenate(supports).astype(np.int64) if supports else np.zeros(0, np.int64)
+        com_starts = np.array(self.starts[k : len(self.tasks)], dtype=np.int64)
+        com_kept = np.zeros((len(self.others), 3), dtype=np.uint8)
+        for i, (_, rows) in enumerate(self.others):
+            com_kept[i, rows] = 1
+        segments = np.zeros((len(self.tasks), 3), dtype=np.int64)
+        for i, rows in enumerate(self.row_sets):
+            start = int(self.starts[i])
+            mid = start + int(np.count_nonzero(rows < 3))
+            segments[i] = (start, mid, int(self.starts[i + 1]))
+        self._frame_targets = np.zeros((k, 4, 4))
+        self._com_targets = np.zeros((len(self.others), 3))
+        robot = step_kernel.robot_of(model)
+        return step_kernel.module().Projection(
+            robot, self.m, starts, kept, flat, offsets,
+            np.array(self._frame_ids, dtype=np.int64), com_starts, com_kept, segments.ravel(),
+        )
+
+    def correct_compiled(
+        self,
+        q0: np.ndarray,
+        v: np.ndarray,
+        dt: float,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        settings: ConstraintProjection,
+        eps: float,
+    ) -> tuple[np.ndarray | None, tuple[Any, ...]] | None:
+        """:meth:`ConstraintProjector.correct`'s projection in C++ (targets set).
+
+        Returns ``(corrected v or None, (iterations, position, orientation,
+        initial position, initial orientation, converged, limited indices))``, or
+        None when the C++ projection cannot answer (a target missing, the box QP
+        failed): the caller projects in Python then, which raises or answers.
+        """
+        ft, ct = self._frame_targets, self._com_targets
+        for i, task in enumerate(self._framed):
+            if task.target is None:
+                return None
+            ft[i] = task.target.homogeneous
+        for i, com in enumerate(self._coms):
+            if com.target is None:
+                return None
+            ct[i] = com.target
+        out = np.empty(v.shape[0])
+        its, pos, rot, pos0, rot0, converged, failed, limited = self.compiled.correct(
+            q0, v, dt, _contiguous(lower), _contiguous(upper), ft, ct,
+            self.target if self.has_target else _NONE, settings.tolerance,
+            int(settings.max_iterations), eps, out,
+        )
+        if failed:
+            return None
+        return (out if its else None), (its, pos, rot, pos0, rot0, converged, limited)
 
     def set_targets(self, cfg: Configuration | None, dt: float) -> None:
         """The ``e(q⁺)`` each row asks for at the step from ``cfg`` (None: ``e = 0``)."""
@@ -311,6 +404,10 @@ class ConstraintProjector:
         self._rows: _Constraints | None = None
         self._key: tuple[Any, ...] = ()
         self._names: list[str] | None = None  # per tangent index, for ``limited``
+        #: Project in C++ where the one-call step can (False: always the Python reference).
+        self.compiled = True
+        #: Whether the last :meth:`correct` projected in C++.
+        self.last_compiled = False
 
     # ------------------------------------------------------------ set-up
     def _scratch_for(self, cfg: Configuration) -> Configuration:
@@ -362,6 +459,7 @@ class ConstraintProjector:
         Returns ``v`` itself when the step already meets the tolerance; the
         report is in :attr:`report`.
         """
+        self.last_compiled = False
         rows = self._select(blocks, cfg) if isinstance(cfg, Configuration) else None
         if rows is None:
             self.report = None
@@ -376,6 +474,26 @@ class ConstraintProjector:
         rows.set_targets(cfg, dt)
         q0 = cfg._q
         model = cfg.model
+        if self.compiled and rows.compiled is not None:
+            answer = rows.correct_compiled(q0, v, dt, lower, upper, self.settings, self.eps)
+            if answer is not None:
+                corrected, (its, pos, rot, pos0, rot0, converged, limited) = answer
+                report = ProjectionReport(
+                    iterations=int(its),
+                    position_residual=pos,
+                    orientation_residual=rot,
+                    initial_position_residual=pos0,
+                    initial_orientation_residual=rot0,
+                    converged=bool(converged),
+                    limited=self._limited_names(model, cfg.nv, limited),
+                    tasks=[task.name for task in rows.tasks],
+                )
+                if corrected is not None:
+                    report.correction = corrected - v
+                    v = corrected
+                self.report = report
+                self.last_compiled = True
+                return v
         q1 = pin.integrate(model, q0, v * dt)
         # The step's displacement, bounded as the velocity box bounds v.
         q, report = self._project(cfg, q1, rows, (lower, upper, v, dt))
@@ -485,11 +603,16 @@ class ConstraintProjector:
             report.iterations += 1
         report.position_residual, report.orientation_residual = pos, rot
         report.converged = max(pos, rot) <= tol
-        if limited:
-            if self._names is None or len(self._names) != cfg.nv:
-                self._names = _joint_names(model, cfg.nv)
-            report.limited = [self._names[i] for i in sorted(limited)]
+        report.limited = self._limited_names(model, cfg.nv, sorted(limited))
         return q, report
+
+    def _limited_names(self, model: Any, nv: int, limited: Sequence[int]) -> list[str]:
+        """The joint names of tangent indices ``limited`` (sorted), for the report."""
+        if not limited:
+            return []
+        if self._names is None or len(self._names) != nv:
+            self._names = _joint_names(model, nv)
+        return [self._names[i] for i in limited]
 
 
 #: A hard row counts as held by the solve within this (relative to 1 + max |v|).
