@@ -4,11 +4,12 @@
     python benchmarks/projection_cost.py --steps 2000       # step time, interleaved off/on
     python benchmarks/projection_cost.py --scenario-steps 20000   # also over the self-collision run
 
-Two runs step side by side, one with ``project_constraints=False`` and one with
-the default projection, alternating which goes first at each step so that the
-load of a shared machine falls on both alike. A step is ``solve`` and
-``integrate_inplace`` (what a control loop pays); the tables give the median,
-p95 and p99 of each and the median of the per-step difference.
+Three runs step side by side: one with ``project_constraints=False``, one with
+the default projection (in C++ where the one-call step is built), and one with
+the projection forced onto its Python reference, rotating which goes first at
+each step so that the load of a shared machine falls on all alike. A step is
+``solve`` and ``integrate_inplace`` (what a control loop pays); the tables give
+the median, p95 and p99 of each and the median of the per-step difference.
 
 The hand problem: both soles hard (``constraints=``), the CoM held (level 1),
 the left gripper sent to a new target every 40 steps, up to 20 cm from where
@@ -107,23 +108,29 @@ def hand_problem(
     return cfg, solver, set_step
 
 
-#: Time (µs) of each projection call since the last :func:`_clear`, by the wrapper below.
-PROJECTION_US: list[float] = []
+#: Time (µs) of each projection call, by path (True: C++), by the wrapper below.
+PROJECTION_US: dict[bool, list[float]] = {True: [], False: []}
 _correct = ConstraintProjector.correct
 
 
 def _timed_correct(self: ConstraintProjector, *args: object, **kwargs: object) -> np.ndarray:
     t0 = time.perf_counter()
     out = _correct(self, *args, **kwargs)  # type: ignore[arg-type]
-    PROJECTION_US.append((time.perf_counter() - t0) * 1e6)
+    PROJECTION_US[self.compiled].append((time.perf_counter() - t0) * 1e6)
     return out
+
+
+def _python_only(solver: tq.Solver) -> tq.Solver:
+    """``solver`` with its projection on the Python reference (the C++ one off)."""
+    solver._projector.compiled = False
+    return solver
 
 
 ConstraintProjector.correct = _timed_correct  # type: ignore[method-assign]
 
 
 def _stats(x: np.ndarray) -> str:
-    return " | ".join(f"{np.percentile(x, p):.0f}" for p in (50, 95, 99))
+    return " / ".join(f"{np.percentile(x, p):.0f}" for p in (50, 95, 99))
 
 
 def interleaved(
@@ -135,10 +142,12 @@ def interleaved(
     """Step the runs side by side; times (µs, run x step) and projection iterations per run."""
     times = np.zeros((len(runs), steps))
     iterations: list[list[int]] = [[] for _ in runs]
-    PROJECTION_US.clear()
+    for times_of_path in PROJECTION_US.values():
+        times_of_path.clear()
+    n = len(runs)
     for k in range(steps):
-        order = range(len(runs)) if k % 2 == 0 else reversed(range(len(runs)))
-        for i in order:
+        for j in range(n):
+            i = (k + j) % n
             cfg, solver, set_step = runs[i]
             set_step(k)
             t0 = time.perf_counter()
@@ -152,31 +161,39 @@ def interleaved(
 
 
 def _table(name: str, times: np.ndarray, iterations: list[list[int]], watches: list) -> None:
-    off, on = times
-    diff = on - off
+    off, on, python = times
     corrected = np.count_nonzero(iterations[1]) / len(iterations[1])
-    inside = np.array(PROJECTION_US)
+
+    def extra(t: np.ndarray) -> str:
+        d = float(np.median(t - off))
+        return f"{d:+.0f} ({100 * d / np.median(off):+.1f} %)"
+
+    def alone(path: bool) -> str:
+        inside = np.array(PROJECTION_US[path])
+        return f"{_stats(inside)} ({100 * np.median(inside) / np.median(off):.1f} %)"
+
     print(
-        f"| {name} | {_stats(off)} | {_stats(on)} | {np.median(diff):+.0f} "
-        f"({100 * np.median(diff) / np.median(off):+.1f} %) | {_stats(inside)} "
-        f"({100 * np.median(inside) / np.median(off):.1f} %) | {100 * corrected:.0f} % | "
+        f"| {name} | {_stats(off)} | {_stats(on)} | {extra(on)} | {alone(True)} | "
+        f"{_stats(python)} | {extra(python)} | {alone(False)} | {100 * corrected:.0f} % | "
         f"{watches[0].worst_m:.3g} m, {watches[0].worst_rad:.3g} rad | "
         f"{watches[1].worst_m:.3g} m, {watches[1].worst_rad:.3g} rad |"
     )
 
 
 HEADER = (
-    "| problem | step off (µs, median / p95 / p99) | step on | on − off (median) | "
-    "projection alone (µs; median vs off) | steps corrected | worst sole drift off | "
-    "worst sole drift on |\n"
-    "|---|---|---|---|---|---|---|---|"
+    "| problem | step off (µs, median / p95 / p99) | step on, C++ | on − off (median) | "
+    "projection alone, C++ (µs; median vs off) | step on, Python | on − off | "
+    "projection alone, Python | steps corrected | worst sole drift off | "
+    "worst sole drift on (C++) |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
 def hand_rows(steps: int, gains: tuple[float, ...], reach: float) -> None:
     robot = tq.Robot.from_example("talos")
     for gain in gains:
-        runs = [hand_problem(robot, gain, project) for project in (False, True)]
+        runs = [hand_problem(robot, gain, project) for project in (False, True, True)]
+        runs[2] = (runs[2][0], _python_only(runs[2][1]), runs[2][2])
         watches = [SoleWatch(cfg) for cfg, _, _ in runs]
         for cfg, solver, set_step in runs:  # the first solve builds the layout: not timed
             set_step(0)
@@ -187,13 +204,14 @@ def hand_rows(steps: int, gains: tuple[float, ...], reach: float) -> None:
 
 def scenario_row(steps: int) -> None:
     runs = []
-    for project in (False, True):
+    for project in (False, True, True):
         scenario = tq.load_scenario(str(ROOT / "tasks" / "talos_self_collision.py"))
         scenario.options["project_constraints"] = (
             tq.ConstraintProjection(TOLERANCE[0]) if project else False
         )
         ctrl = scenario.make_solver("lexicographic")
         runs.append((scenario.initial_configuration(), ctrl, lambda k: None))
+    _python_only(runs[2][1])
     watches = [SoleWatch(cfg) for cfg, _, _ in runs]
     dt = scenario.dt
     for cfg, solver, _ in runs:

@@ -37,8 +37,9 @@ def _paired(solver):
         reference = twin.correct(cfg, v.copy(), dt, blocks, lower.copy(), upper.copy(), held)
         assert not twin.last_compiled
         out = own(cfg, v, dt, blocks, lower, upper, held)
-        pairs.append((out.copy(), projector.report, reference.copy(), twin.report,
-                      projector.last_compiled))
+        pairs.append(
+            (out.copy(), projector.report, reference.copy(), twin.report, projector.last_compiled)
+        )
         return out
 
     projector.correct = correct

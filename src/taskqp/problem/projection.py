@@ -43,12 +43,12 @@ from ..backends.factory import get_backend
 from ..backends.qp import QP
 from ..configuration import Configuration
 from ..exceptions import InvalidInputError
+from ..kernel import step as step_kernel
 from ..limits.configuration import ConfigurationLimit
 from ..linalg import DEFAULT_EPS, truncated_pinv
 from ..tasks.com import ComTask
 from ..tasks.frame import FrameTask
 from ..tasks.task import BaseTask, Task
-from ..kernel import step as step_kernel
 from .frame_rows import FrameBatch, _support_columns, batchable
 from .hard import _joint_names
 
@@ -82,8 +82,8 @@ class ConstraintProjection:
             the norm of a task's position rows (m) and of its orientation rows
             (rad) each. A step whose residual is already within it is left exactly
             as the solve returned it. The default, 1e-7, is a tenth of a
-            micrometre: a tighter one corrects more steps (each correction costs
-            about a third of a Talos solve).
+            micrometre: a tighter one corrects more steps (a corrected step
+            costs about a quarter of a Talos solve in C++, a solve in Python).
         max_iterations: Gauss–Newton corrections per step at most (the first
             evaluates the constraints' Jacobian, the later ones reuse it).
     """
@@ -276,8 +276,16 @@ class _Constraints:
         self._com_targets = np.zeros((len(self.others), 3))
         robot = step_kernel.robot_of(model)
         return step_kernel.module().Projection(
-            robot, self.m, starts, kept, flat, offsets,
-            np.array(self._frame_ids, dtype=np.int64), com_starts, com_kept, segments.ravel(),
+            robot,
+            self.m,
+            starts,
+            kept,
+            flat,
+            offsets,
+            np.array(self._frame_ids, dtype=np.int64),
+            com_starts,
+            com_kept,
+            segments.ravel(),
         )
 
     def correct_compiled(
@@ -306,11 +314,23 @@ class _Constraints:
             if com.target is None:
                 return None
             ct[i] = com.target
+        compiled = self.compiled
+        if compiled is None:
+            return None
         out = np.empty(v.shape[0])
-        its, pos, rot, pos0, rot0, converged, failed, limited = self.compiled.correct(
-            q0, v, dt, _contiguous(lower), _contiguous(upper), ft, ct,
-            self.target if self.has_target else _NONE, settings.tolerance,
-            int(settings.max_iterations), eps, out,
+        its, pos, rot, pos0, rot0, converged, failed, limited = compiled.correct(
+            q0,
+            v,
+            dt,
+            _contiguous(lower),
+            _contiguous(upper),
+            ft,
+            ct,
+            self.target if self.has_target else _NONE,
+            settings.tolerance,
+            int(settings.max_iterations),
+            eps,
+            out,
         )
         if failed:
             return None
