@@ -608,4 +608,8 @@ NB_MODULE(_step, m) {
           "restarts, success, errors); done False when only the Python loop can answer.")
       .def("run", &BoundStep::run, "q"_a, "dt"_a,
            "prepare() then solve() in one call: (rows finite, the solve's tuple or None).");
+
+  // The position-level projection (step/projection_bindings.cpp).
+  void bind_projection(nb::module_ & m);
+  bind_projection(m);
 }
