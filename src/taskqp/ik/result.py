@@ -70,7 +70,8 @@ class IKResult:
         restarts: Random restarts used.
         reason: Why it stopped.
         message: One line for people: the reason and the worst error.
-        loop: Which loop iterated (``"compiled"`` or ``"python"``).
+        loop: Which loop iterated: ``"compiled"`` (the one-call step's, see
+            :mod:`taskqp.ik.kernel_loop`) or ``"python"``.
     """
 
     q: np.ndarray
@@ -80,8 +81,6 @@ class IKResult:
     restarts: int
     reason: StopReason
     message: str = ""
-    #: Which loop iterated: ``"compiled"`` (the one-call step's, see
-    #: :mod:`taskqp.ik.kernel_loop`) or ``"python"``.
     loop: str = "python"
 
     def error(self, task: str, quantity: str | None = None) -> float:
