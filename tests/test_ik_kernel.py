@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from _pull_task import PullTask
 
 import taskqp as tq
 from taskqp import ik
@@ -164,21 +165,6 @@ def test_talos_hands_feet_and_com(talos):
 
 
 # ---------------------------------------------------------- what stays in Python
-class _Pull(tq.Task):
-    """A custom goal: the frame's world position toward a point (its own Python rows)."""
-
-    def __init__(self, frame: str, point: np.ndarray) -> None:
-        super().__init__(cost=1.0, gain=1.0, name="pull")
-        self.frame, self.point = frame, point
-
-    def compute_error(self, configuration):
-        return configuration.get_transform_frame_to_world(self.frame).translation - self.point
-
-    def compute_jacobian(self, configuration):
-        pose = configuration.get_transform_frame_to_world(self.frame)
-        return pose.rotation @ configuration.get_frame_jacobian(self.frame)[:3]
-
-
 class _Hand(tq.FrameTask):
     """A subclass of a built-in task: its rows may differ, so Python fills them."""
 
@@ -188,8 +174,8 @@ def test_custom_tasks_constraints_and_samplers_use_the_python_loop(panda):
     target = fk(panda, ik.sample_configuration(panda, rng), "panda_hand")
     q0 = ik.sample_configuration(panda, rng)
     hand = tq.FrameTask("panda_hand", target)
-    pull = _Pull("panda_link7", target.translation)
-    custom_regulariser = _Pull("panda_link4", np.zeros(3))
+    pull = PullTask("panda_link7", target.translation)
+    custom_regulariser = PullTask("panda_link4", np.zeros(3))
     custom_regulariser.cost = 1e-4
     cases = {
         "custom goal": dict(stack=[[pull]]),

@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
+from _pull_task import PullTask
 from _reference import level_equality_rows
 
 import taskqp as tq
@@ -321,21 +322,6 @@ def test_what_users_read_is_current_and_only_computed_when_read(panda, rng, monk
 
 
 # ------------------------------------------------------- custom tasks mixed in
-class _Pull(tq.Task):
-    """A custom task: the frame's world position toward a point (its own Python rows)."""
-
-    def __init__(self, frame: str, point: np.ndarray) -> None:
-        super().__init__(cost=1.0, gain=0.5, name="pull")
-        self.frame, self.point = frame, point
-
-    def compute_error(self, configuration):
-        return configuration.get_transform_frame_to_world(self.frame).translation - self.point
-
-    def compute_jacobian(self, configuration):
-        pose = configuration.get_transform_frame_to_world(self.frame)
-        return pose.rotation @ configuration.get_frame_jacobian(self.frame)[:3]
-
-
 class _SlowerLimit(tq.VelocityLimit):
     """A custom limit (a subclass: its bounds are its own, so Python computes the box)."""
 
@@ -350,7 +336,11 @@ def test_a_stack_mixing_built_in_and_custom_tasks(panda, method, rng):
         cfg = tq.Configuration(panda)
         hand = tq.FrameTask("panda_hand", orientation_cost=0.0)
         hand.set_target_from_configuration(cfg)
-        pull = _Pull("panda_link4", cfg.get_transform_frame_to_world("panda_link4").translation)
+        pull = PullTask(
+            "panda_link4",
+            cfg.get_transform_frame_to_world("panda_link4").translation,
+            gain=0.5,
+        )
         wall = tq.LinearInequalityTask(
             np.eye(panda.model.nv)[:1], lower=[-0.2], upper=[0.2], name="joint1 rate"
         )

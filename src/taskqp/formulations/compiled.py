@@ -118,17 +118,21 @@ class _Compiled:
             self._bound = layout.generation
         return layout, None
 
-    def _fill_in_one_call(
-        self, configuration: Configuration, dt: float
-    ) -> tuple[ProblemLayout, Any]:
-        self._box_from_step = False
+    def _planned(self, configuration: Configuration, dt: float) -> tuple[ProblemLayout, StepPlan]:
+        """The layout and its step plan, both made first if the configuration needs it."""
         layout = self.layout
         if layout is None or not layout.fits(configuration) or self.plan is None:
             # Compiled (and filled) by Python, which learns the shapes; the step then
             # writes its blocks again, so that every step's rows come from the same code.
             layout = self.layout = fill_layout(layout, self.spec, configuration, dt, False)
             self._rebind(layout, configuration)
-        plan = cast(StepPlan, self.plan)
+        return layout, cast(StepPlan, self.plan)
+
+    def _fill_in_one_call(
+        self, configuration: Configuration, dt: float
+    ) -> tuple[ProblemLayout, Any]:
+        self._box_from_step = False
+        layout, plan = self._planned(configuration, dt)
         try:
             plan.sync(configuration, dt)
         except _LayoutChangedError:
@@ -165,11 +169,7 @@ class _Compiled:
         """
         if not self._steps_in_one_call(configuration):
             return None
-        layout = self.layout
-        if layout is None or not layout.fits(configuration) or self.plan is None:
-            layout = self.layout = fill_layout(layout, self.spec, configuration, dt, False)
-            self._rebind(layout, configuration)
-        plan = cast(StepPlan, self.plan)
+        layout, plan = self._planned(configuration, dt)
         try:
             plan.sync(configuration, dt)
         except _LayoutChangedError:
