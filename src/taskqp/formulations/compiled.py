@@ -60,13 +60,6 @@ class _KernelBackendInfo:
         """The kernel keeps no warm start between steps."""
 
 
-def _has_mimic_joints(model: Any) -> bool:
-    """Pinocchio mimic joints (``nvExtended > nv``): the step's model copy goes through
-    Pinocchio's serialization, which (4.1) restores a ``JointModelMimic`` whose
-    kinematics crash, so such a model keeps the kernel-from-Python path."""
-    return int(getattr(model, "nvExtended", model.nv)) != int(model.nv)
-
-
 class _Compiled:
     """Shared by both compiled formulations: the layout, the fallback, the result."""
 
@@ -99,7 +92,7 @@ class _Compiled:
         return (
             self._one_call
             and isinstance(configuration, Configuration)
-            and not _has_mimic_joints(configuration.model)
+            and step_kernel.copies(configuration.model)
         )
 
     def _fill(self, configuration: AnyConfiguration, dt: float) -> tuple[ProblemLayout, Any]:

@@ -97,6 +97,16 @@ def warn_unavailable() -> None:
     )
 
 
+def copies(model: Any) -> bool:
+    """True if the step module can work on a copy of ``model`` (see :func:`robot_of`).
+
+    False for a model with Pinocchio mimic joints (``nvExtended > nv``): the copy goes
+    through Pinocchio's serialization, which (4.1) restores a ``JointModelMimic`` whose
+    kinematics crash, so such a model stays with Python's kinematics.
+    """
+    return int(getattr(model, "nvExtended", model.nv)) == int(model.nv)
+
+
 def robot_of(model: Any) -> Any:
     """The step module's copy of ``model`` (a ``pin.Model``), made once per model object.
 

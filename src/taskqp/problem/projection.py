@@ -245,13 +245,13 @@ class _Constraints:
     ) -> Any:
         """The C++ projection of these rows (``taskqp._step.Projection``), or None.
 
-        Only plain frame (batched) and CoM tasks, on a model without Pinocchio
-        mimic joints (whose model copy the step cannot use), with the step built.
+        Only plain frame (batched) and CoM tasks, on a model the step can copy
+        (:func:`taskqp.kernel.step.copies`), with the step built.
         """
         model = cfg.model
         if (
             not step_kernel.available()
-            or int(getattr(model, "nvExtended", model.nv)) != int(model.nv)
+            or not step_kernel.copies(model)
             or any(type(t) is not ComTask for t, _ in self.others)
         ):
             return None
