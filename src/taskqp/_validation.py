@@ -17,12 +17,17 @@ _FLOAT = np.dtype(float)
 
 
 def all_finite(arr: np.ndarray) -> bool:
-    """True if every entry is finite (one sum instead of an elementwise mask on the hot path).
+    """True if every entry is finite (one reduction instead of an elementwise mask on the
+    hot path).
 
-    A sum is finite iff every entry is, barring overflow, which the exact (slower)
-    test then settles.
+    A sum, or a vector's sum of squares, is finite iff every entry is, barring overflow,
+    which the exact (slower) test then settles. For a float vector the sum of squares
+    (one BLAS dot) is the cheaper of the two.
     """
-    total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
+    if arr.ndim == 1 and arr.dtype == _FLOAT:
+        total = float(arr.dot(arr))
+    else:
+        total = float(np.add.reduce(arr, axis=None)) if arr.size else 0.0
     return math.isfinite(total) or bool(np.isfinite(arr).all())
 
 
@@ -98,17 +103,23 @@ def as_float_array(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
-def as_finite_vector(value: Any, name: str, size: int | None = None) -> np.ndarray:
-    """Return ``value`` as a 1-D float array (a copy), checking its size and finiteness."""
+def as_finite_vector(
+    value: Any, name: str, size: int | None = None, copy: bool = True
+) -> np.ndarray:
+    """Return ``value`` as a 1-D float array (a copy), checking its size and finiteness.
+
+    ``copy=False``: a float vector that passes is returned itself, for a caller that
+    only reads it.
+    """
     # The control loop's own vectors skip the generic conversion (same checks).
     if (
         type(value) is np.ndarray
         and value.ndim == 1
         and value.dtype == _FLOAT
         and (size is None or value.size == size)
-        and np.isfinite(value).all()
+        and all_finite(value)
     ):
-        return value.copy()
+        return value.copy() if copy else value
     try:
         arr = np.array(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
     except (TypeError, ValueError) as exc:

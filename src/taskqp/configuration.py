@@ -266,7 +266,7 @@ class Configuration:
     def integrate(self, v: Any, dt: float) -> np.ndarray:
         """Configuration reached by applying ``v`` (size nv) for ``dt`` s; ``self`` unchanged."""
         dt = check_dt(dt)
-        v = as_finite_vector(v, "v", self.nv)
+        v = as_finite_vector(v, "v", self.nv, copy=False)  # only read: v * dt is new
         return pin.integrate(self.model, self._q, v * dt)
 
     def integrate_inplace(self, v: Any, dt: float) -> None:

@@ -292,10 +292,8 @@ class CompiledLexicographic(_Compiled):
             # The reference names the conflicting constraints in its error.
             return self._fall_back(configuration, dt, "hard constraints")
         v = self._v.copy()
-        if qp_calls or self.feas_tol > 0.0:
-            scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
-            if violation > 10 * KERNEL_TOLERANCE * scale:
-                return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
+        if (qp_calls or self.feas_tol > 0.0) and _broken(violation, 10 * KERNEL_TOLERANCE, v):
+            return self._fall_back(configuration, dt, f"bound broken by {violation:.3g}")
         result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=qp_calls)
         # The bound Cascade fails a level it cannot solve (keep_known_on_failure is off in
         # cpp/kernel): such a step went to the Python reference above, which keeps the
@@ -303,6 +301,14 @@ class CompiledLexicographic(_Compiled):
         result.defer_levels(partial(_reports, layout.labels, stats.copy()))
         self._finish(result, layout, configuration)
         return v
+
+
+def _broken(violation: float, tolerance: float, v: np.ndarray) -> bool:
+    """True if ``violation`` exceeds ``tolerance · (1 + max |v|)``; ``max |v|`` is found only
+    when the violation is past the tolerance itself (most steps' is at rounding level)."""
+    if violation <= tolerance:
+        return False
+    return violation > tolerance * (1.0 + float(np.max(np.abs(v), initial=0.0)))
 
 
 #: The kernel's QP column of a level whose QP failed while the answer above kept everything.
@@ -361,6 +367,7 @@ class CompiledWeighted(_Compiled):
 
     def _bind(self, layout: ProblemLayout) -> None:
         self._residuals = np.zeros(layout.levels)
+        self._labels = layout.labels[-layout.levels :]  # the stack's (no hard level here)
         if self.plan is not None:
             self.plan.step.weighted(
                 self.damping,
@@ -383,12 +390,12 @@ class CompiledWeighted(_Compiled):
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel QP: {name}")
         if used_qp:
-            scale = 1.0 + float(np.max(np.abs(v), initial=0.0))
             tol = 10 * KERNEL_TOLERANCE
-            if violation > tol * scale or eq_violation > max(tol, 1e-7) * scale:
+            if _broken(violation, tol, v) or _broken(eq_violation, max(tol, 1e-7), v):
                 return self._fall_back(configuration, dt, "bound broken")
         result = SolveResult(v.copy(), self.method, kernel.NAME, qp_calls=int(used_qp))
-        labels = layout.labels[-layout.levels :]  # the stack's (no hard level here)
-        result.defer_levels(partial(_residual_reports, labels, self._residuals.copy(), used_qp))
+        result.defer_levels(
+            partial(_residual_reports, self._labels, self._residuals.copy(), used_qp)
+        )
         self._finish(result, layout, configuration)
         return v

@@ -27,8 +27,9 @@ blocks, e.g. to inspect ``A`` and ``b`` at a configuration.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Protocol, cast
 
 import numpy as np
@@ -202,8 +203,6 @@ class ProblemLayout:
         self.model = getattr(configuration, "model", None)
         self._allocate_inequalities(mi)
         self._lay_out_hard(configuration, dt)
-        self.lb = np.full(self.nv, -np.inf)
-        self.ub = np.full(self.nv, np.inf)
         hard = ["constraints"] if self.has_hard_rows else []
         self.labels = hard + [lv.label for lv in self.stack]
         #: Unique per compilation (of any layout): buffers bound elsewhere (the kernel)
@@ -287,11 +286,7 @@ class ProblemLayout:
             else:
                 self._hard_eq.append(_constraint_block(task, configuration, dt, me))
                 me = self._hard_eq[-1].stop
-        self.E = np.zeros((me, self.nv))
-        self.d = np.zeros(me)
-        self.C = np.zeros((mc, self.nv))
-        self.l = np.zeros(mc)
-        self.u = np.zeros(mc)
+        self._allocate_hard_part(me, mc)
         self.eq_names = [
             blk.task.name for blk in self._hard_eq for _ in range(blk.stop - blk.start)
         ]
@@ -532,14 +527,35 @@ class ProblemLayout:
         """True if constraint tasks gave rows (they are then a level of their own, first)."""
         return bool(self.E.shape[0] or self.C.shape[0])
 
-    def hard_snapshot(self) -> tuple[np.ndarray, ...]:
-        """Copies of ``(lb, ub, E, d, C, l, u)`` now: what :meth:`hard_set` reads, kept
-        for a :class:`~taskqp.problem.hard.HardSet` made later (the next fill overwrites)."""
-        # An empty buffer is never written: it is shared, not copied.
+    def _allocate_hard_part(self, me: int, mc: int) -> None:
+        """The box ``lb, ub`` (free) and the hard rows ``E, d`` (``me`` rows) and ``C, l, u``
+        (``mc``) as views of one buffer: one copy keeps them all (:meth:`hard_snapshot`,
+        taken every step by the compiled formulations)."""
+        nv = self.nv
+        shapes = ((nv,), (nv,), (me, nv), (me,), (mc, nv), (mc,), (mc,))
+        sizes = [int(np.prod(shape)) for shape in shapes]
+        self._hard_shapes = shapes
+        self._hard_offsets = np.cumsum([0, *sizes]).tolist()
+        self._hard_flat = np.zeros(self._hard_offsets[-1])
+        self.lb, self.ub, self.E, self.d, self.C, self.l, self.u = self._hard_views(self._hard_flat)
+        self.lb.fill(-np.inf)
+        self.ub.fill(np.inf)
+
+    def _hard_views(self, flat: np.ndarray) -> tuple[np.ndarray, ...]:
+        offsets = self._hard_offsets
         return tuple(
-            x.copy() if x.size else x
-            for x in (self.lb, self.ub, self.E, self.d, self.C, self.l, self.u)
+            flat[offsets[k] : offsets[k + 1]].reshape(shape)
+            for k, shape in enumerate(self._hard_shapes)
         )
+
+    def hard_snapshot(self) -> Callable[[], tuple[np.ndarray, ...]]:
+        """``(lb, ub, E, d, C, l, u)`` as they are now: what :meth:`hard_set` reads, kept
+        for a :class:`~taskqp.problem.hard.HardSet` made later (the next fill overwrites).
+
+        Returns a function that gives the copies as separate arrays: the one copy is
+        taken now, the arrays are made when read.
+        """
+        return partial(self._hard_views, self._hard_flat.copy())
 
     def hard_set(self, model: Any = None) -> HardSet:
         """The hard part as a :class:`~taskqp.problem.hard.HardSet`.

@@ -23,7 +23,7 @@ through pin's Python module included, computed when it first reads them).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -109,6 +109,43 @@ def _kept(blk: _Block, rows: int) -> np.ndarray:
     return np.arange(rows, dtype=np.int64) if blk.kept is None else blk.kept.astype(np.int64)
 
 
+class _FrameGroup:
+    """The parameter arrays of one ``frames`` call of the step, and what was last written.
+
+    A target is read every step (a pose may be changed in place, not only replaced);
+    a gain, ``dt`` and a feed-forward twist are written only when they changed, which
+    the tasks' plain attributes tell at the price of a comparison.
+    """
+
+    def __init__(self, tasks: list[FrameTask], k: int) -> None:
+        self.tasks = tasks
+        self.targets = np.zeros((k, 4, 4))
+        self.views = list(self.targets)  # one 4x4 view per task, made once
+        self.scale = np.zeros(k)  # −gain / dt
+        self.feedforward = np.zeros((k, 6))
+        self._gains: list[float] = []
+        self._dt = 0.0
+        self._twists: list[np.ndarray | None] = [None] * k
+
+    def sync(self, dt: float) -> None:
+        """Targets, gains and feed-forward twists into the arrays the step reads."""
+        for task, view in zip(self.tasks, self.views, strict=True):
+            view[...] = task.target_or_raise().homogeneous
+            if task.lm_damping:
+                raise _LayoutChangedError  # now damped: its rows are Python's
+        gains = [task.gain for task in self.tasks]
+        if gains != self._gains or dt != self._dt:
+            self.scale[:] = [-gain / dt for gain in gains]  # as the Python rows divide
+            self._gains, self._dt = gains, dt
+        twists = self._twists
+        for i, task in enumerate(self.tasks):
+            twist = task.feedforward_twist
+            if twist is not None or twists[i] is not None:
+                # An array may be changed in place: copied whenever one is set.
+                self.feedforward[i] = 0.0 if twist is None else twist
+                twists[i] = twist
+
+
 class StepPlan:
     """A layout's built-in blocks and limits, bound to a compiled step.
 
@@ -134,7 +171,7 @@ class StepPlan:
         for blk in hard:
             blk.source = blk.task.cost  # the cost pattern the block was made for
         self.frames: list[_Block] = []
-        self._frame_groups: list[tuple[list[_Block], np.ndarray, np.ndarray, np.ndarray]] = []
+        self._frame_groups: list[_FrameGroup] = []
         for blocks, A, b in ((level, layout.A, layout.b), (hard, layout.E, layout.d)):
             frames = [blk for blk in blocks if type(blk.task) in _FRAMES]
             self.frames += frames
@@ -150,6 +187,7 @@ class StepPlan:
         self.level_inequalities = [blk for blk, yes in zip(level_in, compiled, strict=True) if yes]
         compiled = [type(blk.task) in COMPILED_INEQUALITIES for blk in hard_in]
         self.hard_inequalities = [blk for blk, yes in zip(hard_in, compiled, strict=True) if yes]
+        self._inequalities = [*self.level_inequalities, *self.hard_inequalities]
         self._inequality_params: list[np.ndarray] = []
         for blk in self.level_inequalities:
             self._bind_inequality(blk, layout.Ai, layout.lower, layout.upper, configuration)
@@ -201,8 +239,9 @@ class StepPlan:
             plus.append(np.setdiff1d(cols, base).astype(np.int64))
             minus.append(np.setdiff1d(base, cols).astype(np.int64))
         starts = np.array([blk.start for blk in frames], dtype=np.int64)
-        targets, scale, feedforward = np.zeros((k, 4, 4)), np.zeros(k), np.zeros((k, 6))
-        self._frame_groups.append((frames, targets, scale, feedforward))
+        group = _FrameGroup([cast(FrameTask, blk.task) for blk in frames], k)
+        self._frame_groups.append(group)
+        targets, scale, feedforward = group.targets, group.scale, group.feedforward
         self.step.frames(
             starts, kept, *_flat(plus), *_flat(minus), np.array(ids, dtype=np.int64),
             np.array(roots, dtype=np.int64), targets, scale, feedforward, A, b,
@@ -333,17 +372,8 @@ class StepPlan:
             _LayoutChangedError: a cost, a flag or a limit's gain changed what the
                 layout was compiled for (the caller compiles it again).
         """
-        layout = self.layout
-        for frames, targets, scale, feedforward in self._frame_groups:
-            for i, blk in enumerate(frames):
-                frame_task = cast(FrameTask, blk.task)
-                # Read every step: a pose or twist may be changed in place, not only replaced.
-                targets[i] = frame_task.target_or_raise().homogeneous
-                ff = frame_task.feedforward_twist
-                feedforward[i] = 0.0 if ff is None else ff
-                scale[i] = -frame_task.gain / dt
-                if frame_task.lm_damping:
-                    raise _LayoutChangedError  # now damped: its rows are Python's
+        for group in self._frame_groups:
+            group.sync(dt)
         for blk in self.frames:
             if blk.task.cost is not blk.source or blk.refill:
                 self._recost(blk)
@@ -387,10 +417,26 @@ class StepPlan:
                 params[m:] = linear.b
             if task.cost is not blk.source or blk.refill:
                 self._recost(blk)
+        if self._inequalities:
+            self._sync_inequalities(configuration, dt)
+        for acceleration, v_prev, _, source in self._accelerations:
+            if acceleration.v_prev is None:
+                v_prev.fill(0.0)
+            elif acceleration.v_prev.size != v_prev.size:
+                acceleration.compute_bounds(configuration, dt)  # raises its LimitError
+            else:
+                np.copyto(v_prev, acceleration.v_prev)
+            if acceleration.a_max is not source:  # a new a_max: the Python limit checks it
+                raise _LayoutChangedError
+        for config_limit, gain in self._config_gains:
+            if config_limit.gain != gain:
+                raise _LayoutChangedError
+
+    def _sync_inequalities(self, configuration: Configuration, dt: float) -> None:
+        """The inequality tasks' sides and rows, and the slacks' costs (see :meth:`sync`)."""
+        layout = self.layout
         nv = configuration.nv
-        params_of = iter(self._inequality_params)
-        for blk in [*self.level_inequalities, *self.hard_inequalities]:
-            params = next(params_of)
+        for blk, params in zip(self._inequalities, self._inequality_params, strict=True):
             task = blk.task
             if isinstance(task, ComBoxTask):
                 params[0] = task.gain / dt
@@ -407,18 +453,6 @@ class StepPlan:
                 params[m * (nv + 1) :] = inequality.upper
         for blk in self.level_inequalities:  # the slacks' costs, as the layout reads them
             layout.cost[blk.start : blk.stop] = blk.task.row_costs(blk.rows)
-        for acceleration, v_prev, _, source in self._accelerations:
-            if acceleration.v_prev is None:
-                v_prev.fill(0.0)
-            elif acceleration.v_prev.size != v_prev.size:
-                acceleration.compute_bounds(configuration, dt)  # raises its LimitError
-            else:
-                np.copyto(v_prev, acceleration.v_prev)
-            if acceleration.a_max is not source:  # a new a_max: the Python limit checks it
-                raise _LayoutChangedError
-        for config_limit, gain in self._config_gains:
-            if config_limit.gain != gain:
-                raise _LayoutChangedError
 
     def _recost(self, blk: _Block) -> None:
         """A task's cost changed (or may have): new weights, or a new layout if needed."""
@@ -442,7 +476,7 @@ class StepPlan:
 
 
 def hard_set_of_step(
-    snapshot: tuple[np.ndarray, ...],
+    snapshot: Callable[[], tuple[np.ndarray, ...]],
     sources: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
     box: VelocityBox | None,
     limits: Sequence[Any],
@@ -454,7 +488,7 @@ def hard_set_of_step(
     ``sources``: the step's box sources (:meth:`StepPlan.sources`) when the step wrote
     the box; else None and ``box`` is the layout's Python box of that step.
     """
-    lb, ub, E, d, C, l, u = snapshot
+    lb, ub, E, d, C, l, u = snapshot()
     if sources is not None:
         box = VelocityBox(lb, ub, [], limits)
         box._provenance = (
