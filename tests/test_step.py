@@ -295,6 +295,52 @@ def test_whole_step_is_bit_for_bit_the_kernel_called_from_python(panda, talos, m
         np.testing.assert_array_equal(one, two)
 
 
+@pytest.mark.parametrize("method", ["lexicographic", "weighted"])
+def test_what_changes_between_steps_reaches_the_step(panda, method, rng):
+    """Gains, dt, feed-forward twists (set, changed in place, cleared) and targets changed
+    in place: the one-call step writes what the Python rows read, bit for bit."""
+    frames = _frames(panda)
+    twist = rng.standard_normal(6)
+
+    def run(**options):
+        cfg = tq.Configuration(panda)
+        hand = tq.FrameTask(frames[0], gain=0.4)
+        hand.set_target_from_configuration(cfg)
+        other = tq.FrameTask(frames[1], orientation_cost=0.0, gain=0.7)
+        other.set_target_from_configuration(cfg)
+        posture = tq.PostureTask(cost=1e-2)
+        stack = (
+            tq.Stack([[hand, other], [posture]])
+            if method == "lexicographic"
+            else (tq.Stack.single([hand, other, posture]))
+        )
+        solver = tq.Solver(stack, method=method, limits=[tq.VelocityLimit()], **options)
+        out = []
+        for i in range(8):
+            dt = DT if i < 5 else 2 * DT
+            if i == 1:
+                hand.gain = 0.9
+                hand.set_feedforward(twist)
+            if i == 2:
+                hand.feedforward_twist[:3] *= -2.0  # in place
+                other.target.translation[2] += 0.02  # in place
+            if i == 3:
+                hand.set_feedforward(None)
+                other.gain = 0.1
+            if i == 6:
+                other.set_feedforward(-twist)
+            v = solver.solve(cfg, dt)
+            out.append(v.copy())
+            cfg.integrate_inplace(v, dt)
+        return np.array(out), solver
+
+    one, solver = run()
+    assert solver._impl.plan is not None and not solver._impl.plan.mixed
+    two, other = run(one_call=False)
+    assert other._impl.plan is None
+    np.testing.assert_array_equal(one, two)
+
+
 def test_what_users_read_is_current_and_only_computed_when_read(panda, rng, monkeypatch):
     """cfg.data, frame poses, the CoM and last_result at the q the step reached."""
     _, solver, cfg = _track(panda, "lexicographic", rng, steps=4)
