@@ -163,6 +163,13 @@ class Solver:
         self.last_result: Any = None
         #: Check the range at the next solve: the first one, then each while outside.
         self._check_range = bool(self.limits)
+        # The limits that remember the velocity applied (the others' hook does nothing).
+        self._remembering = [
+            limit
+            for limit in self.limits
+            if getattr(type(limit), "set_previous_velocity", None)
+            is not Limit.set_previous_velocity
+        ]
         self._warned_outside = False
         if self.method == "sns":
             from .formulations.sns import make_sns
@@ -305,7 +312,7 @@ class Solver:
         if self._projector is not None:
             v = self._project_step(cfg, v, dt)
         self.last_velocity = v
-        for limit in self.limits:
+        for limit in self._remembering:
             limit.set_previous_velocity(v)
         if self._check_range:
             self._report_range(cfg)
