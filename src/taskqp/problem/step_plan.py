@@ -379,28 +379,29 @@ class StepPlan:
                 self._recost(blk)
         for blk, params, flag in zip(self.others, self._params, self._flags, strict=True):
             task = blk.task
-            if isinstance(task, ComTask):
+            kind = type(task)  # an exact class (compiled_task): no ABC instance checks
+            if kind is ComTask:
                 if task.target is None:
                     raise TaskDefinitionError(
                         f"CoM task {task.name!r} has no target; call set_target(position)"
                     )
                 params[0] = -task.gain / dt
                 params[1:] = task.target
-            elif isinstance(task, PostureTask):
+            elif kind is PostureTask:
                 if task.include_floating_base != flag:
                     raise _LayoutChangedError
                 params[0] = -task.gain / dt
                 params[1:] = task._checked_target(configuration)
-            elif isinstance(task, DampingTask):
+            elif kind is DampingTask:
                 if task.include_floating_base != flag:
                     raise _LayoutChangedError
-            elif isinstance(task, JointCouplingTask):
+            elif kind is JointCouplingTask:
                 if task.joints != flag:
                     raise _LayoutChangedError
                 params[0] = -task.gain / dt
                 params[1] = task.offset
                 params[2:] = task.ratios
-            elif isinstance(task, GradientTask):
+            elif kind is GradientTask:
                 terms, sources, refs = flag
                 if task.terms is not terms or not _same_sources(sources):
                     raise _LayoutChangedError
@@ -438,7 +439,7 @@ class StepPlan:
         nv = configuration.nv
         for blk, params in zip(self._inequalities, self._inequality_params, strict=True):
             task = blk.task
-            if isinstance(task, ComBoxTask):
+            if type(task) is ComBoxTask:
                 params[0] = task.gain / dt
                 params[1:4] = task.lower
                 params[4:7] = task.upper
