@@ -53,6 +53,41 @@ function(taskqp_mirror src dst)
 endfunction()
 set(TASKQP_DEPS "${CMAKE_BINARY_DIR}/deps")
 
+# The same for the headers of a cmeel prefix (Pinocchio, coal, Boost: libraries the
+# modules link). Its path differs between the first install into an empty environment
+# (pip's temporary build environment) and every later one (the target environment),
+# and with it every compile command that includes them: mirrored, the commands stay
+# and the files compiled against them are rebuilt only when a header's content changes
+# (a new version). The imported targets that include from the prefix are pointed at
+# the mirror (their libraries stay where they are: linking again is cheap).
+# One mirror serves both modules (normally one prefix has Pinocchio and coal); the
+# name does not say which environment it came from, else the first install and the
+# next would still compile against different paths.
+function(taskqp_mirror_prefix_headers prefix)
+  get_property(_mirrored GLOBAL PROPERTY TASKQP_MIRRORED_PREFIX)
+  if("${_mirrored}" STREQUAL "" OR "${_mirrored}" STREQUAL "${prefix}")
+    set(_mirror "${TASKQP_DEPS}/cmeel/include")
+  else()  # two prefixes in one build: the second has its own mirror
+    set(_mirror "${TASKQP_DEPS}/cmeel-second/include")
+  endif()
+  if(NOT "${_mirrored}" STREQUAL "${prefix}")
+    taskqp_mirror("${prefix}/include" "${_mirror}")
+  endif()
+  if("${_mirrored}" STREQUAL "")
+    set_property(GLOBAL PROPERTY TASKQP_MIRRORED_PREFIX "${prefix}")
+  endif()
+  get_property(_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
+  foreach(_target IN LISTS _targets)
+    get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
+    if(_dirs)
+      string(REPLACE "${prefix}/include" "${_mirror}" _moved "${_dirs}")
+      if(NOT _moved STREQUAL _dirs)
+        set_target_properties(${_target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_moved}")
+      endif()
+    endif()
+  endforeach()
+endfunction()
+
 find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)
 execute_process(
   COMMAND "${Python_EXECUTABLE}" -c "import nanobind, os; print(os.path.dirname(nanobind.__file__))"
@@ -147,6 +182,7 @@ if(NOT _coal_found STREQUAL "")
 endif()
 if(coal_FOUND)
   message(STATUS "taskqp: compiled collision scene against coal ${coal_VERSION} of the ${_coal_from} environment (${TASKQP_CMEEL_PREFIX})")
+  taskqp_mirror_prefix_headers("${TASKQP_CMEEL_PREFIX}")
   nanobind_add_module(
     _collision NB_STATIC
     cpp/collision/bindings.cpp
@@ -188,6 +224,7 @@ if(TASKQP_STEP AND NOT _pinocchio_found STREQUAL "")
 endif()
 if(pinocchio_FOUND)
   message(STATUS "taskqp: one-call step against pinocchio ${pinocchio_VERSION} of the ${_pinocchio_from} environment (${TASKQP_PINOCCHIO_PREFIX})")
+  taskqp_mirror_prefix_headers("${TASKQP_PINOCCHIO_PREFIX}")
   nanobind_add_module(
     _step NB_STATIC
     cpp/step/bindings.cpp
