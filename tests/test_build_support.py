@@ -5,12 +5,16 @@ temporary build environment and ``sysconfig`` still names the target environment
 these tests lay out both as directories and check which prefix it picks.
 kept_build_dir.py rewrites scikit-build-core's record of a build directory; these
 tests lay out build directories and check what is dropped and what is kept.
+cmake/mirror.cmake's ``taskqp_mirror`` (run with ``cmake -P``) copies headers into
+the build directory; a test mirrors a small tree, changes it, and mirrors again.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import json
+import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -168,3 +172,45 @@ def test_build_dirs_of_the_same_environment_or_another_tree_are_left_alone(
     assert adopt(tmp_path / "build", source, "/env/scikit_build_core") == []
     for build in (same, foreign, broken):
         assert (build / "CMakeCache.txt").is_file()
+
+
+# ------------------------------------------------------- cmake/mirror.cmake
+MIRROR = Path(__file__).resolve().parents[1] / "cmake" / "mirror.cmake"
+
+
+def _mirror(src: Path, dst: Path) -> None:
+    cmake = shutil.which("cmake")
+    if cmake is None:  # every machine that builds taskqp has it; a bare test venv may not
+        pytest.skip("no cmake on PATH to run cmake/mirror.cmake with")
+    script = dst.parent / "run_mirror.cmake"
+    script.write_text(
+        f'include("{MIRROR.as_posix()}")\ntaskqp_mirror("{src.as_posix()}" "{dst.as_posix()}")\n'
+    )
+    subprocess.run([cmake, "-P", str(script)], check=True, capture_output=True)
+
+
+def test_the_header_mirror_rewrites_only_what_changed_and_drops_what_went(tmp_path: Path) -> None:
+    """What keeps a second install from compiling again: a header whose content is the
+    same keeps its time stamp in the mirror; a changed one is rewritten, a gone one removed."""
+    src, dst = tmp_path / "src", tmp_path / "out" / "mirror"
+    files = {"a/same.h": "same\n", "a/b/changes.h": "old\n", "gone.h": "soon gone\n"}
+    for name, text in {**files, "__pycache__/x.pyc": "bytes"}.items():
+        (src / name).parent.mkdir(parents=True, exist_ok=True)
+        (src / name).write_text(text)
+    dst.parent.mkdir(parents=True)
+    _mirror(src, dst)
+    assert sorted(p.relative_to(dst).as_posix() for p in dst.rglob("*") if p.is_file()) == sorted(
+        files
+    )
+    past = 1_000_000_000  # 2001: a rewrite would give the file today's time stamp
+    for name in files:
+        os.utime(dst / name, (past, past))
+    (src / "a/b/changes.h").write_text("new\n")
+    (src / "gone.h").unlink()
+    (src / "new.h").write_text("new file\n")
+    _mirror(src, dst)
+    assert (dst / "a/same.h").stat().st_mtime == past
+    assert (dst / "a/b/changes.h").read_text() == "new\n"
+    assert (dst / "a/b/changes.h").stat().st_mtime > past
+    assert not (dst / "gone.h").exists()
+    assert (dst / "new.h").read_text() == "new file\n"
