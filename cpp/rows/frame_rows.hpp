@@ -35,6 +35,9 @@ class FrameRows {
   // block. A is the layout's row-major buffer (nv columns), b its right-hand side.
   void fill(const MatrixRef& J_world, const double* placements, const double* targets,
             const double* scale, const double* ff, double* A, double* b) const;
+  // b alone (the same values as fill's): what a check of the errors needs.
+  void fill_b(const double* placements, const double* targets, const double* scale,
+              const double* ff, double* b) const;
 
  private:
   std::vector<FrameBlock> blocks_;

@@ -6,6 +6,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 
 #include <Eigen/Cholesky>
 #include <Eigen/SVD>
@@ -130,29 +131,47 @@ Projection::Projection(const StepRobot& robot, std::vector<FrameBlock> frames,
 
 Projection::~Projection() = default;
 
-void Projection::evaluate(const VectorXd& q, VectorXd& r, double& pos, double& rot) {
+void Projection::evaluate(const VectorXd& q, VectorXd& r, double& pos, double& rot,
+                          bool jacobian) {
   StepRobot::Impl& R = robot_->impl();
   R.q = q;
-  pinocchio::computeJointJacobians(R.model, R.data, R.q);
+  // Without the Jacobian (the check of a step, which most steps pass): the placements
+  // and the CoM alone, a forward pass each instead of the Jacobians' passes.
+  if (jacobian) {
+    pinocchio::computeJointJacobians(R.model, R.data, R.q);
+  } else {
+    pinocchio::forwardKinematics(R.model, R.data, R.q);
+  }
   for (int64_t fid : frame_ids_) {
     pinocchio::updateFramePlacement(R.model, R.data, static_cast<pinocchio::FrameIndex>(fid));
   }
-  if (!coms_.empty()) pinocchio::jacobianCenterOfMass(R.model, R.data, R.q, false);
+  if (!coms_.empty()) {
+    if (jacobian) {
+      pinocchio::jacobianCenterOfMass(R.model, R.data, R.q, false);
+    } else {
+      pinocchio::centerOfMass(R.model, R.data, R.q, false);
+    }
+  }
   r.resize(m_);
   if (!frame_ids_.empty()) {
     for (size_t i = 0; i < frame_ids_.size(); ++i) {
       Eigen::Map<RowMatrix4>(placements_.data() + 16 * i) =
           R.data.oMf[static_cast<size_t>(frame_ids_[i])].toHomogeneousMatrix();
     }
-    frame_rows_->fill(R.data.J, placements_.data(), frame_targets_, scale_.data(), ff_.data(),
-                      A_.data(), b_.data());
+    if (jacobian) {
+      frame_rows_->fill(R.data.J, placements_.data(), frame_targets_, scale_.data(),
+                        ff_.data(), A_.data(), b_.data());
+    } else {
+      frame_rows_->fill_b(placements_.data(), frame_targets_, scale_.data(), ff_.data(),
+                          b_.data());
+    }
   }
   for (size_t c = 0; c < coms_.size(); ++c) {
     const ComBlock& blk = coms_[c];
     for (size_t i = 0; i < blk.rows.size(); ++i) {
       const Index row = blk.start + static_cast<Index>(i);
       const int k = blk.rows[i];
-      A_.row(row) = R.data.Jcom.row(k);
+      if (jacobian) A_.row(row) = R.data.Jcom.row(k);
       b_[static_cast<size_t>(row)] = -(R.data.com[0](k) - com_targets_[3 * c + k]);
     }
   }
@@ -180,11 +199,12 @@ ProjectionOutcome Projection::correct(const Eigen::Ref<const VectorXd>& q0,
   ProjectionOutcome out;
   VectorXd r;
   double pos = 0.0, rot = 0.0;
-  evaluate(q, r, pos, rot);
+  evaluate(q, r, pos, rot, false);
   out.initial_position = out.position = pos;
   out.initial_orientation = out.orientation = rot;
   const double tol = settings.tolerance;
   if (std::max(pos, rot) <= tol) return out;  // the usual step: nothing more to pay
+  evaluate(q, r, pos, rot, true);  // the Jacobian the first correction starts from
   VectorXd lo(nv_), hi(nv_);
   for (Index j = 0; j < nv_; ++j) lo(j) = (lower[j] - v(j)) * dt, hi(j) = (upper[j] - v(j)) * dt;
   VectorXd moved = VectorXd::Zero(nv_), dq, trial(model.nq), r_new;
@@ -200,7 +220,7 @@ ProjectionOutcome Projection::correct(const Eigen::Ref<const VectorXd>& q0,
     double pos_new = 0.0, rot_new = 0.0;
     for (int h = 0; h <= kHalvings; ++h) {
       pinocchio::integrate(model, q, dq, trial);
-      evaluate(trial, r_new, pos_new, rot_new);
+      evaluate(trial, r_new, pos_new, rot_new, true);
       if (std::max(pos_new, rot_new) < std::max(pos, rot)) {
         better = true;
         break;

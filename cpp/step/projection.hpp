@@ -67,7 +67,9 @@ class Projection {
 
  private:
   // r = e(q) − target and the worst task's position and orientation norms; A = ∂e/∂q.
-  void evaluate(const Eigen::VectorXd& q, Eigen::VectorXd& r, double& pos, double& rot);
+  // jacobian = false: r and the norms only (A is left as it was).
+  void evaluate(const Eigen::VectorXd& q, Eigen::VectorXd& r, double& pos, double& rot,
+                bool jacobian);
 
   std::unique_ptr<StepRobot> robot_;
   std::unique_ptr<FrameRows> frame_rows_;

@@ -159,6 +159,7 @@ class Solver:
         )
         self._impl: Any = None
         self._projector = _projector_for(project_constraints, self.constraints, self.eps)
+        self._projected_rows: tuple[int, list[Any]] = (-1, [])  # (layout generation, rows)
         self.last_velocity: np.ndarray | None = None
         self.last_result: Any = None
         #: Check the range at the next solve: the first one, then each while outside.
@@ -326,7 +327,9 @@ class Solver:
         # Only a softening solve may leave its hard rows unmet: check them then.
         softens = self.options.get("on_infeasible") == "soften"
         held = (layout.E, layout.d) if softens else None
-        blocks = layout.hard_equality_rows()
+        if self._projected_rows[0] != layout.generation:  # the same list while the layout is
+            self._projected_rows = (layout.generation, layout.hard_equality_rows())
+        blocks = self._projected_rows[1]
         v = self._projector.correct(cfg, v, dt, blocks, layout.lb, layout.ub, held)
         if self.last_result is not None:
             self.last_result.projection = self._projector.report

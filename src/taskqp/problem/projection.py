@@ -193,6 +193,7 @@ class _Constraints:
         framed = [(t, r) for t, r in picked if batchable(t, cfg)]
         self.others = [(t, r) for t, r in picked if not batchable(t, cfg)]
         self.tasks = [t for t, _ in framed] + [t for t, _ in self.others]
+        self.names = [task.name for task in self.tasks]  # for the reports
         self.row_sets = [r for _, r in framed] + [r for _, r in self.others]
         sizes = [r.size for r in self.row_sets]
         self.m = int(sum(sizes))
@@ -423,6 +424,8 @@ class ConstraintProjector:
         self._scratch: Configuration | None = None
         self._rows: _Constraints | None = None
         self._key: tuple[Any, ...] = ()
+        self._blocks: list[Any] | None = None  # the blocks list _select last saw, and its model
+        self._model: Any = None
         self._names: list[str] | None = None  # per tangent index, for ``limited``
         #: Project in C++ where the one-call step can (False: always the Python reference).
         self.compiled = True
@@ -441,6 +444,9 @@ class ConstraintProjector:
         self, blocks: list[tuple[BaseTask, np.ndarray, int]], cfg: Configuration
     ) -> _Constraints | None:
         """The projected rows of the layout's hard equality blocks (kept per layout)."""
+        if blocks is self._blocks and cfg.model is self._model:
+            return self._rows  # the same list as the last step's (Solver keeps it per layout)
+        self._blocks, self._model = blocks, cfg.model
         # By content: a recompiled layout's arrays may reuse a freed array's id.
         key = (id(cfg.model), *((id(t), kept.tobytes(), i) for t, kept, i in blocks))
         if key != self._key:
@@ -487,7 +493,7 @@ class ConstraintProjector:
         if rows_held is not None and not _holds(*rows_held, v):
             self.report = ProjectionReport(
                 converged=False,
-                tasks=[task.name for task in rows.tasks],
+                tasks=list(rows.names),
                 skipped="the solve did not hold the hard rows (softened): nothing to project on",
             )
             return v
@@ -506,7 +512,7 @@ class ConstraintProjector:
                     initial_orientation_residual=rot0,
                     converged=bool(converged),
                     limited=self._limited_names(model, cfg.nv, limited),
-                    tasks=[task.name for task in rows.tasks],
+                    tasks=list(rows.names),
                 )
                 if corrected is not None:
                     report.correction = corrected - v
@@ -587,12 +593,12 @@ class ConstraintProjector:
                 orientation_residual=rot,
                 initial_position_residual=pos,
                 initial_orientation_residual=rot,
-                tasks=[task.name for task in rows.tasks],
+                tasks=list(rows.names),
             )
         report = ProjectionReport(
             initial_position_residual=pos,
             initial_orientation_residual=rot,
-            tasks=[task.name for task in rows.tasks],
+            tasks=list(rows.names),
         )
         lower, upper, v, dt = box
         # Bounds on the whole displacement (nv; ±inf where free, which compares as free).

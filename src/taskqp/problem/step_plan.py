@@ -379,29 +379,29 @@ class StepPlan:
                 self._recost(blk)
         for blk, params, flag in zip(self.others, self._params, self._flags, strict=True):
             task = blk.task
-            kind = type(task)  # an exact class (compiled_task): no ABC instance checks
-            if kind is ComTask:
+            # Exact classes (compiled_task): no ABC instance checks.
+            if type(task) is ComTask:
                 if task.target is None:
                     raise TaskDefinitionError(
                         f"CoM task {task.name!r} has no target; call set_target(position)"
                     )
                 params[0] = -task.gain / dt
                 params[1:] = task.target
-            elif kind is PostureTask:
+            elif type(task) is PostureTask:
                 if task.include_floating_base != flag:
                     raise _LayoutChangedError
                 params[0] = -task.gain / dt
                 params[1:] = task._checked_target(configuration)
-            elif kind is DampingTask:
+            elif type(task) is DampingTask:
                 if task.include_floating_base != flag:
                     raise _LayoutChangedError
-            elif kind is JointCouplingTask:
+            elif type(task) is JointCouplingTask:
                 if task.joints != flag:
                     raise _LayoutChangedError
                 params[0] = -task.gain / dt
                 params[1] = task.offset
                 params[2:] = task.ratios
-            elif kind is GradientTask:
+            elif type(task) is GradientTask:
                 terms, sources, refs = flag
                 if task.terms is not terms or not _same_sources(sources):
                     raise _LayoutChangedError
