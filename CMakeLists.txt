@@ -174,6 +174,7 @@ if(pinocchio_FOUND)
   nanobind_add_module(
     _step NB_STATIC
     cpp/step/bindings.cpp
+    cpp/step/hard_check.cpp
     cpp/step/ik_loop.cpp
     cpp/step/step.cpp
     cpp/step/model_transfer.cpp

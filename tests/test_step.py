@@ -8,6 +8,7 @@ the kernel called from Python (``one_call=False``) for bit-for-bit equality.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 
 import numpy as np
@@ -540,6 +541,43 @@ def test_built_in_tasks_as_hard_constraints_are_compiled(talos, method, rng):
     np.testing.assert_allclose(
         one_call, reference, rtol=0, atol=1e-7 * (1 + np.abs(reference).max())
     )
+
+
+def test_the_steps_measure_of_the_hard_rows_is_pythons(talos):
+    """The cascade's one-call step measures the hard rows at its answer (cpp/step/hard_check)
+    as :func:`taskqp.problem.hard.unit_violation` does: a holding set and a conflicting one."""
+    from taskqp.problem.hard import unit_violation
+
+    cfg = tq.Configuration(talos)
+    sole = tq.FrameTask("left_sole_link")
+    other = tq.FrameTask("left_sole_link", name="the same sole elsewhere")
+    for task in (sole, other):
+        task.set_target_from_configuration(cfg)
+    moved = other.target.copy()
+    moved.translation = moved.translation + np.array([0.0, 0.0, 0.05])
+    other.set_target(moved)
+    com = cfg.get_com_in_world()
+    box = tq.ComBoxTask(com - 0.05, com + 0.05, gain=0.5)
+    posture = tq.Stack([[tq.PostureTask(cost=1e-2)]])
+    measured = []
+    for constraints in ([sole, box], [sole, other]):
+        cfg.update(talos.q0)
+        solver = tq.Solver(posture, method="lexicographic", constraints=constraints)
+        with contextlib.suppress(tq.exceptions.InfeasibleError):  # the conflicting set
+            solver.solve(cfg, DT)
+        impl = solver._impl
+        assert impl.plan is not None
+        outcome = impl.plan.step.solve()
+        layout = solver.layout
+        v = impl._v
+        expected = max(
+            unit_violation(layout.E, layout.d, layout.d, v),
+            unit_violation(layout.C, layout.l, layout.u, v),
+        )
+        assert len(outcome) == 5
+        assert outcome[4] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+        measured.append(outcome[4])
+    assert measured[0] <= 1e-9 < measured[1]
 
 
 def test_the_kernels_copy_of_a_model_lives_as_long_as_the_model(panda):

@@ -20,6 +20,7 @@
 #include "kernel/cascade.hpp"
 #include "kernel/index_arrays.hpp"
 #include "kernel/weighted.hpp"
+#include "step/hard_check.hpp"
 #include "step/ik_loop.hpp"
 #include "step/robot.hpp"
 #include "step/solvers.hpp"
@@ -238,6 +239,7 @@ struct BoundStep {
       }
       status_ = static_cast<int>(out.status), i1_ = out.failed_level, i2_ = out.qp_calls;
       d1_ = out.violation;
+      d2_ = taskqp::hard_rows_violation(*problem.hard, out.v);
       return;
     }
     const taskqp::LevelRows& all = *problem.all;
@@ -254,7 +256,7 @@ struct BoundStep {
   }
 
   nb::tuple last() const {
-    if (cascade) return nb::make_tuple(status_, i1_, i2_, d1_);
+    if (cascade) return nb::make_tuple(status_, i1_, i2_, d1_, d2_);
     return nb::make_tuple(status_, used_qp_, d1_, d2_);
   }
 };

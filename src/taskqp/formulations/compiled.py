@@ -282,12 +282,18 @@ class CompiledLexicographic(_Compiled):
         layout, outcome = self._fill(configuration, dt)
         if outcome is None:
             outcome = self._cascade.solve() if self.plan is None else self.plan.step.solve()
-        status, failed, qp_calls, violation = outcome
+        # The one-call step also measures the hard rows at its answer (cpp/step/hard_check).
+        status, failed, qp_calls, violation, *measured = outcome
         if failed >= 0:
             name = kernel.module().status_name(status)
             return self._fall_back(configuration, dt, f"kernel level QP: {name}")
         stats = self._stats
-        held = not layout.has_hard_rows or _hard_rows_hold(layout, self._v)
+        if not layout.has_hard_rows:
+            held = True
+        elif measured:
+            held = measured[0] <= HARD_TOLERANCE
+        else:
+            held = _hard_rows_hold(layout, self._v)
         if not held and self.on_infeasible == "raise":
             # The reference names the conflicting constraints in its error.
             return self._fall_back(configuration, dt, "hard constraints")
