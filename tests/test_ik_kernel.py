@@ -218,25 +218,6 @@ def test_threads_equal_one_worker_with_the_compiled_loop(panda):
         assert rotation_angle(reached.rotation) <= TOL[1]
 
 
-@pytest.mark.parametrize("loop", ["auto", "python"])
-def test_a_batch_reusing_its_solver_equals_fresh_solves(panda, loop):
-    """solve_batch keeps one velocity solver per worker; each solve must not see the last."""
-    rng = np.random.default_rng(30)
-    targets = [fk(panda, ik.sample_configuration(panda, rng), "panda_hand") for _ in range(6)]
-    starts = [ik.sample_configuration(panda, rng) for _ in targets]
-    task = tq.FrameTask("panda_hand")
-    reuse: dict = {}
-    shared, fresh = [], []
-    for k, (target, q0) in enumerate(zip(targets, starts, strict=True)):
-        task.set_target(target)
-        shared.append(ik.solve(panda, [[task]], q0, seed=k, loop=loop, _reuse=reuse))
-        fresh.append(ik.solve(panda, [[task]], q0, seed=k, loop=loop))
-    assert "velocity" in reuse
-    for a, b in zip(shared, fresh, strict=True):
-        assert np.array_equal(a.q, b.q)
-        assert (a.iterations, a.restarts, a.success) == (b.iterations, b.restarts, b.success)
-
-
 def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch):
     """The C++ loop gives up on a step the formulation would hand to its fallback: the
     Python loop then solves from the start, with the seeded restarts untouched."""

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from ..configuration import Configuration
+from ..exceptions import TaskDefinitionError
 from ..formulations.compiled import CompiledLexicographic, _Compiled
 from ..kernel import step as step_kernel
 from ..solver import Solver
@@ -68,42 +69,64 @@ def _measured(goal: Goal) -> bool:
     return type(task) is ComTask
 
 
-def _goal_arrays(
-    goals: Sequence[Goal], cfg: Configuration
-) -> tuple[tuple[np.ndarray, ...], list[tuple]]:
-    """The goals as the step's ``ik`` takes them, and the (name, quantity, unit, tolerance,
-    level) of each error it returns, in :meth:`Goal.measure`'s order."""
-    k = len(goals)
-    com = np.zeros(k, dtype=np.int64)
-    levels = np.zeros(k, dtype=np.int64)
-    frames = np.full(k, -1, dtype=np.int64)
-    targets = np.tile(np.eye(4), (k, 1, 1))
-    costs = np.zeros((k, 6))
-    axes = np.zeros((k, 6), dtype=np.uint8)
-    tolerances = np.zeros((k, 2))
-    labels: list[tuple] = []
-    for i, goal in enumerate(goals):
-        task, (tol_p, tol_r) = goal.task, goal.tolerance
-        levels[i] = goal.level
-        tolerances[i] = (tol_p, tol_r)
-        if isinstance(task, FrameTask):
-            frames[i] = cfg.frame_id(task.frame)
-            targets[i] = task.target_or_raise().homogeneous
-            costs[i] = task.row_costs(6)
-            p_axes = np.asarray(task.position_cost, dtype=float) * np.ones(3) > 0.0
-            r_axes = np.asarray(task.orientation_cost, dtype=float) * np.ones(3) > 0.0
-            axes[i, :3], axes[i, 3:] = p_axes, r_axes
-            if p_axes.any():
+def _axes(cost: Any) -> tuple[bool, bool, bool]:
+    """Which of three axes a cost (a number or three) weights (cost > 0)."""
+    if isinstance(cost, (int, float)):
+        return (cost > 0.0,) * 3
+    a, b, c = (np.asarray(cost, dtype=float) * np.ones(3) > 0.0).tolist()
+    return a, b, c
+
+
+class _GoalArrays:
+    """The goals as the step's ``ik`` takes them: the fixed part made once, the targets,
+    costs and axes refilled at every solve (they are data)."""
+
+    def __init__(self, goals: Sequence[Goal], cfg: Configuration) -> None:
+        k = len(goals)
+        self.goals = list(goals)
+        self.com = np.zeros(k, dtype=np.int64)
+        self.levels = np.zeros(k, dtype=np.int64)
+        self.frames = np.full(k, -1, dtype=np.int64)
+        self.targets = np.tile(np.eye(4), (k, 1, 1))
+        self.costs = np.zeros((k, 6))
+        self.axes = np.zeros((k, 6), dtype=np.uint8)
+        self.tolerances = np.zeros((k, 2))
+        for i, goal in enumerate(goals):
+            self.levels[i] = goal.level
+            self.tolerances[i] = goal.tolerance
+            if isinstance(goal.task, FrameTask):
+                self.frames[i] = cfg.frame_id(goal.task.frame)
+            else:
+                self.com[i] = 1
+
+    def fill(self) -> tuple[tuple[np.ndarray, ...], list[tuple]]:
+        """The arrays at the goals' current targets and costs, and the (name, quantity,
+        unit, tolerance, level) of each error the step returns, in :meth:`Goal.measure`'s
+        order. Raises TaskDefinitionError for a goal without a target."""
+        labels: list[tuple] = []
+        targets, costs, axes = self.targets, self.costs, self.axes
+        for i, goal in enumerate(self.goals):
+            task, (tol_p, tol_r) = goal.task, goal.tolerance
+            if isinstance(task, FrameTask):
+                targets[i] = task.target_or_raise().homogeneous
+                costs[i] = task.row_costs(6)
+                p_axes, r_axes = _axes(task.position_cost), _axes(task.orientation_cost)
+                axes[i, :3], axes[i, 3:] = p_axes, r_axes
+                if any(p_axes):
+                    labels.append((task.name, "position", "m", tol_p, goal.level))
+                if any(r_axes):
+                    labels.append((task.name, "orientation", "rad", tol_r, goal.level))
+            else:
+                assert isinstance(task, ComTask)
+                if task.target is None:  # ComTask.compute_error's error
+                    raise TaskDefinitionError(
+                        f"CoM task {task.name!r} has no target; call set_target(position)"
+                    )
+                targets[i, :3, 3] = task.target
+                costs[i, :3] = task.row_costs(3)
                 labels.append((task.name, "position", "m", tol_p, goal.level))
-            if r_axes.any():
-                labels.append((task.name, "orientation", "rad", tol_r, goal.level))
-        else:
-            assert isinstance(task, ComTask) and task.target is not None  # synced: has one
-            com[i] = 1
-            targets[i, :3, 3] = task.target
-            costs[i, :3] = task.row_costs(3)
-            labels.append((task.name, "position", "m", tol_p, goal.level))
-    return (com, levels, frames, targets, costs, axes, tolerances), labels
+        arrays = (self.com, self.levels, self.frames, targets, costs, axes, self.tolerances)
+        return arrays, labels
 
 
 def restart_draws(
@@ -122,64 +145,92 @@ def restart_draws(
     return np.ascontiguousarray(draws)
 
 
-def run_compiled(
-    velocity: Solver,
-    cfg: Configuration,
-    goals: Sequence[Goal],
-    level_order: Sequence[int],
-    joints: tuple[np.ndarray, np.ndarray, np.ndarray],
-    rng: np.random.Generator,
-    spread: float,
-    budget: Any,
-) -> CompiledOutcome | None:
-    """The solve by the C++ loop, or None when the Python loop must run it.
+class CompiledLoop:
+    """The C++ loop of one solve setup (:mod:`taskqp.ik.cache` keeps it between solves).
 
-    ``budget`` is :func:`taskqp.ik.solve`'s checked ``_Budget``; ``cfg`` is at the start.
-    When the Python loop must run instead, the generator is left as it was given.
+    What does not change between solves of the same setup (whether the step can run
+    the solve alone, the goal arrays' fixed part, the joint bounds as arrays) is made
+    here once; :meth:`run` reads the rest.
     """
-    formulation = getattr(velocity, "_impl", None)
-    if (
-        not step_kernel.available()
-        or not isinstance(formulation, _Compiled)
-        or getattr(velocity, "_projector", None) is not None
-        or not all(_measured(g) for g in goals)
-        or cfg.robot.couplings
-    ):
-        return None
-    iq, lo, hi = joints
-    q0 = cfg.q
-    if np.any(q0[iq] < lo) or np.any(q0[iq] > hi):
-        return None  # the Python solver reports a start outside the limits
-    step = formulation.step_for_loop(cfg, budget.dt)
-    if step is None:
-        return None
-    arrays, labels = _goal_arrays(goals, cfg)
-    count = min(budget.max_restarts, budget.max_iterations)
-    state = rng.bit_generator.state
-    draws = restart_draws(rng, q0, joints, spread, count)
-    check = isinstance(formulation, CompiledLexicographic) and formulation.feas_tol > 0.0
-    done, q, reason, iterations, restarts, success, values = step.ik(
-        *arrays,
-        np.asarray(level_order, dtype=np.int64),
-        np.ascontiguousarray(iq, dtype=np.int64),
-        np.ascontiguousarray(lo, dtype=float),
-        np.ascontiguousarray(hi, dtype=float),
-        draws,
-        q0,
-        budget.max_iterations,
-        budget.max_restarts,
-        budget.stall_iterations,
-        budget.dt,
-        budget.line_search,
-        check,
-    )
-    if not done:
-        rng.bit_generator.state = state  # the Python loop draws the same restarts
-        return None
-    errors = tuple(
-        TaskError(name, quantity, float(value), unit, tol, level)
-        for (name, quantity, unit, tol, level), value in zip(labels, values, strict=True)
-    )
-    return CompiledOutcome(
-        np.array(q), bool(success), errors, int(iterations), int(restarts), _REASONS[reason]
-    )
+
+    def __init__(
+        self,
+        velocity: Solver,
+        cfg: Configuration,
+        goals: Sequence[Goal],
+        level_order: Sequence[int],
+        joints: tuple[np.ndarray, np.ndarray, np.ndarray],
+        spread: float,
+        budget: Any,
+    ) -> None:
+        formulation = getattr(velocity, "_impl", None)
+        #: False: this setup's solves always run in Python.
+        self.possible = bool(
+            step_kernel.available()
+            and isinstance(formulation, _Compiled)
+            and getattr(velocity, "_projector", None) is None
+            and all(_measured(g) for g in goals)
+            and not cfg.robot.couplings
+        )
+        self.formulation = formulation
+        self.budget = budget
+        self.spread = spread
+        iq, lo, hi = joints
+        self.joints = joints
+        self.iq = np.ascontiguousarray(iq, dtype=np.int64)
+        self.lo = np.ascontiguousarray(lo, dtype=float)
+        self.hi = np.ascontiguousarray(hi, dtype=float)
+        self.order = np.asarray(level_order, dtype=np.int64)
+        self.count = min(budget.max_restarts, budget.max_iterations)
+        self.check = isinstance(formulation, CompiledLexicographic) and formulation.feas_tol > 0.0
+        self.arrays = _GoalArrays(goals, cfg) if self.possible else None
+
+    def run(self, cfg: Configuration, rng: np.random.Generator) -> CompiledOutcome | None:
+        """The solve by the C++ loop from ``cfg``'s configuration, or None when the Python
+        loop must run it (the generator is then left as it was given)."""
+        if not self.possible:
+            return None
+        q0 = cfg._q
+        iq = self.iq
+        if np.any(q0[iq] < self.lo) or np.any(q0[iq] > self.hi):
+            return None  # the Python solver reports a start outside the limits
+        budget = self.budget
+        assert self.arrays is not None
+        arrays, labels = self.arrays.fill()  # raises on a goal without a target
+        formulation = cast(_Compiled, self.formulation)
+        step = formulation.step_for_loop(cfg, budget.dt)
+        if step is None and formulation.plan is None:
+            # A cost or flag changed what the layout was compiled for since the last
+            # solve: compiled again, as a new solver would compile it.
+            step = formulation.step_for_loop(cfg, budget.dt)
+        if step is None:
+            return None
+        state = rng.bit_generator.state
+        draws = restart_draws(rng, q0, self.joints, self.spread, self.count)
+        done, q, reason, iterations, restarts, success, values = step.ik(
+            *arrays,
+            self.order,
+            iq,
+            self.lo,
+            self.hi,
+            draws,
+            q0,
+            budget.max_iterations,
+            budget.max_restarts,
+            budget.stall_iterations,
+            budget.dt,
+            budget.line_search,
+            self.check,
+        )
+        if not done:
+            rng.bit_generator.state = state  # the Python loop draws the same restarts
+            return None
+        errors = tuple(
+            TaskError(name, quantity, value, unit, tol, level)
+            for (name, quantity, unit, tol, level), value in zip(
+                labels, values.tolist(), strict=True
+            )
+        )
+        return CompiledOutcome(
+            q, bool(success), errors, int(iterations), int(restarts), _REASONS[reason]
+        )

@@ -31,8 +31,9 @@ from ..robot import Robot
 from ..solver import Solver
 from ..stack import Stack, as_stack
 from ..tasks.task import BaseTask
+from .cache import SOLVES, SolveCache, solve_key
 from .goals import DEFAULT_TOLERANCE, Goal, Tolerance, level_residuals, select_goals
-from .kernel_loop import LOOPS, run_compiled
+from .kernel_loop import LOOPS, CompiledLoop
 from .result import IKResult, StopReason, TaskError
 from .sampling import bounded_joints, sample_configuration
 
@@ -121,18 +122,13 @@ def default_limits(dt: float, max_step: float | None, limit_gain: float) -> list
 class _Run:
     """One solve's state across attempts (restarts share the budget and the best point)."""
 
-    def __init__(self, cfg: Configuration, goals: list[Goal]) -> None:
-        self.cfg = cfg
-        self.goals = goals
-        levels = {g.level for g in goals}
-        # Hard constraints (level 0) are ranked last: the velocity solve holds them at
-        # every step, and a step's second-order drift (1e-6 m against a 1e-6 m tolerance)
-        # is corrected by the next; ranked first, that drift would make the line search
-        # reject the steps the task levels need.
-        self.level_order = sorted(levels - {0}) + ([0] if 0 in levels else [])
+    def __init__(self, setup: _Setup) -> None:
+        self.cfg = setup.cfg
+        self.goals = setup.goals
+        self.level_order = setup.level_order
         self.best: tuple[_Progress, np.ndarray, list[TaskError]] | None = None
-        self.model = cfg.robot.model
-        self.joints = bounded_joints(cfg.robot)
+        self.model = setup.robot.model
+        self.joints = setup.joints
 
     def evaluate(self, q: np.ndarray) -> tuple[_Progress, list[TaskError]]:
         """Move to ``q`` (kinematics once) and measure every goal."""
@@ -283,13 +279,91 @@ def _with_step_bound(
     return limits
 
 
-def _restart_sampler(
-    robot: Robot, q_ref: np.ndarray, sampler: Sampler | None, spread: Any
-) -> Sampler:
-    """Where a restart starts: ``sampler``, or uniform in the limits shrunk toward ``q_ref``."""
+def _default_sampler(robot: Robot, q_ref: np.ndarray, spread: float) -> Sampler:
+    """Where a restart starts by default: uniform in the limits shrunk toward ``q_ref``."""
+    return lambda g: sample_configuration(robot, g, q_ref, spread)
+
+
+def _level_order(goals: Sequence[Goal]) -> list[int]:
+    """The goals' levels in ranking order: priority order, the hard constraints last.
+
+    The velocity solve holds hard constraints (level 0) at every step, and a step's
+    second-order drift (1e-6 m against a 1e-6 m tolerance) is corrected by the next;
+    ranked first, that drift would make the line search reject the steps the task
+    levels need.
+    """
+    levels = {g.level for g in goals}
+    return sorted(levels - {0}) + ([0] if 0 in levels else [])
+
+
+@dataclass
+class _Setup:
+    """What a solve builds before it iterates, checked; :mod:`taskqp.ik.cache` keeps it
+    between solves of the same robot, stack and options."""
+
+    robot: Robot
+    goals: list[Goal]
+    level_order: list[int]
+    joints: tuple[np.ndarray, np.ndarray, np.ndarray]
+    budget: _Budget
+    velocity: Solver
+    cfg: Configuration
+    spread: float
+    loop: str
+    compiled: CompiledLoop
+    #: The model's position limits when made (the joint bounds and the restart draws
+    #: come from them): a setup is not reused once they are edited.
+    position_limits: tuple[np.ndarray, np.ndarray]
+
+    def still_fits(self) -> bool:
+        """True while the model's position limits are those the setup was made with."""
+        model = self.robot.model
+        lo, hi = self.position_limits
+        return np.array_equal(model.lowerPositionLimit, lo) and np.array_equal(
+            model.upperPositionLimit, hi
+        )
+
+
+def _set_up(
+    robot: Robot | pin.Model,
+    stack: Stack | Sequence,
+    constraints: Sequence[BaseTask] | None,
+    limits: Sequence[Any] | None,
+    settings: dict[str, Any],
+    options: dict[str, Any],
+) -> _Setup:
+    """Check the solve's input and build what it iterates with (see :func:`solve`)."""
+    s = settings
+    robot = as_robot(robot)
+    stack = as_stack(stack)
+    constraints = as_list(constraints)
+    budget = _check_budget(
+        s["max_iterations"], s["max_restarts"], s["stall_iterations"], s["dt"], s["line_search"]
+    )
+    loop = s["loop"]
+    if loop not in LOOPS:
+        raise InvalidInputError(f"loop must be one of {', '.join(map(repr, LOOPS))}, got {loop!r}")
+    max_step = s["max_step"]
+    if max_step is not None:
+        max_step = _check_positive(max_step, "max_step")
+    goals = select_goals(stack, constraints, s["levels"], s["tolerance"], s["tolerances"])
+    limits = _with_step_bound(limits, budget.dt, max_step, s["limit_gain"])
+    spread = s["restart_spread"]
     if not 0.0 < float(spread) <= 1.0:
         raise InvalidInputError(f"restart_spread must be in (0, 1], got {spread!r}")
-    return sampler or (lambda g: sample_configuration(robot, g, q_ref, float(spread)))
+    cfg = Configuration(robot)
+    velocity = Solver(
+        stack, method=s["method"], solver=s["solver"], limits=limits, constraints=constraints,
+        damping=s["damping"], **options,
+    )  # fmt: skip
+    level_order = _level_order(goals)
+    joints = bounded_joints(robot)
+    compiled = CompiledLoop(velocity, cfg, goals, level_order, joints, float(spread), budget)
+    model = robot.model
+    return _Setup(
+        robot, goals, level_order, joints, budget, velocity, cfg, float(spread), loop, compiled,
+        (model.lowerPositionLimit, model.upperPositionLimit),
+    )  # fmt: skip
 
 
 def solve(
@@ -316,7 +390,7 @@ def solve(
     restart_spread: float = 1.0,
     damping: float | None = None,
     loop: str = "auto",
-    _reuse: dict[str, Solver] | None = None,
+    _cache: SolveCache | None = None,
     **options: Any,
 ) -> IKResult:
     """Iterate the velocity solver until the goal tasks are within tolerance.
@@ -362,9 +436,9 @@ def solve(
             constraints, the default sampler; :mod:`taskqp.ik.kernel_loop`), else in
             Python. ``"python"``: always in Python. Both follow the same rules, so the
             results agree to rounding; ``IKResult.loop`` says which ran.
-        _reuse: Private (:mod:`taskqp.ik.units`): a dict that keeps the velocity solver
-            between solves of the same robot, stack, constraints and options (its
-            layout and compiled step are then made once), reset before each solve.
+        _cache: Private: where the setup of the solve (its velocity solver, goals and
+            configuration) is kept for the next solve of the same robot, stack and
+            options (:mod:`taskqp.ik.cache`); default the process's cache.
         **options: Passed to :class:`taskqp.Solver` (``eps``, ``backend_options``...).
 
     Returns:
@@ -375,37 +449,36 @@ def solve(
         TaskqpError: bad input only (an unknown frame, a task without target, a ``q_init``
             of the wrong size, a non-positive budget...), before any iteration.
     """
-    robot = as_robot(robot)
-    stack = as_stack(stack)
-    constraints = as_list(constraints)
-    budget = _check_budget(max_iterations, max_restarts, stall_iterations, dt, line_search)
-    if loop not in LOOPS:
-        raise InvalidInputError(f"loop must be one of {', '.join(map(repr, LOOPS))}, got {loop!r}")
-    if max_step is not None:
-        max_step = _check_positive(max_step, "max_step")
-    goals = select_goals(stack, constraints, levels, tolerance, tolerances)
-    limits = _with_step_bound(limits, budget.dt, max_step, limit_gain)
-    rng = np.random.default_rng(seed)
-    cfg = Configuration(robot, q_init)  # raises on a bad q_init
-    q_ref = cfg.q
-    draw = _restart_sampler(robot, q_ref, sampler, restart_spread)
-    velocity = None if _reuse is None else _reuse.get("velocity")
-    if velocity is None:
-        velocity = Solver(
-            stack, method=method, solver=solver, limits=limits, constraints=constraints,
-            damping=damping, **options,
-        )  # fmt: skip
-        if _reuse is not None:
-            _reuse["velocity"] = velocity
-    else:
-        velocity.reset()
+    settings = {
+        "method": method, "solver": solver, "levels": levels, "tolerance": tolerance,
+        "tolerances": tolerances, "max_iterations": max_iterations,
+        "max_restarts": max_restarts, "stall_iterations": stall_iterations, "dt": dt,
+        "max_step": max_step, "limit_gain": limit_gain, "line_search": line_search,
+        "restart_spread": restart_spread, "damping": damping, "loop": loop,
+    }  # fmt: skip
+    cache = SOLVES if _cache is None else _cache
+    key = solve_key(robot, stack, constraints, limits, {**settings, **options})
+    setup = cache.take(key)
+    if setup is not None and not setup.still_fits():
+        setup = None
+    if setup is None:
+        setup = _set_up(robot, stack, constraints, limits, settings, options)
+    result = _solve_with(setup, q_init, seed, sampler)
+    cache.put(key, setup, (robot, stack, constraints, limits))
+    return result
 
-    run = _Run(cfg, goals)
-    at = run.point(q_ref)  # raises on an unknown frame or a missing target
-    if loop == "auto" and sampler is None and not at.progress.converged:
-        compiled = run_compiled(
-            velocity, cfg, goals, run.level_order, run.joints, rng, float(restart_spread), budget
-        )
+
+def _solve_with(
+    setup: _Setup, q_init: np.ndarray | None, seed: Any, sampler: Sampler | None
+) -> IKResult:
+    """One solve on a setup (made for it, or kept from an earlier solve: the same)."""
+    cfg = setup.cfg
+    cfg.update(setup.robot.q0 if q_init is None else q_init)  # raises on a bad q_init
+    rng = np.random.default_rng(seed)
+    velocity, budget = setup.velocity, setup.budget
+    velocity.reset()
+    if setup.loop == "auto" and sampler is None:
+        compiled = setup.compiled.run(cfg, rng)
         if compiled is not None:
             return IKResult(
                 q=compiled.q,
@@ -423,6 +496,10 @@ def solve(
                 ),
                 loop="compiled",
             )
+    q_ref = cfg.q
+    draw = sampler or _default_sampler(setup.robot, q_ref, setup.spread)
+    run = _Run(setup)
+    at = run.point(q_ref)  # raises on an unknown frame or a missing target
     iterations = restarts = 0
     reason: StopReason | None = StopReason.CONVERGED if at.progress.converged else None
     while reason is None:

@@ -17,6 +17,7 @@ from ..robot import Robot
 from ..stack import Stack
 from ..tasks.task import BaseTask
 from . import targets as _targets
+from .cache import SolveCache
 from .result import IKResult
 from .sampling import sample_configuration
 from .solve import solve as solve_one
@@ -45,9 +46,10 @@ class Unit:
 def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list[IKResult]]]:
     """Solve each unit in order; a clip's frame k starts from frame k-1's solution."""
     tasks = _targets.targetable(problem.stack, problem.constraints)
-    # One velocity solver for every solve here: same robot, stack and options, only the
-    # targets change (each solve resets it; the tests hold it to fresh solvers).
-    reuse: dict[str, Any] = {}
+    # One setup (velocity solver, goals, configuration) for every solve here: same robot,
+    # stack and options, only the targets change. Kept here rather than in the process's
+    # cache, so that a worker's copy of the problem is not held after its batch.
+    cache = SolveCache(capacity=1)
     out = []
     for unit in units:
         # Children addressed by index (spawn() would count calls on a shared object).
@@ -70,7 +72,7 @@ def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list
                 q,
                 seed=seed,
                 constraints=problem.constraints,
-                _reuse=reuse,
+                _cache=cache,
                 **problem.options,
             )
             results.append(res)
