@@ -138,16 +138,26 @@ def test_an_edited_joint_limit_is_not_served_stale(cache):
 def test_keys_name_structure_not_data(panda):
     task = tq.FrameTask(HAND)
     other = tq.FrameTask(HAND)
-    key = solve_key(panda, [[task]], None, None, {"dt": 1.0})
+
+    def key(stack, settings=(1.0,), options=None):
+        return solve_key(panda, stack, None, None, settings, options or {})
+
+    first = key([[task]])
     task.set_target(pin.SE3.Random())
     task.gain = 0.5
-    assert solve_key(panda, [[task]], None, None, {"dt": 1.0}) == key  # data only
-    assert solve_key(panda, [[other]], None, None, {"dt": 1.0}) != key  # another task
-    assert solve_key(panda, [[task]], None, None, {"dt": 1}) != key  # an int is not a float
+    assert key([[task]]) == first  # data only
+    assert key([[other]]) != first  # another task
+    assert key([task]) != first  # another spelling of the stack (another setup)
+    assert key([[task]], (1,)) != first  # an int is not a float
     task.lm_damping = 1e-3
-    assert solve_key(panda, [[task]], None, None, {"dt": 1.0}) != key
-    assert solve_key(panda, [[task]], None, None, {"x": object()}) is None  # not keyable
-    assert solve_key(panda, [[task]], None, None, {"x": {"a": [1.0]}}) is not None
+    assert key([[task]]) != first
+    assert key([[task]], options={"x": object()}) is None  # not keyable: no cache
+    assert key([[task]], options={"x": np.zeros(10**5)}) is None
+    assert key([[task]], options={"x": {"a": [1.0]}}) is not None
+    limit = tq.VelocityLimit(v_max=np.full(7, 1.0))
+    with_limit = solve_key(panda, [[task]], None, [limit], (1.0,), {})
+    limit.v_max[0] = 0.5  # edited in place
+    assert solve_key(panda, [[task]], None, [limit], (1.0,), {}) != with_limit
 
 
 def test_a_setup_serves_one_solve_at_a_time(panda, cache):

@@ -218,6 +218,20 @@ def test_threads_equal_one_worker_with_the_compiled_loop(panda):
         assert rotation_angle(reached.rotation) <= TOL[1]
 
 
+@pytest.mark.parametrize("spread", [1.0, 0.3])
+def test_restart_draws_are_the_default_samplers_draws_exactly(panda, spread):
+    """The C++ loop's restarts, drawn at once, are those the Python loop draws one by one."""
+    from taskqp.ik.kernel_loop import restart_draws
+
+    joints = ik.sampling.bounded_joints(panda)
+    for seed in range(200):
+        q_ref = ik.sample_configuration(panda, np.random.default_rng(10**6 + seed))
+        at_once = restart_draws(np.random.default_rng(seed), q_ref, joints, spread, 5)
+        rng = np.random.default_rng(seed)
+        one_by_one = [ik.sample_configuration(panda, rng, q_ref, spread) for _ in range(5)]
+        assert np.array_equal(at_once, np.array(one_by_one))
+
+
 def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch):
     """The C++ loop gives up on a step the formulation would hand to its fallback: the
     Python loop then solves from the start, with the seeded restarts untouched."""

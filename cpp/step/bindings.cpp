@@ -181,6 +181,13 @@ struct BoundStep {
     if (draws.rows() && draws.cols() != step.robot().nq()) {
       throw nb::value_error("taskqp step: restart draws of the wrong width");
     }
+    // A start outside the limits: the Python loop runs the solve (its solver reports it).
+    for (size_t j = 0; j < iq.size(); ++j) {
+      const double x = q0[iq[j]];
+      if (x < lo[j] || x > hi[j]) {
+        return nb::make_tuple(false, nb::none(), 0, 0, 0, false, nb::none());
+      }
+    }
     const double dt = budget.dt;
     constexpr double kTol = 1e-9;  // formulations/compiled.py, KERNEL_TOLERANCE
     auto velocity = [&](const VectorXd& q, VectorXd& out) -> bool {
@@ -605,7 +612,8 @@ NB_MODULE(_step, m) {
           "level_order"_a, "iq"_a, "lo"_a, "hi"_a, "draws"_a, "q0"_a, "max_iterations"_a,
           "max_restarts"_a, "stall_iterations"_a, "dt"_a, "line_search"_a, "check_violation"_a,
           "taskqp.ik.solve's loop in C++ (GIL released): (done, q, reason, iterations, "
-          "restarts, success, errors); done False when only the Python loop can answer.")
+          "restarts, success, errors); done False when only the Python loop can answer (a "
+          "start outside the bounds lo, hi of the joints iq, or a step it cannot finish).")
       .def("run", &BoundStep::run, "q"_a, "dt"_a,
            "prepare() then solve() in one call: (rows finite, the solve's tuple or None).");
 

@@ -42,29 +42,30 @@ TASK_DATA = frozenset(
     {"target", "gain", "cost", "position_cost", "orientation_cost", "feedforward_twist"}
 )
 
-#: Arrays up to this size are keyed by value; larger ones (and other objects) by identity.
+#: Arrays up to this size are keyed by value; a larger one is not keyed (no cache).
 _SMALL = 4096
 
 _SCALARS = (str, int, float, bool, type(None), np.integer, np.floating, np.bool_)
+_PLAIN = frozenset({str, int, float, bool, type(None)})
 
 
 def _value(v: Any) -> Any:
     """``v`` as a hashable key: by type and value (arrays: shape, dtype, bytes)."""
-    if isinstance(v, _SCALARS):
-        return (type(v), v)
-    if isinstance(v, np.ndarray):
-        if v.size <= _SMALL:
-            return (np.ndarray, v.shape, v.dtype.str, v.tobytes())
-        return (np.ndarray, id(v))
+    kind = type(v)
+    if kind in _PLAIN or isinstance(v, _SCALARS):
+        return (kind, v)
+    if isinstance(v, np.ndarray) and v.size <= _SMALL:
+        return (np.ndarray, v.shape, v.dtype.str, v.tobytes())
     if isinstance(v, (tuple, list)):
-        return (type(v), tuple(_value(x) for x in v))
+        return (kind, tuple(map(_value, v)))
     if isinstance(v, dict):
-        return (
-            dict,
-            tuple((k, _value(x)) for k, x in sorted(v.items(), key=lambda kv: repr(kv[0]))),
-        )
+        return (dict, tuple((k, _value(x)) for k, x in sorted(v.items(), key=_by_key)))
     # Anything else may change in place without the key seeing it: no cache.
     raise TypeError("not keyed")
+
+
+def _by_key(item: tuple[Any, Any]) -> str:
+    return repr(item[0])
 
 
 def _settings(obj: Any, skip: frozenset[str]) -> Any:
@@ -119,15 +120,25 @@ def _robot(robot: Any) -> Any:
 
 
 def solve_key(
-    robot: Any, stack: Any, constraints: Any, limits: Any, options: dict[str, Any]
+    robot: Any,
+    stack: Any,
+    constraints: Any,
+    limits: Any,
+    settings: tuple[Any, ...],
+    options: dict[str, Any],
 ) -> Any | None:
-    """The key of a solve's setup, or None when it cannot be keyed (then no cache)."""
+    """The key of a solve's setup, or None when it cannot be keyed (then no cache).
+
+    ``settings``: :func:`~taskqp.ik.solve`'s own options, in a fixed order;
+    ``options``: those it passes to the :class:`~taskqp.Solver`.
+    """
     try:
         lims = None if limits is None else tuple(
             (type(lim), id(lim), _settings(lim, frozenset())) for lim in limits
         )  # fmt: skip
         cons = () if constraints is None else tuple(map(_task, constraints))
-        key = (_robot(robot), _levels(stack), cons, lims, _value(options))
+        opts = _value(options) if options else ()
+        key = (_robot(robot), _levels(stack), cons, lims, tuple(map(_value, settings)), opts)
         hash(key)
     except TypeError:
         return None

@@ -139,10 +139,13 @@ def restart_draws(
     """``count`` restart configurations (count x nq), as ``count`` calls of the default
     sampler (:func:`~taskqp.ik.sampling.sample_configuration`) would draw them."""
     iq, lo, hi = joints
-    draws = np.tile(np.asarray(q_ref, dtype=float), (count, 1))
-    u = rng.uniform(lo, hi, size=(count, iq.size))
+    draws = np.empty((count, q_ref.size))
+    draws[:] = q_ref
+    # rng.uniform(lo, hi, size) is lo + (hi - lo) * next_double, entry by entry in C order:
+    # the same numbers, without uniform's broadcasting checks (tests/test_ik_cache.py).
+    u = lo + (hi - lo) * rng.random((count, iq.size))
     draws[:, iq] = u if spread == 1.0 else draws[:, iq] + spread * (u - draws[:, iq])
-    return np.ascontiguousarray(draws)
+    return draws
 
 
 class CompiledLoop:
@@ -192,8 +195,6 @@ class CompiledLoop:
             return None
         q0 = cfg._q
         iq = self.iq
-        if np.any(q0[iq] < self.lo) or np.any(q0[iq] > self.hi):
-            return None  # the Python solver reports a start outside the limits
         budget = self.budget
         assert self.arrays is not None
         arrays, labels = self.arrays.fill()  # raises on a goal without a target
@@ -222,7 +223,7 @@ class CompiledLoop:
             budget.line_search,
             self.check,
         )
-        if not done:
+        if not done:  # (also for a start outside the limits: the Python solver reports it)
             rng.bit_generator.state = state  # the Python loop draws the same restarts
             return None
         errors = tuple(

@@ -2,26 +2,50 @@
 
 from __future__ import annotations
 
+import weakref
+from functools import partial
+
 import numpy as np
 
 from ..exceptions import InvalidInputError
 from ..robot import Robot
 
+#: bounded_joints by model: (the model, its limits' bytes, the answer); see there.
+_BOUNDS: dict[int, tuple[weakref.ref, bytes, tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+
+
+def _forget(key: int, _: object) -> None:
+    _BOUNDS.pop(key, None)
+
 
 def bounded_joints(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(idx_q, lower, upper)`` of the one-DoF joints whose both limits are finite."""
+    """``(idx_q, lower, upper)`` of the one-DoF joints whose both limits are finite.
+
+    Every solve and every random start reads them: kept per model object (read-only
+    arrays), made again when its position limits are edited.
+    """
     model = robot.model
+    lower, upper = model.lowerPositionLimit, model.upperPositionLimit
+    stamp = lower.tobytes() + upper.tobytes()
+    key = id(model)
+    entry = _BOUNDS.get(key)
+    if entry is not None and entry[0]() is model and entry[1] == stamp:
+        return entry[2]
     idx: list[int] = []
     for j in range(1, model.njoints):
         joint = model.joints[j]
         if joint.nq == 1 and joint.nv == 1:
             idx.append(int(joint.idx_q))
     iq = np.array(idx, dtype=int)
-    lo = np.asarray(model.lowerPositionLimit, dtype=float)[iq]
-    hi = np.asarray(model.upperPositionLimit, dtype=float)[iq]
+    lo = np.asarray(lower, dtype=float)[iq]
+    hi = np.asarray(upper, dtype=float)[iq]
     # URDFs write "no limit" as huge numbers; those joints are not sampled.
     keep = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e3) & (hi >= lo)
-    return iq[keep], lo[keep], hi[keep]
+    out = (iq[keep], lo[keep], hi[keep])
+    for a in out:
+        a.setflags(write=False)
+    _BOUNDS[key] = (weakref.ref(model, partial(_forget, key)), stamp, out)
+    return out
 
 
 def sample_configuration(

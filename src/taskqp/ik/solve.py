@@ -311,17 +311,25 @@ class _Setup:
     spread: float
     loop: str
     compiled: CompiledLoop
-    #: The model's position limits when made (the joint bounds and the restart draws
-    #: come from them): a setup is not reused once they are edited.
-    position_limits: tuple[np.ndarray, np.ndarray]
+    #: The model's position limits when made (their bytes: the joint bounds and the
+    #: restart draws come from them): a setup is not reused once they are edited.
+    position_limits: bytes
 
     def still_fits(self) -> bool:
         """True while the model's position limits are those the setup was made with."""
         model = self.robot.model
-        lo, hi = self.position_limits
-        return np.array_equal(model.lowerPositionLimit, lo) and np.array_equal(
-            model.upperPositionLimit, hi
+        return (
+            model.lowerPositionLimit.tobytes() + model.upperPositionLimit.tobytes()
+            == self.position_limits
         )
+
+
+#: :func:`solve`'s options that shape its setup, in the order of the cache's key.
+_SETTINGS = (
+    "method", "solver", "levels", "tolerance", "tolerances", "max_iterations", "max_restarts",
+    "stall_iterations", "dt", "max_step", "limit_gain", "line_search", "restart_spread",
+    "damping", "loop",
+)  # fmt: skip
 
 
 def _set_up(
@@ -362,7 +370,7 @@ def _set_up(
     model = robot.model
     return _Setup(
         robot, goals, level_order, joints, budget, velocity, cfg, float(spread), loop, compiled,
-        (model.lowerPositionLimit, model.upperPositionLimit),
+        model.lowerPositionLimit.tobytes() + model.upperPositionLimit.tobytes(),
     )  # fmt: skip
 
 
@@ -449,19 +457,17 @@ def solve(
         TaskqpError: bad input only (an unknown frame, a task without target, a ``q_init``
             of the wrong size, a non-positive budget...), before any iteration.
     """
-    settings = {
-        "method": method, "solver": solver, "levels": levels, "tolerance": tolerance,
-        "tolerances": tolerances, "max_iterations": max_iterations,
-        "max_restarts": max_restarts, "stall_iterations": stall_iterations, "dt": dt,
-        "max_step": max_step, "limit_gain": limit_gain, "line_search": line_search,
-        "restart_spread": restart_spread, "damping": damping, "loop": loop,
-    }  # fmt: skip
+    values = (
+        method, solver, levels, tolerance, tolerances, max_iterations, max_restarts,
+        stall_iterations, dt, max_step, limit_gain, line_search, restart_spread, damping, loop,
+    )  # fmt: skip
     cache = SOLVES if _cache is None else _cache
-    key = solve_key(robot, stack, constraints, limits, {**settings, **options})
+    key = solve_key(robot, stack, constraints, limits, values, options)
     setup = cache.take(key)
     if setup is not None and not setup.still_fits():
         setup = None
     if setup is None:
+        settings = dict(zip(_SETTINGS, values, strict=True))
         setup = _set_up(robot, stack, constraints, limits, settings, options)
     result = _solve_with(setup, q_init, seed, sampler)
     cache.put(key, setup, (robot, stack, constraints, limits))
