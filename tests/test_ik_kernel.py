@@ -230,6 +230,12 @@ def test_restart_draws_are_the_default_samplers_draws_exactly(panda, spread):
         rng = np.random.default_rng(seed)
         one_by_one = [ik.sample_configuration(panda, rng, q_ref, spread) for _ in range(5)]
         assert np.array_equal(at_once, np.array(one_by_one))
+        # and both are NumPy's uniform draws within the limits
+        iq, lo, hi = joints
+        u = np.random.default_rng(seed).uniform(lo, hi, size=(5, iq.size))
+        expected = np.tile(q_ref, (5, 1))
+        expected[:, iq] = u if spread == 1.0 else expected[:, iq] + spread * (u - expected[:, iq])
+        assert np.array_equal(at_once, expected)
 
 
 def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch):

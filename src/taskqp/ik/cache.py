@@ -166,6 +166,18 @@ class SolveCache:
         self.hits = 0
         self.misses = 0
 
+    def key(
+        self,
+        robot: Any,
+        stack: Any,
+        constraints: Any,
+        limits: Any,
+        settings: tuple[Any, ...],
+        options: dict[str, Any],
+    ) -> Any | None:
+        """The key a solve's setup is kept under here (:func:`solve_key`)."""
+        return solve_key(robot, stack, constraints, limits, settings, options)
+
     def take(self, key: Any | None) -> Any:
         """The setup kept under ``key``, taken out (None: build one)."""
         if key is None:
@@ -196,6 +208,21 @@ class SolveCache:
 
     def __len__(self) -> int:
         return len(self._entries)
+
+
+class OneProblemCache(SolveCache):
+    """The setup of one batch worker's solves, which change nothing but their targets.
+
+    A batch worker solves on its own copy of the problem (:mod:`taskqp.ik.units`) and
+    only sets targets between solves, so every solve has the same key: it is not
+    computed again (the model's limits are still checked, as for any kept setup).
+    """
+
+    def __init__(self) -> None:
+        super().__init__(capacity=1)
+
+    def key(self, *_: Any) -> Any | None:
+        return "problem"
 
 
 #: The cache of :func:`taskqp.ik.solve` calls in this process.

@@ -188,9 +188,12 @@ class CompiledLoop:
         self.check = isinstance(formulation, CompiledLexicographic) and formulation.feas_tol > 0.0
         self.arrays = _GoalArrays(goals, cfg) if self.possible else None
 
-    def run(self, cfg: Configuration, rng: np.random.Generator) -> CompiledOutcome | None:
+    def run(
+        self, cfg: Configuration, rng: np.random.Generator, rewind: bool = True
+    ) -> CompiledOutcome | None:
         """The solve by the C++ loop from ``cfg``'s configuration, or None when the Python
-        loop must run it (the generator is then left as it was given)."""
+        loop must run it: the generator is then left as it was given, or (``rewind``
+        False) the caller makes it again from its seed."""
         if not self.possible:
             return None
         q0 = cfg._q
@@ -206,7 +209,7 @@ class CompiledLoop:
             step = formulation.step_for_loop(cfg, budget.dt)
         if step is None:
             return None
-        state = rng.bit_generator.state
+        state = rng.bit_generator.state if rewind else None
         draws = restart_draws(rng, q0, self.joints, self.spread, self.count)
         done, q, reason, iterations, restarts, success, values = step.ik(
             *arrays,
@@ -224,7 +227,8 @@ class CompiledLoop:
             self.check,
         )
         if not done:  # (also for a start outside the limits: the Python solver reports it)
-            rng.bit_generator.state = state  # the Python loop draws the same restarts
+            if state is not None:
+                rng.bit_generator.state = state  # the Python loop draws the same restarts
             return None
         errors = tuple(
             TaskError(name, quantity, value, unit, tol, level)

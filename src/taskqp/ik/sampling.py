@@ -68,7 +68,9 @@ def sample_configuration(
         raise InvalidInputError(f"spread must be in (0, 1], got {spread!r}")
     q = np.array(robot.q0 if q_ref is None else q_ref, dtype=float)
     iq, lo, hi = bounded_joints(robot)
-    u = rng.uniform(lo, hi)
+    # rng.uniform(lo, hi), without its broadcasting checks: the same numbers (it computes
+    # lo + (hi - lo) * next_double; tests/test_ik_kernel.py holds the two equal).
+    u = lo + (hi - lo) * rng.random(iq.size)
     q[iq] = u if spread == 1.0 else q[iq] + spread * (u - q[iq])
     # Coupled mimic joints follow their primary's draw (their hard rows hold them there).
     return robot.couple(q)

@@ -31,7 +31,7 @@ from ..robot import Robot
 from ..solver import Solver
 from ..stack import Stack, as_stack
 from ..tasks.task import BaseTask
-from .cache import SOLVES, SolveCache, solve_key
+from .cache import SOLVES, SolveCache
 from .goals import DEFAULT_TOLERANCE, Goal, Tolerance, level_residuals, select_goals
 from .kernel_loop import LOOPS, CompiledLoop
 from .result import IKResult, StopReason, TaskError
@@ -462,7 +462,7 @@ def solve(
         stall_iterations, dt, max_step, limit_gain, line_search, restart_spread, damping, loop,
     )  # fmt: skip
     cache = SOLVES if _cache is None else _cache
-    key = solve_key(robot, stack, constraints, limits, values, options)
+    key = cache.key(robot, stack, constraints, limits, values, options)
     setup = cache.take(key)
     if setup is not None and not setup.still_fits():
         setup = None
@@ -484,7 +484,12 @@ def _solve_with(
     velocity, budget = setup.velocity, setup.budget
     velocity.reset()
     if setup.loop == "auto" and sampler is None:
-        compiled = setup.compiled.run(cfg, rng)
+        # An int or a SeedSequence gives the same stream again: the generator is made
+        # again if the Python loop must solve (cheaper than keeping its state).
+        replayable = isinstance(seed, (int, np.integer, np.random.SeedSequence))
+        compiled = setup.compiled.run(cfg, rng, rewind=not replayable)
+        if compiled is None and replayable:
+            rng = np.random.default_rng(seed)
         if compiled is not None:
             return IKResult(
                 q=compiled.q,

@@ -7,6 +7,7 @@ so the results do not depend on where a unit ran.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -17,13 +18,13 @@ from ..robot import Robot
 from ..stack import Stack
 from ..tasks.task import BaseTask
 from . import targets as _targets
-from .cache import SolveCache
+from .cache import OneProblemCache
 from .result import IKResult
 from .sampling import sample_configuration
 from .solve import solve as solve_one
 
 
-@dataclass
+@dataclass(eq=False)  # hashed by identity: a key of _SETUPS
 class Problem:
     """What every worker needs, pickled once."""
 
@@ -43,34 +44,43 @@ class Unit:
     seed: np.random.SeedSequence
 
 
+#: Each worker's copy of a problem: the cache of its solves (see :func:`_setups`).
+_SETUPS: weakref.WeakKeyDictionary[Problem, OneProblemCache] = weakref.WeakKeyDictionary()
+
+
+def _setups(problem: Problem) -> OneProblemCache:
+    """One setup (velocity solver, goals, configuration) for every solve of ``problem``:
+    same robot, stack and options, only the targets change. Kept with the worker's copy
+    of the problem rather than in the process's cache, so that it goes with the copy."""
+    cache = _SETUPS.get(problem)
+    if cache is None:
+        cache = _SETUPS[problem] = OneProblemCache()
+    return cache
+
+
 def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list[IKResult]]]:
     """Solve each unit in order; a clip's frame k starts from frame k-1's solution."""
     tasks = _targets.targetable(problem.stack, problem.constraints)
-    # One setup (velocity solver, goals, configuration) for every solve here: same robot,
-    # stack and options, only the targets change. Kept here rather than in the process's
-    # cache, so that a worker's copy of the problem is not held after its batch.
-    cache = SolveCache(capacity=1)
+    cache = _setups(problem)
     out = []
     for unit in units:
-        # Children addressed by index (spawn() would count calls on a shared object).
-        base = unit.seed
-        seeds = [
-            np.random.SeedSequence(base.entropy, spawn_key=(*base.spawn_key, j))
-            for j in range(1 + len(unit.items))
-        ]
+        # Children addressed by index (spawn() would count calls on a shared object):
+        # 0 the random start, k the k-th item.
+        entropy, spawn_key = unit.seed.entropy, unit.seed.spawn_key
         q: np.ndarray | None
         if isinstance(unit.q_init, str):  # "random": drawn from the unit's own stream
-            q = sample_configuration(problem.robot, np.random.default_rng(seeds[0]))
+            start = np.random.SeedSequence(entropy, spawn_key=(*spawn_key, 0))
+            q = sample_configuration(problem.robot, np.random.default_rng(start))
         else:
             q = unit.q_init
         results = []
-        for item, seed in zip(unit.items, seeds[1:], strict=True):
+        for k, item in enumerate(unit.items, start=1):
             _targets.apply(item, tasks)
             res = solve_one(
                 problem.robot,
                 problem.stack,
                 q,
-                seed=seed,
+                seed=np.random.SeedSequence(entropy, spawn_key=(*spawn_key, k)),
                 constraints=problem.constraints,
                 _cache=cache,
                 **problem.options,
