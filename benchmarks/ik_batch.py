@@ -3,13 +3,19 @@
 Rounds alternate the order (1 then 2 workers, then 2 then 1, ...); the speed-up is the
 ratio of medians. The results of every run are checked identical to the first.
 
-    python benchmarks/ik_batch.py --targets 1000 --rounds 3 [--ray]
+On a machine shared with other jobs two workers may not get two cores: before each
+round, a control times the same split on work that needs no GIL and no Python (SHA-256
+of 1 MiB blocks, 1 thread vs 2), and the report gives its speed-up next to the batch's.
+
+    python benchmarks/ik_batch.py --targets 1000 --rounds 3 [--ray] [--engine threads]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
+import threading
 import time
 
 import numpy as np
@@ -19,6 +25,29 @@ import taskqp as tq
 from taskqp import ik
 
 FRAME = "panda_hand"
+
+
+def control_speedup(seconds: float = 0.1) -> float:
+    """How much faster 2 threads hash than 1, now: the cores the machine gives two workers."""
+    block = os.urandom(1 << 20)
+
+    def work(n: int) -> None:
+        for _ in range(n):
+            hashlib.sha256(block).digest()  # releases the GIL on blocks this large
+
+    t0 = time.perf_counter()
+    work(4)
+    n = max(2, int(seconds / max((time.perf_counter() - t0) / 4, 1e-6)) // 2 * 2)
+    t0 = time.perf_counter()
+    work(n)
+    one = time.perf_counter() - t0
+    threads = [threading.Thread(target=work, args=(n // 2,)) for _ in range(2)]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return one / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -54,8 +83,10 @@ def main() -> None:
 
     times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
     loads = []
+    controls = []
     reference = None
     for r in range(args.rounds):
+        controls.append(control_speedup())
         order = [1, 2] if r % 2 == 0 else [2, 1]
         for w in order:
             loads.append(os.getloadavg()[0])
@@ -102,7 +133,9 @@ def main() -> None:
     lines += [
         "",
         f"**Speed-up, 2 workers over 1: {speedup:.2f}×** (target ≥ 1.7×). Success rate "
-        f"{100 * reference.success_rate:.1f} %.",
+        f"{100 * reference.success_rate:.1f} %. Control (GIL-free hashing, 2 threads over 1, "
+        f"before each round): {', '.join(f'{x:.2f}' for x in controls)}× (median "
+        f"{np.median(controls):.2f}×): the most two workers could gain at the time.",
         "",
         f"Machine: {info['cpus']} CPUs shared with other jobs; 1-minute load average before each "
         f"run: {', '.join(f'{x:.2f}' for x in loads)}. The CPU time shows the work the two "
@@ -117,7 +150,8 @@ def main() -> None:
     name = "ik_batch" if args.engine == "process" else f"ik_batch_{args.engine}"
     if not args.no_write:
         payload = {"machine": info, "loads": loads, "times": times, "cpu_times": cpu,
-                   "ray_times": ray_times, "speedup": speedup}  # fmt: skip
+                   "ray_times": ray_times, "speedup": speedup,
+                   "control_speedups": controls}  # fmt: skip
         write(name, payload, "\n".join(lines))
     else:
         print("\n".join(lines))
