@@ -2,11 +2,13 @@
 
 The robot, the stack and the options are pickled once; every worker (the caller's
 process, a local process, a thread of this process or a Ray worker) unpickles its
-own copy and solves its share of the work with the same function. Threads share
-the process: they run in parallel while a step is in compiled code (the one-call
-step releases the GIL), and take turns in Python. Work unit ``i`` (a target or a clip) draws
-its random numbers from ``SeedSequence(seed).spawn``-style children keyed by ``i``, so
-the results depend on the seed and the input, not on how the work was split.
+own copy and solves its share of the work with the same function, keeping one solve
+setup for all of it (:mod:`taskqp.ik.cache`). Threads share the process: they run in
+parallel while a solve is in compiled code (the compiled IK loop releases the GIL for
+the whole iteration), and take turns in the Python around it. Work unit ``i`` (a target
+or a clip) draws its random numbers from ``SeedSequence(seed).spawn``-style children
+keyed by ``i``, so the results depend on the seed and the input, not on how the work
+was split.
 """
 
 from __future__ import annotations
@@ -181,11 +183,11 @@ def solve_batch(
             threads of this process (``engine="threads"``), or CPUs of a Ray instance
             started here.
         engine: ``"process"`` (this machine), ``"threads"`` (this process: no start-up
-            and no pickling of results; threads run in parallel only while a step is
-            in compiled code, see :mod:`taskqp.kernel.step`, and :func:`taskqp.ik.solve`
-            still iterates in Python, so today threads mostly take turns and
-            ``"process"`` is the engine that scales) or ``"ray"`` (needs
-            ``taskqp[distributed]``).
+            and no pickling of results; threads run in parallel while a solve iterates
+            in the compiled loop, :mod:`taskqp.ik.kernel_loop`, about half of a Panda
+            solve's time, and take turns in the Python around it and in solves that
+            iterate in Python: custom tasks, hard constraints, a sampler) or ``"ray"``
+            (needs ``taskqp[distributed]``).
         address: With ``engine="ray"``: the cluster (``"ray://head:10001"``, ``"head:6379"``,
             ``"auto"``); None starts Ray on this machine.
         chunk_size: Units sent to a worker at a time (default: about four chunks per

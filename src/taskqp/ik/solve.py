@@ -407,6 +407,13 @@ def solve(
     (default: every level), except posture, damping, gradient and constant-row tasks.
     Give goal tasks ``gain=1`` (a frame task's default) for Gauss-Newton steps.
 
+    What a solve builds before it iterates (the velocity solver with its layout and
+    compiled step, the goals, a configuration) is kept for the next call with the same
+    robot, the same task objects in the same levels with the same settings, and the
+    same options (:mod:`taskqp.ik.cache`): a loop of ``task.set_target(...)`` then
+    ``ik.solve(...)`` builds it once. Targets, gains and costs are read at every call,
+    and a kept setup gives bit for bit the result of a new one.
+
     Args:
         robot: The robot (or a ``pin.Model``).
         stack: The task stack, targets set (``task.set_target``).
