@@ -96,7 +96,10 @@ def _task(task: Any) -> Any:
 def _levels(stack: Any) -> Any:
     """The stack's levels (as :class:`~taskqp.Stack` reads them) with their tasks' keys."""
     if isinstance(stack, Stack):
-        return (Stack, tuple((lv.name, tuple(map(_task, lv.tasks))) for lv in stack.levels))
+        # By identity too: the setup's solver holds this Stack, whose levels are a list
+        # that could be edited after the setup was made.
+        levels = tuple((lv.name, tuple(map(_task, lv.tasks))) for lv in stack.levels)
+        return (Stack, id(stack), levels)
     if isinstance(stack, BaseTask):
         return (BaseTask, _task(stack))
     if not isinstance(stack, (list, tuple)):
