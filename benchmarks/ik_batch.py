@@ -50,6 +50,40 @@ def control_speedup(seconds: float = 0.1) -> float:
     return one / (time.perf_counter() - t0)
 
 
+def gil_share(robot: tq.Robot, poses: list, seed: int) -> tuple[float, float]:
+    """CPU µs per target of a one-worker batch, and of that the part inside the compiled
+    IK loop's call (the GIL released): timed around each call, in this thread."""
+    from taskqp.formulations.compiled import _Compiled
+
+    inside = [0.0]
+    bound = _Compiled.step_for_loop
+
+    class Timed:
+        def __init__(self, step: object) -> None:
+            self.step = step
+
+        def ik(self, *args: object) -> object:
+            t0 = time.thread_time()
+            try:
+                return self.step.ik(*args)  # type: ignore[attr-defined]
+            finally:
+                inside[0] += time.thread_time() - t0
+
+    def timed(self: _Compiled, cfg: object, dt: float) -> object:
+        step = bound(self, cfg, dt)
+        return None if step is None else Timed(step)
+
+    stack = [[tq.FrameTask(FRAME)]]
+    _Compiled.step_for_loop = timed  # type: ignore[method-assign]
+    try:
+        t0 = time.thread_time()
+        ik.solve_batch(robot, stack, poses, q_init="random", seed=seed, workers=1)
+        total = time.thread_time() - t0
+    finally:
+        _Compiled.step_for_loop = bound  # type: ignore[method-assign]
+    return 1e6 * total / len(poses), 1e6 * inside[0] / len(poses)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=1000)
@@ -109,6 +143,7 @@ def main() -> None:
             ray_times.append(seconds)
             print(f"ray 2 CPUs {seconds:.2f} s")
         ray.shutdown()
+    shares = [gil_share(robot, poses, args.seed) for _ in range(args.rounds)]
     med = {k: float(np.median(v)) for k, v in times.items()}
     speedup = med["1 worker"] / med["2 workers"]
     info = machine()
@@ -137,6 +172,12 @@ def main() -> None:
         f"before each round): {', '.join(f'{x:.2f}' for x in controls)}× (median "
         f"{np.median(controls):.2f}×): the most two workers could gain at the time.",
         "",
+        "One worker's CPU time per target, and the part in the compiled IK loop's call "
+        "(GIL released; the rest holds it): "
+        + ", ".join(f"{t:.0f} µs ({c:.0f} in the loop, {100 * c / t:.0f} %)" for t, c in shares)
+        + ". With the GIL held for a share h of a solve, two threads finish at best "
+        "min(2, 1/h)× faster.",
+        "",
         f"Machine: {info['cpus']} CPUs shared with other jobs; 1-minute load average before each "
         f"run: {', '.join(f'{x:.2f}' for x in loads)}. The CPU time shows the work the two "
         "workers share; with other jobs holding the cores, wall time cannot halve. "
@@ -151,7 +192,8 @@ def main() -> None:
     if not args.no_write:
         payload = {"machine": info, "loads": loads, "times": times, "cpu_times": cpu,
                    "ray_times": ray_times, "speedup": speedup,
-                   "control_speedups": controls}  # fmt: skip
+                   "control_speedups": controls,
+                   "cpu_us_per_target_and_in_loop": shares}  # fmt: skip
         write(name, payload, "\n".join(lines))
     else:
         print("\n".join(lines))
