@@ -238,9 +238,15 @@ def test_restart_draws_are_the_default_samplers_draws_exactly(panda, spread):
         assert np.array_equal(at_once, expected)
 
 
-def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch):
+@pytest.mark.parametrize(
+    "make_seed",
+    [lambda: 5, lambda: np.random.SeedSequence(5), lambda: np.random.default_rng(5)],
+    ids=["int", "SeedSequence", "Generator"],
+)
+def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch, make_seed):
     """The C++ loop gives up on a step the formulation would hand to its fallback: the
-    Python loop then solves from the start, with the seeded restarts untouched."""
+    Python loop then solves from the start, with the seeded restarts untouched (a
+    Generator given as the seed put back as it was)."""
     from taskqp.formulations.compiled import _Compiled
 
     bound = _Compiled.step_for_loop
@@ -254,16 +260,17 @@ def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeyp
             calls.append(args)
             return (False, None, 0, 0, 0, False, None)
 
+        ik_seeded = ik
+
     monkeypatch.setattr(
         _Compiled, "step_for_loop", lambda self, cfg, dt: _GivesUp(bound(self, cfg, dt))
     )
     far = pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.5]))  # restarts every time
     task = tq.FrameTask("panda_hand", far)
-    given_up = ik.solve(panda, [[task]], None, seed=5, max_iterations=40, max_restarts=3)
+    options = {"max_iterations": 40, "max_restarts": 3}
+    given_up = ik.solve(panda, [[task]], None, seed=make_seed(), **options)
     monkeypatch.undo()
-    python = ik.solve(
-        panda, [[task]], None, seed=5, max_iterations=40, max_restarts=3, loop="python"
-    )
+    python = ik.solve(panda, [[task]], None, seed=make_seed(), loop="python", **options)
     assert calls and given_up.loop == "python"
     assert given_up.restarts == python.restarts == 3
     assert np.array_equal(given_up.q, python.q) and given_up.iterations == python.iterations

@@ -9,6 +9,7 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
 
 #include <pinocchio/config.hpp>  // PINOCCHIO_VERSION (the rest of Pinocchio stays in step.cpp)
 
@@ -174,13 +175,10 @@ struct BoundStep {
   // checks the bound violation even without a level QP (feasibility_tolerance > 0).
   nb::tuple ik(const std::vector<taskqp::IkGoal>& goals, const std::vector<int>& order,
                const std::vector<int64_t>& iq, const std::vector<double>& lo,
-               const std::vector<double>& hi, const Eigen::MatrixXd& draws, const Q& q0,
-               const taskqp::IkBudget& budget, bool check_violation) {
+               const std::vector<double>& hi, int64_t draws, const taskqp::IkDraw& draw,
+               const Q& q0, const taskqp::IkBudget& budget, bool check_violation) {
     if (!outputs || (!cascade && !weighted)) throw nb::value_error("taskqp step: ik() before bind");
     check_q(q0);
-    if (draws.rows() && draws.cols() != step.robot().nq()) {
-      throw nb::value_error("taskqp step: restart draws of the wrong width");
-    }
     // A start outside the limits: the Python loop runs the solve (its solver reports it).
     for (size_t j = 0; j < iq.size(); ++j) {
       const double x = q0[iq[j]];
@@ -211,7 +209,8 @@ struct BoundStep {
     taskqp::IkOutcome res;
     {
       nb::gil_scoped_release release;
-      res = taskqp::ik_loop(step.robot(), goals, order, iq, lo, hi, draws, q0, budget, velocity);
+      res = taskqp::ik_loop(step.robot(), goals, order, iq, lo, hi, draws, draw, q0, budget,
+                            velocity);
     }
     if (res.aborted) return nb::make_tuple(false, nb::none(), 0, 0, 0, false, nb::none());
     const VectorXd errors =
@@ -266,11 +265,75 @@ struct BoundStep {
   }
 };
 
+// The goal arrays, joints and budget of an ik() call, checked (the GIL held).
+struct IkInput {
+  std::vector<taskqp::IkGoal> goals;
+  std::vector<int> level_order;
+  std::vector<int64_t> joints;
+  std::vector<double> low, high;
+  taskqp::IkBudget budget;
+
+  IkInput(BoundStep& self, const InIdx& com, const InIdx& levels, const InIdx& frames,
+          const In3& targets, const In2& costs, const Flags2& axes, const In2& tolerances,
+          const InIdx& order, const InIdx& iq, const In1& lo, const In1& hi,
+          int64_t max_iterations, int64_t max_restarts, int64_t stall_iterations, double dt,
+          bool line_search) {
+    const size_t k = com.shape(0);
+    if (levels.shape(0) != k || frames.shape(0) != k || targets.shape(0) != k ||
+        targets.shape(1) != 4 || targets.shape(2) != 4 || costs.shape(0) != k ||
+        costs.shape(1) != 6 || axes.shape(0) != k || axes.shape(1) != 6 ||
+        tolerances.shape(0) != k || tolerances.shape(1) != 2 || lo.shape(0) != iq.shape(0) ||
+        hi.shape(0) != iq.shape(0)) {
+      throw nb::value_error("taskqp step: IK goal arrays of the wrong size");
+    }
+    goals.resize(k);
+    for (size_t i = 0; i < k; ++i) {
+      taskqp::IkGoal& g = goals[i];
+      g.com = com.data()[i] != 0;
+      g.level = static_cast<int>(levels.data()[i]);
+      g.frame = static_cast<int>(frames.data()[i]);
+      if (!g.com && (g.frame < 0 || g.frame >= self.step.robot().nframes())) {
+        throw nb::value_error("taskqp step: IK goal frame id");
+      }
+      // targets are C-contiguous 4 x 4 (row-major); Eigen's Matrix4d is column-major.
+      for (int r = 0; r < 4; ++r) {
+        for (int c = 0; c < 4; ++c) g.target(r, c) = targets.data()[16 * i + 4 * r + c];
+      }
+      for (int j = 0; j < 6; ++j) g.cost[j] = costs.data()[6 * i + j];
+      for (int j = 0; j < 3; ++j) {
+        g.p_axes[j] = axes.data()[6 * i + j] != 0;
+        g.r_axes[j] = axes.data()[6 * i + 3 + j] != 0;
+      }
+      g.tol_p = tolerances.data()[2 * i], g.tol_r = tolerances.data()[2 * i + 1];
+    }
+    level_order.assign(order.data(), order.data() + order.shape(0));
+    joints = as_index(iq, self.step.robot().nq(), "q index");
+    low.assign(lo.data(), lo.data() + lo.shape(0));
+    high.assign(hi.data(), hi.data() + hi.shape(0));
+    budget.max_iterations = max_iterations, budget.max_restarts = max_restarts;
+    budget.stall_iterations = stall_iterations, budget.dt = dt;
+    budget.line_search = line_search;
+  }
+};
+
 }  // namespace
 
 NB_MODULE(_step, m) {
   m.doc() = "taskqp's one-call step: kinematics, built-in rows, the box and the solve in C++";
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  m.def(
+      "seeded_random",
+      [](const std::vector<uint32_t>& entropy, const std::vector<uint32_t>& spawn_key,
+         int64_t n) {
+        if (n < 0) throw nb::value_error("taskqp step: a negative count of numbers");
+        taskqp::SeededUniform uniform(entropy, spawn_key);
+        VectorXd out(n);
+        for (Index i = 0; i < n; ++i) out[i] = uniform.next();
+        return out;
+      },
+      "entropy"_a, "spawn_key"_a, "n"_a,
+      "numpy.random.default_rng(SeedSequence(entropy, spawn_key=...)).random(n), from the "
+      "words of each (32 bits, least significant first): the IK loop's generator.");
 
   nb::class_<taskqp::StepRobot>(m, "Robot")
       .def(nb::init<const std::string&, bool>(), "text"_a, "binary_file"_a = false,
@@ -568,45 +631,18 @@ NB_MODULE(_step, m) {
              Flags2 axes, In2 tolerances, InIdx order, InIdx iq, In1 lo, In1 hi, In2 draws,
              const Q& q0, int64_t max_iterations, int64_t max_restarts,
              int64_t stall_iterations, double dt, bool line_search, bool check_violation) {
-            const size_t k = com.shape(0);
-            if (levels.shape(0) != k || frames.shape(0) != k || targets.shape(0) != k ||
-                targets.shape(1) != 4 || targets.shape(2) != 4 || costs.shape(0) != k ||
-                costs.shape(1) != 6 || axes.shape(0) != k || axes.shape(1) != 6 ||
-                tolerances.shape(0) != k || tolerances.shape(1) != 2 ||
-                lo.shape(0) != iq.shape(0) || hi.shape(0) != iq.shape(0)) {
-              throw nb::value_error("taskqp step: IK goal arrays of the wrong size");
+            const IkInput in(self, com, levels, frames, targets, costs, axes, tolerances, order,
+                             iq, lo, hi, max_iterations, max_restarts, stall_iterations, dt,
+                             line_search);
+            if (draws.shape(0) && static_cast<Index>(draws.shape(1)) != self.step.robot().nq()) {
+              throw nb::value_error("taskqp step: restart draws of the wrong width");
             }
-            std::vector<taskqp::IkGoal> goals(k);
-            for (size_t i = 0; i < k; ++i) {
-              taskqp::IkGoal& g = goals[i];
-              g.com = com.data()[i] != 0;
-              g.level = static_cast<int>(levels.data()[i]);
-              g.frame = static_cast<int>(frames.data()[i]);
-              if (!g.com && (g.frame < 0 || g.frame >= self.step.robot().nframes())) {
-                throw nb::value_error("taskqp step: IK goal frame id");
-              }
-              // targets are C-contiguous 4 x 4 (row-major); Eigen's Matrix4d is column-major.
-              for (int r = 0; r < 4; ++r) {
-                for (int c = 0; c < 4; ++c) g.target(r, c) = targets.data()[16 * i + 4 * r + c];
-              }
-              for (int j = 0; j < 6; ++j) g.cost[j] = costs.data()[6 * i + j];
-              for (int j = 0; j < 3; ++j) {
-                g.p_axes[j] = axes.data()[6 * i + j] != 0;
-                g.r_axes[j] = axes.data()[6 * i + 3 + j] != 0;
-              }
-              g.tol_p = tolerances.data()[2 * i], g.tol_r = tolerances.data()[2 * i + 1];
-            }
-            std::vector<int> level_order(order.data(), order.data() + order.shape(0));
-            std::vector<int64_t> joints = as_index(iq, self.step.robot().nq(), "q index");
-            std::vector<double> low(lo.data(), lo.data() + lo.shape(0));
-            std::vector<double> high(hi.data(), hi.data() + hi.shape(0));
             const Eigen::MatrixXd restart_draws = rows(draws);
-            taskqp::IkBudget budget;
-            budget.max_iterations = max_iterations, budget.max_restarts = max_restarts;
-            budget.stall_iterations = stall_iterations, budget.dt = dt;
-            budget.line_search = line_search;
-            return self.ik(goals, level_order, joints, low, high, restart_draws, q0, budget,
-                           check_violation);
+            const taskqp::IkDraw draw = [&](int64_t k) -> VectorXd {
+              return restart_draws.row(k).transpose();
+            };
+            return self.ik(in.goals, in.level_order, in.joints, in.low, in.high,
+                           restart_draws.rows(), draw, q0, in.budget, check_violation);
           },
           "com"_a, "levels"_a, "frames"_a, "targets"_a, "costs"_a, "axes"_a, "tolerances"_a,
           "level_order"_a, "iq"_a, "lo"_a, "hi"_a, "draws"_a, "q0"_a, "max_iterations"_a,
@@ -614,6 +650,34 @@ NB_MODULE(_step, m) {
           "taskqp.ik.solve's loop in C++ (GIL released): (done, q, reason, iterations, "
           "restarts, success, errors); done False when only the Python loop can answer (a "
           "start outside the bounds lo, hi of the joints iq, or a step it cannot finish).")
+      .def(
+          "ik_seeded",
+          [](BoundStep& self, InIdx com, InIdx levels, InIdx frames, In3 targets, In2 costs,
+             Flags2 axes, In2 tolerances, InIdx order, InIdx iq, In1 lo, In1 hi,
+             const std::vector<uint32_t>& entropy, const std::vector<uint32_t>& spawn_key,
+             int64_t draws, double spread, const Q& q0, int64_t max_iterations,
+             int64_t max_restarts, int64_t stall_iterations, double dt, bool line_search,
+             bool check_violation) {
+            const IkInput in(self, com, levels, frames, targets, costs, axes, tolerances, order,
+                             iq, lo, hi, max_iterations, max_restarts, stall_iterations, dt,
+                             line_search);
+            if (draws < 0) throw nb::value_error("taskqp step: a negative count of draws");
+            taskqp::SeededUniform uniform(entropy, spawn_key);
+            const VectorXd q_ref = q0;
+            // Asked in order, restart k after k - 1: the stream is read as NumPy reads it.
+            const taskqp::IkDraw draw = [&](int64_t) -> VectorXd {
+              return taskqp::restart_start(q_ref, in.joints, in.low, in.high, spread, uniform);
+            };
+            return self.ik(in.goals, in.level_order, in.joints, in.low, in.high, draws, draw, q0,
+                           in.budget, check_violation);
+          },
+          "com"_a, "levels"_a, "frames"_a, "targets"_a, "costs"_a, "axes"_a, "tolerances"_a,
+          "level_order"_a, "iq"_a, "lo"_a, "hi"_a, "entropy"_a, "spawn_key"_a, "draws"_a,
+          "spread"_a, "q0"_a, "max_iterations"_a, "max_restarts"_a, "stall_iterations"_a, "dt"_a,
+          "line_search"_a, "check_violation"_a,
+          "ik() with its restart starts drawn in C++ as they are needed, from "
+          "numpy.random.default_rng(SeedSequence(entropy, spawn_key=...)) (the words of "
+          "each, 32 bits, least significant first), as the default sampler draws them.")
       .def("run", &BoundStep::run, "q"_a, "dt"_a,
            "prepare() then solve() in one call: (rows finite, the solve's tuple or None).");
 

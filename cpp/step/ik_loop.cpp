@@ -145,7 +145,7 @@ struct StallTest {
 IkOutcome ik_loop(StepRobot& robot, const std::vector<IkGoal>& goals,
                   const std::vector<int>& level_order, const std::vector<int64_t>& iq,
                   const std::vector<double>& lo, const std::vector<double>& hi,
-                  const Eigen::MatrixXd& draws, const Eigen::VectorXd& q0,
+                  int64_t draws, const IkDraw& draw, const Eigen::VectorXd& q0,
                   const IkBudget& budget, const IkVelocity& velocity) {
   IkOutcome out;
   Run run(robot, goals, level_order);
@@ -184,10 +184,10 @@ IkOutcome ik_loop(StepRobot& robot, const std::vector<IkGoal>& goals,
       reason = IkReason::kConverged;
     } else if (iterations >= budget.max_iterations) {
       reason = IkReason::kMaxIterations;
-    } else if (restarts >= budget.max_restarts || restarts >= draws.rows()) {
+    } else if (restarts >= budget.max_restarts || restarts >= draws) {
       reason = IkReason::kStalled;
     } else {
-      at = run.point(draws.row(restarts).transpose());
+      at = run.point(draw(restarts));
       ++restarts;
       if (at.progress.converged) reason = IkReason::kConverged;
     }
@@ -200,6 +200,104 @@ IkOutcome ik_loop(StepRobot& robot, const std::vector<IkGoal>& goals,
   out.iterations = iterations;
   out.restarts = restarts;
   return out;
+}
+
+namespace {
+
+// NumPy's SeedSequence (numpy/random/bit_generator.pyx) and PCG64 (pcg64.h).
+constexpr uint32_t kInitA = 0x43b0d7e5, kMultA = 0x931e8875;
+constexpr uint32_t kInitB = 0x8b51f9dd, kMultB = 0x58f38ded;
+constexpr uint32_t kMixL = 0xca01f9dd, kMixR = 0x4973f715;
+constexpr int kXShift = 16;
+constexpr size_t kPool = 4;
+constexpr unsigned __int128 kPcgMult =
+    (static_cast<unsigned __int128>(0x2360ED051FC65DA4ULL) << 64) | 0x4385DF649FCCF645ULL;
+
+uint32_t hashmix(uint32_t value, uint32_t& hash) {
+  value ^= hash;
+  hash *= kMultA;
+  value *= hash;
+  value ^= value >> kXShift;
+  return value;
+}
+
+uint32_t mix(uint32_t x, uint32_t y) {
+  uint32_t r = kMixL * x - kMixR * y;
+  r ^= r >> kXShift;
+  return r;
+}
+
+}  // namespace
+
+SeededUniform::SeededUniform(const std::vector<uint32_t>& entropy,
+                             const std::vector<uint32_t>& spawn_key) {
+  // SeedSequence.get_assembled_entropy, then mix_entropy into the pool.
+  std::vector<uint32_t> words = entropy;
+  if (!spawn_key.empty() && words.size() < kPool) words.resize(kPool, 0u);
+  words.insert(words.end(), spawn_key.begin(), spawn_key.end());
+  uint32_t pool[kPool];
+  uint32_t hash = kInitA;
+  for (size_t i = 0; i < kPool; ++i) pool[i] = hashmix(i < words.size() ? words[i] : 0u, hash);
+  for (size_t src = 0; src < kPool; ++src) {
+    for (size_t dst = 0; dst < kPool; ++dst) {
+      if (src != dst) pool[dst] = mix(pool[dst], hashmix(pool[src], hash));
+    }
+  }
+  for (size_t src = kPool; src < words.size(); ++src) {
+    for (size_t dst = 0; dst < kPool; ++dst) pool[dst] = mix(pool[dst], hashmix(words[src], hash));
+  }
+  // generate_state(4, np.uint64): 8 words, read as 4 little-endian 64-bit words.
+  uint32_t state[8];
+  uint32_t hash_b = kInitB;
+  for (size_t i = 0; i < 8; ++i) {
+    uint32_t v = pool[i % kPool];
+    v ^= hash_b;
+    hash_b *= kMultB;
+    v *= hash_b;
+    v ^= v >> kXShift;
+    state[i] = v;
+  }
+  uint64_t w[4];
+  for (size_t i = 0; i < 4; ++i) {
+    w[i] = static_cast<uint64_t>(state[2 * i]) | (static_cast<uint64_t>(state[2 * i + 1]) << 32);
+  }
+  // pcg64_set_seed: pcg_setseq_128_srandom_r(state = w0:w1, sequence = w2:w3).
+  const unsigned __int128 init = (static_cast<unsigned __int128>(w[0]) << 64) | w[1];
+  const unsigned __int128 seq = (static_cast<unsigned __int128>(w[2]) << 64) | w[3];
+  state_ = 0;
+  inc_ = (seq << 1u) | 1u;
+  step();
+  state_ += init;
+  step();
+}
+
+void SeededUniform::step() { state_ = state_ * kPcgMult + inc_; }
+
+double SeededUniform::next() {
+  step();  // pcg_setseq_128_xsl_rr_64_random_r
+  const uint64_t x = static_cast<uint64_t>(state_ >> 64) ^ static_cast<uint64_t>(state_);
+  const unsigned rot = static_cast<unsigned>(state_ >> 122);
+  const uint64_t out = (x >> rot) | (x << ((64u - rot) & 63u));
+  return static_cast<double>(out >> 11) * (1.0 / 9007199254740992.0);
+}
+
+Eigen::VectorXd restart_start(const Eigen::VectorXd& q_ref, const std::vector<int64_t>& iq,
+                              const std::vector<double>& lo, const std::vector<double>& hi,
+                              double spread, SeededUniform& uniform) {
+  Eigen::VectorXd q = q_ref;
+  for (size_t j = 0; j < iq.size(); ++j) {
+    // volatile: each product rounded before its sum, as NumPy's separate operations do.
+    volatile double scaled = (hi[j] - lo[j]) * uniform.next();
+    const double u = lo[j] + scaled;
+    if (spread == 1.0) {
+      q[iq[j]] = u;
+    } else {
+      const double x = q[iq[j]];
+      volatile double moved = spread * (u - x);
+      q[iq[j]] = x + moved;
+    }
+  }
+  return q;
 }
 
 }  // namespace taskqp

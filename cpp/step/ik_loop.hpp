@@ -54,13 +54,39 @@ struct IkOutcome {
 // v at q (nv), or false when only the Python path can answer.
 using IkVelocity = std::function<bool(const Eigen::VectorXd& q, Eigen::VectorXd& v)>;
 
+// The start of restart k (k = 0, 1, ... in order, each asked once).
+using IkDraw = std::function<Eigen::VectorXd(int64_t k)>;
+
 // level_order: the levels in ranking order (hard constraints last, as _Run's);
 // iq, lo, hi: the bounded one-DoF joints (ik/sampling.py, bounded_joints);
-// draws: the restart configurations in draw order (max_restarts x nq).
+// draws: how many restart starts draw() can give.
 IkOutcome ik_loop(StepRobot& robot, const std::vector<IkGoal>& goals,
                   const std::vector<int>& level_order, const std::vector<int64_t>& iq,
                   const std::vector<double>& lo, const std::vector<double>& hi,
-                  const Eigen::MatrixXd& draws, const Eigen::VectorXd& q0,
+                  int64_t draws, const IkDraw& draw, const Eigen::VectorXd& q0,
                   const IkBudget& budget, const IkVelocity& velocity);
+
+// numpy.random.default_rng(SeedSequence(entropy, spawn_key=...)).random(): NumPy's
+// SeedSequence (a pool of 4 words) seeding its PCG64 (XSL-RR 128/64), so that the C++
+// loop draws, from the same seed, the numbers the Python loop's generator draws
+// (tests/test_ik_cache.py holds the two equal). entropy and spawn_key as NumPy reads
+// them: each integer split into 32-bit words, least significant first.
+class SeededUniform {
+ public:
+  SeededUniform(const std::vector<uint32_t>& entropy, const std::vector<uint32_t>& spawn_key);
+  double next();  // in [0, 1): the next of Generator.random()
+
+ private:
+  unsigned __int128 state_ = 0, inc_ = 0;
+  void step();
+};
+
+// The default sampler's restart starts (ik/sampling.py, sample_configuration) from
+// uniform numbers: q_ref with each bounded joint at lo + (hi - lo) u, moved toward
+// q_ref by spread < 1; rounded as NumPy's array operations round (no fused
+// multiply-add), so the starts equal the Python loop's.
+Eigen::VectorXd restart_start(const Eigen::VectorXd& q_ref, const std::vector<int64_t>& iq,
+                              const std::vector<double>& lo, const std::vector<double>& hi,
+                              double spread, SeededUniform& uniform);
 
 }  // namespace taskqp

@@ -36,6 +36,7 @@ from ..tasks.com import ComTask
 from ..tasks.frame import FrameTask
 from .goals import Goal
 from .result import StopReason, TaskError
+from .seeds import numpy_seed, seed_words
 
 #: Loops ``ik.solve`` may iterate with (its ``loop`` option).
 LOOPS = ("auto", "python")
@@ -188,12 +189,15 @@ class CompiledLoop:
         self.check = isinstance(formulation, CompiledLexicographic) and formulation.feas_tol > 0.0
         self.arrays = _GoalArrays(goals, cfg) if self.possible else None
 
-    def run(
-        self, cfg: Configuration, rng: np.random.Generator, rewind: bool = True
-    ) -> CompiledOutcome | None:
+    def run(self, cfg: Configuration, seed: Any) -> CompiledOutcome | None:
         """The solve by the C++ loop from ``cfg``'s configuration, or None when the Python
-        loop must run it: the generator is then left as it was given, or (``rewind``
-        False) the caller makes it again from its seed."""
+        loop must run it.
+
+        ``seed`` is the solve's: the C++ loop draws its restarts itself from one it can
+        read (:mod:`taskqp.ik.seeds`), the same numbers as NumPy's generator, and only
+        when it restarts; from another, NumPy's generator draws them before the call
+        (a ``Generator`` given as the seed is then put back as it was for the Python loop).
+        """
         if not self.possible:
             return None
         q0 = cfg._q
@@ -209,16 +213,8 @@ class CompiledLoop:
             step = formulation.step_for_loop(cfg, budget.dt)
         if step is None:
             return None
-        state = rng.bit_generator.state if rewind else None
-        draws = restart_draws(rng, q0, self.joints, self.spread, self.count)
-        done, q, reason, iterations, restarts, success, values = step.ik(
-            *arrays,
-            self.order,
-            iq,
-            self.lo,
-            self.hi,
-            draws,
-            q0,
+        words = seed_words(seed)
+        tail = (
             budget.max_iterations,
             budget.max_restarts,
             budget.stall_iterations,
@@ -226,8 +222,22 @@ class CompiledLoop:
             budget.line_search,
             self.check,
         )
+        rng: np.random.Generator | None = None
+        state: Any = None
+        if words is not None:
+            done, q, reason, iterations, restarts, success, values = step.ik_seeded(
+                *arrays, self.order, iq, self.lo, self.hi, words[0], words[1], self.count,
+                self.spread, q0, *tail,
+            )  # fmt: skip
+        else:
+            rng = np.random.default_rng(numpy_seed(seed))
+            state = rng.bit_generator.state
+            draws = restart_draws(rng, q0, self.joints, self.spread, self.count)
+            done, q, reason, iterations, restarts, success, values = step.ik(
+                *arrays, self.order, iq, self.lo, self.hi, draws, q0, *tail
+            )
         if not done:  # (also for a start outside the limits: the Python solver reports it)
-            if state is not None:
+            if rng is not None:
                 rng.bit_generator.state = state  # the Python loop draws the same restarts
             return None
         errors = tuple(

@@ -67,10 +67,17 @@ def sample_configuration(
     if not 0.0 < spread <= 1.0:
         raise InvalidInputError(f"spread must be in (0, 1], got {spread!r}")
     q = np.array(robot.q0 if q_ref is None else q_ref, dtype=float)
+    iq, _, _ = bounded_joints(robot)
+    return from_uniform(robot, rng.random(iq.size), q, spread)
+
+
+def from_uniform(robot: Robot, r: np.ndarray, q: np.ndarray, spread: float = 1.0) -> np.ndarray:
+    """:func:`sample_configuration` from its uniform numbers ``r`` in [0, 1) (one per
+    bounded joint), around ``q`` (nq, written to)."""
     iq, lo, hi = bounded_joints(robot)
     # rng.uniform(lo, hi), without its broadcasting checks: the same numbers (it computes
     # lo + (hi - lo) * next_double; tests/test_ik_kernel.py holds the two equal).
-    u = lo + (hi - lo) * rng.random(iq.size)
+    u = lo + (hi - lo) * r
     q[iq] = u if spread == 1.0 else q[iq] + spread * (u - q[iq])
     # Coupled mimic joints follow their primary's draw (their hard rows hold them there).
     return robot.couple(q)

@@ -36,6 +36,7 @@ from .goals import DEFAULT_TOLERANCE, Goal, Tolerance, level_residuals, select_g
 from .kernel_loop import LOOPS, CompiledLoop
 from .result import IKResult, StopReason, TaskError
 from .sampling import bounded_joints, sample_configuration
+from .seeds import numpy_seed
 
 #: A level improves when its score drops by this fraction (stall detection).
 IMPROVEMENT = 0.05
@@ -487,16 +488,10 @@ def _solve_with(
     """One solve on a setup (made for it, or kept from an earlier solve: the same)."""
     cfg = setup.cfg
     cfg.update(setup.robot.q0 if q_init is None else q_init)  # raises on a bad q_init
-    rng = np.random.default_rng(seed)
     velocity, budget = setup.velocity, setup.budget
     velocity.reset()
     if setup.loop == "auto" and sampler is None:
-        # An int or a SeedSequence gives the same stream again: the generator is made
-        # again if the Python loop must solve (cheaper than keeping its state).
-        replayable = isinstance(seed, (int, np.integer, np.random.SeedSequence))
-        compiled = setup.compiled.run(cfg, rng, rewind=not replayable)
-        if compiled is None and replayable:
-            rng = np.random.default_rng(seed)
+        compiled = setup.compiled.run(cfg, seed)
         if compiled is not None:
             return IKResult(
                 q=compiled.q,
@@ -514,6 +509,7 @@ def _solve_with(
                 ),
                 loop="compiled",
             )
+    rng = np.random.default_rng(numpy_seed(seed))
     q_ref = cfg.q
     draw = sampler or _default_sampler(setup.robot, q_ref, setup.spread)
     run = _Run(setup)

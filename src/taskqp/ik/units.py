@@ -10,7 +10,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from ..tasks.task import BaseTask
 from . import targets as _targets
 from .cache import OneProblemCache
 from .result import IKResult
-from .sampling import sample_configuration
+from .seeds import SeedWords, random_start
 from .solve import solve as solve_one
 
 
@@ -69,8 +69,7 @@ def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list
         entropy, spawn_key = unit.seed.entropy, unit.seed.spawn_key
         q: np.ndarray | None
         if isinstance(unit.q_init, str):  # "random": drawn from the unit's own stream
-            start = np.random.SeedSequence(entropy, spawn_key=(*spawn_key, 0))
-            q = sample_configuration(problem.robot, np.random.default_rng(start))
+            q = random_start(problem.robot, SeedWords(entropy, (*spawn_key, 0)))
         else:
             q = unit.q_init
         results = []
@@ -80,7 +79,7 @@ def solve_units(problem: Problem, units: Sequence[Unit]) -> list[tuple[int, list
                 problem.robot,
                 problem.stack,
                 q,
-                seed=np.random.SeedSequence(entropy, spawn_key=(*spawn_key, k)),
+                seed=cast(Any, SeedWords(entropy, (*spawn_key, k))),  # a private seed kind
                 constraints=problem.constraints,
                 _cache=cache,
                 **problem.options,
