@@ -62,12 +62,18 @@ def gil_share(robot: tq.Robot, poses: list, seed: int) -> tuple[float, float]:
         def __init__(self, step: object) -> None:
             self.step = step
 
-        def ik(self, *args: object) -> object:
+        def _timed(self, name: str, args: tuple) -> object:
             t0 = time.thread_time()
             try:
-                return self.step.ik(*args)  # type: ignore[attr-defined]
+                return getattr(self.step, name)(*args)
             finally:
                 inside[0] += time.thread_time() - t0
+
+        def ik(self, *args: object) -> object:
+            return self._timed("ik", args)
+
+        def ik_seeded(self, *args: object) -> object:
+            return self._timed("ik_seeded", args)
 
     def timed(self: _Compiled, cfg: object, dt: float) -> object:
         step = bound(self, cfg, dt)
