@@ -67,14 +67,21 @@ def sample_configuration(
     if not 0.0 < spread <= 1.0:
         raise InvalidInputError(f"spread must be in (0, 1], got {spread!r}")
     q = np.array(robot.q0 if q_ref is None else q_ref, dtype=float)
-    iq, _, _ = bounded_joints(robot)
-    return from_uniform(robot, rng.random(iq.size), q, spread)
+    joints = bounded_joints(robot)
+    return from_uniform(robot, rng.random(joints[0].size), q, spread, joints)
 
 
-def from_uniform(robot: Robot, r: np.ndarray, q: np.ndarray, spread: float = 1.0) -> np.ndarray:
+def from_uniform(
+    robot: Robot,
+    r: np.ndarray,
+    q: np.ndarray,
+    spread: float = 1.0,
+    joints: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """:func:`sample_configuration` from its uniform numbers ``r`` in [0, 1) (one per
-    bounded joint), around ``q`` (nq, written to)."""
-    iq, lo, hi = bounded_joints(robot)
+    bounded joint), around ``q`` (nq, written to); ``joints``: the robot's
+    :func:`bounded_joints`, if at hand."""
+    iq, lo, hi = bounded_joints(robot) if joints is None else joints
     # rng.uniform(lo, hi), without its broadcasting checks: the same numbers (it computes
     # lo + (hi - lo) * next_double; tests/test_ik_kernel.py holds the two equal).
     u = lo + (hi - lo) * r

@@ -13,6 +13,7 @@ equal, seed by seed). Seeds it cannot read (a ``Generator``, ``None``, a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,18 @@ class SeedWords:
         return np.random.SeedSequence(self.entropy, spawn_key=self.spawn_key)
 
 
+@lru_cache(maxsize=256)
+def _int_words(n: int) -> tuple[int, ...]:
+    """``n >= 0`` in 32-bit words, least significant first (0 is one word). Kept: a
+    batch's units share their root entropy."""
+    out = [n & _MASK32]
+    n >>= 32
+    while n:
+        out.append(n & _MASK32)
+        n >>= 32
+    return tuple(out)
+
+
 def _words(value: Any) -> list[int] | None:
     """A non-negative integer (or a sequence of them) as NumPy's SeedSequence reads it:
     32-bit words, least significant first (0 is one word); None for anything else."""
@@ -42,12 +55,7 @@ def _words(value: Any) -> list[int] | None:
         n = int(value)
         if n < 0:
             return None
-        out = [n & _MASK32]
-        n >>= 32
-        while n:
-            out.append(n & _MASK32)
-            n >>= 32
-        return out
+        return [n] if n <= _MASK32 else list(_int_words(n))
     if isinstance(value, (tuple, list)):
         words: list[int] = []
         for item in value:
@@ -90,6 +98,6 @@ def random_start(robot: Robot, seed: SeedWords) -> np.ndarray:
     words = seed_words(seed)
     if words is None or not step_kernel.available():
         return sample_configuration(robot, np.random.default_rng(numpy_seed(seed)))
-    iq, _, _ = bounded_joints(robot)
-    r = step_kernel.module().seeded_random(words[0], words[1], iq.size)
-    return from_uniform(robot, r, np.array(robot.q0, dtype=float))
+    joints = bounded_joints(robot)
+    r = step_kernel.module().seeded_random(words[0], words[1], joints[0].size)
+    return from_uniform(robot, r, np.array(robot.q0, dtype=float), joints=joints)
