@@ -7,12 +7,15 @@ iteration's velocity solve, the line search, the stall test, the restarts and th
 convergence tests in metres and radians. Its rules and constants are the Python
 loop's (:mod:`taskqp.ik.solve`), in the same order.
 
-Restarts start from configurations drawn here, before the call, from the solve's
-seeded generator: the default sampler draws every joint of every restart in one
-``rng.uniform`` call, which yields the same numbers as the Python loop's draws one
-restart at a time (NumPy's generators fill an array in order). At most
-``min(max_restarts, max_iterations)`` are drawn (each restart follows at least one
-iteration).
+Restarts start from the configurations the default sampler draws from the solve's
+seed. For an int or a ``SeedSequence`` the C++ loop draws them itself, when it
+restarts, with NumPy's ``SeedSequence`` and ``PCG64`` (:mod:`taskqp.ik.seeds`): the
+numbers ``np.random.default_rng(seed)`` gives, without making that generator. For
+another seed (``None``, a ``Generator``) they are drawn here, before the call, every
+joint of every restart in one array, which yields the same numbers as the Python
+loop's draws one restart at a time (NumPy's generators fill an array in order). At
+most ``min(max_restarts, max_iterations)`` are drawn (each restart follows at least
+one iteration).
 
 Whenever a step is one the Python formulation would not finish in the kernel (its
 DAQP fallback, rows or a velocity not finite), the C++ loop gives up and the Python
