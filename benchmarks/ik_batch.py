@@ -3,13 +3,19 @@
 Rounds alternate the order (1 then 2 workers, then 2 then 1, ...); the speed-up is the
 ratio of medians. The results of every run are checked identical to the first.
 
-    python benchmarks/ik_batch.py --targets 1000 --rounds 3 [--ray]
+On a machine shared with other jobs two workers may not get two cores: before each
+round, a control times the same split on work that needs no GIL and no Python (SHA-256
+of 1 MiB blocks, 1 thread vs 2), and the report gives its speed-up next to the batch's.
+
+    python benchmarks/ik_batch.py --targets 1000 --rounds 3 [--ray] [--engine threads]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
+import threading
 import time
 
 import numpy as np
@@ -19,6 +25,69 @@ import taskqp as tq
 from taskqp import ik
 
 FRAME = "panda_hand"
+
+
+def control_speedup(seconds: float = 0.1) -> float:
+    """How much faster 2 threads hash than 1, now: the cores the machine gives two workers."""
+    block = os.urandom(1 << 20)
+
+    def work(n: int) -> None:
+        for _ in range(n):
+            hashlib.sha256(block).digest()  # releases the GIL on blocks this large
+
+    t0 = time.perf_counter()
+    work(4)
+    n = max(2, int(seconds / max((time.perf_counter() - t0) / 4, 1e-6)) // 2 * 2)
+    t0 = time.perf_counter()
+    work(n)
+    one = time.perf_counter() - t0
+    threads = [threading.Thread(target=work, args=(n // 2,)) for _ in range(2)]
+    t0 = time.perf_counter()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return one / (time.perf_counter() - t0)
+
+
+def gil_share(robot: tq.Robot, poses: list, seed: int) -> tuple[float, float]:
+    """CPU µs per target of a one-worker batch, and of that the part inside the compiled
+    IK loop's call (the GIL released): timed around each call, in this thread."""
+    from taskqp.formulations.compiled import _Compiled
+
+    inside = [0.0]
+    bound = _Compiled.step_for_loop
+
+    class Timed:
+        def __init__(self, step: object) -> None:
+            self.step = step
+
+        def _timed(self, name: str, args: tuple) -> object:
+            t0 = time.thread_time()
+            try:
+                return getattr(self.step, name)(*args)
+            finally:
+                inside[0] += time.thread_time() - t0
+
+        def ik(self, *args: object) -> object:
+            return self._timed("ik", args)
+
+        def ik_seeded(self, *args: object) -> object:
+            return self._timed("ik_seeded", args)
+
+    def timed(self: _Compiled, cfg: object, dt: float) -> object:
+        step = bound(self, cfg, dt)
+        return None if step is None else Timed(step)
+
+    stack = [[tq.FrameTask(FRAME)]]
+    _Compiled.step_for_loop = timed  # type: ignore[method-assign]
+    try:
+        t0 = time.thread_time()
+        ik.solve_batch(robot, stack, poses, q_init="random", seed=seed, workers=1)
+        total = time.thread_time() - t0
+    finally:
+        _Compiled.step_for_loop = bound  # type: ignore[method-assign]
+    return 1e6 * total / len(poses), 1e6 * inside[0] / len(poses)
 
 
 def main() -> None:
@@ -54,8 +123,10 @@ def main() -> None:
 
     times: dict[str, list[float]] = {"1 worker": [], "2 workers": []}
     loads = []
+    controls = []
     reference = None
     for r in range(args.rounds):
+        controls.append(control_speedup())
         order = [1, 2] if r % 2 == 0 else [2, 1]
         for w in order:
             loads.append(os.getloadavg()[0])
@@ -78,6 +149,7 @@ def main() -> None:
             ray_times.append(seconds)
             print(f"ray 2 CPUs {seconds:.2f} s")
         ray.shutdown()
+    shares = [gil_share(robot, poses, args.seed) for _ in range(args.rounds)]
     med = {k: float(np.median(v)) for k, v in times.items()}
     speedup = med["1 worker"] / med["2 workers"]
     info = machine()
@@ -102,7 +174,15 @@ def main() -> None:
     lines += [
         "",
         f"**Speed-up, 2 workers over 1: {speedup:.2f}×** (target ≥ 1.7×). Success rate "
-        f"{100 * reference.success_rate:.1f} %.",
+        f"{100 * reference.success_rate:.1f} %. Control (GIL-free hashing, 2 threads over 1, "
+        f"before each round): {', '.join(f'{x:.2f}' for x in controls)}× (median "
+        f"{np.median(controls):.2f}×): the most two workers could gain at the time.",
+        "",
+        "One worker's CPU time per target, and the part in the compiled IK loop's call "
+        "(GIL released; the rest holds it): "
+        + ", ".join(f"{t:.0f} µs ({c:.0f} in the loop, {100 * c / t:.0f} %)" for t, c in shares)
+        + ". With the GIL held for a share h of a solve, two threads finish at best "
+        "min(2, 1/h)× faster.",
         "",
         f"Machine: {info['cpus']} CPUs shared with other jobs; 1-minute load average before each "
         f"run: {', '.join(f'{x:.2f}' for x in loads)}. The CPU time shows the work the two "
@@ -117,7 +197,9 @@ def main() -> None:
     name = "ik_batch" if args.engine == "process" else f"ik_batch_{args.engine}"
     if not args.no_write:
         payload = {"machine": info, "loads": loads, "times": times, "cpu_times": cpu,
-                   "ray_times": ray_times, "speedup": speedup}  # fmt: skip
+                   "ray_times": ray_times, "speedup": speedup,
+                   "control_speedups": controls,
+                   "cpu_us_per_target_and_in_loop": shares}  # fmt: skip
         write(name, payload, "\n".join(lines))
     else:
         print("\n".join(lines))

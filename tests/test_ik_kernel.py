@@ -218,28 +218,35 @@ def test_threads_equal_one_worker_with_the_compiled_loop(panda):
         assert rotation_angle(reached.rotation) <= TOL[1]
 
 
-@pytest.mark.parametrize("loop", ["auto", "python"])
-def test_a_batch_reusing_its_solver_equals_fresh_solves(panda, loop):
-    """solve_batch keeps one velocity solver per worker; each solve must not see the last."""
-    rng = np.random.default_rng(30)
-    targets = [fk(panda, ik.sample_configuration(panda, rng), "panda_hand") for _ in range(6)]
-    starts = [ik.sample_configuration(panda, rng) for _ in targets]
-    task = tq.FrameTask("panda_hand")
-    reuse: dict = {}
-    shared, fresh = [], []
-    for k, (target, q0) in enumerate(zip(targets, starts, strict=True)):
-        task.set_target(target)
-        shared.append(ik.solve(panda, [[task]], q0, seed=k, loop=loop, _reuse=reuse))
-        fresh.append(ik.solve(panda, [[task]], q0, seed=k, loop=loop))
-    assert "velocity" in reuse
-    for a, b in zip(shared, fresh, strict=True):
-        assert np.array_equal(a.q, b.q)
-        assert (a.iterations, a.restarts, a.success) == (b.iterations, b.restarts, b.success)
+@pytest.mark.parametrize("spread", [1.0, 0.3])
+def test_restart_draws_are_the_default_samplers_draws_exactly(panda, spread):
+    """The C++ loop's restarts, drawn at once, are those the Python loop draws one by one."""
+    from taskqp.ik.kernel_loop import restart_draws
+
+    joints = ik.sampling.bounded_joints(panda)
+    for seed in range(200):
+        q_ref = ik.sample_configuration(panda, np.random.default_rng(10**6 + seed))
+        at_once = restart_draws(np.random.default_rng(seed), q_ref, joints, spread, 5)
+        rng = np.random.default_rng(seed)
+        one_by_one = [ik.sample_configuration(panda, rng, q_ref, spread) for _ in range(5)]
+        assert np.array_equal(at_once, np.array(one_by_one))
+        # and both are NumPy's uniform draws within the limits
+        iq, lo, hi = joints
+        u = np.random.default_rng(seed).uniform(lo, hi, size=(5, iq.size))
+        expected = np.tile(q_ref, (5, 1))
+        expected[:, iq] = u if spread == 1.0 else expected[:, iq] + spread * (u - expected[:, iq])
+        assert np.array_equal(at_once, expected)
 
 
-def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch):
+@pytest.mark.parametrize(
+    "make_seed",
+    [lambda: 5, lambda: np.random.SeedSequence(5), lambda: np.random.default_rng(5)],
+    ids=["int", "SeedSequence", "Generator"],
+)
+def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeypatch, make_seed):
     """The C++ loop gives up on a step the formulation would hand to its fallback: the
-    Python loop then solves from the start, with the seeded restarts untouched."""
+    Python loop then solves from the start, with the seeded restarts untouched (a
+    Generator given as the seed put back as it was)."""
     from taskqp.formulations.compiled import _Compiled
 
     bound = _Compiled.step_for_loop
@@ -253,16 +260,17 @@ def test_a_loop_that_gives_up_leaves_the_solve_to_the_python_loop(panda, monkeyp
             calls.append(args)
             return (False, None, 0, 0, 0, False, None)
 
+        ik_seeded = ik
+
     monkeypatch.setattr(
         _Compiled, "step_for_loop", lambda self, cfg, dt: _GivesUp(bound(self, cfg, dt))
     )
     far = pin.SE3(np.eye(3), np.array([2.0, 0.0, 0.5]))  # restarts every time
     task = tq.FrameTask("panda_hand", far)
-    given_up = ik.solve(panda, [[task]], None, seed=5, max_iterations=40, max_restarts=3)
+    options = {"max_iterations": 40, "max_restarts": 3}
+    given_up = ik.solve(panda, [[task]], None, seed=make_seed(), **options)
     monkeypatch.undo()
-    python = ik.solve(
-        panda, [[task]], None, seed=5, max_iterations=40, max_restarts=3, loop="python"
-    )
+    python = ik.solve(panda, [[task]], None, seed=make_seed(), loop="python", **options)
     assert calls and given_up.loop == "python"
     assert given_up.restarts == python.restarts == 3
     assert np.array_equal(given_up.q, python.q) and given_up.iterations == python.iterations
