@@ -77,6 +77,9 @@ struct QpResult {
 class DualActiveSetQp {
  public:
   QpStatus solve(const QpData& qp, const QpSettings& settings, QpResult& out);
+  // After solve(): per variable of the box, 0 if neither side is active at x, 1 if the
+  // lower one is, 2 if the upper one is.
+  const std::vector<char>& bound_activity() const { return bound_active_; }
 
  private:
   // One side of a row or bound, written nᵀx ≥ β: kind 0 equality, 1 row of C, 2 bound.

@@ -70,16 +70,108 @@ bool Weighted::factor(const MatrixXd& A, const VectorXd& b) {
   return Rinv_.allFinite() && xu_.allFinite();
 }
 
+void Weighted::normal_equations(const LevelRows& rows) {
+  const Index nv = rows.A.cols();
+  Aw_.noalias() = rows.w.asDiagonal() * rows.A;
+  bw_ = rows.w.cwiseProduct(rows.b);
+  H_.setZero(nv, nv);
+  H_.selfadjointView<Eigen::Lower>().rankUpdate(Aw_.transpose());
+  H_.diagonal().array() += damping_;
+  H_.triangularView<Eigen::StrictlyUpper>() = H_.transpose();
+  g_.noalias() = -(Aw_.transpose() * bw_);
+}
+
+// With W held, eq-weighted-qp is the equality-constrained least squares of the free
+// variables; its answer is the QP's minimiser exactly when it satisfies the QP's KKT
+// conditions (eq-kernel-qp): the free variables inside their sides (to the dual
+// active-set method's own tolerance) and, for each held side, the gradient
+// (H v + g)ⱼ pointing out of the box (≥ 0 on a lower side, ≤ 0 on an upper one, up to
+// its rounding). H is positive definite, so that point is unique: reusing W changes
+// how fast the minimiser is found, never which one.
+bool Weighted::warm_box_solve(const HardRows& hard) {
+  const Index nv = g_.size();
+  if (warm_lower_.empty() && warm_upper_.empty()) return false;
+  VectorXd& v = out_.v;
+  v.setZero(nv);
+  std::vector<char>& held = held_;
+  held.assign(static_cast<size_t>(nv), 0);
+  for (const Index j : warm_lower_) {
+    if (!std::isfinite(hard.lb(j))) return false;
+    v(j) = hard.lb(j);
+    held[j] = 1;
+  }
+  for (const Index j : warm_upper_) {
+    if (!std::isfinite(hard.ub(j)) || held[j]) return false;
+    v(j) = hard.ub(j);
+    held[j] = 2;
+  }
+  free_.clear();
+  for (Index j = 0; j < nv; ++j) {
+    if (!held[j]) free_.push_back(j);
+  }
+  const Index nf = static_cast<Index>(free_.size());
+  grad_.noalias() = H_ * v;  // H_FW v_W on the free rows (v_F = 0 here)
+  Hff_.resize(nf, nf);
+  rhs_.resize(nf);
+  for (Index a = 0; a < nf; ++a) {
+    for (Index c = 0; c <= a; ++c) Hff_(a, c) = H_(free_[a], free_[c]);
+    rhs_(a) = -(g_(free_[a]) + grad_(free_[a]));
+  }
+  if (nf) {
+    reduced_llt_.compute(Hff_);
+    if (reduced_llt_.info() != Eigen::Success) return false;
+    // The spread factor() trusts a Cholesky solve to (past it, the usual path's QR).
+    const VectorXd diag = reduced_llt_.matrixLLT().diagonal();
+    if (!(diag.maxCoeff() <= 1e7 * diag.minCoeff())) return false;
+    reduced_llt_.solveInPlace(rhs_);
+  }
+  const double tol = QpSettings{}.feasibility_tolerance;
+  for (Index a = 0; a < nf; ++a) {
+    const Index j = free_[a];
+    const double x = rhs_(a);
+    if (!std::isfinite(x)) return false;
+    if (hard.lb(j) - x > tol * (1.0 + std::abs(hard.lb(j)))) return false;
+    if (x - hard.ub(j) > tol * (1.0 + std::abs(hard.ub(j)))) return false;
+    v(j) = x;
+  }
+  // Each held side's multiplier: the gradient there, against the rounding of its sum.
+  constexpr double kRounding = 64.0 * std::numeric_limits<double>::epsilon();
+  for (Index j = 0; j < nv; ++j) {
+    if (!held[j]) continue;
+    const double gj = H_.col(j).dot(v) + g_(j);
+    const double scale = H_.col(j).cwiseAbs().dot(v.cwiseAbs()) + std::abs(g_(j));
+    if ((held[j] == 1 ? -gj : gj) > kRounding * scale) return false;
+  }
+  return true;
+}
+
+void Weighted::remember_active_bounds(const HardRows& hard) {
+  warm_lower_.clear();
+  warm_upper_.clear();
+  const Index nv = hard.lb.size();
+  if (!out_.used_qp) return;
+  const std::vector<char>& active = qp_.bound_activity();
+  if (static_cast<Index>(active.size()) < nv) return;
+  for (Index j = 0; j < nv; ++j) {
+    if (active[j] == 1) warm_lower_.push_back(j);
+    if (active[j] == 2) warm_upper_.push_back(j);
+  }
+}
+
 const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& rows) {
   const Index nv = hard.lb.size();
   const Index mi = rows.Ai.rows();
-  const MatrixXd A = rows.w.asDiagonal() * rows.A;  // diag(w) A, w ∘ b
-  const VectorXd b = rows.w.cwiseProduct(rows.b);
-  H_.setZero(nv, nv);
-  H_.selfadjointView<Eigen::Lower>().rankUpdate(A.transpose());
-  H_.diagonal().array() += damping_;
-  H_.triangularView<Eigen::StrictlyUpper>() = H_.transpose();
-  g_.noalias() = -(A.transpose() * b);
+  normal_equations(rows);
+  // Only the box: the previous step's active bounds are tried first (warm_box_solve).
+  const bool box_only = hard.E.rows() == 0 && hard.C.rows() == 0 && mi == 0;
+  if (box_only && warm_box_solve(hard)) {
+    out_.used_qp = true;
+    out_.status = QpStatus::kOptimal;
+    clip_to_box(out_.v, hard.lb, hard.ub, tolerance_);
+    return finish(hard);
+  }
+  const MatrixXd& A = Aw_;
+  const VectorXd& b = bw_;
   const bool factored = factor(A, b);
   if (hard.E.rows()) {
     // Rows of E divided by their norms (a zero row keeps its d: a conflict if d ≠ 0).
@@ -192,6 +284,17 @@ const WeightedOutcome& Weighted::solve(const HardRows& hard, const LevelRows& ro
     out_.used_qp = true;
     clip_to_box(out_.v, hard.lb, hard.ub, tolerance_);
   }
+  if (box_only) {
+    remember_active_bounds(hard);
+  } else {
+    warm_lower_.clear();
+    warm_upper_.clear();
+  }
+  return finish(hard);
+}
+
+const WeightedOutcome& Weighted::finish(const HardRows& hard) {
+  const Index nv = hard.lb.size();
   out_.violation = excess(out_.v, hard.lb, hard.ub);
   if (hard.C.rows()) {
     out_.violation = std::max(out_.violation, unit_excess(hard.C, out_.v, hard.l, hard.u));

@@ -12,6 +12,8 @@
 #include "kernel/cascade.hpp"
 #include "kernel/qp.hpp"
 
+#include <vector>
+
 namespace taskqp {
 
 struct WeightedOutcome {
@@ -31,6 +33,17 @@ class Weighted {
   const WeightedOutcome& solve(const HardRows& hard, const LevelRows& rows);
 
  private:
+  // H = (diag(w) A)ᵀ diag(w) A + λI and g = −(diag(w) A)ᵀ (w ∘ b) into H_, g_ (eq-weighted-closed-form).
+  void normal_equations(const LevelRows& rows);
+  // The KKT point of eq-weighted-qp with the previous step's active bounds W held
+  // (v_W on its sides, the rest free): H_FF v_F = −(g_F + H_FW v_W). Accepted only if it
+  // keeps every free side and no held side's multiplier is negative, i.e. only if it is
+  // the QP's (unique) minimiser; false leaves the usual path to find it. Box-only QPs.
+  bool warm_box_solve(const HardRows& hard);
+  // The previous answer's active sides: warm_lower_/warm_upper_ (for warm_box_solve).
+  void remember_active_bounds(const HardRows& hard);
+  // The answer's checks (violation, touches) and whether to try the closed form next.
+  const WeightedOutcome& finish(const HardRows& hard);
   bool closed_form(const HardRows& hard);
   // J with J Jᵀ = H⁻¹ and the unconstrained minimiser −H⁻¹g: from H's Cholesky factor,
   // or, where that fails or is too ill-conditioned to trust (rows of very different
@@ -39,8 +52,17 @@ class Weighted {
   bool factor(const MatrixXd& A, const VectorXd& b);
   double damping_, tolerance_;
   bool fast_path_, try_closed_form_;
+  MatrixXd Aw_;  // diag(w) A
+  VectorXd bw_;     // w ∘ b
   MatrixXd H_;
   VectorXd g_;
+  // Bounds active at the last QP answer (indices into v, in increasing order).
+  std::vector<Index> warm_lower_, warm_upper_;
+  std::vector<Index> free_;  // warm_box_solve's free variables
+  std::vector<char> held_;   // and per variable: 0 free, 1 on its lower side, 2 its upper
+  Eigen::LLT<MatrixXd> reduced_llt_;
+  MatrixXd Hff_;
+  VectorXd rhs_, vw_, grad_;
   Eigen::LLT<MatrixXd> llt_;  // of H_, shared by the closed form and the QP's factor
   bool by_qr_ = false;        // the factor came from the QR of [A; √λ I]
   MatrixXd Rinv_;             // then: R⁻¹ (J = R⁻¹)
