@@ -268,6 +268,45 @@ bool Cascade::slack_free_qp(const RowMatrixRef& Ai, const VectorRef& li, const V
   return false;
 }
 
+// The first level's split (Z = I) on the columns S of A that are not all zero: a level
+// often leaves whole joints out of its rows (the soles do not move the arms), and zero
+// columns add nothing to its row space. A_S (m x |S|) is split as in step() and its
+// B_S embedded in the rows S: B = [B_S's columns; then e_j, j ∉ S], the level's
+// directions first. The same freedom and closed-form step as the split of A, at the
+// cost of |S| columns instead of nv. False (nothing done) when every column is used.
+bool Cascade::split_used_columns(const MatrixXd& A, const VectorXd& b) {
+  used_.clear();
+  for (Index j = 0; j < nv_; ++j) {
+    if ((A.col(j).array() != 0.0).any()) used_.push_back(j);
+  }
+  const Index ns = static_cast<Index>(used_.size());
+  if (ns == 0 || ns == nv_) return false;
+  M_.resize(A.rows(), ns);
+  for (Index k = 0; k < ns; ++k) M_.col(k) = A.col(used_[k]);
+  c_.noalias() = b - A * v_;
+  w_->splitter.split(M_, c_, settings_.eps, settings_.lam2, w_->split);
+  if (!w_->split.rotate) {
+    Bs_.setIdentity(ns, ns);
+  } else if (w_->split.reflectors != nullptr) {
+    Bs_ = w_->split.reflectors->householderQ();
+  } else {
+    Bs_ = w_->split.Q;
+  }
+  w_->B.setZero(nv_, nv_);
+  for (Index k = 0; k < ns; ++k) {
+    for (Index a = 0; a < ns; ++a) w_->B(used_[a], k) = Bs_(a, k);
+  }
+  Index col = ns, next = 0;
+  for (Index j = 0; j < nv_; ++j) {
+    if (next < ns && used_[next] == j) {
+      ++next;
+    } else {
+      w_->B(j, col++) = 1.0;
+    }
+  }
+  return true;
+}
+
 bool Cascade::step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows,
                    LevelOutcome& out, Index slack_start) {
   const RowMatrixRef Ai(rows.A);
@@ -278,12 +317,15 @@ bool Cascade::step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows
   const Index mi = Ai.rows();
   Index p = 0;
   w_->split.scale = 1.0;
-  if (m && r) {
-    const VectorXd c = b - A * v_;
+  if (m && r && z_identity_ && split_used_columns(A, b)) {
+    p = w_->split.p;
+  } else if (m && r) {
+    c_.noalias() = b - A * v_;
     if (z_identity_) {
-      w_->splitter.split(A, c, settings_.eps, settings_.lam2, w_->split);
+      w_->splitter.split(A, c_, settings_.eps, settings_.lam2, w_->split);
     } else {
-      w_->splitter.split(A * *Z_, c, settings_.eps, settings_.lam2, w_->split);
+      M_.noalias() = A * *Z_;
+      w_->splitter.split(M_, c_, settings_.eps, settings_.lam2, w_->split);
     }
     p = w_->split.p;
     if (!w_->split.rotate) {
@@ -435,10 +477,10 @@ void Cascade::run(const HardRows& hard, const std::vector<LevelRows>& levels, bo
   for (size_t k = 0; k < levels.size(); ++k) {
     const LevelRows& level = levels[k];
     LevelOutcome o;
-    const MatrixXd A = level.w.asDiagonal() * level.A;  // diag(w) A, w ∘ b
-    const VectorXd b = level.w.cwiseProduct(level.b);
+    Aw_.noalias() = level.w.asDiagonal() * level.A;  // diag(w) A, w ∘ b
+    bw_ = level.w.cwiseProduct(level.b);
     drop_unbinding_rows(level.Ai, level.li, level.ui, level.ci, bounded_rows_[k + 1]);
-    if (!step(A, b, bounded_rows_[k + 1], o, slack_start)) {
+    if (!step(Aw_, bw_, bounded_rows_[k + 1], o, slack_start)) {
       out_.failed_level = static_cast<int>(out_.levels.size());
       out_.v = v_;
       return;

@@ -115,6 +115,7 @@ class Cascade {
   void keep_rows(const BoundedRows& rows, const VectorXd& slack);
   bool step(const MatrixXd& A, const VectorXd& b, const BoundedRows& rows, LevelOutcome& out,
             Index slack_start);
+  bool split_used_columns(const MatrixXd& A, const VectorXd& b);
   void constraints_in(const MatrixXd& B, const RowMatrixRef* Ai, const VectorRef* li,
                       const VectorRef* ui, bool with_slacks = true);
   bool solve_level_qp();
@@ -156,6 +157,13 @@ class Cascade {
   Workspace* w_ = nullptr;  // the level being solved
   bool in_hard_level_ = false;  // solving the hard level (its known slacks are a conflict)
   size_t level_ = 0;
+  // Per step scratch, kept so that a control step allocates nothing new.
+  MatrixXd Aw_;  // a level's diag(w) A and w ∘ b
+  VectorXd bw_;
+  MatrixXd M_;   // A Z, or the first level's used columns A_S
+  VectorXd c_;   // b − A v*
+  MatrixXd Bs_;  // split_used_columns' B_S
+  std::vector<Index> used_;
   // The box, its bounded entries, and the hard inequality rows gathered so far.
   VectorXd lb_, ub_;
   std::vector<Index> bounded_;

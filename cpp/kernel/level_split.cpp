@@ -8,21 +8,28 @@ namespace taskqp {
 
 namespace {
 
-// R⁻¹ of the leading k x k upper triangle of a packed QR, by back substitution
-// column by column (k is a level's row count: a plain loop beats a general
-// triangular solve there), and ‖R⁻¹‖_F (inf if R is singular).
+// R⁻¹ of the leading k x k upper triangle of a packed QR and ‖R⁻¹‖_F (inf if R is
+// singular): a triangular solve of the identity, column-major like `packed`, so that
+// the inner loops run down contiguous columns.
 double inverse_norm(const MatrixXd& packed, Index k, MatrixXd& Rinv) {
-  Rinv.setZero(k, k);
   for (Index j = 0; j < k; ++j) {
     if (packed(j, j) == 0.0) return std::numeric_limits<double>::infinity();
-    Rinv(j, j) = 1.0 / packed(j, j);
-    for (Index i = j - 1; i >= 0; --i) {
-      double sum = 0.0;
-      for (Index l = i + 1; l <= j; ++l) sum += packed(i, l) * Rinv(l, j);
-      Rinv(i, j) = -sum / packed(i, i);
-    }
   }
+  Rinv.setIdentity(k, k);
+  packed.topLeftCorner(k, k).triangularView<Eigen::Upper>().solveInPlace(Rinv);
   const double norm = Rinv.norm();
+  return std::isfinite(norm) ? norm : std::numeric_limits<double>::infinity();
+}
+
+// The same for a lower triangle L (k x k): L⁻¹ and ‖L⁻¹‖_F.
+double lower_inverse_norm(const MatrixXd& L, MatrixXd& Linv) {
+  const Index k = L.rows();
+  for (Index j = 0; j < k; ++j) {
+    if (L(j, j) == 0.0) return std::numeric_limits<double>::infinity();
+  }
+  Linv.setIdentity(k, k);
+  L.triangularView<Eigen::Lower>().solveInPlace(Linv);
+  const double norm = Linv.norm();
   return std::isfinite(norm) ? norm : std::numeric_limits<double>::infinity();
 }
 
@@ -63,12 +70,36 @@ bool LevelSplitter::wide_by_qr(const MatrixXd& M, const VectorXd& c, double eps,
     split.t.noalias() = split.F * pc;
     return true;
   }
-  const MatrixXd T = packed.topRows(k).transpose().triangularView<Eigen::Lower>();
-  small_.compute(T);
-  if (inverse_norm(small_.matrixQR(), k, Rinv_) * eps >= 1.0) return false;
+  // T = [L; X] with L = R₁₁ᵀ lower triangular and X = R₁₂ᵀ ((m − k) x k): Givens
+  // rotations fold each row of X into L from its last column on (row i of L reaches
+  // column i, so the rotation of rows (i, x) keeps L lower triangular and zeroes
+  // xᵢ), giving T = Q_T [L′; 0] in O((m − k) k²) instead of a QR of T. Then
+  // L′ᵀL′ = TᵀT, F = L′⁻¹ (F Fᵀ = (TᵀT)⁻¹) and t = L′⁻¹ (Q_Tᵀ Pᵀc)₁ (least squares).
+  L_ = packed.topLeftCorner(k, k).transpose().triangularView<Eigen::Lower>();
+  h_ = pc.head(k);
+  for (Index row = k; row < m; ++row) {
+    x_ = packed.col(row).head(k);  // row `row` of T: column `row` of [R₁₁ R₁₂]
+    double eta = pc(row);
+    for (Index i = k - 1; i >= 0; --i) {
+      if (x_(i) == 0.0) continue;
+      const double a = L_(i, i), b = x_(i);
+      const double r = std::hypot(a, b);
+      const double c = a / r, sn = b / r;
+      for (Index j = 0; j < i; ++j) {
+        const double lij = L_(i, j), xj = x_(j);
+        L_(i, j) = c * lij + sn * xj;
+        x_(j) = -sn * lij + c * xj;
+      }
+      L_(i, i) = r;
+      x_(i) = 0.0;
+      const double hi = h_(i);
+      h_(i) = c * hi + sn * eta;
+      eta = -sn * hi + c * eta;
+    }
+  }
+  if (lower_inverse_norm(L_, Rinv_) * eps >= 1.0) return false;
   split.F = Rinv_;
-  const VectorXd qc = small_.householderQ().transpose() * pc;
-  split.t.noalias() = Rinv_ * qc.head(k);
+  split.t.noalias() = Rinv_.triangularView<Eigen::Lower>() * h_;
   return true;
 }
 

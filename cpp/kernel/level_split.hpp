@@ -47,8 +47,9 @@ class LevelSplitter {
   void by_svd(const MatrixXd& M, const VectorXd& c, double eps, double lam2, LevelSplit& split);
   Eigen::ColPivHouseholderQR<MatrixXd> pivoted_;
   Eigen::HouseholderQR<MatrixXd> qr_;
-  Eigen::HouseholderQR<MatrixXd> small_;
   MatrixXd Rinv_;
+  MatrixXd L_;     // wide_by_qr's L′ when the level's rank is below its rows
+  VectorXd h_, x_;
 };
 
 }  // namespace taskqp
