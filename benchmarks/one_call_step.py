@@ -198,13 +198,19 @@ def main() -> None:
     old: dict = {c: [] for c in range(len(cases))}
     new: dict = {c: [] for c in range(len(cases))}
     split: dict = {}
+    worst_gap = 0.0
     for _ in range(args.rounds):
         for c, (problem, method) in enumerate(cases):
             t_old, v_old, _, s_old = _run(problem, method, False, args.steps, False)
             t_new, v_new, pieces, s_new = _run(problem, method, True, args.steps, True)
             assert s_old._impl.plan is None and s_new._impl.plan is not None
             assert not s_new._impl.plan.mixed
-            assert np.array_equal(v_old, v_new), f"{problem.name} {method}: the paths differ"
+            # The weighted kernel starts each QP from the previous call's active bounds,
+            # and the split below re-solves at other states, so the two paths may take
+            # different (equally exact) routes to the same minimiser: rounding apart.
+            gap = float(np.max(np.abs(v_old - v_new)) / (1.0 + np.max(np.abs(v_old))))
+            assert gap <= 1e-9, f"{problem.name} {method}: the paths differ by {gap:.1e}"
+            worst_gap = max(worst_gap, gap)
             assert s_old._impl.fallback_steps == s_new._impl.fallback_steps == 0
             old[c].append(t_old)
             new[c].append(t_new)
@@ -212,7 +218,7 @@ def main() -> None:
             for k, v in pieces.items():
                 split[c][k] += v
     print(f"pin {versions()['pin']}, {args.rounds} rounds x {args.steps} steps, "
-          "velocities of both paths equal to the last bit at every step; "
+          f"velocities of both paths within {worst_gap:.1e} (relative) at every step; "
           f"load {load_start:.1f} -> {os.getloadavg()[0]:.1f}, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")  # fmt: skip
     print()
