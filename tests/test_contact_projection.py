@@ -371,5 +371,12 @@ def test_frame_batch_and_task_methods_agree(talos, monkeypatch):
     assert batch.initial_position_residual == pytest.approx(
         tasks.initial_position_residual, rel=1e-9
     )
-    # A correction divided by dt (0.01 s) magnifies rounding: a few 1e-10 relative.
-    np.testing.assert_allclose(v_batch, v_tasks, rtol=1e-9, atol=1e-9)
+    # The two routes' Jacobians differ by rounding (1e-16), and 20 joints bind, so the
+    # correction is a box QP whose Hessian JᵀJ + eps²·I has a condition number near 1e9
+    # here: the corrections may differ by cond·ε·|δq| ≈ 1e-8 of their size (0.25 rad/s),
+    # and no more. A real disagreement of the two routes would be of the correction's order.
+    assert batch.correction is not None and tasks.correction is not None
+    size = float(np.linalg.norm(tasks.correction))
+    assert size > 1e-2  # the step was corrected, so the comparison says something
+    assert np.linalg.norm(batch.correction - tasks.correction) <= 1e-6 * size
+    np.testing.assert_allclose(v_batch - batch.correction, v_tasks - tasks.correction, rtol=1e-12)
