@@ -169,17 +169,8 @@ class SolveCache:
         self.hits = 0
         self.misses = 0
 
-    def key(
-        self,
-        robot: Any,
-        stack: Any,
-        constraints: Any,
-        limits: Any,
-        settings: tuple[Any, ...],
-        options: dict[str, Any],
-    ) -> Any | None:
-        """The key a solve's setup is kept under here (:func:`solve_key`)."""
-        return solve_key(robot, stack, constraints, limits, settings, options)
+    #: The key a solve's setup is kept under here (:func:`solve_key`).
+    key = staticmethod(solve_key)
 
     def take(self, key: Any | None) -> Any:
         """The setup kept under ``key``, taken out (None: build one)."""
