@@ -221,3 +221,38 @@ def test_check_flag_sets_the_exit_status(capsys):
     assert main(["run", "joint_limits", "--method", "nullspace", "--check"]) == 1
     assert "check failed: joint position margin" in _flat(capsys.readouterr().out)
     assert main(["run", "joint_limits", "--method", "lexicographic", "--check"]) == 0
+
+
+def test_compare_runs_sns_which_keeps_the_limits_the_closed_form_breaks():
+    """SNS beside the closed form on joint_limits: its run stays inside the model's limits
+    (read from q and v, not from the note), and where no limit is active it is the closed
+    form's velocity."""
+    from taskqp.cli.compare import compare_scenario
+    from taskqp.scenario import load_scenario
+
+    comparison = compare_scenario("joint_limits", steps=150)
+    assert [r.method for r in comparison.results] == [
+        "nullspace",
+        "lexicographic",
+        "weighted",
+        "sns",
+    ]
+    model = load_scenario("joint_limits").robot.model
+    lo, hi, vmax = model.lowerPositionLimit, model.upperPositionLimit, model.velocityLimit
+    sns, closed = comparison.result("sns"), comparison.result("nullspace")
+    assert np.all(sns.q >= lo - 1e-9) and np.all(sns.q <= hi + 1e-9)
+    assert np.all(np.abs(sns.v) <= vmax + 1e-9)
+    assert np.any(closed.q > hi + 1e-3) or np.any(closed.q < lo - 1e-3)  # the case is real
+    agreement = next(a for a in comparison.agreements if a.method == "sns")
+    assert agreement.active.any() and (~agreement.active).any()
+    assert np.all(agreement.agree[~agreement.active])
+    assert any(n.startswith("sns (closed form inside the limits) kept every limit")
+               for n in comparison.notes)  # fmt: skip
+
+
+def test_compare_runs_the_methods_asked_for_and_refuses_a_repeat(capsys):
+    assert main(["compare", "planar_arm", "--steps", "5", "--methods", "sns", "weighted"]) == 0
+    out = _flat(capsys.readouterr().out)
+    assert "sns" in out and "weighted" in out and "nullspace" not in out
+    assert main(["compare", "planar_arm", "--methods", "sns", "sns"]) == 2
+    assert "twice" in capsys.readouterr().err

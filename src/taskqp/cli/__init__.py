@@ -56,6 +56,16 @@ def _check_method(method: str | None) -> None:
         raise _UsageError(f"unknown method {method!r}; choose one of: {', '.join(METHODS)}")
 
 
+def _checked_methods(methods: list[str]) -> list[str]:
+    """``--methods``: each a known method, none twice."""
+    for method in methods:
+        _check_method(method)
+    twice = sorted({m for m in methods if methods.count(m) > 1})
+    if twice:
+        raise _UsageError(f"--methods names {', '.join(twice)} twice; name each method once")
+    return methods
+
+
 def _check_solver(solver: str | None) -> None:
     if solver is None:
         return
@@ -145,7 +155,7 @@ def _run(args: argparse.Namespace, scenario_ref: str | None) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .compare import compare_scenario
+    from .compare import COMPARED_METHODS, compare_scenario
     from .reporting import print_comparison
 
     _check_solver(args.solver)
@@ -155,6 +165,7 @@ def _compare(args: argparse.Namespace) -> int:
     out = _console()
     comparison = compare_scenario(
         args.scenario,
+        methods=_checked_methods(args.methods) if args.methods else COMPARED_METHODS,
         solver=args.solver,
         steps=args.steps,
         progress=True,

@@ -25,7 +25,11 @@ from .reporting import VIOLATION_TOLERANCE, format_quantity
 
 #: Velocities closer than this times max(1, ‖v_closed‖ in rad/s) count as the same.
 AGREE_TOLERANCE = 1e-6
-COMPARED_METHODS = ("nullspace", "lexicographic", "weighted")
+#: The closed form, the two QP formulations and the closed form inside the limits (SNS),
+#: in the order of their line styles in a plot.
+COMPARED_METHODS = ("nullspace", "lexicographic", "weighted", "sns")
+#: Runs held to the closed form at their own states: equal to it where no limit is active.
+_HELD_TO_THE_CLOSED_FORM = ("sns", "lexicographic")
 
 
 @dataclass
@@ -115,8 +119,8 @@ def compare_scenario(
 
     ``params`` are passed to the scenario's ``build()``.
 
-    A method the scenario cannot use (the closed form with inequality tasks)
-    is left out with a note saying why.
+    A method the scenario cannot use (the closed form with inequality tasks, SNS
+    without limits) is left out with a note saying why.
     """
     runs: list[RunResult] = []
     notes: list[str] = []
@@ -132,7 +136,7 @@ def compare_scenario(
     closed = [r for r in runs if r.method in CLOSED_FORM_METHODS]
     if closed:
         for r in runs:
-            if r.method == "lexicographic":
+            if r.method in _HELD_TO_THE_CLOSED_FORM:
                 agreement = closed_form_along(r, scenario.rebuild())
                 comparison.agreements.append(agreement)
                 notes.append(agreement.describe())
@@ -154,4 +158,20 @@ def compare_scenario(
                     f"{r.method} (closed form) ignores hard limits: it moved {joint} "
                     f"{format_quantity(-vel, 'rad/s')} faster than its velocity limit"
                 )
+    for r in runs:
+        if r.method == "sns":
+            notes.append(_limits_note(r))
     return comparison
+
+
+def _limits_note(run: RunResult) -> str:
+    """Whether a run that enforces the limits kept them, with its worst margins."""
+    pos, pos_joint = run.worst_position_margin
+    vel, vel_joint = run.worst_velocity_margin
+    kept = pos >= -VIOLATION_TOLERANCE and vel >= -VIOLATION_TOLERANCE
+    return (
+        f"{run.method} (closed form inside the limits) "
+        + ("kept every limit" if kept else "BROKE a limit")
+        + f": smallest position margin {format_quantity(pos, 'rad')} ({pos_joint}), "
+        f"velocity margin {format_quantity(vel, 'rad/s')} ({vel_joint})"
+    )

@@ -86,8 +86,9 @@ def _add_compare(sub: _Commands) -> None:
         help="closed form vs QP formulations on one scenario",
         description=(
             "Run one scenario from the start with the closed form (nullspace), the "
-            "lexicographic and the weighted QP, print their summaries side by side and "
-            "say where the strict hierarchy agrees with the closed form at the same states."
+            "lexicographic and the weighted QP and the closed form inside the limits (sns), "
+            "print their summaries side by side and say where SNS and the strict "
+            "hierarchy agree with the closed form at the same states."
         ),
         epilog="example:\n  taskqp compare tasks/joint_limits_demo.py --plot limits.png",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -103,6 +104,12 @@ def _add_compare(sub: _Commands) -> None:
     )
     compare.add_argument(
         "--steps", type=int, help="number of control steps of each run (default: the scenario's)"
+    )
+    compare.add_argument(
+        "--methods",
+        nargs="+",
+        metavar="METHOD",
+        help="formulations to run, in order (default: nullspace lexicographic weighted sns)",
     )
     compare.add_argument(
         "--plot",
