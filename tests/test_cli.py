@@ -254,5 +254,10 @@ def test_compare_runs_the_methods_asked_for_and_refuses_a_repeat(capsys):
     assert main(["compare", "planar_arm", "--steps", "5", "--methods", "sns", "weighted"]) == 0
     out = _flat(capsys.readouterr().out)
     assert "sns" in out and "weighted" in out and "nullspace" not in out
+    # --solver is the QP runs' backend: SNS, which solves no QP, still runs beside them.
+    assert main(["compare", "planar_arm", "--steps", "5", "--solver", "daqp",
+                 "--methods", "sns", "lexicographic"]) == 0  # fmt: skip
+    out = _flat(capsys.readouterr().out)
+    assert "not run" not in out and "daqp" in out
     assert main(["compare", "planar_arm", "--methods", "sns", "sns"]) == 2
     assert "twice" in capsys.readouterr().err

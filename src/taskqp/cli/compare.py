@@ -30,6 +30,7 @@ AGREE_TOLERANCE = 1e-6
 COMPARED_METHODS = ("nullspace", "lexicographic", "weighted", "sns")
 #: Runs held to the closed form at their own states: equal to it where no limit is active.
 _HELD_TO_THE_CLOSED_FORM = ("sns", "lexicographic")
+_NO_QP = (*CLOSED_FORM_METHODS, "sns")
 
 
 @dataclass
@@ -128,8 +129,10 @@ def compare_scenario(
     for method in methods:
         scenario = load_scenario(ref, **(params or {}))
         name = scenario.name
+        # The closed form and SNS solve no QP: ``solver`` is the QP runs' backend.
+        backend = None if method in _NO_QP else solver
         try:
-            runs.append(run_scenario(scenario, method, solver, steps, progress=progress))
+            runs.append(run_scenario(scenario, method, backend, steps, progress=progress))
         except UnsupportedError as exc:
             notes.append(f"{method}: not run: {exc}")
     comparison = Comparison(name, runs, notes=notes)

@@ -100,7 +100,7 @@ def _add_compare(sub: _Commands) -> None:
     compare.add_argument(
         "--solver",
         help="QP backend of the lexicographic and weighted runs (see `taskqp solvers`; "
-        "default: the compiled kernel); the closed form needs none",
+        "default: the compiled kernel); the closed form and SNS need none",
     )
     compare.add_argument(
         "--steps", type=int, help="number of control steps of each run (default: the scenario's)"
