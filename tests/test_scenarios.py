@@ -160,6 +160,26 @@ def test_lexicographic_equals_closed_form_where_no_limit_is_active():
     assert np.max(agreement.difference[agreement.active]) > 1e-3
 
 
+@pytest.mark.parametrize("method", ["lexicographic", "sns"])
+def test_a_damped_scenario_is_held_to_the_damped_closed_form(method):
+    """ur5_circle sets damping 0.05: the cascade and SNS damp each level as the closed
+    form's damped inverse does, so along their runs they equal the closed form with that
+    damping where no limit is active, and not the truncated one."""
+    scenario = load_scenario(TASKS / "ur5_circle.py")
+    assert scenario.options.get("damping", 0.0) > 0.0  # the case this test is about
+    run = run_scenario(scenario, method, steps=30)
+    agreement = closed_form_along(run, scenario.rebuild())
+    inactive = ~agreement.active
+    assert inactive.any()
+    assert np.all(agreement.difference[inactive] < 1e-8)
+    fresh = scenario.rebuild()
+    truncated = fresh.make_solver("nullspace", damping=False)
+    cfg = tq.Configuration(fresh.robot, run.q[5])
+    assert fresh.update is not None
+    fresh.update(5 * run.dt, cfg)  # the targets of step 5, on this copy's tasks
+    assert np.linalg.norm(truncated.solve(cfg, run.dt) - run.v[5]) > 1e-4
+
+
 # --------------------------------------------------------------- loading
 def test_missing_file_is_a_scenario_error(tmp_path):
     with pytest.raises(ScenarioError, match="does not exist"):

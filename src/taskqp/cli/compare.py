@@ -93,8 +93,9 @@ def closed_form_along(reference: RunResult, scenario: Scenario) -> StepAgreement
         reference: A QP run.
         scenario: A fresh copy of the same scenario (its targets are moved).
     """
-    # truncation only: the law the lexicographic QP reproduces when nothing is active
-    ctrl = scenario.make_solver("nullspace", damping=False)
+    # With the scenario's eps and damping, as the lexicographic QP and SNS use them (the
+    # cascade damps each level by λ² as the closed form's damped inverse does).
+    ctrl = scenario.make_solver("nullspace")
     cfg = Configuration(scenario.robot, reference.q[0])
     diff = np.zeros(reference.steps)
     scale = np.ones(reference.steps)
