@@ -25,7 +25,6 @@ loop solves from the start: the outcome is then the Python loop's exactly.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
@@ -38,7 +37,7 @@ from ..solver import Solver
 from ..tasks.com import ComTask
 from ..tasks.frame import FrameTask
 from .goals import Goal
-from .result import StopReason, TaskError
+from .result import IKResult, StopReason, TaskError
 from .seeds import numpy_seed, seed_words
 
 #: Loops ``ik.solve`` may iterate with (its ``loop`` option).
@@ -51,18 +50,6 @@ _REASONS = (
     StopReason.STALLED,
     StopReason.SOLVER_FAILED,
 )
-
-
-@dataclass(frozen=True)
-class CompiledOutcome:
-    """What the C++ loop returns, as :func:`taskqp.ik.solve` builds its result from."""
-
-    q: np.ndarray
-    success: bool
-    errors: tuple[TaskError, ...]
-    iterations: int
-    restarts: int
-    reason: StopReason
 
 
 def _measured(goal: Goal) -> bool:
@@ -192,7 +179,7 @@ class CompiledLoop:
         self.check = isinstance(formulation, CompiledLexicographic) and formulation.feas_tol > 0.0
         self.arrays = _GoalArrays(goals, cfg) if self.possible else None
 
-    def run(self, cfg: Configuration, seed: Any) -> CompiledOutcome | None:
+    def run(self, cfg: Configuration, seed: Any) -> IKResult | None:
         """The solve by the C++ loop from ``cfg``'s configuration, or None when the Python
         loop must run it.
 
@@ -249,6 +236,7 @@ class CompiledLoop:
                 labels, values.tolist(), strict=True
             )
         )
-        return CompiledOutcome(
-            q, bool(success), errors, int(iterations), int(restarts), _REASONS[reason]
-        )
+        return IKResult.stopped(
+            q, bool(success), errors, int(iterations), int(restarts), _REASONS[reason],
+            loop="compiled",
+        )  # fmt: skip

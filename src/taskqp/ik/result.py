@@ -83,6 +83,21 @@ class IKResult:
     message: str = ""
     loop: str = "python"
 
+    @classmethod
+    def stopped(
+        cls,
+        q: np.ndarray,
+        success: bool,
+        errors: tuple[TaskError, ...],
+        iterations: int,
+        restarts: int,
+        reason: StopReason,
+        loop: str = "python",
+    ) -> IKResult:
+        """The result of a loop that stopped for ``reason``, with its one-line message."""
+        message = _message(success, reason, errors, iterations, restarts)
+        return cls(q, success, errors, iterations, restarts, reason, message, loop)
+
     def error(self, task: str, quantity: str | None = None) -> float:
         """The error of ``task`` (its name); ``quantity`` picks among several (a frame's two).
 
@@ -158,3 +173,18 @@ class BatchResult(Sequence):
     def iterations(self) -> np.ndarray:
         """Iterations per solve (clips unrolled)."""
         return np.array([r.iterations for r in self.flat()], dtype=int)
+
+
+def _message(
+    success: bool, reason: StopReason, errors: Sequence[TaskError], iterations: int, restarts: int
+) -> str:
+    spent = f"{iterations} iteration(s), {restarts} restart(s)"
+    if success:
+        return f"converged after {spent}"
+    worst = max(errors, key=lambda e: e.value / e.tolerance)
+    why = {
+        StopReason.MAX_ITERATIONS: "iteration budget spent",
+        StopReason.STALLED: "progress stalled with no restart left",
+        StopReason.SOLVER_FAILED: "the velocity solver failed with no restart left",
+    }.get(reason, str(reason))
+    return f"not converged ({why}) after {spent}; worst: {worst}"

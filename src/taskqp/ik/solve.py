@@ -493,22 +493,7 @@ def _solve_with(
     if setup.loop == "auto" and sampler is None:
         compiled = setup.compiled.run(cfg, seed)
         if compiled is not None:
-            return IKResult(
-                q=compiled.q,
-                success=compiled.success,
-                errors=compiled.errors,
-                iterations=compiled.iterations,
-                restarts=compiled.restarts,
-                reason=compiled.reason,
-                message=_message(
-                    compiled.success,
-                    compiled.reason,
-                    compiled.errors,
-                    compiled.iterations,
-                    compiled.restarts,
-                ),
-                loop="compiled",
-            )
+            return compiled
     rng = np.random.default_rng(numpy_seed(seed))
     q_ref = cfg.q
     draw = sampler or _default_sampler(setup.robot, q_ref, setup.spread)
@@ -535,27 +520,6 @@ def _result(run: _Run, at: _Point, reason: StopReason, iterations: int, restarts
     best_progress, q_best, errors = (
         (at.progress, at.q, at.errors) if reason is StopReason.CONVERGED else run.best
     )
-    return IKResult(
-        q=q_best,
-        success=best_progress.converged,
-        errors=tuple(errors),
-        iterations=iterations,
-        restarts=restarts,
-        reason=reason,
-        message=_message(best_progress.converged, reason, errors, iterations, restarts),
+    return IKResult.stopped(
+        q_best, best_progress.converged, tuple(errors), iterations, restarts, reason
     )
-
-
-def _message(
-    success: bool, reason: StopReason, errors: Sequence[TaskError], iterations: int, restarts: int
-) -> str:
-    spent = f"{iterations} iteration(s), {restarts} restart(s)"
-    if success:
-        return f"converged after {spent}"
-    worst = max(errors, key=lambda e: e.value / e.tolerance)
-    why = {
-        StopReason.MAX_ITERATIONS: "iteration budget spent",
-        StopReason.STALLED: "progress stalled with no restart left",
-        StopReason.SOLVER_FAILED: "the velocity solver failed with no restart left",
-    }.get(reason, str(reason))
-    return f"not converged ({why}) after {spent}; worst: {worst}"
