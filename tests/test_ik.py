@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from _fk_checks import fk, rotation_angle, within_limits
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -17,23 +18,6 @@ from taskqp.exceptions import (
     ShapeError,
     TaskDefinitionError,
 )
-
-
-def fk(robot: tq.Robot, q: np.ndarray, frame: str) -> pin.SE3:
-    """The frame's pose by Pinocchio directly (fresh data: nothing shared with the solver)."""
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q)
-    return data.oMf[robot.model.getFrameId(frame)].copy()
-
-
-def rotation_angle(R: np.ndarray) -> float:
-    """Angle of a rotation matrix from its trace (not from the log the solver uses)."""
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
-
-
-def within_limits(robot: tq.Robot, q: np.ndarray) -> bool:
-    iq, lo, hi = ik.sampling.bounded_joints(robot)
-    return bool(np.all(q[iq] >= lo - 1e-9) and np.all(q[iq] <= hi + 1e-9))
 
 
 def reachable_target(robot: tq.Robot, frame: str, rng: np.random.Generator) -> pin.SE3:

@@ -13,6 +13,7 @@ import threading
 import numpy as np
 import pinocchio as pin
 import pytest
+from _fk_checks import fk
 
 import taskqp as tq
 from taskqp import ik
@@ -21,12 +22,6 @@ from taskqp.kernel import step as step_kernel
 
 TOL = (1e-4, 1e-3)
 HAND = "panda_hand"
-
-
-def fk(robot: tq.Robot, q: np.ndarray, frame: str) -> pin.SE3:
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q)
-    return data.oMf[robot.model.getFrameId(frame)].copy()
 
 
 def cases(robot: tq.Robot, n: int, seed: int) -> list[tuple[pin.SE3, np.ndarray]]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from _fk_checks import fk, rotation_angle, within_limits
 from _pull_task import PullTask
 
 import taskqp as tq
@@ -22,25 +23,6 @@ pytestmark = pytest.mark.skipif(
 )
 
 TOL = (1e-4, 1e-3)
-
-
-def fk(robot: tq.Robot, q: np.ndarray, frame: str) -> pin.SE3:
-    """The frame's pose by Pinocchio directly (fresh data: nothing shared with the solver)."""
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, q)
-    return data.oMf[robot.model.getFrameId(frame)].copy()
-
-
-def rotation_angle(R: np.ndarray) -> float:
-    """Angle of a rotation matrix from its trace (not from the log the solvers use)."""
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
-
-
-def within_limits(robot: tq.Robot, q: np.ndarray) -> bool:
-    model = robot.model
-    iq, _, _ = ik.sampling.bounded_joints(robot)
-    lo, hi = model.lowerPositionLimit[iq], model.upperPositionLimit[iq]
-    return bool(np.all(q[iq] >= lo - 1e-9) and np.all(q[iq] <= hi + 1e-9))
 
 
 def both(robot, stack, q0, **options):
