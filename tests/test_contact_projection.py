@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from _talos_contacts import DT, SOLES, talos_contacts
 
 import taskqp as tq
 from taskqp.cli.reporting import held_to_tolerance, summary_rows
@@ -21,36 +22,17 @@ from taskqp.linalg import truncated_pinv
 from taskqp.problem.projection import MinimumNorm
 
 ROOT = Path(__file__).resolve().parent.parent
-DT = 0.01
-SOLES = ("left_sole_link", "right_sole_link")
-HAND = "gripper_left_base_link"
 #: The target: a hard constraint within this of its target after every step (m, rad).
 HELD = 1e-6
 
 
 def _talos_hand_jump(talos, gain, reach, project, com_hard=False, limits=None, **options):
     """Talos, soles hard (and the CoM, with ``com_hard``), the hand sent ``reach`` m ahead."""
-    cfg = tq.Configuration(talos)
-    soles = [tq.FrameTask(f, name=f) for f in SOLES]
-    for sole in soles:
-        sole.set_target_from_configuration(cfg)
-    com = tq.ComTask(name="com")
-    com.set_target_from_configuration(cfg)
-    hand = tq.FrameTask(HAND, position_cost=1.0, orientation_cost=0.0, gain=gain)
-    target = cfg.get_transform_frame_to_world(HAND)
+    made = talos_contacts(talos, gain, com_hard, limits, project_constraints=project, **options)
+    target = made.home.copy()
     target.translation = target.translation + np.array([reach, 0.0, 0.0])
-    hand.set_target(target)
-    levels = [[hand], [tq.PostureTask(cost=0.05, gain=0.1)]]
-    if not com_hard:
-        levels.insert(0, [com])
-    solver = tq.Solver(
-        levels,
-        constraints=[*soles, com] if com_hard else soles,
-        limits=[tq.ConfigurationLimit(), tq.VelocityLimit()] if limits is None else limits,
-        project_constraints=project,
-        **options,
-    )
-    return cfg, solver, soles, com
+    made.hand.set_target(target)
+    return made.cfg, made.solver, made.soles, made.com
 
 
 def _drift(cfg, start):

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _talos_contacts import DT, talos_contacts
 
 import taskqp as tq
 from taskqp.kernel import step as step_kernel
@@ -19,10 +20,6 @@ from taskqp.problem.projection import ConstraintProjector
 pytestmark = pytest.mark.skipif(
     not step_kernel.available(), reason=f"no one-call step: {step_kernel.reason()}"
 )
-
-DT = 0.01
-SOLES = ("left_sole_link", "right_sole_link")
-HAND = "gripper_left_base_link"
 
 
 def _paired(solver):
@@ -80,23 +77,8 @@ def _same(pairs):
 
 
 def _talos(talos, gain, com_hard=False, limits=None, extra=()):
-    cfg = tq.Configuration(talos)
-    soles = [tq.FrameTask(f, name=f) for f in SOLES]
-    for sole in soles:
-        sole.set_target_from_configuration(cfg)
-    com = tq.ComTask(name="com")
-    com.set_target_from_configuration(cfg)
-    hand = tq.FrameTask(HAND, position_cost=1.0, orientation_cost=0.0, gain=gain)
-    home = cfg.get_transform_frame_to_world(HAND)
-    levels = [[hand], [tq.PostureTask(cost=0.05, gain=0.1)]]
-    if not com_hard:
-        levels.insert(0, [com])
-    solver = tq.Solver(
-        levels,
-        constraints=[*soles, com, *extra] if com_hard else [*soles, *extra],
-        limits=[tq.ConfigurationLimit(), tq.VelocityLimit()] if limits is None else limits,
-    )
-    return cfg, solver, hand, home
+    made = talos_contacts(talos, gain, com_hard, limits, extra)
+    return made.cfg, made.solver, made.hand, made.home
 
 
 def _jumps(cfg, solver, hand, home, steps, hold=6, seed=0):
