@@ -24,21 +24,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import problems as pb
 
-import taskqp as tq
 from taskqp.limits.box import combine_limits
 
 
 def split(problem: pb.Problem, method: str, steps: int) -> dict[str, float]:
-    built = pb.build_taskqp(problem)
-    stack = (
-        pb.taskqp_stack(problem, built)
-        if method == "lexicographic"
-        else tq.Stack.single(list(built.tasks.values()))
-    )
-    damping = problem.damping if method == "weighted" else None
     # The kernel called from Python (its pieces are timed here); the one-call step's
     # split is benchmarks/one_call_step.py's.
-    solver = tq.Solver(stack, method=method, limits=built.limits, damping=damping, one_call=False)
+    solver, built = pb.method_solver(problem, method, one_call=False)
     cfg = built.configuration
     solver.solve(cfg, problem.dt)
     impl = solver._impl

@@ -47,17 +47,7 @@ from taskqp.kernel.status import versions
 
 
 def _solver(problem: pb.Problem, method: str, one_call: bool) -> tuple[tq.Solver, pb.Built]:
-    built = pb.build_taskqp(problem)
-    stack = (
-        pb.taskqp_stack(problem, built)
-        if method == "lexicographic"
-        else tq.Stack.single(list(built.tasks.values()))
-    )
-    damping = problem.damping if method == "weighted" else None
-    solver = tq.Solver(
-        stack, method=method, limits=built.limits, damping=damping, one_call=one_call
-    )
-    return solver, built
+    return pb.method_solver(problem, method, one_call=one_call)
 
 
 def _run(problem: pb.Problem, method: str, one_call: bool, steps: int, split: bool):

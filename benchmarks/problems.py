@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cache
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -292,6 +293,21 @@ def taskqp_stack(problem: Problem, built: Built) -> tq.Stack:
         [[built.tasks[s.name] for s in level] for level in problem.levels],
         names=["+".join(s.name for s in level) for level in problem.levels],
     )
+
+
+def method_solver(problem: Problem, method: str, **options: Any) -> tuple[tq.Solver, Built]:
+    """A taskqp Solver for ``method`` on a fresh build of ``problem``, and the build.
+
+    Lexicographic: the hierarchy (:func:`taskqp_stack`). Weighted: every task in one
+    level, damped by ``problem.damping`` unless ``options`` says otherwise.
+    """
+    built = build_taskqp(problem)
+    if method == "lexicographic":
+        stack = taskqp_stack(problem, built)
+    else:
+        stack = tq.Stack.single(list(built.tasks.values()))
+        options.setdefault("damping", problem.damping)
+    return tq.Solver(stack, method=method, limits=built.limits, **options), built
 
 
 def build_pink(problem: Problem) -> Built:

@@ -29,14 +29,9 @@ from taskqp.backends import get_backend
 
 
 def _solver(problem: pb.Problem, method: str, solver: str, fast_path: bool) -> tuple:
-    built = pb.build_taskqp(problem)
-    if method == "lexicographic":
-        stack = pb.taskqp_stack(problem, built)
-        options = {"fast_path": fast_path}
-    else:
-        stack = tq.Stack.single(list(built.tasks.values()))
-        options = {"damping": problem.damping}
-    return built, tq.Solver(stack, method=method, limits=built.limits, solver=solver, **options)
+    options = {"fast_path": fast_path} if method == "lexicographic" else {}
+    s, built = pb.method_solver(problem, method, solver=solver, **options)
+    return built, s
 
 
 def step_times(problem: pb.Problem, method: str, solver: str, fast_path: bool, steps: int):
