@@ -15,6 +15,7 @@
 #include "collision/damper_rows.hpp"
 #include "rows/frame_rows.hpp"
 #include "kernel/index_arrays.hpp"
+#include "kernel/layout_buffers.hpp"
 #include "kernel/qp.hpp"
 #include "kernel/weighted.hpp"
 
@@ -54,58 +55,10 @@ using InIdx = taskqp::IndexArray;
 using Out1 = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Out2 = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
-Eigen::Map<const VectorXd> as_vector(const In1& a) {
-  return {a.data(), static_cast<Eigen::Index>(a.shape(0))};
-}
-Eigen::Map<const taskqp::RowMatrixXd> as_rows(const In2& a) {
-  return {a.data(), static_cast<Eigen::Index>(a.shape(0)), static_cast<Eigen::Index>(a.shape(1))};
-}
-
-struct BoundArrays {
-  In1 lb, ub, d, l, u, b, w, li, ui, ci;
-  In2 E, C, A, Ai;
-  std::unique_ptr<taskqp::HardRows> hard;
-  std::vector<taskqp::LevelRows> levels;
-
-  void bind(In1 lb_, In1 ub_, In2 E_, In1 d_, In2 C_, In1 l_, In1 u_, In2 A_, In1 b_, In1 w_,
-            InIdx eq, In2 Ai_, In1 li_, In1 ui_, In1 ci_, InIdx in) {
-    lb = lb_, ub = ub_, E = E_, d = d_, C = C_, l = l_, u = u_, A = A_, b = b_, w = w_;
-    Ai = Ai_, li = li_, ui = ui_, ci = ci_;
-    const Eigen::Index n = static_cast<Eigen::Index>(lb.shape(0));
-    if (static_cast<Eigen::Index>(ub.shape(0)) != n || E.shape(1) != lb.shape(0) ||
-        C.shape(1) != lb.shape(0) || A.shape(1) != lb.shape(0) || Ai.shape(1) != lb.shape(0) ||
-        d.shape(0) != E.shape(0) || l.shape(0) != C.shape(0) || u.shape(0) != C.shape(0) ||
-        b.shape(0) != A.shape(0) || w.shape(0) != A.shape(0) || li.shape(0) != Ai.shape(0) ||
-        ui.shape(0) != Ai.shape(0) || ci.shape(0) != Ai.shape(0) || eq.shape(0) != in.shape(0) ||
-        eq.shape(0) < 1) {
-      throw nb::value_error("taskqp kernel: the layout's buffers have inconsistent shapes");
-    }
-    hard = std::make_unique<taskqp::HardRows>(taskqp::HardRows{
-        as_vector(lb), as_vector(ub), as_rows(E), as_vector(d), as_rows(C), as_vector(l),
-        as_vector(u)});
-    levels.clear();
-    const int64_t* e = eq.data();
-    const int64_t* i = in.data();
-    const auto rows = as_rows(A);
-    const auto irows = as_rows(Ai);
-    for (size_t k = 0; k + 1 < eq.shape(0); ++k) {
-      const Eigen::Index s = e[k], m = e[k + 1] - e[k], si = i[k], mi = i[k + 1] - i[k];
-      if (s < 0 || m < 0 || s + m > rows.rows() || si < 0 || mi < 0 || si + mi > irows.rows()) {
-        throw nb::value_error("taskqp kernel: level offsets outside the layout's rows");
-      }
-      levels.push_back(taskqp::LevelRows{rows.middleRows(s, m), as_vector(b).segment(s, m),
-                                         as_vector(w).segment(s, m), irows.middleRows(si, mi),
-                                         as_vector(li).segment(si, mi),
-                                         as_vector(ui).segment(si, mi),
-                                         as_vector(ci).segment(si, mi)});
-    }
-  }
-};
-
 struct BoundCascade {
   explicit BoundCascade(const taskqp::CascadeSettings& s) : cascade(s) {}
   taskqp::Cascade cascade;
-  BoundArrays in;
+  taskqp::LayoutBuffers in;
   Out1 v, slacks;
   Out2 stats;
 
@@ -139,15 +92,14 @@ struct BoundWeighted {
   BoundWeighted(double damping, double tolerance, bool fast_path)
       : weighted(damping, tolerance, fast_path) {}
   taskqp::Weighted weighted;
-  BoundArrays in;
+  taskqp::LayoutBuffers in;
   std::vector<int64_t> offsets;  // the stack's levels, for their residuals
   Out1 v, residuals;
 
   // (status, used_qp, violation, equality violation); v is written in place.
   nb::tuple solve() {
     if (!in.hard || in.levels.empty()) throw nb::value_error("taskqp kernel: solve() before bind()");
-    const taskqp::LevelRows all{as_rows(in.A), as_vector(in.b), as_vector(in.w), as_rows(in.Ai),
-                                as_vector(in.li), as_vector(in.ui), as_vector(in.ci)};
+    const taskqp::LevelRows& all = *in.all;
     const taskqp::WeightedOutcome& out = weighted.solve(*in.hard, all);
     if (out.status == taskqp::QpStatus::kOptimal &&
         static_cast<Eigen::Index>(v.shape(0)) == out.v.size()) {
@@ -204,7 +156,7 @@ void damper_rows_of(const nb::ndarray<const double, nb::ndim<2>, nb::c_contig, n
   using PointMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>;
   const taskqp::DamperRows in{PointMap(normals.data(), static_cast<Eigen::Index>(m), 3),
                               PointMap(points.data(), static_cast<Eigen::Index>(m), 3), J_world,
-                              as_rows(support_difference), pairs.data(), distances.data()};
+                              taskqp::map_rows(support_difference), pairs.data(), distances.data()};
   taskqp::damper_rows(in, ds, di, xi, A.data(), lower.data());
 }
 
@@ -242,7 +194,7 @@ NB_MODULE(_kernel, m) {
           [](BoundCascade& self, In1 lb, In1 ub, In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b,
              In1 w, InIdx eq, In2 Ai, In1 li, In1 ui, In1 ci, InIdx in, Out1 v, Out2 stats,
              Out1 slacks) {
-            self.in.bind(lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
+            self.in.bind("taskqp kernel", lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
             if (v.shape(0) != lb.shape(0) || stats.shape(1) != 5 ||
                 slacks.shape(0) != C.shape(0) + Ai.shape(0)) {
               throw nb::value_error("taskqp kernel: output buffers of the wrong size");
@@ -323,8 +275,8 @@ NB_MODULE(_kernel, m) {
             const int64_t whole_a[2] = {0, static_cast<int64_t>(A.shape(0))};
             const int64_t whole_i[2] = {0, static_cast<int64_t>(Ai.shape(0))};
             const size_t two[1] = {2};
-            self.in.bind(lb, ub, E, d, C, l, u, A, b, w, InIdx(whole_a, 1, two), Ai, li, ui, ci,
-                         InIdx(whole_i, 1, two));
+            self.in.bind("taskqp kernel", lb, ub, E, d, C, l, u, A, b, w, InIdx(whole_a, 1, two),
+                         Ai, li, ui, ci, InIdx(whole_i, 1, two));
             const size_t levels = eq.shape(0);
             if (v.shape(0) != lb.shape(0) || levels < 1 || residuals.shape(0) + 1 != levels ||
                 eq.data()[0] != 0 || eq.data()[levels - 1] != static_cast<int64_t>(A.shape(0))) {

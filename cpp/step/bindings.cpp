@@ -20,6 +20,7 @@
 
 #include "kernel/cascade.hpp"
 #include "kernel/index_arrays.hpp"
+#include "kernel/layout_buffers.hpp"
 #include "kernel/weighted.hpp"
 #include "step/hard_check.hpp"
 #include "step/ik_loop.hpp"
@@ -45,12 +46,6 @@ using Flags2 = nb::ndarray<const uint8_t, nb::ndim<2>, nb::c_contig, nb::device:
 using InIdx = taskqp::IndexArray;
 using Q = Eigen::Ref<const VectorXd>;
 
-Eigen::Map<const VectorXd> vec(const In1& a) {
-  return {a.data(), static_cast<Index>(a.shape(0))};
-}
-Eigen::Map<const taskqp::RowMatrixXd> rows(const In2& a) {
-  return {a.data(), static_cast<Index>(a.shape(0)), static_cast<Index>(a.shape(1))};
-}
 std::vector<Index> as_index(const InIdx& a, int64_t bound, const char* what) {
   std::vector<Index> out(a.data(), a.data() + a.shape(0));
   for (Index i : out) {
@@ -67,49 +62,7 @@ void check_rows(const Self& self, const Out2& A, const Out1& b) {
   }
 }
 
-// The layout's buffers as the cascade and the weighted QP read them (bound once per
-// layout compilation, like the kernel's Cascade.bind).
-struct Problem {
-  In1 lb, ub, d, l, u, b, w, li, ui, ci;
-  In2 E, C, A, Ai;
-  std::vector<int64_t> eq, in;
-  std::unique_ptr<taskqp::HardRows> hard;
-  std::vector<taskqp::LevelRows> levels;
-  std::unique_ptr<taskqp::LevelRows> all;
-
-  void bind(In1 lb_, In1 ub_, In2 E_, In1 d_, In2 C_, In1 l_, In1 u_, In2 A_, In1 b_, In1 w_,
-            InIdx eq_, In2 Ai_, In1 li_, In1 ui_, In1 ci_, InIdx in_) {
-    lb = lb_, ub = ub_, E = E_, d = d_, C = C_, l = l_, u = u_, A = A_, b = b_, w = w_;
-    Ai = Ai_, li = li_, ui = ui_, ci = ci_;
-    const size_t n = lb.shape(0);
-    if (ub.shape(0) != n || E.shape(1) != n || C.shape(1) != n || A.shape(1) != n ||
-        Ai.shape(1) != n || d.shape(0) != E.shape(0) || l.shape(0) != C.shape(0) ||
-        u.shape(0) != C.shape(0) || b.shape(0) != A.shape(0) || w.shape(0) != A.shape(0) ||
-        li.shape(0) != Ai.shape(0) || ui.shape(0) != Ai.shape(0) ||
-        ci.shape(0) != Ai.shape(0) || eq_.shape(0) != in_.shape(0) || eq_.shape(0) < 1) {
-      throw nb::value_error("taskqp step: the layout's buffers have inconsistent shapes");
-    }
-    eq.assign(eq_.data(), eq_.data() + eq_.shape(0));
-    in.assign(in_.data(), in_.data() + in_.shape(0));
-    hard = std::make_unique<taskqp::HardRows>(taskqp::HardRows{
-        vec(lb), vec(ub), rows(E), vec(d), rows(C), vec(l), vec(u)});
-    levels.clear();
-    const auto Ar = rows(A);
-    const auto Air = rows(Ai);
-    for (size_t k = 0; k + 1 < eq.size(); ++k) {
-      const Index s = eq[k], m = eq[k + 1] - eq[k], si = in[k], mi = in[k + 1] - in[k];
-      if (s < 0 || m < 0 || s + m > Ar.rows() || si < 0 || mi < 0 || si + mi > Air.rows()) {
-        throw nb::value_error("taskqp step: level offsets outside the layout's rows");
-      }
-      levels.push_back(taskqp::LevelRows{Ar.middleRows(s, m), vec(b).segment(s, m),
-                                         vec(w).segment(s, m), Air.middleRows(si, mi),
-                                         vec(li).segment(si, mi), vec(ui).segment(si, mi),
-                                         vec(ci).segment(si, mi)});
-    }
-    all = std::make_unique<taskqp::LevelRows>(
-        taskqp::LevelRows{Ar, vec(b), vec(w), Air, vec(li), vec(ui), vec(ci)});
-  }
-};
+using Problem = taskqp::LayoutBuffers;
 
 struct BoundStep {
   BoundStep(const taskqp::StepRobot& robot, Index nv) : step(robot, nv), nv(nv) {
@@ -506,7 +459,7 @@ NB_MODULE(_step, m) {
             }
             self.keep1.push_back(ref);
             term.ref = ref.data();
-            if (W.shape(0)) term.W = rows(W);
+            if (W.shape(0)) term.W = taskqp::map_rows(W);
             term.floating = floating;
             self.step.add_gradient_term(std::move(term));
           },
@@ -591,7 +544,8 @@ NB_MODULE(_step, m) {
             s.eps = eps, s.lam2 = lam2, s.mu = mu, s.feasibility_tolerance = feasibility_tolerance;
             s.tolerance = tolerance, s.fast_path = fast_path;
             s.equilibrate_equalities = equilibrate_equalities;
-            self.problem.bind(lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
+            self.problem.bind("taskqp step", lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci,
+                              in);
             if (static_cast<Index>(v.shape(0)) != self.nv || stats.shape(1) != 5 ||
                 slacks.shape(0) != C.shape(0) + Ai.shape(0)) {
               throw nb::value_error("taskqp step: output buffers of the wrong size");
@@ -609,7 +563,8 @@ NB_MODULE(_step, m) {
           [](BoundStep& self, double damping, double tolerance, bool fast_path, In1 lb, In1 ub,
              In2 E, In1 d, In2 C, In1 l, In1 u, In2 A, In1 b, In1 w, InIdx eq, In2 Ai, In1 li,
              In1 ui, In1 ci, InIdx in, Out1 v, Out1 residuals) {
-            self.problem.bind(lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci, in);
+            self.problem.bind("taskqp step", lb, ub, E, d, C, l, u, A, b, w, eq, Ai, li, ui, ci,
+                              in);
             const std::vector<int64_t>& off = self.problem.eq;
             if (static_cast<Index>(v.shape(0)) != self.nv || residuals.shape(0) + 1 != off.size() ||
                 off.front() != 0 || off.back() != static_cast<int64_t>(A.shape(0))) {
@@ -639,7 +594,7 @@ NB_MODULE(_step, m) {
             if (draws.shape(0) && static_cast<Index>(draws.shape(1)) != self.step.robot().nq()) {
               throw nb::value_error("taskqp step: restart draws of the wrong width");
             }
-            const Eigen::MatrixXd restart_draws = rows(draws);
+            const Eigen::MatrixXd restart_draws = taskqp::map_rows(draws);
             const taskqp::IkDraw draw = [&](int64_t k) -> VectorXd {
               return restart_draws.row(k).transpose();
             };
